@@ -1,0 +1,160 @@
+"""The unified interaction controller's torque law (paper §IV-A, eqs. controller, τ_d, τ1, τ2).
+
+    τ = g + τ_d + τ1 + τ2 [− τ_e]
+    τ_d = J̄1ᵀ μ12 v2 + J̄2ᵀ μ21 v1                       (no power: τ_dᵀ q̇ = 0)
+    τ1  = J̄1ᵀ (Λ1 ẍ1d + μ11 ẋ1d − K1 x̃1 − D1 (ẋ1 − ẋ1d))  (tracking; ẋ1d = ẍ1d = 0 gives regulation)
+    τ2  = J̄2ᵀ Z2 J2ᵀ (−K2 x̃2 − D2 ẋ2)
+
+x̃1 = (p − p_d, rotvec(R R_dᵀ)) is the pose error in the world frame, consistent with J1's angular rows.
+The paper's tracking form adds ẍ1d, an acceleration, to forces; we scale it by the task inertia Λ1 and add
+μ11 ẋ1d, which is Ott's tracking form in decoupled coordinates (the two agree when ẍ1d = ẋ1d = 0).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hicjax.dynamics import Decoupled
+
+TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])  # [N m], Franka's limits
+
+
+class ControllerParams(NamedTuple):
+    """Traced controller parameters (sweepable, differentiable).
+
+    Attributes:
+      K1g: (6,) maximum main-task stiffness, translation [N/m] then rotation [N m/rad].
+      K2g: () maximum secondary-task (q1) stiffness [N m/rad].
+      zeta: () damping ratio for the Λ-scaled damping rule.
+      lambda_damping: () 0 → the paper's d = 2√k (unit-mass "critical"), 1 → ζ-damping on the task
+        inertia Λ (D = ζ (Λ^½ K^½ + K^½ Λ^½)); values between blend the two.
+      use_tau_d: () 1 → the decoupling compensation τ_d is applied, 0 → left out (ablation).
+      cancel_external: () 1 → subtract the measured τ_e as the printed law does (DESIGN §2), 0 → not.
+    """
+
+    K1g: jax.Array
+    K2g: jax.Array
+    zeta: jax.Array
+    lambda_damping: jax.Array
+    use_tau_d: jax.Array
+    cancel_external: jax.Array
+
+
+def default_params() -> ControllerParams:
+    """Gains of the study's default: 1500 N/m, 100 N m/rad, 50 N m/rad on q1 (Franka's Cartesian impedance
+    examples use 200–3000 N/m and 10–300 N m/rad; the paper does not print its values)."""
+    f = lambda x: jnp.asarray(x, dtype=jnp.float32)
+    return ControllerParams(K1g=f([1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0]), K2g=f(50.0), zeta=f(1.0),
+                            lambda_damping=f(0.0), use_tau_d=f(1.0), cancel_external=f(0.0))
+
+
+class Desired(NamedTuple):
+    """Desired values of the two tasks.
+
+    Attributes:
+      p: (3,) TCP position [m].  R: (3, 3) TCP orientation.
+      v: (6,) desired twist ẋ1d [m/s, rad/s].  a: (6,) desired acceleration ẍ1d [m/s², rad/s²].
+      q1: () joint-1 set-point x2d [rad].
+    """
+
+    p: jax.Array
+    R: jax.Array
+    v: jax.Array
+    a: jax.Array
+    q1: jax.Array
+
+
+class TorqueInfo(NamedTuple):
+    """What the law computed, for the Trajectory and the tests.
+
+    Attributes:
+      tau_cmd: (7,) torque before saturation.  tau: (7,) applied (saturated) torque [N m].
+      saturation: () largest |τ_cmd| − τ_max over the joints, 0 when no joint saturates [N m].
+      tau_d, tau1, tau2: (7,) the three terms.  x1_err: (6,) x̃1.  x2_err: () x̃2.
+      D1: (6, 6), D2: () the damping used.
+    """
+
+    tau_cmd: jax.Array
+    tau: jax.Array
+    saturation: jax.Array
+    tau_d: jax.Array
+    tau1: jax.Array
+    tau2: jax.Array
+    x1_err: jax.Array
+    x2_err: jax.Array
+    D1: jax.Array
+    D2: jax.Array
+
+
+def rotvec(R: jax.Array) -> jax.Array:
+    """Rotation vector (3,) of a rotation matrix (3, 3), smooth and differentiable near the identity."""
+    c = jnp.clip(0.5 * (jnp.trace(R) - 1.0), -1.0, 1.0)
+    w = 0.5 * jnp.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin θ · axis
+    s = jnp.linalg.norm(w)
+    theta = jnp.arctan2(s, c)
+    # θ / sin θ, with its Taylor series near 0 so the gradient stays finite at R = I
+    safe_s = jnp.where(s < 1e-4, 1.0, s)
+    scale = jnp.where(s < 1e-4, 1.0 + theta**2 / 6.0, theta / safe_s)
+    return scale * w
+
+
+def pose_error(p: jax.Array, R: jax.Array, p_d: jax.Array, R_d: jax.Array) -> jax.Array:
+    """x̃1 (6,): position error and the rotation vector of R R_dᵀ, world frame."""
+    return jnp.concatenate([p - p_d, rotvec(R @ R_d.T)])
+
+
+def _sqrtm_spd(A: jax.Array) -> jax.Array:
+    w, V = jnp.linalg.eigh(A)
+    return (V * jnp.sqrt(jnp.maximum(w, 0.0))) @ V.T
+
+
+def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerParams) -> tuple[jax.Array, jax.Array]:
+    """D1 (6, 6) and D2 () for diagonal stiffnesses K1 (6,), K2 ().
+
+    The paper's rule d_ij = 2√k_ij, blended by ``lambda_damping`` with ζ-damping on the task inertia:
+    D = ζ (Λ^½ K^½ + K^½ Λ^½), which is 2ζ√(λk) when Λ is diagonal.
+    """
+    sK1, sK2 = jnp.sqrt(K1), jnp.sqrt(K2)
+    D1_paper, D2_paper = jnp.diag(2.0 * sK1), 2.0 * sK2
+    sL1 = _sqrtm_spd(dec.Lam[:6, :6])
+    D1_lam = params.zeta * (sL1 * sK1[None, :] + sK1[:, None] * sL1)
+    D2_lam = 2.0 * params.zeta * jnp.sqrt(dec.Lam[6, 6]) * sK2
+    w = params.lambda_damping
+    return (1 - w) * D1_paper + w * D1_lam, (1 - w) * D2_paper + w * D2_lam
+
+
+def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.Array, K2: jax.Array,
+           params: ControllerParams, tau_e: jax.Array | None = None) -> TorqueInfo:
+    """The control torque at one state.
+
+    Args:
+      dec: decoupled quantities at (q, q̇) (``dynamics.decouple``).
+      qd: (7,) joint velocity [rad/s].  q1: () joint-1 angle x2 [rad].
+      des: desired values.  K1: (6,) and K2: () current stiffness (after the factor schedules).
+      params: controller parameters.  tau_e: (7,) measured external torque, used only when
+        ``params.cancel_external`` is nonzero.
+    """
+    J1 = dec.kin.J1
+    D1, D2 = damping(K1, K2, dec, params)
+    x1_err = pose_error(dec.kin.p, dec.kin.R, des.p, des.R)
+    x1_dot = J1 @ qd
+    Lam1, mu11, mu12, mu21 = dec.Lam[:6, :6], dec.mu[:6, :6], dec.mu[:6, 6:], dec.mu[6:, :6]
+    v1, v2 = dec.v[:6], dec.v[6:]
+    F1 = Lam1 @ des.a + mu11 @ des.v - K1 * x1_err - D1 @ (x1_dot - des.v)
+    tau1 = J1.T @ F1
+    x2_err = q1 - des.q1
+    x2_dot = qd[0]
+    Z2J2T = dec.Z2[:, 0:1]  # Z2 J2ᵀ with J2 = e1ᵀ: (1, 1)
+    tau2 = (dec.Jbar2.T @ Z2J2T)[:, 0] * (-K2 * x2_err - D2 * x2_dot)
+    tau_d = params.use_tau_d * (J1.T @ (mu12 @ v2) + dec.Jbar2.T @ (mu21 @ v1))
+    tau_cmd = dec.kin.g + tau_d + tau1 + tau2
+    if tau_e is not None:
+        tau_cmd = tau_cmd - params.cancel_external * tau_e
+    tau = jnp.clip(tau_cmd, -TAU_MAX, TAU_MAX)
+    saturation = jnp.max(jnp.maximum(jnp.abs(tau_cmd) - TAU_MAX, 0.0))
+    return TorqueInfo(tau_cmd=tau_cmd, tau=tau, saturation=saturation, tau_d=tau_d, tau1=tau1, tau2=tau2,
+                      x1_err=x1_err, x2_err=x2_err, D1=D1, D2=D2)

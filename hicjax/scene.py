@@ -1,0 +1,179 @@
+"""The MuJoCo scene: loading, named ids, the initial state and model randomization.
+
+The scene is our own MJCF (``assets/scene.xml``): a Franka Panda with torque motors, a wrist F/T sensor and
+an ultrasound probe, a patient whose neck is a spring-mounted capsule on a mocap body, and the doctor's two
+hands as mocap spheres.  ``Scene`` holds the native ``MjModel`` (for reference code and rendering), the
+``mjx.Model`` (for everything traced) and the integer ids the rest of hicjax needs, as static values.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib.metadata
+import importlib.resources
+import io
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+with contextlib.redirect_stdout(io.StringIO()):
+    # mujoco.mjx prints "Failed to import warp" when the optional Warp backend is absent; users of
+    # hicjax's JAX backend need not see it.
+    from mujoco import mjx
+
+N_ARM = 7  # arm DOFs; qpos[:7], qvel[:7] and ctrl[:7] are the Panda's joints
+ARM_LINKS = tuple(f"link{i}" for i in range(1, 8))
+LINK_GEOMS = tuple(f"link{i}_geom" for i in range(1, 8))
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneIds:
+    """Integer ids into the model (all static Python ints / tuples)."""
+
+    arm_qpos: tuple[int, ...]  # qpos addresses of joint1..joint7
+    arm_dof: tuple[int, ...]  # dof addresses of joint1..joint7
+    neck_qpos: int  # qpos address of the neck's slide joint
+    neck_dof: int
+    tcp_site: int  # probe tip (TCP), the main-task frame {E}
+    ft_site: int  # wrist F/T sensor frame, at the flange
+    neck_site: int  # neck frame (patient body frame)
+    probe_body: int
+    patient_body: int
+    patient_mocap: int  # index into mocap_pos / mocap_quat
+    hand_bodies: tuple[int, int]  # left, right
+    hand_mocap: tuple[int, int]
+    hand_geoms: tuple[int, int]
+    link_bodies: tuple[int, ...]  # link1..link7
+    link_geoms: tuple[int, ...]  # their capsules
+    neck_geom: int
+    probe_tip_geom: int
+    ft_force_adr: int  # sensordata address of the 3 force components
+    ft_torque_adr: int
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A loaded scene.  A pytree whose only traced leaf is ``mx``; ``mj`` and ``ids`` are static.
+
+    Attributes:
+      mx: the ``mjx.Model`` used by every traced function.
+      mj: the native ``mujoco.MjModel`` (reference implementation, rendering, summaries).
+      ids: named integer ids.
+      q_home: (7,) home joint angles [rad] (keyframe "home").
+      probe_mass: mass of the probe below the F/T sensor [kg], for weight compensation.
+    """
+
+    mx: mjx.Model
+    mj: mujoco.MjModel = dataclasses.field(metadata=dict(static=True))
+    ids: SceneIds = dataclasses.field(metadata=dict(static=True))
+    q_home: tuple[float, ...] = dataclasses.field(metadata=dict(static=True))
+    probe_mass: float = dataclasses.field(metadata=dict(static=True))
+
+
+def scene_path() -> str:
+    """Path of the packaged MJCF file."""
+    return str(importlib.resources.files("hicjax") / "assets" / "scene.xml")
+
+
+def _ids(m: mujoco.MjModel) -> SceneIds:
+    def obj(kind, name):
+        i = mujoco.mj_name2id(m, kind, name)
+        if i < 0:
+            raise ValueError(f"scene has no {kind.name} named {name!r}")
+        return i
+
+    J, B, G, S = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_SITE
+    joints = [obj(J, f"joint{i}") for i in range(1, 8)]
+    neck_j = obj(J, "neck_z")
+    hands = tuple(obj(B, n) for n in ("hand_left", "hand_right"))
+    sens = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)}
+    patient = obj(B, "patient")
+    return SceneIds(
+        arm_qpos=tuple(int(m.jnt_qposadr[j]) for j in joints),
+        arm_dof=tuple(int(m.jnt_dofadr[j]) for j in joints),
+        neck_qpos=int(m.jnt_qposadr[neck_j]),
+        neck_dof=int(m.jnt_dofadr[neck_j]),
+        tcp_site=obj(S, "tcp"),
+        ft_site=obj(S, "ft_site"),
+        neck_site=obj(S, "neck_frame"),
+        probe_body=obj(B, "probe"),
+        patient_body=patient,
+        patient_mocap=int(m.body_mocapid[patient]),
+        hand_bodies=hands,
+        hand_mocap=tuple(int(m.body_mocapid[h]) for h in hands),
+        hand_geoms=tuple(obj(G, n) for n in ("hand_left", "hand_right")),
+        link_bodies=tuple(obj(B, n) for n in ARM_LINKS),
+        link_geoms=tuple(obj(G, n) for n in LINK_GEOMS),
+        neck_geom=obj(G, "neck"),
+        probe_tip_geom=obj(G, "probe_tip"),
+        ft_force_adr=sens["ft_force"],
+        ft_torque_adr=sens["ft_torque"],
+    )
+
+
+def load_scene(path: str | None = None, *, solver_iterations: int | None = None) -> Scene:
+    """Loads the MJCF scene and builds its ``mjx.Model``.
+
+    Args:
+      path: an MJCF file; the packaged ``assets/scene.xml`` when None.
+      solver_iterations: override of ``opt.iterations`` (the XML has 1; more gives a converged contact
+        solve but a while_loop that reverse-mode autodiff cannot go through).
+    """
+    path = path or scene_path()
+    try:
+        mj = mujoco.MjModel.from_xml_path(path)
+    except ValueError as e:  # mujoco raises ValueError for missing files and bad XML alike
+        raise ValueError(f"could not load the scene {path!r}: {e}") from None
+    if solver_iterations is not None:
+        if solver_iterations < 1:
+            raise ValueError(f"solver_iterations must be >= 1, got {solver_iterations}")
+        mj.opt.iterations = int(solver_iterations)
+    ids = _ids(mj)
+    key = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_KEY, "home")
+    q_home = tuple(float(x) for x in mj.key_qpos[key][list(ids.arm_qpos)])
+    probe_mass = float(mj.body_subtreemass[ids.probe_body])
+    return Scene(mx=mjx.put_model(mj), mj=mj, ids=ids, q_home=q_home, probe_mass=probe_mass)
+
+
+def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = None) -> mjx.Data:
+    """The initial ``mjx.Data`` with the arm at ``q`` (default: home) and velocity ``qd`` (default: 0).
+
+    Type-stable: every leaf has the dtype, shape and weak-type flag that ``mjx.step`` returns, so a jitted
+    function fed first with this and then with a step's output compiles once.  Jittable and vmappable.
+    """
+    d = mjx.make_data(scene.mx)
+    q = jnp.asarray(scene.q_home if q is None else q, dtype=d.qpos.dtype)
+    qpos = d.qpos.at[np.array(scene.ids.arm_qpos)].set(q)
+    qvel = d.qvel
+    if qd is not None:
+        qvel = qvel.at[np.array(scene.ids.arm_dof)].set(jnp.asarray(qd, dtype=d.qvel.dtype))
+    d = d.replace(qpos=qpos, qvel=qvel)
+    out_types = jax.eval_shape(mjx.step, scene.mx, d)
+    return jax.tree_util.tree_map(lambda x, t: jnp.asarray(x, dtype=t.dtype), d, out_types)
+
+
+def summary(scene: Scene) -> dict:
+    """A plain-data description of the scene (``hicjax scene`` prints it)."""
+    m = scene.mj
+    name = lambda kind, i: mujoco.mj_id2name(m, kind, i)
+    links = {n: float(m.body_mass[b]) for n, b in zip(ARM_LINKS, scene.ids.link_bodies)}
+    pairs = [f"{name(mujoco.mjtObj.mjOBJ_GEOM, m.pair_geom1[i])}-{name(mujoco.mjtObj.mjOBJ_GEOM, m.pair_geom2[i])}"
+             for i in range(m.npair)]
+    return {
+        "arm_dofs": N_ARM,
+        "total_dofs": int(m.nv),
+        "link_masses_kg": links,
+        "arm_moving_mass_kg": float(sum(links.values())),
+        "probe_mass_kg": scene.probe_mass,
+        "torque_limits_Nm": [float(x) for x in m.actuator_ctrlrange[:, 1]],
+        "joint_limits_rad": [[float(a), float(b)] for a, b in m.jnt_range[[m.dof_jntid[i] for i in scene.ids.arm_dof]]],
+        "contact_pairs": pairs,
+        "timestep_s": float(m.opt.timestep),
+        "solver": f"{mujoco.mjtSolver(m.opt.solver).name[9:]} iterations={m.opt.iterations} ls_iterations={m.opt.ls_iterations}",
+        "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__, "mujoco-mjx": importlib.metadata.version("mujoco-mjx")},
+        "devices": [str(dv) for dv in jax.devices()],
+    }
