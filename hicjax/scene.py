@@ -173,7 +173,7 @@ def summary(scene: Scene) -> dict:
         "joint_limits_rad": [[float(a), float(b)] for a, b in m.jnt_range[[m.dof_jntid[i] for i in scene.ids.arm_dof]]],
         "contact_pairs": pairs,
         "timestep_s": float(m.opt.timestep),
-        "solver": f"{mujoco.mjtSolver(m.opt.solver).name[9:]} iterations={m.opt.iterations} ls_iterations={m.opt.ls_iterations}",
+        "solver": f"{mujoco.mjtSolver(m.opt.solver).name.removeprefix('mjSOL_')} iterations={m.opt.iterations} ls_iterations={m.opt.ls_iterations}",
         "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__, "mujoco-mjx": importlib.metadata.version("mujoco-mjx")},
         "devices": [str(dv) for dv in jax.devices()],
     }

@@ -1,0 +1,155 @@
+"""The scene against native MuJoCo, its published parameters, the neck calibration and type stability."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import hicjax
+from hicjax import dynamics
+from hicjax.scene import mjx
+from tests.conftest import random_arm_states
+
+# float32 MJX vs float64 native MuJoCo: positions to 1e-5 m, inertia / forces to 1e-4 relative.
+ATOL_POS, RTOL = 1e-5, 1e-4
+
+
+@pytest.fixture(scope="module")
+def forward(scene):
+    return jax.jit(lambda d: mjx.forward(scene.mx, d))
+
+
+def native(scene, q, qd):
+    d = mujoco.MjData(scene.mj)
+    d.qpos[:7], d.qvel[:7] = q, qd
+    mujoco.mj_forward(scene.mj, d)
+    return d
+
+
+def test_mjx_matches_native_at_random_states(scene, forward):
+    q, qd = random_arm_states(scene, 5)
+    for qi, qdi in zip(q, qd):
+        dn = native(scene, qi, qdi)
+        dx = forward(hicjax.init_data(scene, qi, qdi))
+        tcp = scene.ids.tcp_site
+        np.testing.assert_allclose(dx.site_xpos[tcp], dn.site_xpos[tcp], atol=ATOL_POS)
+        np.testing.assert_allclose(dx.site_xmat[tcp].ravel(), dn.site_xmat[tcp], atol=1e-5)
+        Mn = np.zeros((scene.mj.nv, scene.mj.nv))
+        mujoco.mj_fullM(scene.mj, dn, Mn)
+        np.testing.assert_allclose(mjx.full_m(scene.mx, dx), Mn, rtol=RTOL, atol=1e-5)
+        np.testing.assert_allclose(dx.qfrc_bias, dn.qfrc_bias, rtol=RTOL, atol=1e-4)
+
+
+def test_free_motion_rollout_matches_native(scene):
+    """200 steps with zero torque from a moving state: the arm falls and swings under gravity."""
+    q, qd = random_arm_states(scene, 1, seed=3)
+    steps = 200
+    roll = jax.jit(lambda d: jax.lax.scan(lambda d, _: (mjx.step(scene.mx, d),) * 2, d, None, length=steps)[1])
+    traj = roll(hicjax.init_data(scene, q[0], qd[0]))
+    dn = native(scene, q[0], qd[0])
+    qn = []
+    for _ in range(steps):
+        mujoco.mj_step(scene.mj, dn)
+        qn.append(dn.qpos.copy())
+    qn = np.array(qn)
+    moved = np.abs(qn[-1, :7] - q[0]).max()
+    assert moved > 0.05, "the free motion should move the arm"
+    # float32 integration of a chaotic-ish pendulum over 0.2 s: agree to 1e-3 rad
+    np.testing.assert_allclose(traj.qpos[:, :7], qn[:, :7], atol=1e-3)
+
+
+def test_gravity_compensation_holds_the_arm(scene):
+    """τ = g(q) at every step: the TCP drifts < 1 mm over 1 s."""
+
+    def step(d, _):
+        q = d.qpos[:7]
+        d = d.replace(ctrl=dynamics.gravity(scene, q))
+        return mjx.step(scene.mx, d), None
+
+    d0 = hicjax.init_data(scene)
+    dN = jax.jit(lambda d: jax.lax.scan(step, d, None, length=1000)[0])(d0)
+    p0 = dynamics.kinematics(scene, d0.qpos[:7]).p
+    pN = dynamics.kinematics(scene, dN.qpos[:7]).p
+    assert float(jnp.linalg.norm(pN - p0)) < 1e-3
+
+
+def _press_neck(scene, force_n, steps=3000):
+    """Native MuJoCo: hold the probe vertical over the neck and push down with force_n [N] at the TCP.
+
+    Returns (indentation [m], contact normal force [N]).  The indentation is the neck surface's
+    displacement (its spring) plus the contact penetration.
+    """
+    m = scene.mj
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    tcp = scene.ids.tcp_site
+    xy_target = np.array([0.5, 0.0])  # above the neck axis
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    d_static = mujoco.MjData(m)  # same q, zero velocity: qfrc_bias = g(q)
+    for _ in range(steps):
+        mujoco.mj_forward(m, d)
+        d_static.qpos[:] = d.qpos
+        mujoco.mj_forward(m, d_static)
+        g = d_static.qfrc_bias[:7]
+        mujoco.mj_jacSite(m, d, jp, jr, tcp)
+        Jp, Jr = jp[:, :7], jr[:, :7]
+        R = d.site_xmat[tcp].reshape(3, 3)
+        e_xy = np.r_[d.site_xpos[tcp][:2] - xy_target, 0.0]
+        v = Jp @ d.qvel[:7]
+        w_err = 0.5 * (np.cross(R[:, 0], [1, 0, 0]) + np.cross(R[:, 1], [0, -1, 0]) + np.cross(R[:, 2], [0, 0, -1]))
+        F = np.array([0.0, 0.0, -force_n]) - 2000 * e_xy - 80 * v * np.array([1, 1, 0]) - np.array([0, 0, 20 * v[2]])
+        tau = g + Jp.T @ F + Jr.T @ (100 * w_err - 5 * Jr @ d.qvel[:7]) - 5 * d.qvel[:7]
+        d.ctrl[:] = tau
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    assert d.ncon == 1
+    f = np.zeros(6)
+    mujoco.mj_contactForce(m, d, 0, f)
+    return -d.qpos[scene.ids.neck_qpos] + max(-d.contact[0].dist, 0.0), f[0]
+
+
+def test_neck_calibration(scene):
+    """A quasi-static 10 N push of the probe into the neck indents it 5-15 mm."""
+    indent, fn = _press_neck(scene, 10.0)
+    assert abs(fn - 10.0) < 0.2
+    assert 0.005 <= indent <= 0.015, f"indentation {indent * 1e3:.1f} mm at 10 N"
+
+
+def test_published_limits_and_masses(scene):
+    m = scene.mj
+    np.testing.assert_array_equal(m.actuator_ctrlrange[:, 1], [87, 87, 87, 87, 12, 12, 12])
+    np.testing.assert_array_equal(m.actuator_ctrlrange[:, 0], [-87, -87, -87, -87, -12, -12, -12])
+    assert all(m.actuator_gainprm[:, 0] == 1) and all(m.actuator_biastype == 0), "plain torque motors"
+    q_max = [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]
+    q_min = [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]
+    np.testing.assert_allclose(m.jnt_range[:7], np.c_[q_min, q_max])
+    # Gaz et al. 2019: links 1-7 weigh 16.062132 kg together
+    assert abs(sum(m.body_mass[b] for b in scene.ids.link_bodies) - 16.062132) < 1e-6
+    assert m.opt.timestep == 0.001
+
+
+def test_init_data_is_type_stable(scene):
+    """A jitted step fed init_data and then its own output compiles once."""
+    step = jax.jit(lambda d: mjx.step(scene.mx, d))
+    d1 = step(hicjax.init_data(scene))
+    step(d1)
+    assert step._cache_size() == 1
+
+
+def test_scene_cli(capsys):
+    from hicjax.cli import main
+
+    assert main(["scene"]) == 0
+    out = capsys.readouterr().out
+    assert "87, 87, 87, 87, 12, 12, 12" in out and "probe_tip-neck" in out
+    assert main(["scene", "--scene", "/does/not/exist.xml"]) == 2
+    assert "could not load the scene" in capsys.readouterr().err
+
+
+def test_import_is_quiet():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", "import hicjax"], capture_output=True, text=True, check=True)
+    assert "warp" not in (out.stdout + out.stderr).lower()
