@@ -1,6 +1,6 @@
 """The unified interaction controller's torque law (paper §IV-A, eqs. controller, τ_d, τ1, τ2).
 
-    τ = g + τ_d + τ1 + τ2 [− τ_e]
+    τ = g + B q̇ + τ_d + τ1 + τ2 [− τ_e]
     τ_d = J̄1ᵀ μ12 v2 + J̄2ᵀ μ21 v1                       (no power: τ_dᵀ q̇ = 0)
     τ1  = J̄1ᵀ (Λ1 ẍ1d + μ11 ẋ1d − K1 x̃1 − D1 (ẋ1 − ẋ1d))  (tracking; ẋ1d = ẍ1d = 0 gives regulation)
     τ2  = J̄2ᵀ Z2 J2ᵀ (−K2 x̃2 − D2 ẋ2)
@@ -8,6 +8,9 @@
 x̃1 = (p − p_d, rotvec(R R_dᵀ)) is the pose error in the world frame, consistent with J1's angular rows.
 The paper's tracking form adds ẍ1d, an acceleration, to forces; we scale it by the task inertia Λ1 and add
 μ11 ẋ1d, which is Ott's tracking form in decoupled coordinates (the two agree when ẍ1d = ẋ1d = 0).
+B q̇ cancels the model's viscous joint damping (friction compensation, on by default), so the arm the law
+acts on is the paper's friction-free M q̈ + C q̇ + g = τ + τ_e; uncompensated, the damping torque −B q̇ is
+not in the null space and disturbs the main task during null-space motion more than τ_d removes.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ class ControllerParams(NamedTuple):
         inertia Λ (D = ζ (Λ^½ K^½ + K^½ Λ^½)); values between blend the two.
       use_tau_d: () 1 → the decoupling compensation τ_d is applied, 0 → left out (ablation).
       cancel_external: () 1 → subtract the measured τ_e as the printed law does (DESIGN §2), 0 → not.
+      friction_comp: () 1 → add B q̇ to cancel the joint damping, 0 → not.
     """
 
     K1g: jax.Array
@@ -42,6 +46,7 @@ class ControllerParams(NamedTuple):
     lambda_damping: jax.Array
     use_tau_d: jax.Array
     cancel_external: jax.Array
+    friction_comp: jax.Array
 
 
 def default_params() -> ControllerParams:
@@ -49,7 +54,8 @@ def default_params() -> ControllerParams:
     examples use 200–3000 N/m and 10–300 N m/rad; the paper does not print its values)."""
     f = lambda x: jnp.asarray(x, dtype=jnp.float32)
     return ControllerParams(K1g=f([1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0]), K2g=f(50.0), zeta=f(1.0),
-                            lambda_damping=f(0.0), use_tau_d=f(1.0), cancel_external=f(0.0))
+                            lambda_damping=f(0.0), use_tau_d=f(1.0), cancel_external=f(0.0),
+                            friction_comp=f(1.0))
 
 
 class Desired(NamedTuple):
@@ -151,7 +157,7 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     Z2J2T = dec.Z2[:, 0:1]  # Z2 J2ᵀ with J2 = e1ᵀ: (1, 1)
     tau2 = (dec.Jbar2.T @ Z2J2T)[:, 0] * (-K2 * x2_err - D2 * x2_dot)
     tau_d = params.use_tau_d * (J1.T @ (mu12 @ v2) + dec.Jbar2.T @ (mu21 @ v1))
-    tau_cmd = dec.kin.g + tau_d + tau1 + tau2
+    tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd + tau_d + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e
     tau = jnp.clip(tau_cmd, -TAU_MAX, TAU_MAX)

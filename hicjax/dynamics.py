@@ -30,6 +30,7 @@ class Kinematics(NamedTuple):
       g: (7,) gravity torque: M q̈ + C q̇ + g = τ + τ_e [N m].
       p: (3,) TCP position, world [m].
       R: (3, 3) TCP orientation, columns = TCP axes in world.
+      B: (7,) viscous joint damping of the model [N m s/rad] (passive torque −B q̇).
     """
 
     M: jax.Array
@@ -37,6 +38,7 @@ class Kinematics(NamedTuple):
     g: jax.Array
     p: jax.Array
     R: jax.Array
+    B: jax.Array
 
 
 def _quat_to_mat(quat: jax.Array) -> jax.Array:
@@ -105,7 +107,8 @@ def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
     x_tcp = p_tcp + R_tcp @ mx.site_pos[ids.tcp_site]
     R_tcp = R_tcp @ _quat_to_mat(mx.site_quat[ids.tcp_site])
     Jv, Jw = point_jacobian(x_tcp, n - 1)
-    return Kinematics(M=M, J1=jnp.concatenate([Jv, Jw], axis=0), g=g, p=x_tcp, R=R_tcp)
+    B = mx.dof_damping[np.array(ids.arm_dof)]
+    return Kinematics(M=M, J1=jnp.concatenate([Jv, Jw], axis=0), g=g, p=x_tcp, R=R_tcp, B=B)
 
 
 def mass_matrix(scene: Scene, q: jax.Array) -> jax.Array:

@@ -1,0 +1,27 @@
+"""Regulate the probe to a pose 5 cm beside home with the hierarchical compliance law; print the error."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import hicjax
+from hicjax import controller, dynamics
+from hicjax.scene import mjx
+
+scene = hicjax.load_scene()
+home = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
+desired = controller.Desired(p=home.p + jnp.array([0.0, 0.05, 0.0]), R=home.R, v=jnp.zeros(6), a=jnp.zeros(6),
+                             q1=jnp.asarray(0.0))
+params = controller.default_params()
+
+
+def step(d, _):
+    q, qd = d.qpos[:7], d.qvel[:7]
+    info = controller.torque(dynamics.decouple(scene, q, qd), qd, q[0], desired, params.K1g, params.K2g, params)
+    return mjx.step(scene.mx, d.replace(ctrl=info.tau)), info.x1_err
+
+
+_, err = jax.jit(lambda d: jax.lax.scan(step, d, None, length=2000))(hicjax.init_data(scene))
+for t in (0, 100, 250, 500, 1000, 1999):
+    print(f"t = {t / 1000:5.3f} s   |p - p_d| = {np.linalg.norm(err[t, :3]) * 1e3:7.3f} mm   "
+          f"|rot err| = {np.linalg.norm(err[t, 3:]) * 1e3:6.3f} mrad")

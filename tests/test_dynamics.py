@@ -1,0 +1,110 @@
+"""Arm dynamics and decoupling in float64 against native MuJoCo and finite differences."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import hicjax
+from hicjax import dynamics
+from tests.conftest import random_arm_states
+
+TOL = 1e-9  # float64 against float64 native MuJoCo
+TOL_FD = 1e-6  # against central finite differences with h = 1e-6
+
+
+@pytest.fixture(scope="module")
+def x64():
+    with jax.enable_x64(True):
+        scene = hicjax.load_scene()
+        yield scene, jax.jit(lambda q, qd: dynamics.decouple(scene, q, qd))
+
+
+def _native(scene, q, qd=None):
+    m = scene.mj
+    d = mujoco.MjData(m)
+    d.qpos[:7] = q
+    if qd is not None:
+        d.qvel[:7] = qd
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jp, jr, scene.ids.tcp_site)
+    return d, M[:7, :7], np.r_[jp, jr][:, :7]
+
+
+def test_against_native_mujoco(x64):
+    scene, decouple = x64
+    for q, qd in zip(*random_arm_states(scene, 6, seed=1)):
+        dec = decouple(q, qd)
+        d0, M, J1 = _native(scene, q)  # q̇ = 0: qfrc_bias = g
+        dv, _, _ = _native(scene, q, qd)
+        np.testing.assert_allclose(dec.kin.M, M, atol=TOL)
+        np.testing.assert_allclose(dec.kin.J1, J1, atol=TOL)
+        np.testing.assert_allclose(dec.kin.g, d0.qfrc_bias[:7], atol=TOL)
+        np.testing.assert_allclose(dec.kin.p, d0.site_xpos[scene.ids.tcp_site], atol=TOL)
+        np.testing.assert_allclose(dec.kin.R.ravel(), d0.site_xmat[scene.ids.tcp_site], atol=TOL)
+        np.testing.assert_allclose(dec.C @ qd, dv.qfrc_bias[:7] - d0.qfrc_bias[:7], atol=TOL)
+
+
+def test_coriolis_and_jdot_against_finite_differences(x64):
+    scene, decouple = x64
+    h = 1e-6
+    for q, qd in zip(*random_arm_states(scene, 4, seed=2)):
+        dec = decouple(q, qd)
+        dM = np.stack([(_native(scene, q + h * e)[1] - _native(scene, q - h * e)[1]) / (2 * h) for e in np.eye(7)], -1)
+        C_fd = 0.5 * (np.einsum("ijk,k->ij", dM, qd) + np.einsum("ikj,k->ij", dM, qd) - np.einsum("jki,k->ij", dM, qd))
+        np.testing.assert_allclose(dec.C, C_fd, atol=TOL_FD)
+        J_dot_fd = (_native(scene, q + h * qd)[2] - _native(scene, q - h * qd)[2]) / (2 * h)
+        np.testing.assert_allclose(dec.Jbar_dot[:6], J_dot_fd, atol=TOL_FD)
+        M_dot_fd = np.einsum("ijk,k->ij", dM, qd)
+        S = M_dot_fd - 2 * dec.C
+        np.testing.assert_allclose(S, -S.T, atol=TOL_FD)  # Ṁ − 2C skew
+
+
+def test_decoupling_identities(x64):
+    scene, decouple = x64
+    for q, qd in zip(*random_arm_states(scene, 6, seed=4)):
+        dec = decouple(q, qd)
+        M, J1 = dec.kin.M, dec.kin.J1
+        np.testing.assert_allclose(dec.Z1 @ M @ dec.Z2.T, 0.0, atol=1e-10)
+        np.testing.assert_allclose(dec.Z1 @ J1.T, np.eye(6), atol=1e-10)
+        np.testing.assert_allclose(dec.Z2 @ dec.Jbar2.T, [[1.0]], atol=1e-10)
+        np.testing.assert_allclose(dec.Jbar @ dec.Jbar_inv, np.eye(7), atol=1e-10)
+        np.testing.assert_allclose(dec.Lam[:6, 6:], 0.0, atol=1e-10)
+        mu, v = dec.mu, dec.v
+        tau_d = J1.T @ mu[:6, 6:] @ v[6:] + dec.Jbar2.T @ mu[6:, :6] @ v[:6]
+        assert abs(float(tau_d @ qd)) < 1e-10 * max(1.0, float(jnp.abs(tau_d).max()))
+        assert float(jnp.abs(tau_d).max()) > 1e-4, "τ_d should not vanish at a generic moving state"
+        np.testing.assert_allclose(J1 @ dec.Z2.T, 0.0, atol=1e-10)
+        np.testing.assert_allclose(jnp.linalg.norm(dec.Z2), 1.0, atol=1e-12)
+        y_svd = np.linalg.svd(np.asarray(J1))[2][-1]
+        assert abs(abs(float(y_svd @ dec.Z2[0])) - 1.0) < 1e-10, "Z2 equals the SVD's null vector up to sign"
+
+
+def test_null_space_basis_is_sign_continuous(x64):
+    """Along a 2 s random motion Z2 never flips (the SVD's null vector may, and is not used)."""
+    scene, _ = x64
+    z2 = jax.jit(lambda q: dynamics.null_space_basis(dynamics.task_jacobian(scene, q)))
+    m = scene.mj
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    d_static = mujoco.MjData(m)
+    r = np.random.default_rng(5)
+    amp, freq, phase = r.uniform(2, 6, 7) * np.r_[1, 1, 1, 1, 0.2, 0.2, 0.2], r.uniform(0.5, 2, 7), r.uniform(0, 6, 7)
+    prev, dots, moved = None, [], []
+    for k in range(2000):
+        d_static.qpos[:] = d.qpos
+        mujoco.mj_forward(m, d_static)
+        d.ctrl[:] = d_static.qfrc_bias[:7] + amp * np.sin(2 * np.pi * freq * k * 1e-3 + phase)
+        mujoco.mj_step(m, d)
+        if k % 10 == 0:
+            z = np.asarray(z2(d.qpos[:7]))[0]
+            if prev is not None:
+                dots.append(z @ prev)
+            prev = z
+            moved.append(d.qpos[:7].copy())
+    assert np.ptp(np.array(moved), axis=0).max() > 0.3, "the random motion should move the arm"
+    assert min(dots) > 0.9
