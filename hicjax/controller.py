@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hicjax import so3
 from hicjax.dynamics import Decoupled
 
 TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])  # [N m], Franka's limits
@@ -96,21 +97,9 @@ class TorqueInfo(NamedTuple):
     D2: jax.Array
 
 
-def rotvec(R: jax.Array) -> jax.Array:
-    """Rotation vector (3,) of a rotation matrix (3, 3), smooth and differentiable near the identity."""
-    c = jnp.clip(0.5 * (jnp.trace(R) - 1.0), -1.0, 1.0)
-    w = 0.5 * jnp.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin θ · axis
-    s = jnp.linalg.norm(w)
-    theta = jnp.arctan2(s, c)
-    # θ / sin θ, with its Taylor series near 0 so the gradient stays finite at R = I
-    safe_s = jnp.where(s < 1e-4, 1.0, s)
-    scale = jnp.where(s < 1e-4, 1.0 + theta**2 / 6.0, theta / safe_s)
-    return scale * w
-
-
 def pose_error(p: jax.Array, R: jax.Array, p_d: jax.Array, R_d: jax.Array) -> jax.Array:
     """x̃1 (6,): position error and the rotation vector of R R_dᵀ, world frame."""
-    return jnp.concatenate([p - p_d, rotvec(R @ R_d.T)])
+    return jnp.concatenate([p - p_d, so3.log(R @ R_d.T)])
 
 
 def _sqrtm_spd(A: jax.Array) -> jax.Array:

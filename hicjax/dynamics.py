@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hicjax import so3
 from hicjax.scene import Scene
 
 
@@ -51,12 +52,6 @@ def _quat_to_mat(quat: jax.Array) -> jax.Array:
     ])
 
 
-def _axis_angle(axis: jax.Array, angle: jax.Array) -> jax.Array:
-    """Rodrigues: rotation matrix (3, 3) about unit ``axis`` by ``angle`` [rad]."""
-    K = jnp.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return jnp.eye(3) + jnp.sin(angle) * K + (1.0 - jnp.cos(angle)) * (K @ K)
-
-
 def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
     """Kinematics, composite inertia and gravity of the arm at joint angles q (7,).
 
@@ -79,7 +74,7 @@ def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
             a_local = mx.jnt_axis[j]
             axes.append(R @ a_local)
             anchors.append(p + R @ mx.jnt_pos[j])
-            Rj = _axis_angle(a_local, q[k] - mx.qpos0[ids.arm_qpos[k]])
+            Rj = so3.exp(a_local * (q[k] - mx.qpos0[ids.arm_qpos[k]]))
             p = p + R @ (mx.jnt_pos[j] - Rj @ mx.jnt_pos[j])  # rotation about the anchor
             R = R @ Rj
         Ri = R @ _quat_to_mat(mx.body_iquat[b])

@@ -1,0 +1,190 @@
+"""Algorithm 1: mode selection, the desired values of each mode, min-jerk recovery and task progress t_p.
+
+Modes (paper Tab. "Mode Design"):
+  WAITING    no trajectory yet: hold the pose at the moment of entering.
+  SCANNING   follow the scanning trajectory x_d(t_p); t_p advances.
+  RECOVERY   min-jerk from the pose at entry to x_d(t_p), tracking form; x2d ← q1 every 100 cycles.
+  GUIDING    a hand holds the probe: x1d = x1, x2d = x2 (the robot is soft and follows).
+  AVOIDING   as scanning, and x2d += a_b Δ per cycle away from the doctor; back when the doctor leaves.
+  CONTACTING as scanning (the null-space stiffness drops through a_n).
+
+Interpretations beyond the paper's text (DESIGN §2 has the first two):
+  * t_p advances by dt in every mode that runs the main task (scanning, avoiding, contacting); the listing's
+    ``t_p += dt`` after ``break`` never runs.
+  * ‖x̃‖ in the mode test is the TCP position error to x_d(t_p) [m] (position and rotation have no common
+    unit); x_d(t_p) is interpolated linearly between the trajectory's points rather than rounded to one.
+  * The trajectory, the recovery start and target are kept in the neck frame, so they follow the patient.
+  * Outside avoiding the x2d offset returns toward 0 by at most |Δ| per cycle ("incrementally").
+  * After t_p reaches T the scan holds its last point.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from hicjax import so3
+from hicjax.controller import Desired
+from hicjax.factors import Factors, Thresholds
+
+WAITING, SCANNING, RECOVERY, GUIDING, AVOIDING, CONTACTING = range(6)
+MODE_NAMES = ("waiting", "scanning", "recovery", "guiding", "avoiding", "contacting")
+X2D_UPDATE_CYCLES = 100  # recovery: x2d ← q1 every 100 control cycles (paper)
+
+
+class ScanPath(NamedTuple):
+    """The scanning trajectory in the neck frame.
+
+    Attributes:
+      p: (N, 3) TCP positions [m] (already pushed into the neck by the pre-load depth).
+      R: (3, 3) TCP orientation in the neck frame.
+      T: () task time [s].  known_at: () time at which the trajectory becomes known [s].
+      q1: () the scan's joint-1 set-point x2d [rad].
+    """
+
+    p: jax.Array
+    R: jax.Array
+    T: jax.Array
+    known_at: jax.Array
+    q1: jax.Array
+
+
+class ModeParams(NamedTuple):
+    """Traced parameters of the modes.  delta [rad/cycle], T_rec [s], q1_min/q1_max [rad] (avoiding limits)."""
+
+    delta: jax.Array
+    T_rec: jax.Array
+    q1_min: jax.Array
+    q1_max: jax.Array
+
+
+class ModeState(NamedTuple):
+    """Carried from cycle to cycle.
+
+    Attributes:
+      mode: () int32.  t_p: () task progress [s].  cycle: () int32 cycles in the current mode.
+      hold_p (3,), hold_R (3, 3), hold_q1 (): waiting pose (world).
+      rec_t: () time in recovery [s].  rec_p0 (3,), rec_R0 (3, 3): recovery start pose (neck frame).
+      x2d_rec: () recovery's q1 set-point.  x2d_offset: () avoiding offset [rad].
+    """
+
+    mode: jax.Array
+    t_p: jax.Array
+    cycle: jax.Array
+    hold_p: jax.Array
+    hold_R: jax.Array
+    hold_q1: jax.Array
+    rec_t: jax.Array
+    rec_p0: jax.Array
+    rec_R0: jax.Array
+    x2d_rec: jax.Array
+    x2d_offset: jax.Array
+
+
+def init_state(p: jax.Array, R: jax.Array, q1: jax.Array) -> ModeState:
+    """Waiting at the current pose (p (3,), R (3, 3), q1 ())."""
+    z = jnp.zeros((), p.dtype)
+    return ModeState(mode=jnp.int32(WAITING), t_p=z, cycle=jnp.int32(0), hold_p=p, hold_R=R, hold_q1=q1,
+                     rec_t=z, rec_p0=jnp.zeros(3, p.dtype), rec_R0=jnp.eye(3, dtype=p.dtype), x2d_rec=q1,
+                     x2d_offset=z)
+
+
+def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array) -> jax.Array:
+    """Algorithm 1's mode (int32) from the factors, the position error ‖x̃‖ [m] to x_d(t_p) and whether a
+    trajectory is known.  Precedence: guiding, waiting, then (near and on track, or in contact) contacting,
+    avoiding, scanning, else recovery."""
+    on_task = ((err < th.eps) & (f.a_p > th.a_pt)) | (f.a_f > th.a_ft)
+    near = f.a_b > th.a_bt
+    task_mode = jnp.where(near & (f.a_n > th.a_nt), CONTACTING, jnp.where(near, AVOIDING, SCANNING))
+    mode = jnp.where(on_task, task_mode, RECOVERY)
+    mode = jnp.where(has_traj, mode, WAITING)
+    return jnp.where(f.a_h >= th.a_ht, GUIDING, mode).astype(jnp.int32)
+
+
+def path_point(path: ScanPath, t_p: jax.Array) -> jax.Array:
+    """x_d(t_p) (3,) in the neck frame, linear between the N points spread over [0, T]."""
+    n = path.p.shape[0]
+    u = jnp.clip(t_p / path.T, 0.0, 1.0) * (n - 1)
+    i = jnp.clip(jnp.floor(u), 0, n - 2).astype(jnp.int32)
+    w = u - i
+    return (1.0 - w) * path.p[i] + w * path.p[i + 1]
+
+
+def min_jerk(p0, R0, p1, R1, t, T):
+    """Min-jerk from (p0, R0) to (p1, R1) over T [s], at time t (clipped to [0, T]).
+
+    Position p0 + (p1 − p0) s(τ), orientation R0 Exp(s(τ) Log(R0ᵀ R1)) (on SO(3)), s(τ) = 10τ³ − 15τ⁴ + 6τ⁵.
+    Returns (p (3,), R (3, 3), v (6,), a (6,)) with v, a = linear over angular, in the frame of p0, R0.
+    """
+    tau = jnp.clip(t / T, 0.0, 1.0)
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    sd = 30.0 * tau**2 * (1.0 - tau) ** 2 / T
+    sdd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2
+    phi = so3.log(R0.T @ R1)  # body-frame rotation vector
+    dp = p1 - p0
+    omega_dir = R0 @ phi  # ω = R0 φ ṡ (R0 Exp(sφ) φ = R0 φ)
+    v = jnp.concatenate([dp * sd, omega_dir * sd])
+    a = jnp.concatenate([dp * sdd, omega_dir * sdd])
+    return p0 + dp * s, R0 @ so3.exp(s * phi), v, a
+
+
+def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,
+         neck_p, neck_R, t, side, dt) -> tuple[ModeState, Desired]:
+    """One control cycle of Algorithm 1.
+
+    Args:
+      state: the mode state.  f: factors.  th: thresholds.  mp: mode parameters.  path: the scan.
+      p (3,), R (3, 3), q1 (): current TCP pose (world) and joint-1 angle.
+      neck_p (3,), neck_R (3, 3): neck frame in world.  t: () time [s].
+      side: () ±1, the sign of Δ that moves the arm away from the nearest hand.  dt: control period [s].
+    Returns:
+      (new state, desired values; v and a are nonzero only in recovery, which uses the tracking form).
+    """
+    to_world = lambda x: neck_p + neck_R @ x
+    target_n = path_point(path, state.t_p)  # x_d(t_p), neck frame
+    target_R_n = path.R
+    err = jnp.linalg.norm(p - to_world(target_n))
+    mode = select(f, th, err, t >= path.known_at)
+    entered = mode != state.mode
+
+    hold_p = jnp.where(entered & (mode == WAITING), p, state.hold_p)
+    hold_R = jnp.where(entered & (mode == WAITING), R, state.hold_R)
+    hold_q1 = jnp.where(entered & (mode == WAITING), q1, state.hold_q1)
+    cycle = jnp.where(entered, 0, state.cycle + 1)
+
+    start_rec = entered & (mode == RECOVERY)
+    rec_t = jnp.where(start_rec, 0.0, state.rec_t + dt)
+    rec_p0 = jnp.where(start_rec, neck_R.T @ (p - neck_p), state.rec_p0)
+    rec_R0 = jnp.where(start_rec, neck_R.T @ R, state.rec_R0)
+    x2d_rec = jnp.where((mode == RECOVERY) & (cycle % X2D_UPDATE_CYCLES == 0), q1, state.x2d_rec)
+
+    avoid = mode == AVOIDING
+    off = state.x2d_offset
+    q1_ref = path.q1
+    off_avoid = jnp.clip(off + f.a_b * mp.delta * side, mp.q1_min - q1_ref, mp.q1_max - q1_ref)
+    off_back = off - jnp.clip(off, -jnp.abs(mp.delta), jnp.abs(mp.delta))
+    x2d_offset = jnp.where(avoid, off_avoid, off_back)
+
+    main_task = (mode == SCANNING) | (mode == AVOIDING) | (mode == CONTACTING)
+    t_p = jnp.where(main_task, jnp.minimum(state.t_p + dt, path.T), state.t_p)
+
+    # desired values of each mode
+    rp, rR, rv, ra = min_jerk(rec_p0, rec_R0, target_n, target_R_n, rec_t, mp.T_rec)
+    zero6 = jnp.zeros(6, p.dtype)
+    task = (to_world(target_n), neck_R @ target_R_n, zero6, zero6, q1_ref + x2d_offset)
+    options = {
+        WAITING: (hold_p, hold_R, zero6, zero6, hold_q1),
+        SCANNING: task,
+        RECOVERY: (to_world(rp), neck_R @ rR, jnp.concatenate([neck_R @ rv[:3], neck_R @ rv[3:]]),
+                   jnp.concatenate([neck_R @ ra[:3], neck_R @ ra[3:]]), x2d_rec),
+        GUIDING: (p, R, zero6, zero6, q1),
+        AVOIDING: task,
+        CONTACTING: task,
+    }
+    pick = lambda *xs: jax.lax.select_n(mode, *xs)
+    des = Desired(*[pick(*[options[m][k] for m in range(6)]) for k in range(5)])
+    new = ModeState(mode=mode, t_p=t_p, cycle=cycle, hold_p=hold_p, hold_R=hold_R, hold_q1=hold_q1, rec_t=rec_t,
+                    rec_p0=rec_p0, rec_R0=rec_R0, x2d_rec=x2d_rec, x2d_offset=x2d_offset)
+    return new, des

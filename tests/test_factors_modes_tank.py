@@ -1,0 +1,200 @@
+"""b(s), the weighting factors, Algorithm 1's modes, min-jerk and the energy tank (no simulation)."""
+
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hicjax import factors as fa
+from hicjax import modes, so3, tank
+
+FP = fa.FactorParams(p=jnp.float32(6.0), r_h=jnp.float32(0.1), r_b=jnp.float32(0.15), r_p=jnp.float32(0.09),
+                     x_top=jnp.float32(0.06), x_bottom=jnp.float32(-0.06), f_0=jnp.float32(12.0),
+                     tau_0=jnp.float32(4.0))
+TH = fa.Thresholds(a_ht=0.5, a_pt=0.5, a_ft=0.5, a_nt=0.5, a_bt=0.5, eps=0.05)
+
+
+def test_basic_function_values():
+    p = 6.0
+    assert float(fa.basic(0.0, p)) == 1.0
+    assert float(fa.basic(1.0, p)) == pytest.approx(0.5)
+    assert float(fa.basic(1e6, p)) == pytest.approx(0.0, abs=1e-30)
+    assert float(fa.basic(jnp.inf, p)) == 0.0
+    assert float(fa.basic(-3.0, p)) == 1.0
+    assert float(fa.basic(2.0, p)) == pytest.approx(1 / 65)
+    s = jnp.linspace(0.0, 5.0, 501)
+    assert bool(jnp.all(jnp.diff(fa.basic(s, p)) <= 0)), "monotone non-increasing"
+
+
+@pytest.mark.parametrize("s", [-1.0, 0.0, 1e-20, 1e-3, 0.5, 1.0, 2.0, 1e3, 1e30])
+def test_basic_function_gradients_are_finite(s):
+    gs, gp = jax.grad(fa.basic, argnums=(0, 1))(jnp.float32(s), jnp.float32(6.0))
+    assert np.isfinite(gs) and np.isfinite(gp)
+    if s == 1.0:
+        assert float(gs) == pytest.approx(-1.5)  # −p s^(p−1)/(1+s^p)² = −6/4
+        assert float(gp) == pytest.approx(0.0, abs=1e-7)  # ln 1 = 0
+
+
+def test_factors_on_constructed_geometry():
+    assert float(fa.a_h(jnp.float32(0.1), FP)) == pytest.approx(0.5)  # hand at r_h
+    assert float(fa.a_h(jnp.float32(0.5), FP)) < 1e-4
+    assert float(fa.a_b(jnp.float32(0.15), FP)) == pytest.approx(0.5)
+    assert float(fa.a_p(jnp.zeros(3), FP)) == pytest.approx(1.0)  # on the axis at mid-height
+    assert float(fa.a_p(jnp.array([0.0, 0.09, 0.0]), FP)) == pytest.approx(0.5)  # on the cylinder's wall
+    assert float(fa.a_p(jnp.array([0.06, 0.0, 0.0]), FP)) == pytest.approx(0.5)  # at the top face
+    assert float(fa.a_p(jnp.array([0.0, 0.0, 0.3]), FP)) < 1e-3  # far above the neck
+    assert float(fa.a_f(jnp.float32(12.0), FP)) == pytest.approx(0.5)
+    assert float(fa.a_f(jnp.float32(-2.0), FP)) == 0.0  # pulling: no contact
+    r = np.random.default_rng(0)
+    J1 = jnp.asarray(r.normal(size=(6, 7)), jnp.float32)
+    F = jnp.asarray(r.normal(size=6) * 10, jnp.float32)
+    assert float(fa.a_n(J1.T @ F, J1, F, FP)) < 1e-6, "a wrench at the TCP alone is no null-space contact"
+    tau_n = jnp.zeros(7).at[2].set(4.0)
+    assert float(fa.a_n(J1.T @ F + tau_n, J1, F, FP)) == pytest.approx(0.5, abs=1e-5)
+
+
+def test_factor_gradients_in_thresholds_and_p():
+    def total(fp):
+        f = fa.factors(jnp.float32(0.08), jnp.float32(0.2), jnp.array([0.01, 0.0, 0.06]), jnp.float32(10.0),
+                       jnp.ones(7), jnp.eye(6, 7), jnp.zeros(6), fp)
+        return sum(f)
+
+    g = jax.grad(total)(FP)
+    assert all(np.isfinite(x) for x in g) and any(abs(float(x)) > 0 for x in g)
+
+
+def test_stiffness_laws():
+    K1g, K2g = jnp.full(6, 1000.0), jnp.float32(50.0)
+    at_neck = fa.Factors(a_h=0.0, a_p=1.0, a_f=0.25, a_n=0.0, a_b=0.0)
+    K1, K2 = fa.stiffness(at_neck, K1g, K2g, paper_law=0.0)
+    np.testing.assert_allclose(K1, 750.0)
+    assert float(K2) == 50.0
+    K1p, _ = fa.stiffness(at_neck, K1g, K2g, paper_law=1.0)
+    np.testing.assert_allclose(K1p, 0.0), "the printed law is soft whenever the probe is at the neck"
+    grasped = fa.Factors(a_h=1.0, a_p=1.0, a_f=0.0, a_n=1.0, a_b=1.0)
+    K1, K2 = fa.stiffness(grasped, K1g, K2g, 0.0)
+    np.testing.assert_allclose(K1, 0.0) and np.testing.assert_allclose(K2, 0.0)
+    hard = fa.hard(fa.Factors(a_h=0.4, a_p=0.6, a_f=0.2, a_n=0.7, a_b=0.1), TH, 1.0)
+    assert tuple(float(x) for x in hard) == (0.0, 1.0, 0.0, 1.0, 0.0)
+
+
+def _f(a_h=0.0, a_p=0.0, a_f=0.0, a_n=0.0, a_b=0.0):
+    return fa.Factors(*(jnp.float32(x) for x in (a_h, a_p, a_f, a_n, a_b)))
+
+
+def test_mode_truth_table():
+    S = modes
+    cases = [
+        # (factors, ‖x̃‖, has trajectory) -> mode
+        (_f(a_h=0.9, a_p=1, a_f=1, a_n=1, a_b=1), 0.0, True, S.GUIDING),  # guiding beats everything
+        (_f(a_h=0.9), 1.0, False, S.GUIDING),
+        (_f(a_p=1, a_f=1), 0.0, False, S.WAITING),  # no trajectory
+        (_f(a_p=1), 0.01, True, S.SCANNING),  # on track near the neck
+        (_f(a_f=0.9), 1.0, True, S.SCANNING),  # in contact, far off track
+        (_f(a_p=1, a_b=0.9), 0.01, True, S.AVOIDING),
+        (_f(a_p=1, a_b=0.9, a_n=0.9), 0.01, True, S.CONTACTING),
+        (_f(a_p=1, a_n=0.9), 0.01, True, S.SCANNING),  # null-space force without the doctor near
+        (_f(a_p=1), 0.2, True, S.RECOVERY),  # near the neck but off track, no contact
+        (_f(a_p=0.1), 0.01, True, S.RECOVERY),  # on track but not at the neck
+        (_f(a_b=0.9, a_n=0.9), 0.5, True, S.RECOVERY),  # doctor contact while off task: recovery
+    ]
+    got = {int(modes.select(f, TH, jnp.float32(e), jnp.bool_(h))) for f, e, h, _ in cases}
+    assert got == set(range(6)), "all six modes are reached"
+    for f, e, h, want in cases:
+        assert int(modes.select(f, TH, jnp.float32(e), jnp.bool_(h))) == want, (f, e, h)
+
+
+def test_min_jerk_boundaries_and_so3():
+    p0, p1 = jnp.array([0.0, 0.0, 0.3]), jnp.array([0.1, -0.2, 0.25])
+    R0 = so3.exp(jnp.array([0.1, 0.2, -0.3]))
+    axis = jnp.array([1.0, 2.0, 2.0]) / 3.0
+    R1 = R0 @ so3.exp(0.8 * axis)
+    T = 2.0
+    at = lambda t: modes.min_jerk(p0, R0, p1, R1, jnp.float32(t), T)
+    p, R, v, a = at(0.0)
+    np.testing.assert_allclose(p, p0, atol=1e-7) and np.testing.assert_allclose(R, R0, atol=1e-6)
+    np.testing.assert_allclose(v, 0.0, atol=1e-7) and np.testing.assert_allclose(a, 0.0, atol=1e-7)
+    p, R, v, a = at(T)
+    np.testing.assert_allclose(p, p1, atol=1e-6) and np.testing.assert_allclose(R, R1, atol=1e-6)
+    np.testing.assert_allclose(v, 0.0, atol=1e-6) and np.testing.assert_allclose(a, 0.0, atol=1e-6)
+    p, R, v, a = at(T / 2)
+    np.testing.assert_allclose(p, (p0 + p1) / 2, atol=1e-6)
+    np.testing.assert_allclose(so3.log(R0.T @ R), 0.4 * axis, atol=1e-5), "half the rotation, same axis"
+    np.testing.assert_allclose(v[:3], (p1 - p0) * 1.875 / T, atol=1e-6)  # peak speed 15/8 Δ/T
+    # v and a are the time derivatives of p and of the orientation (ω = (Ṙ Rᵀ)^∨)
+    h = 1e-3
+    (pa, Ra, va, _), (pb, Rb, vb, _) = at(0.7 - h), at(0.7 + h)
+    _, Rm, vm, am = at(0.7)
+    np.testing.assert_allclose((pb - pa) / (2 * h), vm[:3], rtol=1e-2, atol=1e-4)
+    np.testing.assert_allclose(so3.log(Rb @ Ra.T) / (2 * h), vm[3:], rtol=1e-2, atol=1e-4)
+    np.testing.assert_allclose((vb - va) / (2 * h), am, rtol=2e-2, atol=1e-3)
+
+
+def test_mode_step_desired_values():
+    """Guiding follows the current pose, waiting holds, avoiding moves x2d and comes back, t_p advances."""
+    path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
+                          T=jnp.float32(8.0), known_at=jnp.float32(1.0), q1=jnp.float32(0.0))
+    mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
+                          q1_max=jnp.float32(2.8))
+    p, R = jnp.array([0.5, -0.04, 0.25]), path.R
+    neck_p, neck_R = jnp.zeros(3), jnp.eye(3)
+    st = modes.init_state(p, R, jnp.float32(0.1))
+    kw = dict(p=p, R=R, q1=jnp.float32(0.1), neck_p=neck_p, neck_R=neck_R, side=jnp.float32(1.0), dt=1e-3)
+    st1, des = modes.step(st, _f(a_p=1), TH, mp, path, t=jnp.float32(0.5), **kw)
+    assert int(st1.mode) == modes.WAITING and float(des.q1) == pytest.approx(0.1)
+    np.testing.assert_allclose(des.p, p)
+    st2, des = modes.step(st1, _f(a_h=0.9), TH, mp, path, t=jnp.float32(2.0), **{**kw, "p": p + 0.1})
+    assert int(st2.mode) == modes.GUIDING
+    np.testing.assert_allclose(des.p, p + 0.1)
+    # on track at the path start: scanning, t_p advances
+    on = dict(kw, p=path.p[0])
+    st3, des = modes.step(st2, _f(a_p=1), TH, mp, path, t=jnp.float32(2.0), **on)
+    assert int(st3.mode) == modes.SCANNING and float(st3.t_p) == pytest.approx(1e-3)
+    for _ in range(100):
+        st3, des = modes.step(st3, _f(a_p=1, a_b=1.0), TH, mp, path, t=jnp.float32(2.0), **on)
+    assert int(st3.mode) == modes.AVOIDING
+    assert float(des.q1) == pytest.approx(0.1, abs=1e-4), "x2d offset grows by a_b Δ per cycle"
+    for _ in range(150):
+        st3, des = modes.step(st3, _f(a_p=1), TH, mp, path, t=jnp.float32(2.0), **on)
+    assert int(st3.mode) == modes.SCANNING and float(st3.x2d_offset) == 0.0, "x2d came back"
+    assert float(st3.t_p) == pytest.approx(0.251, abs=1e-5)
+    # pushed off track and out of contact: recovery with a min-jerk starting at the current pose
+    off = dict(kw, p=path.p[0] + jnp.array([0.0, 0.0, 0.2]))
+    st4, des = modes.step(st3, _f(a_p=0.2), TH, mp, path, t=jnp.float32(2.0), **off)
+    assert int(st4.mode) == modes.RECOVERY
+    np.testing.assert_allclose(des.p, off["p"], atol=1e-6)
+    np.testing.assert_allclose(des.v, 0.0, atol=1e-6)
+
+
+def test_tank_never_negative_and_throttles_a_stiffness_jump():
+    """A unit mass on a variable spring, K jumping 10 → 1000 N/m at an error of 5 cm."""
+
+    def simulate(enabled):
+        tp = tank.TankParams(enabled=jnp.float32(enabled), T0=jnp.float32(0.05), T_max=jnp.float32(1.0),
+                             T_min=jnp.float32(0.01), sigma=jnp.float32(1.0))
+        D = 2.0 * jnp.sqrt(10.0)
+
+        def step(c, k):
+            x, v, ts = c
+            K_target = jnp.where(k < 200, 10.0, 1000.0)
+            ts, _ = tank.step(ts, tp, jnp.full(6, K_target), jnp.float32(0.0), jnp.zeros(6).at[0].set(x),
+                              jnp.float32(0.0), D * v**2, 1e-3)
+            K = ts.K1[0]
+            H = 0.5 * v**2 + 0.5 * K * x**2 + tp.enabled * ts.energy
+            v = v + 1e-3 * (-K * x - D * v)
+            x = x + 1e-3 * v
+            return (x, v, ts), (H, ts.energy, K)
+
+        ts0 = tank.init(tp, jnp.full(6, 10.0), jnp.float32(0.0))
+        _, (H, E, K) = jax.lax.scan(step, (jnp.float32(0.05), jnp.float32(0.0), ts0), jnp.arange(1000))
+        return tank.passivity_measure(H, jnp.zeros_like(H)), E, K
+
+    measure_off, E_off, K_off = simulate(0.0)
+    measure_on, E_on, K_on = simulate(1.0)
+    # x has decayed to ≈ 4.3 cm when K jumps at 0.2 s: the jump injects ½ ΔK x̃² ≈ 0.9 J
+    assert float(measure_off) > 0.8, float(measure_off)
+    assert float(measure_on) < 1e-3, "with the tank on the rollout stays passive"
+    assert float(E_on.min()) >= 0.0 and float(E_on.min()) >= 0.01 - 1e-6
+    assert float(K_on[250]) < 0.5 * float(K_off[250]), "the stiffness rise was throttled"
