@@ -32,6 +32,7 @@ class Kinematics(NamedTuple):
       p: (3,) TCP position, world [m].
       R: (3, 3) TCP orientation, columns = TCP axes in world.
       B: (7,) viscous joint damping of the model [N m s/rad] (passive torque −B q̇).
+      frames_p: (8, 3), frames_R: (8, 3, 3) world frames of link1..link7 and the probe.
     """
 
     M: jax.Array
@@ -40,6 +41,8 @@ class Kinematics(NamedTuple):
     p: jax.Array
     R: jax.Array
     B: jax.Array
+    frames_p: jax.Array
+    frames_R: jax.Array
 
 
 def _quat_to_mat(quat: jax.Array) -> jax.Array:
@@ -103,7 +106,18 @@ def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
     R_tcp = R_tcp @ _quat_to_mat(mx.site_quat[ids.tcp_site])
     Jv, Jw = point_jacobian(x_tcp, n - 1)
     B = mx.dof_damping[np.array(ids.arm_dof)]
-    return Kinematics(M=M, J1=jnp.concatenate([Jv, Jw], axis=0), g=g, p=x_tcp, R=R_tcp, B=B)
+    return Kinematics(M=M, J1=jnp.concatenate([Jv, Jw], axis=0), g=g, p=x_tcp, R=R_tcp, B=B,
+                      frames_p=jnp.stack([f[0] for f in frames]), frames_R=jnp.stack([f[1] for f in frames]))
+
+
+def point_jacobian(kin: Kinematics, x: jax.Array, k) -> jax.Array:
+    """(3, 7) linear Jacobian of a world point x (3,) moving with chain body k (0 = link1, ..., 7 = probe;
+    may be traced)."""
+    n = kin.M.shape[0]
+    axes = kin.frames_R[:n, :, 2]  # every hinge of the Panda turns about its body's z axis (MJCF)
+    anchors = kin.frames_p[:n]
+    mask = (jnp.arange(n) <= k).astype(x.dtype)
+    return jnp.cross(axes, x[None, :] - anchors).T * mask
 
 
 def mass_matrix(scene: Scene, q: jax.Array) -> jax.Array:

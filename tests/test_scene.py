@@ -142,7 +142,7 @@ def test_scene_cli(capsys):
 
     assert main(["scene"]) == 0
     out = capsys.readouterr().out
-    assert "87, 87, 87, 87, 12, 12, 12" in out and "probe_tip-neck" in out
+    assert "87, 87, 87, 87, 12, 12, 12" in out and "contact pairs: probe_tip-neck" in out
     assert main(["scene", "--scene", "/does/not/exist.xml"]) == 2
     assert "could not load the scene" in capsys.readouterr().err
 

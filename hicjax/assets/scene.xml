@@ -129,7 +129,12 @@
       </body>
     </body>
 
-    <!-- [H] the doctor's hands: mocap spheres of radius 4 cm, parked far away until a scenario moves them. -->
+    <!-- [H] the doctor's hands: mocap spheres of radius 4 cm, parked far away until a scenario moves them.
+         They act on the robot through explicit couplings whose forces hicjax computes and reports
+         (hicjax/scenario.py): a spring-damper to the probe while grasping, and a penalty spring (the
+         hand's soft tissue, 2000 N/m) against the link capsules when they touch.  No MuJoCo contact
+         pair is given to them: it would count the same force twice, and a mocap body pressing into a
+         link through MuJoCo's soft constraint has a stiffness that depends on the arm's inertia. -->
     <body name="hand_left" mocap="true" pos="0.0 -1.2 0.3">
       <geom name="hand_left" type="sphere" size="0.04" rgba="0.8 0.6 0.5 1"/>
     </body>
@@ -144,15 +149,6 @@
          (friction 0.2). -->
     <pair name="probe_neck" geom1="probe_tip" geom2="neck" condim="3" friction="0.2 0.2 0.005 0.0001 0.0001"
           solref="0.005 1"/>
-    <!-- [H] hands against the probe and the links: frictionless, stiffer than the neck. -->
-    <pair name="hl_probe" geom1="hand_left" geom2="probe_body" condim="1"/>
-    <pair name="hr_probe" geom1="hand_right" geom2="probe_body" condim="1"/>
-    <pair name="hl_link3" geom1="hand_left" geom2="link3_geom" condim="1"/>
-    <pair name="hl_link4" geom1="hand_left" geom2="link4_geom" condim="1"/>
-    <pair name="hl_link5" geom1="hand_left" geom2="link5_geom" condim="1"/>
-    <pair name="hr_link3" geom1="hand_right" geom2="link3_geom" condim="1"/>
-    <pair name="hr_link4" geom1="hand_right" geom2="link4_geom" condim="1"/>
-    <pair name="hr_link5" geom1="hand_right" geom2="link5_geom" condim="1"/>
   </contact>
 
   <actuator>

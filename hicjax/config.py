@@ -1,0 +1,325 @@
+"""Typed configuration: defaults in code, YAML overrides with dotted keys, validation, traced parameters.
+
+A config has static fields (they fix shapes: durations, the batch size, the recording stride, camera rate)
+and traced fields (gains, thresholds, factor shapes, noise levels: sweeps vmap them, tuning differentiates
+them).  ``study_params(cfg)`` turns the traced part into the ``StudyParams`` pytree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+from typing import Any, NamedTuple
+
+import jax.numpy as jnp
+import yaml
+
+from hicjax.controller import ControllerParams
+from hicjax.factors import FactorParams, Thresholds
+from hicjax.modes import ModeParams
+from hicjax.tank import TankParams
+
+
+class ConfigError(ValueError):
+    """A configuration problem; the message names the key and what would be valid."""
+
+
+def _field(default, *, doc="", positive=False, unit_interval=False, choices=None, traced=False):
+    meta = dict(doc=doc, positive=positive, unit_interval=unit_interval, choices=choices, traced=traced)
+    if isinstance(default, list):
+        return dataclasses.field(default_factory=lambda: list(default), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+@dataclasses.dataclass
+class ControllerCfg:
+    K1g: list = _field([1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0], positive=True, traced=True,
+                       doc="maximum main-task stiffness [N/m]x3, [N m/rad]x3")
+    K2g: float = _field(50.0, positive=True, traced=True, doc="maximum q1 stiffness [N m/rad]")
+    damping: str = _field("paper", choices=("paper", "lambda"), traced=True,
+                          doc="paper: d = 2 sqrt(k); lambda: zeta-damping on the task inertia")
+    zeta: float = _field(1.0, positive=True, traced=True, doc="damping ratio (damping: lambda)")
+    tau_d: bool = _field(True, traced=True, doc="apply the decoupling compensation tau_d")
+    cancel_external: bool = _field(False, traced=True, doc="subtract the measured tau_e (printed law)")
+    friction_comp: bool = _field(True, traced=True, doc="cancel the joint viscous damping")
+
+
+@dataclasses.dataclass
+class FactorsCfg:
+    p: float = _field(6.0, positive=True, traced=True, doc="exponent of b(s)")
+    r_h: float = _field(0.10, positive=True, traced=True, doc="hand-probe distance scale [m]")
+    r_b: float = _field(0.12, positive=True, traced=True, doc="hand-arm distance scale [m]")
+    r_p: float = _field(0.09, positive=True, traced=True, doc="neck region radius [m]")
+    x_top: float = _field(0.08, traced=True, doc="neck region top, along the neck axis [m]")
+    x_bottom: float = _field(-0.08, traced=True, doc="neck region bottom [m]")
+    f_0: float = _field(12.0, positive=True, traced=True, doc="contact force threshold [N]")
+    tau_0: float = _field(3.0, positive=True, traced=True, doc="null-space torque threshold [N m]")
+
+
+@dataclasses.dataclass
+class ThresholdsCfg:
+    a_ht: float = _field(0.5, unit_interval=True, traced=True)
+    a_pt: float = _field(0.5, unit_interval=True, traced=True)
+    a_ft: float = _field(0.5, unit_interval=True, traced=True)
+    a_nt: float = _field(0.5, unit_interval=True, traced=True)
+    a_bt: float = _field(0.5, unit_interval=True, traced=True)
+    eps: float = _field(0.05, positive=True, traced=True, doc="position error for the mode test [m]")
+
+
+@dataclasses.dataclass
+class ModesCfg:
+    delta: float = _field(0.0008, positive=True, traced=True, doc="avoiding step of x2d [rad/cycle]")
+    T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk duration [s]")
+    stiffness_law: str = _field("default", choices=("default", "paper"), traced=True,
+                                doc="default: a_p gates modes only; paper: K1 also scaled by (1-a_p)")
+    switching: str = _field("smooth", choices=("smooth", "hard"), traced=True,
+                            doc="smooth factors or steps at the thresholds (baseline)")
+
+
+@dataclasses.dataclass
+class TankCfg:
+    enabled: bool = _field(True, traced=True)
+    T0: float = _field(5.0, positive=True, traced=True, doc="initial energy [J]")
+    T_max: float = _field(10.0, positive=True, traced=True, doc="upper bound [J]")
+    T_min: float = _field(0.1, positive=True, traced=True, doc="floor [J]")
+    sigma: float = _field(0.5, unit_interval=True, traced=True, doc="refill fraction of damping power")
+
+
+@dataclasses.dataclass
+class SensingCfg:
+    tau_e: str = _field("observer", choices=("observer", "ideal"),
+                        doc="external torque: momentum observer or the simulator's")
+    observer_gain: float = _field(100.0, positive=True, traced=True, doc="momentum observer gain [1/s]")
+    camera_rate: float = _field(30.0, positive=True, doc="camera rate [Hz]")
+    camera_latency: float = _field(0.02, doc="camera latency [s], below one camera period")
+    camera_noise: float = _field(0.003, traced=True, doc="camera distance noise std [m]")
+    ft_noise: float = _field(0.2, traced=True, doc="F/T force noise std [N]")
+    ft_cutoff: float = _field(30.0, positive=True, traced=True, doc="F/T first-order low-pass cut-off [Hz]")
+
+
+@dataclasses.dataclass
+class EventCfg:
+    """One interaction type: it occurs with probability ``prob``; onset, duration and magnitude are drawn
+    uniformly from their [low, high] ranges."""
+
+    prob: float = _field(0.0, unit_interval=True)
+    onset: list = _field([2.0, 4.0], doc="[s]")
+    duration: list = _field([0.5, 1.0], doc="[s]")
+    magnitude: list = _field([0.0, 0.0], doc="unit depends on the event (see scenario.py)")
+
+
+def _event(prob, onset, duration, magnitude):
+    return dataclasses.field(default_factory=lambda: EventCfg(prob, list(onset), list(duration), list(magnitude)))
+
+
+@dataclasses.dataclass
+class ScenarioCfg:
+    duration: float = _field(6.0, positive=True, doc="rollout length [s]")
+    known_at: list = _field([0.2, 0.5], doc="time the scan path becomes known [s], range")
+    scan_T: float = _field(20.0, positive=True, doc="task time T of the scan path [s]")
+    scan_length: float = _field(0.10, positive=True, doc="length of the scan path along the neck [m]")
+    target_force: float = _field(10.0, positive=True, doc="pre-load force the path is designed for [N]")
+    force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]")
+    push: EventCfg = _event(0.3, [1.5, 4.0], [0.3, 0.8], [5.0, 15.0])  # patient pushes the probe [N]
+    sway: EventCfg = _event(0.3, [1.0, 3.0], [1.0, 3.0], [0.003, 0.01])  # sway amplitude [m]
+    lean: EventCfg = _event(0.3, [1.5, 4.0], [0.8, 1.5], [0.01, 0.02])  # lean into the probe [m]
+    turn: EventCfg = _event(0.2, [1.5, 4.0], [0.6, 1.2], [0.08, 0.12])  # head turned away [m]
+    sneeze: EventCfg = _event(0.2, [1.5, 4.5], [0.15, 0.3], [0.01, 0.02])  # fast bump [m]
+    grasp: EventCfg = _event(0.25, [1.5, 3.5], [1.0, 2.0], [0.03, 0.08])  # doctor leads the probe [m]
+    approach: EventCfg = _event(0.3, [1.0, 4.0], [0.8, 1.5], [0.02, 0.05])  # hand-link gap [m]
+    contact: EventCfg = _event(0.3, [1.0, 4.5], [0.5, 1.0], [0.01, 0.03])  # push depth into a link [m]
+    randomize_model: bool = _field(True, doc="neck stiffness, probe mass, joint damping")
+
+
+@dataclasses.dataclass
+class RunCfg:
+    rollouts: int = _field(8, positive=True, doc="number of randomized rollouts")
+    seed: int = _field(0, doc="random seed")
+    stride: int = _field(10, positive=True, doc="record every stride-th control cycle")
+    strategy: str = _field("auto", choices=("auto", "vmap", "loop"),
+                           doc="batch execution: vmap (GPU), a loop of jitted rollouts (CPU), auto by backend")
+
+
+@dataclasses.dataclass
+class Config:
+    controller: ControllerCfg = dataclasses.field(default_factory=ControllerCfg)
+    factors: FactorsCfg = dataclasses.field(default_factory=FactorsCfg)
+    thresholds: ThresholdsCfg = dataclasses.field(default_factory=ThresholdsCfg)
+    modes: ModesCfg = dataclasses.field(default_factory=ModesCfg)
+    tank: TankCfg = dataclasses.field(default_factory=TankCfg)
+    sensing: SensingCfg = dataclasses.field(default_factory=SensingCfg)
+    scenario: ScenarioCfg = dataclasses.field(default_factory=ScenarioCfg)
+    run: RunCfg = dataclasses.field(default_factory=RunCfg)
+
+
+def _flatten(obj, prefix=""):
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        key = prefix + f.name
+        if dataclasses.is_dataclass(v):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = (v, f)
+    return out
+
+
+def valid_keys() -> list[str]:
+    return sorted(_flatten(Config()))
+
+
+def _coerce(key, value, f, current):
+    meta = f.metadata
+    kind = type(current)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+    elif kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+    elif kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        value = float(value)
+    elif kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected one of {meta['choices']}, got {value!r}")
+    elif kind is list:
+        if not isinstance(value, list) or len(value) != len(current) or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+            raise ConfigError(f"{key}: expected a list of {len(current)} numbers, got {value!r}")
+        value = [float(x) for x in value]
+    vals = value if isinstance(value, list) else [value]
+    if meta.get("choices") and value not in meta["choices"]:
+        raise ConfigError(f"{key}: {value!r} is not one of {list(meta['choices'])}")
+    if meta.get("positive") and any(isinstance(v, (int, float)) and not v > 0 for v in vals):
+        raise ConfigError(f"{key}: must be > 0, got {value!r}")
+    if meta.get("unit_interval") and any(not 0.0 <= v <= 1.0 for v in vals):
+        raise ConfigError(f"{key}: must lie in [0, 1], got {value!r}")
+    if any(isinstance(v, float) and not math.isfinite(v) for v in vals):
+        raise ConfigError(f"{key}: must be finite, got {value!r}")
+    return value
+
+
+def _set(cfg: Config, key: str, value: Any) -> None:
+    flat = _flatten(cfg)
+    if key not in flat:
+        close = difflib.get_close_matches(key, flat.keys(), n=3, cutoff=0.5)
+        hint = f"; did you mean {', '.join(close)}?" if close else f"; valid keys: {', '.join(sorted(flat))}"
+        raise ConfigError(f"unknown config key {key!r}{hint}")
+    current, f = flat[key]
+    value = _coerce(key, value, f, current)
+    *path, name = key.split(".")
+    obj = cfg
+    for p in path:
+        obj = getattr(obj, p)
+    setattr(obj, name, value)
+
+
+def _dotted(tree: Any, prefix: str = "") -> dict:
+    """{'a': {'b': 1}} -> {'a.b': 1}; an event section stays nested until its leaves."""
+    if not isinstance(tree, dict):
+        return {prefix[:-1]: tree}
+    out = {}
+    for k, v in tree.items():
+        if not isinstance(k, str):
+            raise ConfigError(f"config keys must be strings, got {k!r}")
+        out.update(_dotted(v, f"{prefix}{k}."))
+    return out
+
+
+def apply_overrides(cfg: Config, overrides: dict) -> Config:
+    """Applies nested or dotted overrides in place and validates the whole config."""
+    for key, value in _dotted(overrides).items():
+        _set(cfg, key, value)
+    validate(cfg)
+    return cfg
+
+
+def validate(cfg: Config) -> None:
+    """Checks relations between fields (single fields are checked when set)."""
+    f = cfg.factors
+    if not f.x_top > f.x_bottom:
+        raise ConfigError(f"factors.x_top ({f.x_top}) must be greater than factors.x_bottom ({f.x_bottom})")
+    t = cfg.tank
+    if not t.T_min < t.T0 <= t.T_max:
+        raise ConfigError(f"tank: need T_min < T0 <= T_max, got {t.T_min}, {t.T0}, {t.T_max}")
+    s = cfg.sensing
+    if not 0.0 <= s.camera_latency < 1.0 / s.camera_rate:
+        raise ConfigError(f"sensing.camera_latency must lie in [0, 1/camera_rate = {1 / s.camera_rate:.4f}) s, "
+                          f"got {s.camera_latency}")
+    sc = cfg.scenario
+    for name in ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact"):
+        ev = getattr(sc, name)
+        for rng in ("onset", "duration", "magnitude"):
+            lo, hi = getattr(ev, rng)
+            if lo > hi:
+                raise ConfigError(f"scenario.{name}.{rng}: low {lo} is above high {hi}")
+        if ev.duration[0] <= 0:
+            raise ConfigError(f"scenario.{name}.duration must be > 0, got {ev.duration}")
+    if sc.known_at[0] > sc.known_at[1]:
+        raise ConfigError(f"scenario.known_at: low {sc.known_at[0]} is above high {sc.known_at[1]}")
+
+
+def load(path: str | None = None, overrides: dict | None = None) -> Config:
+    """The default config, overridden by a YAML file (safe loading) and then by ``overrides``."""
+    cfg = Config()
+    if path is not None:
+        if not os.path.isfile(path):
+            raise ConfigError(f"config file {path!r} does not exist (configs/ has the shipped ones)")
+        with open(path) as fh:
+            try:
+                data = yaml.safe_load(fh) or {}
+            except yaml.YAMLError as e:
+                raise ConfigError(f"config file {path!r} is not valid YAML: {e}") from None
+        if not isinstance(data, dict):
+            raise ConfigError(f"config file {path!r} must hold a mapping of keys, got {type(data).__name__}")
+        apply_overrides(cfg, data)
+    if overrides:
+        apply_overrides(cfg, overrides)
+    validate(cfg)
+    return cfg
+
+
+def to_dict(cfg: Config) -> dict:
+    return dataclasses.asdict(cfg)
+
+
+class StudyParams(NamedTuple):
+    """Every traced parameter of a rollout, as one pytree."""
+
+    controller: ControllerParams
+    factors: FactorParams
+    thresholds: Thresholds
+    modes: ModeParams
+    tank: TankParams
+    paper_law: jnp.ndarray
+    hard_switch: jnp.ndarray
+    observer_gain: jnp.ndarray
+    camera_noise: jnp.ndarray
+    ft_noise: jnp.ndarray
+    ft_cutoff: jnp.ndarray
+
+
+def study_params(cfg: Config, q1_limits: tuple[float, float] = (-2.8973, 2.8973)) -> StudyParams:
+    f32 = lambda x: jnp.asarray(x, dtype=jnp.float32)
+    c, fa, th, mo, ta, se = cfg.controller, cfg.factors, cfg.thresholds, cfg.modes, cfg.tank, cfg.sensing
+    margin = 0.1  # [rad] avoiding keeps q1 this far inside its limits
+    return StudyParams(
+        controller=ControllerParams(K1g=f32(c.K1g), K2g=f32(c.K2g), zeta=f32(c.zeta),
+                                    lambda_damping=f32(c.damping == "lambda"), use_tau_d=f32(c.tau_d),
+                                    cancel_external=f32(c.cancel_external), friction_comp=f32(c.friction_comp)),
+        factors=FactorParams(p=f32(fa.p), r_h=f32(fa.r_h), r_b=f32(fa.r_b), r_p=f32(fa.r_p), x_top=f32(fa.x_top),
+                             x_bottom=f32(fa.x_bottom), f_0=f32(fa.f_0), tau_0=f32(fa.tau_0)),
+        thresholds=Thresholds(a_ht=f32(th.a_ht), a_pt=f32(th.a_pt), a_ft=f32(th.a_ft), a_nt=f32(th.a_nt),
+                              a_bt=f32(th.a_bt), eps=f32(th.eps)),
+        modes=ModeParams(delta=f32(mo.delta), T_rec=f32(mo.T_rec), q1_min=f32(q1_limits[0] + margin),
+                         q1_max=f32(q1_limits[1] - margin)),
+        tank=TankParams(enabled=f32(ta.enabled), T0=f32(ta.T0), T_max=f32(ta.T_max), T_min=f32(ta.T_min),
+                        sigma=f32(ta.sigma)),
+        paper_law=f32(mo.stiffness_law == "paper"), hard_switch=f32(mo.switching == "hard"),
+        observer_gain=f32(se.observer_gain), camera_noise=f32(se.camera_noise), ft_noise=f32(se.ft_noise),
+        ft_cutoff=f32(se.ft_cutoff),
+    )
