@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 
@@ -26,6 +27,29 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    import datetime
+
+    from hicjax import config, experiment
+
+    overrides = {}
+    if args.rollouts is not None:
+        overrides["run.rollouts"] = args.rollouts
+    if args.seed is not None:
+        overrides["run.seed"] = args.seed
+    cfg = config.load(args.config, overrides)
+    name = os.path.splitext(os.path.basename(args.config))[0] if args.config else "default"
+    out = args.out or os.path.join("runs", f"{name}-{datetime.datetime.now():%Y%m%d-%H%M%S}")
+    figure = "experiment2" if name == "experiment2" else "experiment1"
+    rows, summary = experiment.run(cfg, out, progress=experiment.progress_printer(f"hicjax run {name}"), figure=figure)
+    print(experiment.summary_table(summary))
+    for r in rows:
+        if r["failed"]:
+            print(f"rollout {r['rollout']} FAILED: {r['failure']} (its metrics are blank in metrics.csv)")
+    print(f"run directory: {out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -33,10 +57,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scene", default=None, help="an MJCF file instead of the packaged scene")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_cmd_scene)
+    p = sub.add_parser("run", help="run a batch of randomized closed-loop rollouts and write a run directory")
+    p.add_argument("config", nargs="?", default=None, help="a YAML config (default: the embedded default)")
+    p.add_argument("--rollouts", type=int, default=None, help="number of rollouts (overrides run.rollouts)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (overrides run.seed)")
+    p.add_argument("--out", default=None, help="run directory (default: runs/NAME-TIMESTAMP)")
+    p.set_defaults(func=_cmd_run)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as e:
+    except (ValueError, FileNotFoundError, FileExistsError) as e:
         print(f"hicjax {args.command}: error: {e}", file=sys.stderr)
         return 2
 

@@ -65,7 +65,7 @@ class ThresholdsCfg:
     a_ft: float = _field(0.5, unit_interval=True, traced=True)
     a_nt: float = _field(0.5, unit_interval=True, traced=True)
     a_bt: float = _field(0.5, unit_interval=True, traced=True)
-    eps: float = _field(0.05, positive=True, traced=True, doc="position error for the mode test [m]")
+    eps: float = _field(0.02, positive=True, traced=True, doc="position error for the mode test [m]")
 
 
 @dataclasses.dataclass
