@@ -138,7 +138,10 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         neck_p = jnp.asarray(geo.patient_p, jnp.float32) + neck_R @ scenario.patient_offset(sc, t)
         left, right, w_g, grasp_target, doc = scenario.hands(sc, geo, t, kin.p, carry.doc)
         hands_pos = (left, right)
-        tau_int, _, f_grasp, f_link = scenario.interaction_torque(sc, geo, kin, qd, t, hands_pos, w_g, grasp_target)
+        f_probe, tau_link, f_grasp, f_link = scenario.interaction_torque(sc, geo, kin, qd, t, hands_pos, w_g,
+                                                                         grasp_target)
+        com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(scene.mj.body_ipos[ids.probe_body], jnp.float32)
+        xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
 
         # sensing
         k_ft, k_cam = jax.random.split(jax.random.fold_in(key, k))
@@ -147,7 +150,8 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         alpha = DT / (DT + 1.0 / (2 * np.pi * sp.ft_cutoff))  # first-order low-pass, as F/T drivers do
         f_E = carry.ft[:3] + alpha * (f_E + sp.ft_noise * jax.random.normal(k_ft, (3,)) - carry.ft[:3])
         F_1e = F_1e.at[:3].set(-kin.R @ f_E)
-        tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7]
+        # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
+        tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + kin.J1[:3].T @ d.xfrc_applied[ids.probe_body, :3]
         tau_e = tau_e_true if rs.ideal_tau_e else carry.obs.r
         cam = sensing.camera_step(carry.cam, _camera_truth(geo, kin, hands_pos, neck_p, neck_R), k, t, k_cam,
                                   sp.camera_noise, rs.camera_period, rs.camera_latency)
@@ -173,7 +177,8 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         mocap_pos = mocap_pos.at[ids.hand_mocap[0]].set(left).at[ids.hand_mocap[1]].set(right)
         mocap_quat = d.mocap_quat.at[ids.patient_mocap].set(pat_quat)
         d = d.replace(ctrl=info.tau, mocap_pos=mocap_pos, mocap_quat=mocap_quat,
-                      qfrc_applied=d.qfrc_applied.at[:7].set(tau_int))
+                      qfrc_applied=d.qfrc_applied.at[:7].set(tau_link),
+                      xfrc_applied=d.xfrc_applied.at[ids.probe_body].set(xfrc))
         d = mjx.step(mx_sim, d)
         obs = sensing.observer_step(carry.obs, dec, qd, info.tau, sp.observer_gain, DT)
 

@@ -4,9 +4,11 @@ Each interaction type occurs at most once per rollout, with probability ``prob``
 duration and magnitude are drawn uniformly from the config's ranges (distributions stated below).
 
 Patient (the neck frame's pose; x along the neck, z up):
-  push   the patient pushes the probe back along its axis: a force of `magnitude` N on the probe.
+  push   the patient pushes the probe back along its axis: a force of `magnitude` N on the probe
+         (the F/T sensor feels it as a rise of ᴱf_z, as in the paper's experiment 1).
   sway   lateral sway along y, `magnitude` m amplitude at 0.4 Hz.
-  lean   the patient lifts into the probe: +z by `magnitude` m, slow ramps (40 % of the duration).
+  lean   the patient lifts toward the probe: +z by `magnitude` m, slow ramps (40 % of the duration); the
+         scan path is in the neck frame, so the robot follows.
   turn   the head turns away: the neck shifts sideways by `magnitude` m (contact is lost), then back.
   sneeze a fast bump +z of `magnitude` m.
 Doctor (left hand grasps; right hand approaches or contacts the elbow, link 4):
@@ -224,16 +226,18 @@ def hand_link_distance(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array)
 
 def interaction_torque(sc: Scenario, geo: Geometry, kin: dynamics.Kinematics, qd: jax.Array, t, hands_pos,
                        w_g, grasp_target):
-    """Joint torques (7,) of the interactions acting on the arm, and their sizes.
+    """The interaction forces on the robot.
 
-    Returns (τ (7,), probe push [N], grasp force [N], doctor–link force [N]).
+    The patient's push and the doctor's grasp act on the probe, below the F/T sensor (which measures them,
+    as the real one would); the hands' contacts act on the links.
+    Returns (force on the probe at the TCP (3,) [N], joint torque of the link contacts (7,) [N m],
+    grasp force [N], doctor–link force [N]).
     """
-    J1 = kin.J1
-    v_tcp = J1[:3] @ qd
+    v_tcp = kin.J1[:3] @ qd
     push_ev = sc.events["push"]
     f_push = push_ev.mag * window(push_ev, t, 0.15) * (-kin.R[:, 2])  # back along the probe axis
     f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * v_tcp)
-    tau = J1[:3].T @ (f_push + f_grasp)
+    tau = jnp.zeros_like(qd)
     f_link = jnp.zeros(())
     for h in hands_pos:  # each hand against its nearest link: the hand's tissue as a penalty spring
         surf, i, x_c, n = hand_link_distance(geo, kin, h)
@@ -242,7 +246,7 @@ def interaction_torque(sc: Scenario, geo: Geometry, kin: dynamics.Kinematics, qd
         f_mag = jnp.where(pen > 0, jnp.maximum(TISSUE_K * pen + TISSUE_C * ((Jc @ qd) @ n), 0.0), 0.0)
         tau = tau - Jc.T @ (f_mag * n)
         f_link = f_link + f_mag
-    return tau, jnp.linalg.norm(f_push), jnp.linalg.norm(f_grasp), f_link
+    return f_push + f_grasp, tau, jnp.linalg.norm(f_grasp), f_link
 
 
 class ModelVariation(NamedTuple):

@@ -1,0 +1,180 @@
+"""Closed-loop rollouts: scripted interactions drive their modes, experiment 2, a randomized batch and its
+run directory, and the momentum observer.  One rollout function is compiled for the whole module."""
+
+import json
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import hicjax
+from hicjax import config, dynamics, experiment, metrics, modes, rollout, scenario, sensing
+from hicjax.scene import mjx
+
+DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
+
+
+def scripted(**events):
+    """A config with only the given events, at fixed times: name=(onset, duration, magnitude)."""
+    over = {"scenario.duration": DURATION, "scenario.known_at": [0.3, 0.3], "scenario.randomize_model": False}
+    for name in scenario.EVENTS:
+        if name in events:
+            t0, dur, mag = events[name]
+            over.update({f"scenario.{name}.prob": 1.0, f"scenario.{name}.onset": [t0, t0],
+                         f"scenario.{name}.duration": [dur, dur], f"scenario.{name}.magnitude": [mag, mag]})
+        else:
+            over[f"scenario.{name}.prob"] = 0.0
+    return config.load(overrides=over)
+
+
+@pytest.fixture(scope="module")
+def sim(scene):
+    cfg = scripted()
+    geo = scenario.geometry(scene)
+    rs = rollout.spec(cfg)
+    fn = jax.jit(lambda sp, sc, var, key: rollout.make_rollout(scene, geo, rs)(sp, sc, var, key)[1])
+
+    def run(cfg):
+        assert rollout.spec(cfg) == rs
+        b = rollout.make_batch(cfg, geo, 1, cfg.run.seed)
+        tr = fn(config.study_params(cfg), *rollout.take(b, 0))
+        return rollout.Trajectory(*(np.asarray(x) for x in tr))
+
+    return run
+
+
+def mode_at(tr, t0, t1):
+    """The modes seen in [t0, t1]."""
+    sel = (tr.t >= t0) & (tr.t <= t1)
+    return set(int(m) for m in tr.mode[sel])
+
+
+@pytest.fixture(scope="module")
+def quiet(sim):
+    return sim(scripted())
+
+
+def test_undisturbed_scan_waits_recovers_and_scans(quiet):
+    assert mode_at(quiet, 0.0, 0.25) == {modes.WAITING}, "no trajectory before 0.3 s"
+    assert modes.RECOVERY in mode_at(quiet, 0.3, 1.0)
+    assert mode_at(quiet, 2.5, DURATION) == {modes.SCANNING}
+    late = quiet.t > 2.5
+    assert 7.0 <= quiet.f_z[late].mean() <= 13.0, "steady scanning near the 10 N pre-load"
+    assert np.linalg.norm(quiet.x1_err[late, :3], axis=1).max() <= 0.04
+    assert quiet.a[late, 2].max() <= 0.5 and np.median(quiet.a[late, 2]) <= 0.3
+    assert np.all(np.diff(quiet.t_p[late]) > 0), "t_p advances while scanning"
+
+
+def test_grasp_drives_guiding(sim):
+    tr = sim(scripted(grasp=(3.0, 1.5, 0.06)))
+    assert modes.GUIDING in mode_at(tr, 3.4, 4.8)
+    assert modes.GUIDING not in mode_at(tr, 0.0, 2.9)
+    sel = (tr.t > 3.7) & (tr.t < 4.8)
+    assert tr.K1[sel, 0].min() < 0.1 * 1500, "the robot goes soft while guided"
+
+
+def test_approach_drives_avoiding_and_contact_drives_contacting(sim):
+    tr = sim(scripted(approach=(2.5, 1.5, 0.02), contact=(4.5, 1.0, 0.02)))
+    assert modes.AVOIDING in mode_at(tr, 2.6, 4.0)
+    assert modes.CONTACTING in mode_at(tr, 4.6, 5.5)
+    base = (tr.t > 2.0) & (tr.t < 2.4)
+    null = (tr.t > 2.6) & (tr.t < 5.5)
+    err = np.linalg.norm(tr.x1_err[:, :3], axis=1)
+    # main task during the null-space events stays within 5 mm of the undisturbed scan (measured ≈ 3 mm)
+    assert err[null].max() - err[base].mean() < 0.005
+    assert abs(tr.f_z[null].mean() - tr.f_z[base].mean()) < 2.0
+    contact = (tr.t > 4.8) & (tr.t < 5.4)
+    assert tr.K2[contact].min() < 0.5 * tr.K2[base].mean(), "k_d2 drops during the contact"
+    avoid = (tr.t > 2.8) & (tr.t < 3.9)
+    assert np.ptp(tr.q1[avoid]) > 0.02, "q1 moves away in avoiding"
+
+
+def test_head_turn_loses_contact_and_recovers(sim):
+    tr = sim(scripted(turn=(3.0, 0.8, 0.10)))
+    assert modes.RECOVERY in mode_at(tr, 3.0, 4.5)
+    assert modes.SCANNING in mode_at(tr, 5.0, DURATION)
+    assert tr.f_z[(tr.t > 3.3) & (tr.t < 3.6)].mean() < 2.0, "contact lost while the head is turned"
+
+
+def test_patient_push_raises_a_f_and_lowers_k1(sim, quiet):
+    tr = sim(scripted(push=(3.0, 0.5, 12.0)))
+    sel = (tr.t > 3.1) & (tr.t < 3.5)
+    assert tr.f_z[sel].max() > 15.0, "the F/T sensor feels the push"
+    assert tr.a[sel, 2].max() > 0.8 and tr.K1[sel, 0].min() < 0.3 * 1500, "a_f attenuates k_d1"
+
+
+def test_patient_lean_is_followed(sim):
+    tr = sim(scripted(lean=(3.0, 1.0, 0.015)))
+    sel = (tr.t > 3.4) & (tr.t < 3.6)
+    # measured: the probe rises 8 mm of the 15 mm (a_f softens K1 as the neck presses on)
+    assert tr.p[sel, 2].mean() > tr.p[(tr.t > 2.5) & (tr.t < 2.9), 2].mean() + 0.005, "the probe rises with the neck"
+    assert mode_at(tr, 3.0, 4.2) <= {modes.SCANNING, modes.RECOVERY}
+    # Known finding (session note): while the neck lifts the contact force sags to ≈ 2 N, because a_f's
+    # softening of K1 during the rise has to be paid back from the tank.
+
+
+def test_metrics_of_the_undisturbed_scan(quiet):
+    m = metrics.rollout_metrics(quiet, dt=rollout.DT, stride=10, target_force=10.0, scan_T=20.0)
+    assert not m["failed"] and m["failure"] == ""
+    assert m["time_guiding"] == 0.0 and m["time_avoiding"] == 0.0 and m["link_force_peak"] == 0.0
+    assert m["time_scanning"] > 4.0
+    assert 0.1 < m["scan_progress"] < DURATION / 20.0
+    assert m["transitions"] >= 2  # waiting → recovery → scanning
+
+
+def test_momentum_observer_converges_on_a_constant_push(scene):
+    """The arm held by gravity compensation and damping; a constant 5 N m on joint 2 from t = 0."""
+    push = jnp.zeros(8).at[1].set(5.0).at[3].set(-3.0)
+
+    def step(c, _):
+        d, obs = c
+        q, qd = d.qpos[:7], d.qvel[:7]
+        dec = dynamics.decouple(scene, q, qd)
+        tau = dec.kin.g + dec.kin.B * qd - 20.0 * qd - 200.0 * (q - jnp.asarray(scene.q_home))
+        obs = sensing.observer_step(obs, dec, qd, tau, 100.0, 1e-3)  # τ applied over the last period
+        d = mjx.step(scene.mx, d.replace(ctrl=tau, qfrc_applied=push))
+        return (d, obs), obs.r
+
+    d0 = hicjax.init_data(scene)
+    dec0 = dynamics.decouple(scene, d0.qpos[:7], d0.qvel[:7])
+    _, r = jax.jit(lambda c: jax.lax.scan(step, c, None, length=500))((d0, sensing.observer_init(dec0, d0.qvel[:7])))
+    np.testing.assert_allclose(r[-1], push[:7], atol=0.05)
+    assert float(jnp.abs(r[20] - push[:7]).max()) > 0.5, "it converges over time, not at once"
+
+
+def test_randomized_batch_and_run_directory(tmp_path):
+    cfg = config.load(overrides={"run.rollouts": 8, "scenario.duration": DURATION, "run.seed": 3})
+    out = str(tmp_path / "run")
+    rows, summary = experiment.run(cfg, out)
+    assert len(rows) == 8 and summary["failed"] == 0
+    for r in rows:
+        for k in ("scan_force_mean", "force_peak", "transitions", "passivity", "tau_rate_peak"):
+            assert np.isfinite(r[k]), (k, r)
+    for f in ("config.yaml", "metrics.csv", "summary.json", "rollout0.png", "histograms.png", "trajectories.npz"):
+        assert os.path.getsize(os.path.join(out, f)) > 0, f
+    assert json.load(open(os.path.join(out, "summary.json")))["rollouts"] == 8
+    with pytest.raises(FileExistsError):
+        experiment.run(cfg, out)
+
+
+def test_failed_rollout_is_flagged_not_raised(quiet):
+    bad = quiet._replace(nonfinite=quiet.nonfinite.copy())
+    bad.nonfinite[100:] = True
+    m = metrics.rollout_metrics(bad, dt=rollout.DT, stride=10, target_force=10.0, scan_T=20.0)
+    assert m["failed"] and m["failure"].startswith("NaN/inf state at t = 1.0")
+    assert np.isnan(m["scan_force_mean"])
+
+
+def test_config_errors():
+    with pytest.raises(config.ConfigError, match="did you mean controller.K2g"):
+        config.load(overrides={"controller.K2": 3.0})
+    with pytest.raises(config.ConfigError, match="expected a number"):
+        config.load(overrides={"factors.f_0": "high"})
+    with pytest.raises(config.ConfigError, match="must be > 0"):
+        config.load(overrides={"factors.r_h": 0.0})
+    with pytest.raises(config.ConfigError, match="does not exist"):
+        config.load("/no/such/config.yaml")
+    with pytest.raises(config.ConfigError, match="one of"):
+        config.load(overrides={"modes.stiffness_law": "literal"})
