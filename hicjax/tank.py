@@ -1,10 +1,12 @@
 """Energy tank for the time-varying stiffness (in the spirit of Michel et al. 2022) and the passivity measure.
 
 Raising a stiffness K at a nonzero error x̃ stores ½ x̃ᵀ ΔK x̃ in the virtual spring without any power
-entering through the ports: that energy is not passive.  The tank pays for it.  The tank is refilled by a
-fraction σ of the power the controller's damping dissipates, is bounded above by T_max, and never goes
-below T_min: when it cannot pay for a stiffness rise, the rise is scaled down (frozen at the floor).
-Stiffness decreases release energy from the spring and are always allowed.
+entering through the ports: that energy is not passive.  The tank pays for it, and takes back what a
+stiffness decrease releases from the spring (without that refund, schedules that fluctuate with sensor
+noise drain the tank: measured, 0.3-0.5 J/s while scanning).  It is also refilled by a fraction σ of the
+power the controller's damping dissipates, is bounded above by T_max, and never goes below T_min: when it
+cannot pay for a stiffness rise, the rise is scaled down (frozen at the floor).  Decreases are always
+allowed.
 
 Independently of the tank, the passivity of a rollout is measured with the storage
 H = ½ q̇ᵀ M q̇ + ½ x̃1ᵀ K1 x̃1 + ½ K2 x̃2² (+ tank energy when the tank is on) and the port power q̇ᵀ τ_e:
@@ -55,7 +57,7 @@ def step(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.
       K1_target (6,), K2_target (): the schedule's stiffness this cycle.  x1_err (6,), x2_err (): errors.
       p_diss: () power dissipated by the controller's damping [W] (≥ 0).  dt: cycle [s].
     Returns:
-      (new state, energy the stiffness rise injected this cycle [J], after throttling).
+      (new state, net energy the stiffness change put into the springs this cycle [J], after throttling).
     """
     dK1, dK2 = K1_target - state.K1, K2_target - state.K2
     rise1, rise2 = jnp.maximum(dK1, 0.0), jnp.maximum(dK2, 0.0)
@@ -66,7 +68,8 @@ def step(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.
     alpha = 1.0 - tp.enabled * (1.0 - alpha_tank)
     K1 = state.K1 + jnp.minimum(dK1, 0.0) + alpha * rise1
     K2 = state.K2 + jnp.minimum(dK2, 0.0) + alpha * rise2
-    injected = alpha * demand
+    released = 0.5 * (jnp.sum(jnp.minimum(dK1, 0.0) * x1_err**2) + jnp.minimum(dK2, 0.0) * x2_err**2)  # ≤ 0
+    injected = alpha * demand + released
     energy = jnp.minimum(state.energy - injected + tp.sigma * jnp.maximum(p_diss, 0.0) * dt, tp.T_max)
     return TankState(energy=energy, K1=K1, K2=K2), injected
 

@@ -178,3 +178,25 @@ def test_config_errors():
         config.load("/no/such/config.yaml")
     with pytest.raises(config.ConfigError, match="one of"):
         config.load(overrides={"modes.stiffness_law": "literal"})
+
+
+def test_experiment1_follows_the_papers_narrative(tmp_path):
+    """configs/experiment1.yaml, one rollout: the mode sequence of the paper's experiment 1 and its
+    steady-scanning numbers (ᴱf_z ≈ 10 N within 7-13 N, ‖x̃1‖ ≤ 0.04 m, a_f ≤ 0.3)."""
+    cfg = config.load(os.path.join(os.path.dirname(__file__), "..", "configs", "experiment1.yaml"))
+    experiment.run(cfg, str(tmp_path / "exp1"))
+    z = np.load(tmp_path / "exp1" / "trajectories.npz")
+    tr = rollout.Trajectory(*(z[k][0] for k in rollout.Trajectory._fields))
+    seq = [int(tr.mode[0])] + [int(m) for a, m in zip(tr.mode[:-1], tr.mode[1:]) if m != a]
+    order = [modes.WAITING, modes.RECOVERY, modes.SCANNING, modes.GUIDING, modes.SCANNING]
+    it = iter(seq)
+    assert all(any(m == o for m in it) for o in order), [modes.MODE_NAMES[m] for m in seq]
+    assert modes.GUIDING in mode_at(tr, 7.2, 8.8)
+    assert modes.RECOVERY in mode_at(tr, 10.5, 12.0), "the head turn loses the contact"
+    steady = tr.t > 14.0
+    assert set(int(m) for m in tr.mode[steady]) == {modes.SCANNING}
+    assert 7.0 <= tr.f_z[steady].mean() <= 13.0
+    assert np.linalg.norm(tr.x1_err[steady, :3], axis=1).max() <= 0.04
+    assert np.percentile(tr.a[steady, 2], 95) <= 0.3
+    push = (tr.t > 5.0) & (tr.t < 5.5)
+    assert tr.a[push, 2].max() > 0.8, "the patient's push shows as a peak of a_f"
