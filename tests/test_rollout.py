@@ -111,8 +111,8 @@ def test_patient_lean_is_followed(sim):
     # measured: the probe rises 8 mm of the 15 mm (a_f softens K1 as the neck presses on)
     assert tr.p[sel, 2].mean() > tr.p[(tr.t > 2.5) & (tr.t < 2.9), 2].mean() + 0.005, "the probe rises with the neck"
     assert mode_at(tr, 3.0, 4.2) <= {modes.SCANNING, modes.RECOVERY}
-    # Known finding (session note): while the neck lifts the contact force sags to ≈ 2 N, because a_f's
-    # softening of K1 during the rise has to be paid back from the tank.
+    # Open finding (session note): while the neck lifts, the contact force sags to ≈ 2 N although K1 stays
+    # at its full value; the cause is not yet known, so the force is not asserted here.
 
 
 def test_metrics_of_the_undisturbed_scan(quiet):
