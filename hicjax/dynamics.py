@@ -45,7 +45,7 @@ class Kinematics(NamedTuple):
     frames_R: jax.Array
 
 
-def _quat_to_mat(quat: jax.Array) -> jax.Array:
+def quat_to_mat(quat: jax.Array) -> jax.Array:
     """Rotation matrix (3, 3) of a unit quaternion (w, x, y, z)."""
     w, x, y, z = quat
     return jnp.array([
@@ -71,7 +71,7 @@ def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
     axes, anchors, coms, inertias, masses, frames = [], [], [], [], [], []
     for k, b in enumerate(chain):
         p = p + R @ mx.body_pos[b]
-        R = R @ _quat_to_mat(mx.body_quat[b])
+        R = R @ quat_to_mat(mx.body_quat[b])
         if k < len(joints):
             j = joints[k]
             a_local = mx.jnt_axis[j]
@@ -80,7 +80,7 @@ def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
             Rj = so3.exp(a_local * (q[k] - mx.qpos0[ids.arm_qpos[k]]))
             p = p + R @ (mx.jnt_pos[j] - Rj @ mx.jnt_pos[j])  # rotation about the anchor
             R = R @ Rj
-        Ri = R @ _quat_to_mat(mx.body_iquat[b])
+        Ri = R @ quat_to_mat(mx.body_iquat[b])
         coms.append(p + R @ mx.body_ipos[b])
         inertias.append(Ri @ jnp.diag(mx.body_inertia[b]) @ Ri.T)
         masses.append(mx.body_mass[b])
@@ -103,7 +103,7 @@ def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
         g = g - masses[k] * Jv.T @ mx.opt.gravity
     p_tcp, R_tcp = frames[-1]
     x_tcp = p_tcp + R_tcp @ mx.site_pos[ids.tcp_site]
-    R_tcp = R_tcp @ _quat_to_mat(mx.site_quat[ids.tcp_site])
+    R_tcp = R_tcp @ quat_to_mat(mx.site_quat[ids.tcp_site])
     Jv, Jw = point_jacobian(x_tcp, n - 1)
     B = mx.dof_damping[np.array(ids.arm_dof)]
     return Kinematics(M=M, J1=jnp.concatenate([Jv, Jw], axis=0), g=g, p=x_tcp, R=R_tcp, B=B,

@@ -79,10 +79,10 @@ def geometry(scene: Scene) -> Geometry:
     kin = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
     pat = ids.patient_body
     quat = m.body_quat[pat]
-    R = np.asarray(dynamics._quat_to_mat(jnp.asarray(quat)))
+    R = np.asarray(dynamics.quat_to_mat(jnp.asarray(quat)))
     links = []
     for k, g in enumerate(ids.link_geoms):
-        Rg = np.asarray(dynamics._quat_to_mat(jnp.asarray(m.geom_quat[g])))
+        Rg = np.asarray(dynamics.quat_to_mat(jnp.asarray(m.geom_quat[g])))
         links.append((k, m.geom_pos[g].copy(), Rg[:, 2].copy(), float(m.geom_size[g][1]), float(m.geom_size[g][0])))
     k_e = links[ELBOW]
     elbow = np.asarray(kin.frames_p[ELBOW]) + np.asarray(kin.frames_R[ELBOW]) @ k_e[1]

@@ -1,6 +1,5 @@
 """b(s), the weighting factors, Algorithm 1's modes, min-jerk and the energy tank (no simulation)."""
 
-import itertools
 
 import jax
 import jax.numpy as jnp
