@@ -115,6 +115,23 @@ def test_patient_lean_is_followed(sim):
     # at its full value; the cause is not yet known, so the force is not asserted here.
 
 
+def test_sway_is_followed_while_scanning(sim):
+    tr = sim(scripted(sway=(2.5, 3.0, 0.01)))
+    sel = (tr.t > 2.8) & (tr.t < 5.5)
+    assert mode_at(tr, 2.8, 5.5) == {modes.SCANNING}
+    assert np.ptp(tr.p[sel, 0]) > 0.01, "the probe sways with the neck (neck y = world −x)"
+    assert 5.0 < tr.f_z[sel].mean() < 15.0
+
+
+def test_sneeze_shows_as_a_force_peak(sim):
+    tr = sim(scripted(sneeze=(3.0, 0.2, 0.015)))
+    sel = (tr.t > 3.0) & (tr.t < 3.4)
+    before = (tr.t > 2.5) & (tr.t < 2.95)
+    assert tr.f_z_peak[sel].max() > 15.0, "the neck bumps into the probe"  # measured 18 N
+    assert tr.a[sel, 2].max() > np.median(tr.a[before, 2]) + 0.1, "a_f rises with it"
+    assert mode_at(tr, 5.0, DURATION) == {modes.SCANNING}, "scanning resumes"
+
+
 def test_metrics_of_the_undisturbed_scan(quiet):
     m = metrics.rollout_metrics(quiet, dt=rollout.DT, stride=10, target_force=10.0, scan_T=20.0)
     assert not m["failed"] and m["failure"] == ""
