@@ -96,9 +96,9 @@ def spec(cfg: Config) -> RolloutSpec:
                        force_limit=cfg.scenario.force_limit)
 
 
-def _camera_truth(geo, kin, hands_pos, neck_p, neck_R):
+def _camera_truth(kin, hands_pos, hand_links, neck_p, neck_R):
     d_h = jnp.min(jnp.stack([jnp.linalg.norm(h - kin.p) for h in hands_pos]))
-    d_b = jnp.min(jnp.stack([scenario.hand_link_distance(geo, kin, h)[0] for h in hands_pos]))
+    d_b = jnp.min(jnp.stack([hl[0] for hl in hand_links]))
     d_p = neck_R.T @ (kin.p - neck_p)
     return jnp.concatenate([jnp.stack([d_h, d_b]), d_p])
 
@@ -138,8 +138,8 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         neck_p = jnp.asarray(geo.patient_p, jnp.float32) + neck_R @ scenario.patient_offset(sc, t)
         left, right, w_g, grasp_target, doc = scenario.hands(sc, geo, t, kin.p, carry.doc)
         hands_pos = (left, right)
-        f_probe, tau_link, f_grasp, f_link = scenario.interaction_torque(sc, geo, kin, qd, t, hands_pos, w_g,
-                                                                         grasp_target)
+        hand_links = [scenario.hand_link_distance(geo, kin, h) for h in hands_pos]
+        f_probe, tau_link, f_grasp, f_link = scenario.interaction_torque(sc, kin, qd, t, hand_links, w_g, grasp_target)
         com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(scene.mj.body_ipos[ids.probe_body], jnp.float32)
         xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
 
@@ -153,7 +153,7 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
         tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + kin.J1[:3].T @ d.xfrc_applied[ids.probe_body, :3]
         tau_e = tau_e_true if rs.ideal_tau_e else carry.obs.r
-        cam = sensing.camera_step(carry.cam, _camera_truth(geo, kin, hands_pos, neck_p, neck_R), k, t, k_cam,
+        cam = sensing.camera_step(carry.cam, _camera_truth(kin, hands_pos, hand_links, neck_p, neck_R), k, t, k_cam,
                                   sp.camera_noise, rs.camera_period, rs.camera_latency)
         d_h, d_b, d_p = cam.held[0], cam.held[1], cam.held[2:]
 
@@ -246,7 +246,8 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         dec = dynamics.decouple(scene, q, qd)
         kin = dec.kin
         hands_pos = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
-        truth = _camera_truth(geo, kin, hands_pos, jnp.asarray(geo.patient_p, jnp.float32), neck_R)
+        hand_links = [scenario.hand_link_distance(geo, kin, h) for h in hands_pos]
+        truth = _camera_truth(kin, hands_pos, hand_links, jnp.asarray(geo.patient_p, jnp.float32), neck_R)
         fa = factors.factors(truth[0], truth[1], truth[2:], jnp.float32(0.0), jnp.zeros(7), kin.J1, jnp.zeros(6),
                              sp.factors)
         K1, K2 = factors.stiffness(fa, sp.controller.K1g, sp.controller.K2g, sp.paper_law)

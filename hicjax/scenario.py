@@ -224,12 +224,12 @@ def hand_link_distance(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array)
     return surf[i], i, pts[i] + n * jnp.asarray(rad)[i], n
 
 
-def interaction_torque(sc: Scenario, geo: Geometry, kin: dynamics.Kinematics, qd: jax.Array, t, hands_pos,
-                       w_g, grasp_target):
+def interaction_torque(sc: Scenario, kin: dynamics.Kinematics, qd: jax.Array, t, hand_links, w_g, grasp_target):
     """The interaction forces on the robot.
 
     The patient's push and the doctor's grasp act on the probe, below the F/T sensor (which measures them,
-    as the real one would); the hands' contacts act on the links.
+    as the real one would); the hands' contacts act on the links.  ``hand_links``: hand_link_distance of
+    each hand.
     Returns (force on the probe at the TCP (3,) [N], joint torque of the link contacts (7,) [N m],
     grasp force [N], doctor–link force [N]).
     """
@@ -239,8 +239,7 @@ def interaction_torque(sc: Scenario, geo: Geometry, kin: dynamics.Kinematics, qd
     f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * v_tcp)
     tau = jnp.zeros_like(qd)
     f_link = jnp.zeros(())
-    for h in hands_pos:  # each hand against its nearest link: the hand's tissue as a penalty spring
-        surf, i, x_c, n = hand_link_distance(geo, kin, h)
+    for surf, i, x_c, n in hand_links:  # each hand against its nearest link: its tissue as a penalty spring
         Jc = dynamics.point_jacobian(kin, x_c, i)
         pen = jnp.maximum(-surf, 0.0)
         f_mag = jnp.where(pen > 0, jnp.maximum(TISSUE_K * pen + TISSUE_C * ((Jc @ qd) @ n), 0.0), 0.0)
