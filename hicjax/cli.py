@@ -50,6 +50,26 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from hicjax import experiment, sweep
+
+    sw = sweep.load(args.spec, chunk=args.chunk)
+    name = os.path.splitext(os.path.basename(args.spec))[0]
+    out = args.out or os.path.join("runs", f"sweep-{name}")
+    try:
+        summary = sweep.run(sw, out, progress=experiment.progress_printer(f"hicjax sweep {name}"),
+                            strategy=args.strategy)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the finished chunks are kept in {out}; rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    print(sweep.best_table(summary))
+    per = f", {summary['s_per_item']:.3f} s per rollout" if summary["s_per_item"] else ""
+    print(f"{summary['computed_now']} rollouts computed in {summary['wall_time_s']:.1f} s{per}")
+    print(f"sweep directory: {out} (points.csv, rollouts.csv, best.yaml, sweep.png)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -63,6 +83,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides run.seed)")
     p.add_argument("--out", default=None, help="run directory (default: runs/NAME-TIMESTAMP)")
     p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("sweep", help="run a parameter sweep from a YAML spec (resumes an interrupted one)")
+    p.add_argument("spec", help="a sweep spec, e.g. sweeps/quick.yaml")
+    p.add_argument("--out", default=None, help="sweep directory (default: runs/sweep-NAME; rerun to resume)")
+    p.add_argument("--chunk", type=int, default=None, help="rollouts per compiled call and per file written")
+    p.add_argument("--strategy", choices=("auto", "vmap", "loop"), default=None,
+                   help="batch execution (default: the base config's run.strategy)")
+    p.set_defaults(func=_cmd_sweep)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -88,20 +88,39 @@ def batch_metrics(traj: Trajectory, **kw) -> list[dict]:
     return [rollout_metrics(Trajectory(*(np.asarray(x)[i] for x in traj)), **kw) for i in range(n)]
 
 
+# Student-t 97.5 % quantiles for 1..30 degrees of freedom (standard tables)
+_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+         2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+
+
+def t975(df: int) -> float:
+    """The 97.5 % quantile of Student's t with df degrees of freedom (table to 30, then the first
+    Cornish-Fisher correction of the normal quantile, within 1e-3)."""
+    if df <= len(_T975):
+        return _T975[df - 1]
+    z = 1.959964
+    return z + (z ** 3 + z) / (4 * df)
+
+
+def stats(x) -> dict:
+    """n, mean, std, min, max and the 95 % confidence interval of the mean (Student t) of the finite
+    values of x; {"n": 0} when there are none."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"n": 0}
+    sd = float(x.std(ddof=1)) if x.size > 1 else 0.0
+    half = t975(x.size - 1) * sd / np.sqrt(x.size) if x.size > 1 else float("nan")
+    return {"n": int(x.size), "mean": float(x.mean()), "std": sd, "min": float(x.min()), "max": float(x.max()),
+            "ci95": [float(x.mean() - half), float(x.mean() + half)]}
+
+
 def summarize(rows: list[dict]) -> dict:
-    """Mean, standard deviation, min, max and a 95 % interval (normal approximation) of each metric over the
-    rollouts that did not fail; NaNs (e.g. no scanning at all) are left out per metric."""
+    """``stats`` of each metric over the rollouts that did not fail; NaNs (e.g. no scanning at all) are
+    left out per metric."""
     ok = [r for r in rows if not r["failed"]]
     out = {"rollouts": len(rows), "failed": len(rows) - len(ok)}
     for k in METRIC_NAMES:
-        if k == "failed":
-            continue
-        x = np.array([r[k] for r in ok], dtype=float)
-        x = x[np.isfinite(x)]
-        if x.size == 0:
-            out[k] = {"n": 0}
-            continue
-        half = 1.96 * x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else float("nan")
-        out[k] = {"n": int(x.size), "mean": float(x.mean()), "std": float(x.std(ddof=1)) if x.size > 1 else 0.0,
-                  "min": float(x.min()), "max": float(x.max()), "ci95": [float(x.mean() - half), float(x.mean() + half)]}
+        if k != "failed":
+            out[k] = stats([r[k] for r in ok])
     return out

@@ -64,3 +64,66 @@ def histograms(rows: list[dict], path: str, names=("scan_force_mean", "force_pea
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _axis_coords(values: list, axis: list) -> tuple[np.ndarray, list[str] | None]:
+    """Points' values on one axis as x coordinates: numbers as they are; anything else (names, flags,
+    vectors) as the value's position on the axis, with the axis values as tick labels."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in axis):
+        return np.asarray(values, dtype=float), None
+    names = [str(v) for v in axis]
+    return np.array([names.index(str(v)) for v in values], dtype=float), names
+
+
+def sweep_figure(axes: dict, table: list[dict], objective: dict, path: str,
+                 extra=("scan_force_mean", "force_peak", "scan_tracking_err")) -> None:
+    """One axis: the objective and a few metrics against it with 95 % intervals; two axes: a heatmap of
+    the objective; more: small multiples of the objective against each axis (every point a dot)."""
+    keys = list(axes)
+    obj = objective["metric"]
+    mean = lambda m: np.array([r[f"{m}_mean"] for r in table], dtype=float)
+    err = lambda m: np.abs(np.array([[r[f"{m}_lo"] for r in table], [r[f"{m}_hi"] for r in table]], dtype=float)
+                           - mean(m))
+    if len(keys) == 1:
+        names = [obj] + [m for m in extra if m != obj]
+        fig, axs = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.0))
+        x, labels = _axis_coords([r[keys[0]] for r in table], axes[keys[0]])
+        for ax, m in zip(axs, names):
+            ax.errorbar(x, mean(m), yerr=np.nan_to_num(err(m)), marker="o", capsize=3, lw=1)
+            ax.set_title(m + (" (objective)" if m == obj else ""), fontsize=8)
+            ax.set_xlabel(keys[0], fontsize=8)
+            if labels:
+                ax.set_xticks(range(len(labels)), labels, fontsize=6, rotation=20)
+            ax.tick_params(labelsize=7)
+    elif len(keys) == 2:
+        xs, ys = axes[keys[0]], axes[keys[1]]
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for r in table:
+            i = [str(v) for v in xs].index(str(r[keys[0]]))
+            j = [str(v) for v in ys].index(str(r[keys[1]]))
+            grid[j, i] = r[f"{obj}_mean"]
+        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+        ax.set_xticks(range(len(xs)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in xs], fontsize=7)
+        ax.set_yticks(range(len(ys)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in ys], fontsize=7)
+        ax.set_xlabel(keys[0], fontsize=8)
+        ax.set_ylabel(keys[1], fontsize=8)
+        for j in range(len(ys)):
+            for i in range(len(xs)):
+                if np.isfinite(grid[j, i]):
+                    ax.text(i, j, f"{grid[j, i]:.3g}", ha="center", va="center", fontsize=6, color="w")
+        fig.colorbar(im, ax=ax, label=obj)
+    else:
+        fig, axs = plt.subplots(1, len(keys), figsize=(3.0 * len(keys), 3.0), sharey=True)
+        for ax, k in zip(axs, keys):
+            x, labels = _axis_coords([r[k] for r in table], axes[k])
+            ax.plot(x, mean(obj), "o", ms=3, alpha=0.7)
+            ax.set_xlabel(k, fontsize=8)
+            if labels:
+                ax.set_xticks(range(len(labels)), labels, fontsize=6, rotation=20)
+            ax.tick_params(labelsize=7)
+        axs[0].set_ylabel(obj, fontsize=8)
+    fig.suptitle(f"sweep: {obj} ({objective['goal']}), mean and 95 % interval over rollouts", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

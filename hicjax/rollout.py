@@ -286,31 +286,85 @@ def take(batch: Batch, i: int) -> tuple:
     return jax.tree_util.tree_map(lambda x: x[i], (batch.scenarios, batch.variations, batch.keys))
 
 
-def run_batch(rollout: Callable, sp: StudyParams, batch: Batch, *, strategy: str = "auto",
-              progress: Callable[[int, int], None] | None = None) -> Trajectory:
-    """Runs every rollout of the batch and stacks the Trajectories on axis 0 (as NumPy arrays).
+_JITTED: dict = {}  # (id(rollout), strategy) -> (rollout, jitted): one compile per rollout function and form
 
-    strategy: "vmap" (one batched program: the way on GPUs), "loop" (one compiled unbatched rollout
-    dispatched per rollout from a thread per CPU core: the fastest on CPUs, where a vmapped mjx.step runs
-    ~100× slower per environment, DESIGN §6), or "auto" (vmap on GPU/TPU, loop on CPU).
+
+def jitted(rollout: Callable, strategy: str) -> Callable:
+    """The jitted form of a rollout function, cached so every batch, run and sweep of one RolloutSpec in a
+    process shares one compile.  "vmap": (sps, scenarios, variations, keys) with a leading item axis on
+    each; "loop": the same for one item.  Both return the Trajectory only."""
+    key = (id(rollout), strategy)
+    if key not in _JITTED:
+        f = lambda sp, sc, var, k: rollout(sp, sc, var, k)[1]
+        _JITTED[key] = (rollout, jax.jit(jax.vmap(f) if strategy == "vmap" else f))
+    return _JITTED[key][1]
+
+
+_ROLLOUTS: dict = {}
+
+
+def for_spec(scene: Scene, rs: RolloutSpec) -> tuple[scenario.Geometry, Callable]:
+    """(geometry, rollout function) of ``scene`` and ``rs``, made once per process (so its jitted forms
+    compile once)."""
+    key = (id(scene), rs)
+    if key not in _ROLLOUTS:
+        geo = scenario.geometry(scene)
+        _ROLLOUTS[key] = (scene, geo, make_rollout(scene, geo, rs))
+    return _ROLLOUTS[key][1:]
+
+
+def resolve_strategy(strategy: str) -> str:
+    if strategy == "auto":
+        return "loop" if jax.default_backend() == "cpu" else "vmap"
+    if strategy not in ("vmap", "loop"):
+        raise ValueError(f"unknown strategy {strategy!r}; use 'auto', 'vmap' or 'loop'")
+    return strategy
+
+
+def broadcast_params(sp: StudyParams, n: int) -> StudyParams:
+    """The same StudyParams for n items (a leading axis of size n on every leaf)."""
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n, *jnp.shape(x))), sp)
+
+
+def batch_sharding(devices=None):
+    """A NamedSharding that splits axis 0 over ``devices`` (default: all local and remote JAX devices)."""
+    devices = list(devices) if devices is not None else jax.devices()
+    mesh = jax.sharding.Mesh(np.array(devices), ("batch",))
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch"))
+
+
+def run_items(rollout: Callable, sps: StudyParams, batch: Batch, *, strategy: str = "auto",
+              progress: Callable[[int, int], None] | None = None, devices=None, pad_to: int | None = None
+              ) -> Trajectory:
+    """Runs item i = (sps[i], batch[i]) for every i and stacks the Trajectories on axis 0 (NumPy arrays).
+
+    strategy: "vmap" (one batched program, its item axis sharded over ``devices`` — all JAX devices by
+    default — with ``jax.sharding``: the way on GPUs), "loop" (one compiled unbatched rollout dispatched per
+    item from a thread per CPU core, items placed round-robin on the devices: the fastest on CPUs, where a
+    vmapped mjx.step runs ~100× slower per environment, DESIGN §6), or "auto" (vmap on GPU/TPU, loop on CPU).
+    pad_to: (vmap) pad the item axis to this size so batches of varying size share one compile.
     """
     n = batch.keys.shape[0]
-    if strategy == "auto":
-        strategy = "loop" if jax.default_backend() == "cpu" else "vmap"
+    strategy = resolve_strategy(strategy)
+    devices = list(devices) if devices is not None else jax.devices()
+    args = (sps, batch.scenarios, batch.variations, batch.keys)
     if strategy == "vmap":
-        f = jax.jit(jax.vmap(lambda sc, var, k: rollout(sp, sc, var, k)[1]))
-        traj = jax.tree_util.tree_map(np.asarray, f(batch.scenarios, batch.variations, batch.keys))
+        size = max(n, pad_to or 0)
+        size += (-size) % len(devices)  # the sharded axis divides evenly
+        args = jax.tree_util.tree_map(
+            lambda x: np.concatenate([np.asarray(x), np.repeat(np.asarray(x)[-1:], size - n, 0)]), args)
+        args = jax.device_put(args, batch_sharding(devices))
+        traj = jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], jitted(rollout, "vmap")(*args))
         if progress:
             progress(n, n)
         return traj
-    if strategy != "loop":
-        raise ValueError(f"unknown strategy {strategy!r}; use 'auto', 'vmap' or 'loop'")
-    f = jax.jit(lambda sp_, sc, var, k: rollout(sp_, sc, var, k)[1])
+    f = jitted(rollout, "loop")
     results: list = [None] * n
     done = [0]
 
     def one(i):
-        results[i] = jax.tree_util.tree_map(np.asarray, f(sp, *take(batch, i)))
+        item = jax.device_put(jax.tree_util.tree_map(lambda x: x[i], args), devices[i % len(devices)])
+        results[i] = jax.tree_util.tree_map(np.asarray, f(*item))
         done[0] += 1
         if progress:
             progress(done[0], n)
@@ -319,3 +373,8 @@ def run_batch(rollout: Callable, sp: StudyParams, batch: Batch, *, strategy: str
     with ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, n - 1))) as pool:
         list(pool.map(one, range(1, n)))
     return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *results)
+
+
+def run_batch(rollout: Callable, sp: StudyParams, batch: Batch, **kw) -> Trajectory:
+    """Every rollout of the batch under the same StudyParams (see run_items for the keywords)."""
+    return run_items(rollout, broadcast_params(sp, batch.keys.shape[0]), batch, **kw)

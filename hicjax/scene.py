@@ -115,15 +115,26 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
     )
 
 
+_PACKAGED: list = []  # the packaged scene, loaded once per process
+
+
 def load_scene(path: str | None = None, *, solver_iterations: int | None = None) -> Scene:
-    """Loads the MJCF scene and builds its ``mjx.Model``.
+    """Loads the MJCF scene and builds its ``mjx.Model``.  The packaged scene with its own options is
+    loaded once per process and shared (so rollouts made from it share their compiles).
 
     Args:
       path: an MJCF file; the packaged ``assets/scene.xml`` when None.
       solver_iterations: override of ``opt.iterations`` (the XML has 1; more gives a converged contact
         solve but a while_loop that reverse-mode autodiff cannot go through).
     """
-    path = path or scene_path()
+    if path is None and solver_iterations is None:
+        if not _PACKAGED:
+            _PACKAGED.append(_load(scene_path(), None))
+        return _PACKAGED[0]
+    return _load(path or scene_path(), solver_iterations)
+
+
+def _load(path: str, solver_iterations: int | None) -> Scene:
     try:
         mj = mujoco.MjModel.from_xml_path(path)
     except ValueError as e:  # mujoco raises ValueError for missing files and bad XML alike

@@ -32,9 +32,9 @@ def scripted(**events):
 @pytest.fixture(scope="module")
 def sim(scene):
     cfg = scripted()
-    geo = scenario.geometry(scene)
     rs = rollout.spec(cfg)
-    fn = jax.jit(lambda sp, sc, var, key: rollout.make_rollout(scene, geo, rs)(sp, sc, var, key)[1])
+    geo, ro = rollout.for_spec(scene, rs)
+    fn = rollout.jitted(ro, "loop")  # shared with experiment.run of the same spec below: one compile
 
     def run(cfg):
         assert rollout.spec(cfg) == rs

@@ -1,0 +1,480 @@
+"""`hicjax sweep`: parameter sweeps from a YAML spec, executed as one batch axis of (point, rollout) items.
+
+A spec (``sweeps/*.yaml``)::
+
+    base: configs/default.yaml        # optional; the embedded default otherwise
+    overrides: {scenario.duration: 4.0}
+    axes:                             # config keys → values
+      factors.f_0: [8.0, 12.0, 16.0]            # an explicit list
+      controller.K2g: {linspace: [10, 100, 4]}  # or logspace: [low, high, n] (geometric)
+      factors.r_h: {uniform: [0.05, 0.2], n: 6} # or loguniform; drawn from the spec's seed
+    combine: grid                     # grid (Cartesian product) or zip (axes of equal length)
+    rollouts: 4                       # randomized rollouts per point (the same seeds at every point)
+    seed: 0
+    objective: {metric: scan_force_rms_err, goal: min}
+    chunk: 64                         # items per compiled call / per file written
+
+Every point is the base config with its axis values applied (validated as any config).  Rollout r of every
+point draws its scenario from (seed, r) as ``hicjax run`` does, so points are compared on common random
+numbers and a point's rows equal a ``hicjax run`` of that point.  Points whose static fields (those that fix
+the rollout's shapes or code paths: ``rollout.RolloutSpec``) agree share one compile; a static axis gives one
+compile per value.  The items of a group run chunk by chunk (``rollout.run_items``: vmapped and sharded
+over all devices on a GPU, a loop of one compiled rollout on a CPU); each finished chunk is written
+atomically to ``chunks/``, so an interrupted sweep resumes where it stopped and repeats nothing.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import difflib
+import glob
+import hashlib
+import itertools
+import json
+import os
+import time
+
+import jax
+import numpy as np
+import yaml
+
+from hicjax import config as config_mod
+from hicjax import metrics, rollout
+from hicjax.config import ConfigError
+from hicjax.scene import init_data, load_scene
+
+SPEC_KEYS = ("base", "overrides", "axes", "combine", "rollouts", "seed", "objective", "chunk")
+RANGE_FORMS = ("linspace", "logspace", "uniform", "loguniform")
+STATIC_KEYS = {  # config fields that fix shapes or code paths of the compiled rollout (RolloutSpec)
+    "scenario.duration": "it fixes the number of control cycles",
+    "run.stride": "it fixes the Trajectory's length",
+    "sensing.camera_rate": "it fixes the camera's sampling period",
+    "sensing.camera_latency": "it fixes the camera's delay line",
+    "sensing.tau_e": "it selects the external-torque code path",
+    "scenario.force_limit": "it is compiled into the over-limit counter",
+}
+DEFAULT_CHUNK = 64
+
+
+class SweepError(ConfigError):
+    """A problem with a sweep spec or its run directory; the message says what to do."""
+
+
+# ---------------------------------------------------------------------------------------------- the spec
+
+def _resolve_path(path: str, spec_path: str | None) -> str:
+    tried = [path]
+    if not os.path.isabs(path) and spec_path:
+        d = os.path.dirname(os.path.abspath(spec_path))
+        tried += [os.path.join(d, path), os.path.join(os.path.dirname(d), path)]
+    for p in tried:
+        if os.path.isfile(p):
+            return p
+    raise SweepError(f"base config {path!r} does not exist (looked at {', '.join(tried)})")
+
+
+def _number(key, x, what):
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not np.isfinite(x):
+        raise SweepError(f"axes.{key}: {what} must be a finite number, got {x!r}")
+    return float(x)
+
+
+def _count(key, n):
+    if isinstance(n, bool) or not isinstance(n, int):
+        raise SweepError(f"axes.{key}: the number of points must be an integer, got {n!r}")
+    if n < 1:
+        raise SweepError(f"axes.{key}: an axis needs at least one point, got n = {n}")
+    return n
+
+
+def _dotted_axes(tree: dict, prefix: str = "") -> dict:
+    """{'factors': {'f_0': [..]}} -> {'factors.f_0': [..]}; a mapping with a range form is a leaf."""
+    out = {}
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and not set(v) & set(RANGE_FORMS):
+            out.update(_dotted_axes(v, key + "."))
+        elif isinstance(v, (list, dict)):
+            out[key] = v
+        else:
+            raise SweepError(f"axes.{key}: expected a list of values or a range mapping, got {v!r} "
+                             f"(a single value belongs in overrides)")
+    return out
+
+
+def axis_values(key: str, ax, rng: np.random.Generator) -> list:
+    """The values of one axis: an explicit list, or {linspace|logspace: [low, high, n]}, or
+    {uniform|loguniform: [low, high], n: N} drawn from ``rng``."""
+    if isinstance(ax, list):
+        if not ax:
+            raise SweepError(f"axes.{key}: the axis is empty; give at least one value")
+        return list(ax)
+    if not isinstance(ax, dict) or len(set(ax) & set(RANGE_FORMS)) != 1:
+        raise SweepError(f"axes.{key}: expected a list of values or a mapping with one of {list(RANGE_FORMS)}, "
+                         f"got {ax!r}")
+    form = next(f for f in RANGE_FORMS if f in ax)
+    extra = set(ax) - {form, "n"}
+    if extra:
+        raise SweepError(f"axes.{key}: unknown keys {sorted(extra)} (an axis takes {form} and, for draws, n)")
+    arg = ax[form]
+    if form in ("linspace", "logspace"):
+        if not isinstance(arg, list) or len(arg) != 3:
+            raise SweepError(f"axes.{key}: {form} takes [low, high, n], got {arg!r}")
+        lo, hi, n = _number(key, arg[0], "low"), _number(key, arg[1], "high"), _count(key, arg[2])
+    else:
+        if not isinstance(arg, list) or len(arg) != 2 or "n" not in ax:
+            raise SweepError(f"axes.{key}: {form} takes [low, high] and n, got {ax!r}")
+        lo, hi, n = _number(key, arg[0], "low"), _number(key, arg[1], "high"), _count(key, ax["n"])
+    if lo > hi:
+        raise SweepError(f"axes.{key}: low {lo} is above high {hi}")
+    if form.startswith("log") and not lo > 0:
+        raise SweepError(f"axes.{key}: {form} needs low > 0, got {lo}")
+    if form == "linspace":
+        v = np.linspace(lo, hi, n)
+    elif form == "logspace":
+        v = np.geomspace(lo, hi, n)
+    elif form == "uniform":
+        v = rng.uniform(lo, hi, n)  # U(low, high)
+    else:
+        v = np.exp(rng.uniform(np.log(lo), np.log(hi), n))  # log-uniform on [low, high]
+    return [float(x) for x in v]
+
+
+def _int(spec, key, default, *, minimum):
+    v = spec.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise SweepError(f"{key}: expected an integer, got {v!r}")
+    if v < minimum:
+        raise SweepError(f"{key}: must be >= {minimum}, got {v}")
+    return v
+
+
+class Sweep:
+    """A resolved spec: the base config, the points (dicts of axis values), their configs and the run
+    settings.  ``resolved`` is the plain dict written to spec.yaml (it identifies the sweep on resume)."""
+
+    def __init__(self, spec: dict, spec_path: str | None = None, chunk: int | None = None):
+        if not isinstance(spec, dict):
+            raise SweepError(f"a sweep spec must be a mapping of keys {list(SPEC_KEYS)}, got {type(spec).__name__}")
+        unknown = [k for k in spec if k not in SPEC_KEYS]
+        if unknown:
+            k = unknown[0]
+            close = difflib.get_close_matches(str(k), SPEC_KEYS, n=2, cutoff=0.5)
+            hint = f"did you mean {', '.join(close)}?" if close else f"valid keys: {', '.join(SPEC_KEYS)}"
+            raise SweepError(f"unknown sweep key {k!r}; {hint}")
+        base = spec.get("base")
+        if base is not None and not isinstance(base, str):
+            raise SweepError(f"base: expected a path to a config YAML, got {base!r}")
+        overrides = spec.get("overrides") or {}
+        if not isinstance(overrides, dict):
+            raise SweepError(f"overrides: expected a mapping of config keys, got {overrides!r}")
+        self.base_cfg = config_mod.load(_resolve_path(base, spec_path) if base else None, overrides)
+        self.rollouts = _int(spec, "rollouts", 4, minimum=1)
+        self.seed = _int(spec, "seed", 0, minimum=0)
+        self.chunk = chunk if chunk is not None else _int(spec, "chunk", DEFAULT_CHUNK, minimum=1)
+        if isinstance(self.chunk, bool) or not isinstance(self.chunk, int) or self.chunk < 1:
+            raise SweepError(f"chunk: must be a positive integer, got {self.chunk!r}")
+        combine = spec.get("combine", "grid")
+        if combine not in ("grid", "zip"):
+            raise SweepError(f"combine: {combine!r} is not one of ['grid', 'zip']")
+        obj = spec.get("objective", {"metric": "scan_force_rms_err", "goal": "min"})
+        if not isinstance(obj, dict) or set(obj) - {"metric", "goal"} or "metric" not in obj:
+            raise SweepError(f"objective: expected {{metric: NAME, goal: min|max}}, got {obj!r}")
+        if obj["metric"] not in metrics.METRIC_NAMES:
+            close = difflib.get_close_matches(str(obj["metric"]), metrics.METRIC_NAMES, n=3, cutoff=0.5)
+            raise SweepError(f"objective.metric {obj['metric']!r} is not a metric; "
+                             f"{'did you mean ' + ', '.join(close) + '?' if close else 'metrics: ' + ', '.join(metrics.METRIC_NAMES)}")
+        if obj.get("goal", "min") not in ("min", "max"):
+            raise SweepError(f"objective.goal: {obj['goal']!r} is not one of ['min', 'max']")
+        self.objective = {"metric": obj["metric"], "goal": obj.get("goal", "min")}
+
+        axes = spec.get("axes")
+        if not isinstance(axes, dict) or not axes:
+            raise SweepError("axes: a sweep needs at least one axis (a mapping of config keys to values)")
+        valid = config_mod.valid_keys()
+        rng = np.random.default_rng(self.seed)
+        self.axes: dict[str, list] = {}
+        for key, ax in _dotted_axes(axes).items():
+            if key.startswith("run."):
+                raise SweepError(f"axes.{key}: run settings are not swept; set rollouts, seed and chunk in the spec")
+            if key not in valid:
+                close = difflib.get_close_matches(key, valid, n=3, cutoff=0.5)
+                hint = f"did you mean {', '.join(close)}?" if close else "see hicjax/config.py for the keys"
+                raise SweepError(f"axes: unknown config key {key!r}; {hint}")
+            self.axes[key] = axis_values(key, ax, rng)
+        if combine == "zip":
+            lens = {k: len(v) for k, v in self.axes.items()}
+            if len(set(lens.values())) != 1:
+                raise SweepError(f"combine: zip needs axes of equal length, got {lens}")
+            combos = list(zip(*self.axes.values()))
+        else:
+            combos = list(itertools.product(*self.axes.values()))
+        self.points = [dict(zip(self.axes, c)) for c in combos]
+        self.configs = []
+        for i, pt in enumerate(self.points):
+            cfg = copy.deepcopy(self.base_cfg)
+            try:
+                config_mod.apply_overrides(cfg, pt)
+            except ConfigError as e:
+                raise SweepError(f"point {i} {pt}: {e}") from None
+            self.configs.append(cfg)
+        self.combine = combine
+        self.resolved = {
+            "base_config": config_mod.to_dict(self.base_cfg), "axes": self.axes, "combine": combine,
+            "rollouts": self.rollouts, "seed": self.seed, "objective": self.objective,
+            "points": self.points,
+        }
+        self.static_axes = [k for k in self.axes if k in STATIC_KEYS]
+
+    @property
+    def n_items(self) -> int:
+        return len(self.points) * self.rollouts
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.resolved, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def load(path: str, chunk: int | None = None) -> Sweep:
+    if not os.path.isfile(path):
+        raise SweepError(f"sweep spec {path!r} does not exist (sweeps/ has the shipped ones)")
+    with open(path) as fh:
+        try:
+            spec = yaml.safe_load(fh)
+        except yaml.YAMLError as e:
+            raise SweepError(f"sweep spec {path!r} is not valid YAML: {e}") from None
+    return Sweep(spec, path, chunk)
+
+
+# -------------------------------------------------------------------------------------------- execution
+
+def _available_bytes(strategy: str) -> int:
+    """Memory the chunk may use: the first device's free memory on an accelerator, else the host's
+    available memory."""
+    if strategy == "vmap" and jax.default_backend() != "cpu":
+        st = jax.devices()[0].memory_stats() or {}
+        if "bytes_limit" in st:
+            return int(st["bytes_limit"] - st.get("bytes_in_use", 0)) * len(jax.devices())
+    with open("/proc/meminfo") as fh:
+        info = dict(line.split(":", 1) for line in fh)
+    return int(info["MemAvailable"].split()[0]) * 1024
+
+
+def check_memory(traj_bytes: int, carry_bytes: int, chunk: int, strategy: str, available: int | None = None) -> None:
+    """Refuses a chunk whose results (and, vmapped, whose working set ≈ 8 carries per item, the scan's
+    state and its temporaries) would not fit, and suggests a chunk that would."""
+    per_item = traj_bytes + (8 * carry_bytes if strategy == "vmap" else 0)
+    need = chunk * per_item
+    available = _available_bytes(strategy) if available is None else available
+    if need > 0.8 * available:
+        fit = max(1, int(0.5 * available // per_item))
+        raise SweepError(f"a chunk of {chunk} rollouts needs about {need / 2**30:.1f} GiB "
+                         f"({per_item / 2**20:.2f} MiB each) but {available / 2**30:.1f} GiB are available; "
+                         f"use --chunk {fit} or fewer")
+
+
+def _row_key(r: dict) -> tuple[int, int]:
+    return int(r["point"]), int(r["rollout"])
+
+
+def _read_chunks(out: str) -> dict:
+    rows = {}
+    for path in sorted(glob.glob(os.path.join(out, "chunks", "*.csv"))):
+        with open(path, newline="") as fh:
+            for r in csv.DictReader(fh):
+                rows[_row_key(r)] = r
+    return rows
+
+
+def _fmt(v):
+    return json.dumps(v) if isinstance(v, (list, dict)) else v
+
+
+def _write_csv(path: str, rows: list[dict], fields: list[str]) -> None:
+    tmp = path + ".tmp"
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        w.writerows([{k: _fmt(r.get(k, "")) for k in fields} for r in rows])
+    os.replace(tmp, path)
+
+
+def _atomic_text(path: str, text: str) -> None:
+    with open(path + ".tmp", "w") as fh:
+        fh.write(text)
+    os.replace(path + ".tmp", path)
+
+
+def prepare(sw: Sweep, out: str) -> dict:
+    """Creates ``out`` or checks that it holds this very sweep (then it resumes); returns the finished rows."""
+    spec_path = os.path.join(out, "spec.yaml")
+    if os.path.exists(spec_path):
+        with open(spec_path) as fh:
+            old = yaml.safe_load(fh) or {}
+        if old.get("digest") != sw.digest():
+            raise SweepError(f"{out!r} holds a different sweep (spec digest {old.get('digest')} vs {sw.digest()}); "
+                             "choose another --out, or rerun the spec it was made with to resume it")
+        return _read_chunks(out)
+    os.makedirs(os.path.join(out, "chunks"), exist_ok=True)
+    _atomic_text(spec_path, yaml.safe_dump({"digest": sw.digest(), **sw.resolved}, sort_keys=False))
+    return {}
+
+
+def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=print) -> dict:
+    """Runs the missing items of the sweep into ``out`` and writes the tables and plots.  Returns the
+    summary dict (also summary.json)."""
+    done = prepare(sw, out)
+    strategy = rollout.resolve_strategy(strategy or sw.base_cfg.run.strategy)
+    scene = load_scene()
+    q1_limits = tuple(scene.mj.jnt_range[0])
+    groups: dict = {}
+    for i, cfg in enumerate(sw.configs):
+        groups.setdefault(rollout.spec(cfg), []).append(i)
+    if len(groups) > 1:
+        log(f"static axes {sw.static_axes}: {len(groups)} groups of points, one compile each")
+    todo = [(i, r) for i in range(len(sw.points)) for r in range(sw.rollouts) if (i, r) not in done]
+    log(f"sweep: {len(sw.points)} points × {sw.rollouts} rollouts = {sw.n_items} items; "
+        f"{len(done)} already done, {len(todo)} to run; strategy {strategy}, chunk {sw.chunk}, "
+        f"{len(jax.devices())} device(s)")
+    fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
+    n_chunks = len(glob.glob(os.path.join(out, "chunks", "*.csv")))
+    batches: dict = {}  # common random numbers: one Batch per distinct scenario-affecting config
+    t_start, computed = time.perf_counter(), 0
+    for rs, members in groups.items():
+        mine = set(members)
+        items = [it for it in todo if it[0] in mine]
+        if not items:
+            continue
+        geo, fn = rollout.for_spec(scene, rs)
+        chunk = min(sw.chunk, len(items))
+        # shapes of one item's Trajectory (this trace is cached and reused by the loop form's first call) and
+        # of the simulator state, which dominates the carry
+        traj = jax.eval_shape(rollout.jitted(fn, "loop"), config_mod.study_params(sw.configs[members[0]], q1_limits),
+                              *rollout.take(rollout.make_batch(sw.configs[members[0]], geo, 1, sw.seed), 0))
+        nbytes = lambda tree: sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tree))
+        check_memory(nbytes(traj), nbytes(jax.eval_shape(lambda: init_data(scene))), chunk, strategy)
+        for c0 in range(0, len(items), chunk):
+            part = items[c0:c0 + chunk]
+            sps, bs = [], []
+            for i, r in part:
+                cfg = sw.configs[i]
+                sps.append(config_mod.study_params(cfg, q1_limits))
+                key = yaml.safe_dump({"scenario": config_mod.to_dict(cfg)["scenario"],
+                                      "depth": _preload_key(cfg, geo)})
+                if key not in batches:
+                    batches[key] = rollout.make_batch(cfg, geo, sw.rollouts, sw.seed)
+                bs.append(rollout.take(batches[key], r))
+            stack = lambda *xs: np.stack([np.asarray(x) for x in xs])
+            sps = jax.tree_util.tree_map(stack, *sps)
+            sc, var, keys = jax.tree_util.tree_map(stack, *bs)
+            base = computed
+
+            def chunk_progress(k, _n, base=base):
+                if progress:
+                    progress(base + k, len(todo))
+
+            traj = rollout.run_items(fn, sps, rollout.Batch(sc, var, keys), strategy=strategy,
+                                     progress=chunk_progress, pad_to=chunk)
+            rows = []
+            for j, (i, r) in enumerate(part):
+                cfg = sw.configs[i]
+                m = metrics.rollout_metrics(rollout.Trajectory(*(x[j] for x in traj)), dt=rollout.DT,
+                                            stride=rs.stride, target_force=cfg.scenario.target_force,
+                                            scan_T=cfg.scenario.scan_T)
+                rows.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
+            _write_csv(os.path.join(out, "chunks", f"{n_chunks:05d}.csv"), rows, fields)
+            n_chunks += 1
+            computed += len(part)
+    wall = time.perf_counter() - t_start
+    return finish(sw, out, computed=computed, wall=wall, strategy=strategy)
+
+
+def _preload_key(cfg, geo) -> float:
+    from hicjax import scenario
+    return round(scenario.preload_depth(cfg, geo.neck_k), 12)
+
+
+# ------------------------------------------------------------------------------------------------ output
+
+def _parse(v: str):
+    """A CSV cell back to its value: JSON (numbers, lists, true/false), Python's True/False and nan."""
+    if v in ("True", "False"):
+        return v == "True"
+    try:
+        return json.loads(v)
+    except (json.JSONDecodeError, TypeError):
+        pass
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def point_table(sw: Sweep, rows: list[dict]) -> list[dict]:
+    """One row per point: its axis values, rollouts, failures and, per metric, mean and 95 % interval."""
+    out = []
+    for i, pt in enumerate(sw.points):
+        mine = [r for r in rows if r["point"] == i]
+        ok = [r for r in mine if not r["failed"]]
+        row = {"point": i, **pt, "rollouts": len(mine), "failed": len(mine) - len(ok)}
+        for m in metrics.METRIC_NAMES:
+            if m == "failed":
+                continue
+            s = metrics.stats([r[m] for r in ok])
+            row[f"{m}_mean"] = s.get("mean", float("nan"))
+            row[f"{m}_lo"], row[f"{m}_hi"] = s.get("ci95", [float("nan")] * 2)
+        out.append(row)
+    return out
+
+
+def ranked(sw: Sweep, table: list[dict]) -> list[dict]:
+    """Points ordered by the objective's mean (best first); points with a failed rollout or no value last."""
+    m, sign = sw.objective["metric"] + "_mean", (1.0 if sw.objective["goal"] == "min" else -1.0)
+    return sorted(table, key=lambda r: (r["failed"] > 0, not np.isfinite(r[m]),
+                                        sign * r[m] if np.isfinite(r[m]) else 0.0))
+
+
+def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) -> dict:
+    from hicjax import plots
+
+    raw = _read_chunks(out)
+    missing = sw.n_items - len(raw)
+    if missing:
+        raise SweepError(f"{missing} items of {out!r} are missing; rerun the same command to compute them")
+    rows = []
+    for (i, r), d in sorted(raw.items()):
+        row = {k: _parse(v) for k, v in d.items()}
+        row["failure"] = d["failure"]
+        rows.append(row)
+    fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
+    _write_csv(os.path.join(out, "rollouts.csv"), rows, fields)
+    table = point_table(sw, rows)
+    _write_csv(os.path.join(out, "points.csv"), table, list(table[0]))
+    best = ranked(sw, table)
+    b = best[0]
+    cfg = copy.deepcopy(sw.base_cfg)
+    config_mod.apply_overrides(cfg, sw.points[b["point"]])
+    _atomic_text(os.path.join(out, "best.yaml"),
+                 f"# best point of the sweep in {out} under {sw.objective}: point {b['point']} "
+                 f"{sw.points[b['point']]}\n" + yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
+    plots.sweep_figure(sw.axes, table, sw.objective, os.path.join(out, "sweep.png"))
+    summary = {
+        "points": len(sw.points), "rollouts_per_point": sw.rollouts, "items": sw.n_items,
+        "computed_now": computed, "wall_time_s": wall, "strategy": strategy, "devices": len(jax.devices()),
+        "s_per_item": wall / computed if computed else None, "objective": sw.objective,
+        "best": [{k: r[k] for k in ("point", *sw.axes, sw.objective["metric"] + "_mean",
+                                    sw.objective["metric"] + "_lo", sw.objective["metric"] + "_hi", "failed")}
+                 for r in best[:5]],
+    }
+    _atomic_text(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
+    return summary
+
+
+def best_table(summary: dict) -> str:
+    m = summary["objective"]["metric"]
+    lines = [f"best points by {m} ({summary['objective']['goal']}):"]
+    for r in summary["best"]:
+        vals = ", ".join(f"{k}={v}" for k, v in r.items() if k not in ("point", "failed") and not k.startswith(m))
+        lines.append(f"  point {r['point']:4d}  {m} = {r[m + '_mean']:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]"
+                     f"  {vals}{'  (failures: ' + str(r['failed']) + ')' if r['failed'] else ''}")
+    return "\n".join(lines)

@@ -1,0 +1,157 @@
+"""Sweeps: spec validation (each bad input has a clear error), a 2×2 grid with a predictable effect, equality
+with separate runs, and resume after an interruption.  The rollouts have the 6 s spec of test_rollout.py, so
+in one pytest process they reuse its compiled rollout."""
+
+import copy
+import csv
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+from hicjax import cli, experiment, metrics, rollout, sweep
+from hicjax.config import ConfigError
+
+QUIET = {"scenario.duration": 6.0, "scenario.known_at": [0.3, 0.3], "scenario.randomize_model": False,
+         **{f"scenario.{e}.prob": 0.0 for e in ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach",
+                                                 "contact")}}
+GRID = {"overrides": QUIET, "axes": {"factors.f_0": [12.0, 20.0], "scenario.target_force": [6.0, 10.0]},
+        "rollouts": 2, "seed": 5, "chunk": 3, "objective": {"metric": "scan_force_rms_err", "goal": "min"}}
+
+
+def test_spec_errors(tmp_path):
+    with pytest.raises(ConfigError, match="did you mean axes"):
+        sweep.Sweep({**GRID, "axis": {}})
+    with pytest.raises(ConfigError, match="did you mean factors.f_0"):
+        sweep.Sweep({**GRID, "axes": {"factors.f0": [1.0]}})
+    with pytest.raises(ConfigError, match="expected a number"):
+        sweep.Sweep({**GRID, "axes": {"factors.f_0": ["high"]}})
+    with pytest.raises(ConfigError, match="rollouts: expected an integer"):
+        sweep.Sweep({**GRID, "rollouts": "four"})
+    with pytest.raises(ConfigError, match="the axis is empty"):
+        sweep.Sweep({**GRID, "axes": {"factors.f_0": []}})
+    with pytest.raises(ConfigError, match="at least one point"):
+        sweep.Sweep({**GRID, "axes": {"factors.f_0": {"linspace": [1.0, 2.0, 0]}}})
+    with pytest.raises(ConfigError, match="must be > 0"):
+        sweep.Sweep({**GRID, "axes": {"factors.r_h": [0.1, -0.2]}})
+    with pytest.raises(ConfigError, match="needs low > 0"):
+        sweep.Sweep({**GRID, "axes": {"factors.p": {"loguniform": [0.0, 4.0], "n": 3}}})
+    with pytest.raises(ConfigError, match="rollouts: must be >= 1"):
+        sweep.Sweep({**GRID, "rollouts": 0})
+    with pytest.raises(ConfigError, match="zip needs axes of equal length"):
+        sweep.Sweep({**GRID, "combine": "zip"} | {"axes": {"factors.f_0": [1.0, 2.0], "factors.p": [4.0]}})
+    with pytest.raises(ConfigError, match="run settings are not swept"):
+        sweep.Sweep({**GRID, "axes": {"run.seed": [1, 2]}})
+    with pytest.raises(ConfigError, match="single value belongs in overrides"):
+        sweep.Sweep({**GRID, "axes": {"factors.f_0": 12.0}})
+    with pytest.raises(ConfigError, match="objective.metric .* did you mean scan_force_rms_err"):
+        sweep.Sweep({**GRID, "objective": {"metric": "scan_force_rms"}})
+    with pytest.raises(ConfigError, match="does not exist"):
+        sweep.load(str(tmp_path / "missing.yaml"))
+    with pytest.raises(ConfigError, match="base config .* does not exist"):
+        sweep.Sweep({**GRID, "base": "configs/nothing.yaml"})
+    assert cli.main(["sweep", str(tmp_path / "missing.yaml")]) == 2
+
+
+def test_axis_forms_and_grouping():
+    sw = sweep.Sweep({"axes": {"factors": {"p": {"logspace": [2.0, 8.0, 3]}, "r_h": {"uniform": [0.1, 0.2], "n": 2}},
+                               "scenario.duration": [1.0, 2.0]}, "seed": 1})
+    np.testing.assert_allclose(sw.axes["factors.p"], [2.0, 4.0, 8.0])
+    assert all(0.1 <= v <= 0.2 for v in sw.axes["factors.r_h"])
+    assert len(sw.points) == 12 and sw.static_axes == ["scenario.duration"]
+    assert len({rollout.spec(c) for c in sw.configs}) == 2, "a static axis: one compile per value"
+    again = sweep.Sweep({"axes": {"factors": {"p": {"logspace": [2.0, 8.0, 3]}, "r_h": {"uniform": [0.1, 0.2], "n": 2}},
+                                  "scenario.duration": [1.0, 2.0]}, "seed": 1})
+    assert again.digest() == sw.digest(), "random draws are reproducible from the seed"
+
+
+def test_memory_check_suggests_a_chunk(tmp_path):
+    with pytest.raises(ConfigError, match="use --chunk"):
+        sweep.check_memory(traj_bytes=150_000, carry_bytes=20_000, chunk=1_000_000, strategy="loop",
+                           available=24 * 2**30)
+    sweep.check_memory(traj_bytes=150_000, carry_bytes=20_000, chunk=1000, strategy="loop", available=24 * 2**30)
+    sw = sweep.Sweep({**GRID, "rollouts": 2_000_000, "chunk": 2_000_000})
+    with pytest.raises(ConfigError, match=r"a chunk of 2000000 rollouts needs about .* GiB.*use --chunk \d+"):
+        sweep.run(sw, str(tmp_path / "big"), log=lambda *_: None)
+
+
+class Interrupt(Exception):
+    pass
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    """The 2×2 grid, interrupted during its second chunk and then resumed."""
+    out = str(tmp_path_factory.mktemp("sweep") / "grid")
+    sw = sweep.Sweep(GRID)
+
+    def stop(done, total):
+        if done == 5:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        sweep.run(sw, out, progress=stop, log=lambda *_: None)
+    first = len(os.listdir(os.path.join(out, "chunks")))
+    summary = sweep.run(sw, out, log=lambda *_: None)
+    with open(os.path.join(out, "rollouts.csv"), newline="") as fh:
+        rows = [{k: sweep._parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    with open(os.path.join(out, "points.csv"), newline="") as fh:
+        points = [{k: sweep._parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    return sw, out, first, summary, rows, points
+
+
+def test_resume_loses_nothing_and_repeats_nothing(grid):
+    sw, out, first, summary, rows, _ = grid
+    assert first == 1, "the first chunk (3 items) was written before the interruption"
+    assert summary["computed_now"] == sw.n_items - 3
+    assert sorted((r["point"], r["rollout"]) for r in rows) == [(i, r) for i in range(4) for r in range(2)]
+    again = sweep.run(sw, out, log=lambda *_: None)
+    assert again["computed_now"] == 0, "a finished sweep recomputes nothing"
+    with pytest.raises(ConfigError, match="holds a different sweep"):
+        sweep.run(sweep.Sweep({**GRID, "seed": 6}), out, log=lambda *_: None)
+    for f in ("spec.yaml", "rollouts.csv", "points.csv", "best.yaml", "sweep.png", "summary.json"):
+        assert os.path.getsize(os.path.join(out, f)) > 0
+
+
+def test_grid_recovers_the_predicted_effects(grid):
+    """Larger target force → larger scanning force; the path is designed δ = f/k + f/((1−a_f(f)) K1z) deep,
+    so a larger f_0 (smaller a_f at the target) gives a shallower path → smaller ‖p − p_d‖, and a larger
+    target force a deeper one.  (Targets above f_0 make the design ill-conditioned: f_0 = 8 N, 13 N gives
+    a_f ≈ 0.95 and a path 0.17 m deep — measured, the scan then barely progresses.)"""
+    _, _, _, _, _, points = grid
+    by = {(p["factors.f_0"], p["scenario.target_force"]): p for p in points}
+    for f0 in (12.0, 20.0):
+        lo, hi = by[(f0, 6.0)], by[(f0, 10.0)]
+        assert hi["scan_force_mean_mean"] > lo["scan_force_mean_mean"] + 2.5
+        assert hi["scan_tracking_err_mean"] > lo["scan_tracking_err_mean"]
+    for f in (6.0, 10.0):
+        assert by[(20.0, f)]["scan_tracking_err_mean"] < by[(12.0, f)]["scan_tracking_err_mean"]
+    for p in points:
+        assert p["failed"] == 0 and p["rollouts"] == 2
+        assert abs(p["scan_force_mean_mean"] - p["scenario.target_force"]) < 3.0
+        assert p["scan_force_mean_lo"] <= p["scan_force_mean_mean"] <= p["scan_force_mean_hi"]
+
+
+def test_sweep_points_equal_separate_runs(grid, tmp_path):
+    sw, _, _, _, rows, _ = grid
+    for i in (0, 3):
+        cfg = copy.deepcopy(sw.configs[i])
+        cfg.run.rollouts, cfg.run.seed = sw.rollouts, sw.seed
+        alone, _ = experiment.run(cfg, str(tmp_path / f"point{i}"))
+        mine = sorted((r for r in rows if r["point"] == i), key=lambda r: r["rollout"])
+        for a, b in zip(alone, mine):
+            for k in metrics.METRIC_NAMES:
+                assert a[k] == b[k] or (np.isnan(a[k]) and np.isnan(b[k])), (i, k, a[k], b[k])
+
+
+def test_best_yaml_is_a_config_hicjax_run_accepts(grid):
+    from hicjax import config
+
+    sw, out, _, summary, _, _ = grid
+    cfg = config.load(os.path.join(out, "best.yaml"))
+    best = summary["best"][0]
+    assert cfg.factors.f_0 == best["factors.f_0"] and cfg.scenario.target_force == best["scenario.target_force"]
+    means = [p["scan_force_rms_err_mean"] for p in summary["best"]]
+    assert means == sorted(means)
+    assert yaml.safe_load(open(os.path.join(out, "spec.yaml")))["points"] == sw.points
