@@ -70,6 +70,32 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from hicjax import tune
+
+    tu = tune.load(args.spec)
+    name = os.path.splitext(os.path.basename(args.spec))[0]
+    out = args.out or os.path.join("runs", f"tune-{name}")
+    try:
+        res = tune.run(tu, out)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: rerun the same command to resume from the last checkpoint in {out}", file=sys.stderr)
+        return 130
+    print(f"tuning {res['status']} after {res['steps_done']} steps in {res['wall_time_s']:.1f} s; best batch "
+          f"objective {res['best']['objective']:.5g} at step {res['best']['step']}: {res['best']['values']}"
+          if res["best"] else f"tuning {res['status']}: no finite gradient at all")
+    if res["best"] and not args.no_eval:
+        rows = tune.evaluate(tu, res["best"]["z"])
+        table = tune.evaluation_table(rows)
+        with open(os.path.join(out, "evaluation.md"), "w") as fh:
+            fh.write(f"Held-out evaluation ({tu.eval_rollouts} rollouts, seed {tu.eval_seed}):\n\n{table}\n")
+        with open(os.path.join(out, "evaluation.json"), "w") as fh:
+            json.dump(rows, fh, indent=1)
+        print(table)
+    print(f"tuning directory: {out} (best.yaml: a config for hicjax run / sweep)")
+    return 0 if res["status"] == "done" else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -90,6 +116,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--strategy", choices=("auto", "vmap", "loop"), default=None,
                    help="batch execution (default: the base config's run.strategy)")
     p.set_defaults(func=_cmd_sweep)
+    p = sub.add_parser("tune", help="tune traced parameters by gradients (optax); resumes from its checkpoint")
+    p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune_gains.yaml")
+    p.add_argument("--out", default=None, help="tuning directory (default: runs/tune-NAME; rerun to resume)")
+    p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
+    p.set_defaults(func=_cmd_tune)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

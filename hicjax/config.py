@@ -122,6 +122,8 @@ class ScenarioCfg:
     scan_length: float = _field(0.10, positive=True, doc="length of the scan path along the neck [m]")
     target_force: float = _field(10.0, positive=True, doc="pre-load force the path is designed for [N]")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]")
+    path_depth: float = _field(0.0, doc="depth of the scan path below the neck surface [m]; 0: designed from "
+                                        "the gains so the default law settles at target_force")
     push: EventCfg = _event(0.3, [1.5, 4.0], [0.3, 0.8], [5.0, 15.0])  # patient pushes the probe [N]
     sway: EventCfg = _event(0.3, [1.0, 3.0], [1.0, 3.0], [0.003, 0.01])  # sway amplitude [m]
     lean: EventCfg = _event(0.3, [1.5, 4.0], [0.8, 1.5], [0.01, 0.02])  # lean into the probe [m]
@@ -259,6 +261,8 @@ def validate(cfg: Config) -> None:
                 raise ConfigError(f"scenario.{name}.{rng}: low {lo} is above high {hi}")
         if ev.duration[0] <= 0:
             raise ConfigError(f"scenario.{name}.duration must be > 0, got {ev.duration}")
+    if sc.path_depth < 0:
+        raise ConfigError(f"scenario.path_depth must be >= 0 (0: designed from the gains), got {sc.path_depth}")
     if sc.known_at[0] > sc.known_at[1]:
         raise ConfigError(f"scenario.known_at: low {sc.known_at[0]} is above high {sc.known_at[1]}")
 

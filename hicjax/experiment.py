@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from hicjax import config as config_mod
-from hicjax import metrics, plots, rollout, scenario
+from hicjax import metrics, plots, rollout
 from hicjax.scene import load_scene
 
 

@@ -82,6 +82,8 @@ class RolloutSpec:
     camera_latency: float  # [s]
     ideal_tau_e: bool
     force_limit: float  # [N]
+    remat: bool = False  # jax.checkpoint each cycle (reverse-mode gradients: memory of one carry per cycle)
+    grad_window: int = 0  # > 0: truncated backpropagation, the carry's gradient is cut every this many cycles
 
 
 def spec(cfg: Config) -> RolloutSpec:
@@ -228,6 +230,9 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         def body(state, _):
             carry, acc, bufs = state
             k = carry.k
+            if rs.grad_window:
+                cut = (k % rs.grad_window) == 0
+                carry = jax.tree_util.tree_map(lambda x: jnp.where(cut, jax.lax.stop_gradient(x), x), carry)
             new, rec = cycle(carry, sp, sc, mx_sim, key)
             acc = accumulate(acc, rec, (k % rs.stride) == 0)
             w = k // rs.stride
@@ -235,7 +240,8 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
             return (new, acc, bufs), None
 
         acc0 = {n: jnp.zeros(x.shape, x.dtype) for n, x in rec0.items()}
-        (final, _, bufs), _ = jax.lax.scan(body, (carry0, acc0, bufs), None, length=rs.steps)
+        (final, _, bufs), _ = jax.lax.scan(jax.checkpoint(body) if rs.remat else body, (carry0, acc0, bufs), None,
+                                           length=rs.steps)
         bufs["grasp_force"] = bufs["grasp_force"] / rs.stride
         return final, Trajectory(**bufs)
 

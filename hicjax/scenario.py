@@ -97,7 +97,10 @@ def geometry(scene: Scene) -> Geometry:
 
 def preload_depth(cfg: Config, neck_k: float) -> float:
     """Depth [m] of the scan path below the neck surface such that the default stiffness law settles at the
-    target force: f = (1 − a_f(f)) K1z (δ − f/k_neck)  ⇒  δ = f/k_neck + f / ((1 − a_f(f)) K1z)."""
+    target force: f = (1 − a_f(f)) K1z (δ − f/k_neck)  ⇒  δ = f/k_neck + f / ((1 − a_f(f)) K1z); or
+    scenario.path_depth when it is set (> 0): a path fixed independently of the gains, as tuning needs."""
+    if cfg.scenario.path_depth > 0:
+        return cfg.scenario.path_depth
     f = cfg.scenario.target_force
     fp = cfg.factors
     af = float(factors.a_f(jnp.float32(f), factors.FactorParams(
@@ -224,6 +227,12 @@ def hand_link_distance(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array)
     return surf[i], i, pts[i] + n * jnp.asarray(rad)[i], n
 
 
+def _safe_norm(x: jax.Array) -> jax.Array:
+    """‖x‖ with a zero (not NaN) derivative at x = 0."""
+    sq = jnp.sum(x**2)
+    return jnp.where(sq > 0, jnp.sqrt(jnp.where(sq > 0, sq, 1.0)), 0.0)
+
+
 def interaction_torque(sc: Scenario, kin: dynamics.Kinematics, qd: jax.Array, t, hand_links, w_g, grasp_target):
     """The interaction forces on the robot.
 
@@ -245,7 +254,7 @@ def interaction_torque(sc: Scenario, kin: dynamics.Kinematics, qd: jax.Array, t,
         f_mag = jnp.where(pen > 0, jnp.maximum(TISSUE_K * pen + TISSUE_C * ((Jc @ qd) @ n), 0.0), 0.0)
         tau = tau - Jc.T @ (f_mag * n)
         f_link = f_link + f_mag
-    return f_push + f_grasp, tau, jnp.linalg.norm(f_grasp), f_link
+    return f_push + f_grasp, tau, _safe_norm(f_grasp), f_link
 
 
 class ModelVariation(NamedTuple):

@@ -23,6 +23,25 @@ with contextlib.redirect_stdout(io.StringIO()):
     # mujoco.mjx prints "Failed to import warp" when the optional Warp backend is absent; users of
     # hicjax's JAX backend need not see it.
     from mujoco import mjx
+    from mujoco.mjx._src import solver as _mjx_solver
+
+
+_ls_point_create = _mjx_solver._LSPoint.create.__func__
+
+
+def _ls_point_with_curvature_floor(cls, *args, **kwargs):
+    """MJX's line-search point with its second derivative floored at mjMINVAL (1e-15).
+
+    Workaround (mujoco-mjx 3.17): when the warm start already solves the step (the arm at rest under
+    gravity compensation), the search direction is ~0 and so is the curvature deriv_1; the Newton step
+    −deriv_0/deriv_1 then has a tangent with deriv_1² underflowing float32 to 0 (∞ or NaN), which
+    `improved * search * alpha` multiplies by 0: NaN tangents and cotangents from the first cycle of every
+    rollout.  The floor changes no primal value of a non-degenerate step."""
+    p = _ls_point_create(cls, *args, **kwargs)
+    return p.replace(deriv_1=jnp.maximum(p.deriv_1, mujoco.mjMINVAL))
+
+
+_mjx_solver._LSPoint.create = classmethod(_ls_point_with_curvature_floor)
 
 N_ARM = 7  # arm DOFs; qpos[:7], qvel[:7] and ctrl[:7] are the Panda's joints
 ARM_LINKS = tuple(f"link{i}" for i in range(1, 8))
@@ -115,7 +134,7 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
     )
 
 
-_PACKAGED: list = []  # the packaged scene, loaded once per process
+_PACKAGED: dict = {}  # the packaged scene, loaded once per process and float width
 
 
 def load_scene(path: str | None = None, *, solver_iterations: int | None = None) -> Scene:
@@ -128,9 +147,10 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None)
         solve but a while_loop that reverse-mode autodiff cannot go through).
     """
     if path is None and solver_iterations is None:
-        if not _PACKAGED:
-            _PACKAGED.append(_load(scene_path(), None))
-        return _PACKAGED[0]
+        x64 = bool(jax.config.jax_enable_x64)
+        if x64 not in _PACKAGED:
+            _PACKAGED[x64] = _load(scene_path(), None)
+        return _PACKAGED[x64]
     return _load(path or scene_path(), solver_iterations)
 
 
