@@ -308,7 +308,7 @@ class StudyParams(NamedTuple):
 
 
 def study_params(cfg: Config, q1_limits: tuple[float, float] = (-2.8973, 2.8973)) -> StudyParams:
-    f32 = lambda x: jnp.asarray(x, dtype=jnp.float32)
+    f32 = lambda x: jnp.asarray(x, dtype=float)
     c, fa, th, mo, ta, se = cfg.controller, cfg.factors, cfg.thresholds, cfg.modes, cfg.tank, cfg.sensing
     margin = 0.1  # [rad] avoiding keeps q1 this far inside its limits
     return StudyParams(

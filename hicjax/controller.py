@@ -53,7 +53,7 @@ class ControllerParams(NamedTuple):
 def default_params() -> ControllerParams:
     """Gains of the study's default: 1500 N/m, 100 N m/rad, 50 N m/rad on q1 (Franka's Cartesian impedance
     examples use 200–3000 N/m and 10–300 N m/rad; the paper does not print its values)."""
-    f = lambda x: jnp.asarray(x, dtype=jnp.float32)
+    f = lambda x: jnp.asarray(x, dtype=float)
     return ControllerParams(K1g=f([1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0]), K2g=f(50.0), zeta=f(1.0),
                             lambda_damping=f(0.0), use_tau_d=f(1.0), cancel_external=f(0.0),
                             friction_comp=f(1.0))

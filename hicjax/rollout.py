@@ -125,24 +125,24 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         raise ValueError(f"the scene's timestep must be {DT} s, got {scene.mj.opt.timestep}")
     ids = scene.ids
     q_lo, q_hi = (jnp.asarray(x) for x in scene.mj.jnt_range[:7].T)
-    gravity = jnp.asarray(scene.mj.opt.gravity, jnp.float32)
-    pat_quat = jnp.asarray(geo.patient_quat, jnp.float32)
-    neck_R = jnp.asarray(geo.patient_R, jnp.float32)
+    gravity = jnp.asarray(scene.mj.opt.gravity, float)
+    pat_quat = jnp.asarray(geo.patient_quat, float)
+    neck_R = jnp.asarray(geo.patient_R, float)
 
     def cycle(carry: Carry, sp: StudyParams, sc: scenario.Scenario, mx_sim, key):
         d, k = carry.d, carry.k
-        t = k.astype(jnp.float32) * DT
+        t = k.astype(float) * DT
         q, qd = d.qpos[:7], d.qvel[:7]
         dec = dynamics.decouple(scene, q, qd)
         kin = dec.kin
 
         # the humans
-        neck_p = jnp.asarray(geo.patient_p, jnp.float32) + neck_R @ scenario.patient_offset(sc, t)
+        neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ scenario.patient_offset(sc, t)
         left, right, w_g, grasp_target, doc = scenario.hands(sc, geo, t, kin.p, carry.doc)
         hands_pos = (left, right)
         hand_links = [scenario.hand_link_distance(geo, kin, h) for h in hands_pos]
         f_probe, tau_link, f_grasp, f_link = scenario.interaction_torque(sc, kin, qd, t, hand_links, w_g, grasp_target)
-        com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(scene.mj.body_ipos[ids.probe_body], jnp.float32)
+        com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(scene.mj.body_ipos[ids.probe_body], float)
         xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
 
         # sensing
@@ -253,8 +253,8 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
         kin = dec.kin
         hands_pos = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
         hand_links = [scenario.hand_link_distance(geo, kin, h) for h in hands_pos]
-        truth = _camera_truth(kin, hands_pos, hand_links, jnp.asarray(geo.patient_p, jnp.float32), neck_R)
-        fa = factors.factors(truth[0], truth[1], truth[2:], jnp.float32(0.0), jnp.zeros(7), kin.J1, jnp.zeros(6),
+        truth = _camera_truth(kin, hands_pos, hand_links, jnp.asarray(geo.patient_p, float), neck_R)
+        fa = factors.factors(truth[0], truth[1], truth[2:], jnp.asarray(0.0, float), jnp.zeros(7), kin.J1, jnp.zeros(6),
                              sp.factors)
         K1, K2 = factors.stiffness(fa, sp.controller.K1g, sp.controller.K2g, sp.paper_law)
         return Carry(d=d, mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2),

@@ -103,8 +103,8 @@ def preload_depth(cfg: Config, neck_k: float) -> float:
         return cfg.scenario.path_depth
     f = cfg.scenario.target_force
     fp = cfg.factors
-    af = float(factors.a_f(jnp.float32(f), factors.FactorParams(
-        p=jnp.float32(fp.p), r_h=0.0, r_b=0.0, r_p=0.0, x_top=0.0, x_bottom=0.0, f_0=jnp.float32(fp.f_0), tau_0=0.0)))
+    af = float(factors.a_f(jnp.asarray(f, float), factors.FactorParams(
+        p=jnp.asarray(fp.p, float), r_h=0.0, r_b=0.0, r_p=0.0, x_top=0.0, x_bottom=0.0, f_0=jnp.asarray(fp.f_0, float), tau_0=0.0)))
     return f / neck_k + f / ((1.0 - af) * cfg.controller.K1g[2])
 
 
@@ -124,8 +124,8 @@ def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
     x = jnp.linspace(-0.5 * sc.scan_length, 0.5 * sc.scan_length, n)
     p_path = jnp.stack([x, jnp.zeros(n), jnp.full(n, geo.neck_radius - depth)], axis=1)
     known_at = jax.random.uniform(keys[-2], (), minval=sc.known_at[0], maxval=sc.known_at[1])
-    path = modes.ScanPath(p=p_path, R=jnp.asarray(geo.R_scan_n, jnp.float32), T=jnp.float32(sc.scan_T),
-                          known_at=known_at, q1=jnp.float32(0.0))
+    path = modes.ScanPath(p=p_path, R=jnp.asarray(geo.R_scan_n, float), T=jnp.asarray(sc.scan_T, float),
+                          known_at=known_at, q1=jnp.asarray(0.0, float))
     ang = jax.random.uniform(keys[-1], (), minval=0.0, maxval=2 * np.pi)
     return Scenario(events=events, path=path, lead_dir=jnp.array([jnp.cos(ang), jnp.sin(ang), 0.0]))
 
@@ -268,8 +268,8 @@ class ModelVariation(NamedTuple):
 
 
 def nominal_variation() -> ModelVariation:
-    return ModelVariation(neck_stiffness=jnp.float32(1.0), probe_mass=jnp.float32(1.0),
-                          joint_damping=jnp.ones(7, jnp.float32))
+    return ModelVariation(neck_stiffness=jnp.asarray(1.0, float), probe_mass=jnp.asarray(1.0, float),
+                          joint_damping=jnp.ones(7, float))
 
 
 def randomize(key: jax.Array) -> ModelVariation:

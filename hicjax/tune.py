@@ -319,7 +319,7 @@ def gradient_fn(tu: Tune, engine: str | None = None, strategy: str = "loop") -> 
             def grad(z, sc, var, k):
                 g = {}
                 for name in z:
-                    dz = {n: jnp.float32(n == name) for n in z}
+                    dz = {n: jnp.asarray(n == name, jnp.result_type(z[n])) for n in z}
                     v, terms, g[name] = jitted(z, dz, sc, var, k)
                 return v, terms, g
         else:
@@ -444,7 +444,7 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
         v, terms, g, n_bad = gradient(z, b)
         vals = {k: float(x) for k, x in tu.values(z).items()}
         rec = {"step": step, "objective": v, **{f"term_{k}": x for k, x in terms.items()}, "bad_rollouts": n_bad,
-               "grad_norm": float(optax.global_norm(g)) if g is not None else float("nan"),
+               "grad_norm": float(optax.tree.norm(g)) if g is not None else float("nan"),
                "s": time.perf_counter() - t0, **vals}
         history.append(rec)
         if g is None or not np.isfinite(rec["grad_norm"]):
