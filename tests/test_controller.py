@@ -68,3 +68,30 @@ def test_tau_d_reduces_main_task_disturbance(isolation):
     print(f"peak TCP disturbance: with tau_d {float(ep_on.max()) * 1e3:.3f} mm, without {float(ep_off.max()) * 1e3:.3f} mm")
     # measured: 0.010 mm with τ_d, 0.310 mm without
     assert float(ep_off.max()) > 5 * float(ep_on.max())
+
+
+def test_rollout_gradient_matches_finite_differences():
+    """d/d(K1 scale, K2 scale) of Σ|x̃|² over a 0.1 s closed loop, reverse mode vs float64 central FD."""
+    with jax.enable_x64(True):
+        scene = hicjax.load_scene()
+        des = hold_home(scene)
+        d0 = hicjax.init_data(scene, np.array(scene.q_home) + 0.3 * PERTURB)
+
+        def cost(scales):
+            p = ctl.default_params()
+            p = p._replace(K1g=p.K1g.astype(jnp.float64) * scales[0], K2g=p.K2g.astype(jnp.float64) * scales[1])
+
+            def step(d, _):
+                q, qd = d.qpos[:7], d.qvel[:7]
+                info = ctl.torque(dynamics.decouple(scene, q, qd), qd, q[0], des, p.K1g, p.K2g, p)
+                return mjx.step(scene.mx, d.replace(ctrl=info.tau)), jnp.sum(info.x1_err**2) + info.x2_err**2
+
+            return jnp.sum(jax.lax.scan(step, d0, None, length=100)[1])
+
+        s0 = jnp.array([1.0, 1.0])
+        g = jax.jit(jax.grad(cost))(s0)
+        c = jax.jit(cost)
+        h = 1e-5
+        fd = np.array([(c(s0 + h * e) - c(s0 - h * e)) / (2 * h) for e in np.eye(2)])
+        assert np.all(np.isfinite(g)) and np.all(np.abs(fd) > 1e-6)
+        np.testing.assert_allclose(g, fd, rtol=1e-4)
