@@ -28,7 +28,8 @@ def prepare_out_dir(out: str) -> None:
     os.makedirs(out, exist_ok=True)
 
 
-def _atomic_write(path: str, text: str) -> None:
+def atomic_write(path: str, text: str) -> None:
+    """Writes text to path through a temporary file and a rename (never a half-written file)."""
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
         fh.write(text)
@@ -52,7 +53,7 @@ def progress_printer(label: str, stream=sys.stderr):
 def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "experiment1") -> tuple[list[dict], dict]:
     """Runs cfg.run.rollouts rollouts and writes the run directory ``out``.  Returns (rows, summary)."""
     prepare_out_dir(out)
-    _atomic_write(os.path.join(out, "config.yaml"), yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
+    atomic_write(os.path.join(out, "config.yaml"), yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
     scene = load_scene()
     rs = rollout.spec(cfg)
     sp = config_mod.study_params(cfg, tuple(scene.mj.jnt_range[0]))
@@ -80,7 +81,7 @@ def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "exper
     summary["wall_time_s"] = wall
     summary["simulated_s_per_rollout"] = rs.steps * rollout.DT
     summary["strategy"] = cfg.run.strategy
-    _atomic_write(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
+    atomic_write(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
     return rows, summary
 
 

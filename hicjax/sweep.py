@@ -30,6 +30,7 @@ import csv
 import difflib
 import glob
 import hashlib
+import io
 import itertools
 import json
 import os
@@ -40,8 +41,9 @@ import numpy as np
 import yaml
 
 from hicjax import config as config_mod
-from hicjax import metrics, rollout
+from hicjax import metrics, rollout, scenario
 from hicjax.config import ConfigError
+from hicjax.experiment import atomic_write
 from hicjax.scene import init_data, load_scene
 
 SPEC_KEYS = ("base", "overrides", "axes", "combine", "rollouts", "seed", "objective", "chunk")
@@ -63,7 +65,8 @@ class SweepError(ConfigError):
 
 # ---------------------------------------------------------------------------------------------- the spec
 
-def _resolve_path(path: str, spec_path: str | None) -> str:
+def resolve_path(path: str, spec_path: str | None) -> str:
+    """A base config path as given, else relative to the spec's folder or its parent (the repository)."""
     tried = [path]
     if not os.path.isabs(path) and spec_path:
         d = os.path.dirname(os.path.abspath(spec_path))
@@ -169,7 +172,7 @@ class Sweep:
         overrides = spec.get("overrides") or {}
         if not isinstance(overrides, dict):
             raise SweepError(f"overrides: expected a mapping of config keys, got {overrides!r}")
-        self.base_cfg = config_mod.load(_resolve_path(base, spec_path) if base else None, overrides)
+        self.base_cfg = config_mod.load(resolve_path(base, spec_path) if base else None, overrides)
         self.rollouts = _int(spec, "rollouts", 4, minimum=1)
         self.seed = _int(spec, "seed", 0, minimum=0)
         self.chunk = chunk if chunk is not None else _int(spec, "chunk", DEFAULT_CHUNK, minimum=1)
@@ -235,15 +238,19 @@ class Sweep:
         return hashlib.sha256(json.dumps(self.resolved, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def load(path: str, chunk: int | None = None) -> Sweep:
+def read_spec(path: str, what: str, error: type[ConfigError]):
+    """The YAML document of a spec file (safe loading); ``error`` names what is wrong and where to look."""
     if not os.path.isfile(path):
-        raise SweepError(f"sweep spec {path!r} does not exist (sweeps/ has the shipped ones)")
+        raise error(f"{what} {path!r} does not exist (sweeps/ has the shipped ones)")
     with open(path) as fh:
         try:
-            spec = yaml.safe_load(fh)
+            return yaml.safe_load(fh)
         except yaml.YAMLError as e:
-            raise SweepError(f"sweep spec {path!r} is not valid YAML: {e}") from None
-    return Sweep(spec, path, chunk)
+            raise error(f"{what} {path!r} is not valid YAML: {e}") from None
+
+
+def load(path: str, chunk: int | None = None) -> Sweep:
+    return Sweep(read_spec(path, "sweep spec", SweepError), path, chunk)
 
 
 # -------------------------------------------------------------------------------------------- execution
@@ -290,19 +297,13 @@ def _fmt(v):
     return json.dumps(v) if isinstance(v, (list, dict)) else v
 
 
-def _write_csv(path: str, rows: list[dict], fields: list[str]) -> None:
-    tmp = path + ".tmp"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        w.writeheader()
-        w.writerows([{k: _fmt(r.get(k, "")) for k in fields} for r in rows])
-    os.replace(tmp, path)
-
-
-def _atomic_text(path: str, text: str) -> None:
-    with open(path + ".tmp", "w") as fh:
-        fh.write(text)
-    os.replace(path + ".tmp", path)
+def write_csv(path: str, rows: list[dict], fields: list[str]) -> None:
+    """rows as CSV (lists and dicts as JSON), written atomically."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields)
+    w.writeheader()
+    w.writerows([{k: _fmt(r.get(k, "")) for k in fields} for r in rows])
+    atomic_write(path, buf.getvalue())
 
 
 def prepare(sw: Sweep, out: str) -> dict:
@@ -316,7 +317,7 @@ def prepare(sw: Sweep, out: str) -> dict:
                              "choose another --out, or rerun the spec it was made with to resume it")
         return _read_chunks(out)
     os.makedirs(os.path.join(out, "chunks"), exist_ok=True)
-    _atomic_text(spec_path, yaml.safe_dump({"digest": sw.digest(), **sw.resolved}, sort_keys=False))
+    atomic_write(spec_path, yaml.safe_dump({"digest": sw.digest(), **sw.resolved}, sort_keys=False))
     return {}
 
 
@@ -339,6 +340,7 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
     fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
     n_chunks = len(glob.glob(os.path.join(out, "chunks", "*.csv")))
     batches: dict = {}  # common random numbers: one Batch per distinct scenario-affecting config
+    per_point: dict = {}
     t_start, computed = time.perf_counter(), 0
     for rs, members in groups.items():
         mine = set(members)
@@ -357,13 +359,16 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
             part = items[c0:c0 + chunk]
             sps, bs = [], []
             for i, r in part:
-                cfg = sw.configs[i]
-                sps.append(config_mod.study_params(cfg, q1_limits))
-                key = yaml.safe_dump({"scenario": config_mod.to_dict(cfg)["scenario"],
-                                      "depth": _preload_key(cfg, geo)})
-                if key not in batches:
-                    batches[key] = rollout.make_batch(cfg, geo, sw.rollouts, sw.seed)
-                bs.append(rollout.take(batches[key], r))
+                if i not in per_point:  # study params and the scenario batch, once per point
+                    cfg = sw.configs[i]
+                    key = yaml.safe_dump({"scenario": config_mod.to_dict(cfg)["scenario"],
+                                          "depth": round(scenario.preload_depth(cfg, geo.neck_k), 12)})
+                    if key not in batches:
+                        batches[key] = rollout.make_batch(cfg, geo, sw.rollouts, sw.seed)
+                    per_point[i] = (config_mod.study_params(cfg, q1_limits), batches[key])
+                sp_i, batch_i = per_point[i]
+                sps.append(sp_i)
+                bs.append(rollout.take(batch_i, r))
             stack = lambda *xs: np.stack([np.asarray(x) for x in xs])
             sps = jax.tree_util.tree_map(stack, *sps)
             sc, var, keys = jax.tree_util.tree_map(stack, *bs)
@@ -382,16 +387,11 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
                                             stride=rs.stride, target_force=cfg.scenario.target_force,
                                             scan_T=cfg.scenario.scan_T)
                 rows.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
-            _write_csv(os.path.join(out, "chunks", f"{n_chunks:05d}.csv"), rows, fields)
+            write_csv(os.path.join(out, "chunks", f"{n_chunks:05d}.csv"), rows, fields)
             n_chunks += 1
             computed += len(part)
     wall = time.perf_counter() - t_start
     return finish(sw, out, computed=computed, wall=wall, strategy=strategy)
-
-
-def _preload_key(cfg, geo) -> float:
-    from hicjax import scenario
-    return round(scenario.preload_depth(cfg, geo.neck_k), 12)
 
 
 # ------------------------------------------------------------------------------------------------ output
@@ -447,14 +447,14 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
         row["failure"] = d["failure"]
         rows.append(row)
     fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
-    _write_csv(os.path.join(out, "rollouts.csv"), rows, fields)
+    write_csv(os.path.join(out, "rollouts.csv"), rows, fields)
     table = point_table(sw, rows)
-    _write_csv(os.path.join(out, "points.csv"), table, list(table[0]))
+    write_csv(os.path.join(out, "points.csv"), table, list(table[0]))
     best = ranked(sw, table)
     b = best[0]
     cfg = copy.deepcopy(sw.base_cfg)
     config_mod.apply_overrides(cfg, sw.points[b["point"]])
-    _atomic_text(os.path.join(out, "best.yaml"),
+    atomic_write(os.path.join(out, "best.yaml"),
                  f"# best point of the sweep in {out} under {sw.objective}: point {b['point']} "
                  f"{sw.points[b['point']]}\n" + yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
     plots.sweep_figure(sw.axes, table, sw.objective, os.path.join(out, "sweep.png"))
@@ -466,7 +466,7 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
                                     sw.objective["metric"] + "_lo", sw.objective["metric"] + "_hi", "failed")}
                  for r in best[:5]],
     }
-    _atomic_text(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
+    atomic_write(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
     return summary
 
 

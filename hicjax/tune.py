@@ -28,7 +28,6 @@ fixed at the base config's design depth (scenario.path_depth), so the gains do n
 from __future__ import annotations
 
 import copy
-import csv
 import dataclasses
 import difflib
 import hashlib
@@ -47,7 +46,9 @@ import yaml
 from hicjax import config as config_mod
 from hicjax import metrics, modes, rollout, scenario
 from hicjax.config import ConfigError
+from hicjax.experiment import atomic_write
 from hicjax.scene import load_scene
+from hicjax.sweep import read_spec, resolve_path, write_csv
 
 TERMS = ("force_err", "peak_force", "tracking_err", "progress", "null_disturbance", "link_force",
          "guiding_effort", "tau_rate")
@@ -181,8 +182,6 @@ class Tune:
     """A resolved tuning spec."""
 
     def __init__(self, spec: dict, spec_path: str | None = None):
-        from hicjax.sweep import _resolve_path
-
         if not isinstance(spec, dict):
             raise TuneError(f"a tuning spec must be a mapping of keys {list(SPEC_KEYS)}")
         for k in spec:
@@ -194,7 +193,7 @@ class Tune:
         overrides = spec.get("overrides") or {}
         if not isinstance(overrides, dict):
             raise TuneError(f"overrides: expected a mapping of config keys, got {overrides!r}")
-        cfg = config_mod.load(_resolve_path(base, spec_path) if base else None, overrides)
+        cfg = config_mod.load(resolve_path(base, spec_path) if base else None, overrides)
         geo = scenario.geometry(load_scene())
         if cfg.scenario.path_depth == 0:  # fix the scan path at the base design (the target must not move)
             cfg.scenario.path_depth = scenario.preload_depth(cfg, geo.neck_k)
@@ -253,14 +252,7 @@ class Tune:
 
 
 def load(path: str) -> Tune:
-    if not os.path.isfile(path):
-        raise TuneError(f"tuning spec {path!r} does not exist (sweeps/ has the shipped ones)")
-    with open(path) as fh:
-        try:
-            spec = yaml.safe_load(fh)
-        except yaml.YAMLError as e:
-            raise TuneError(f"tuning spec {path!r} is not valid YAML: {e}") from None
-    return Tune(spec, path)
+    return Tune(read_spec(path, "tuning spec", TuneError), path)
 
 
 # --------------------------------------------------------------------------------------------- engines
@@ -379,12 +371,6 @@ def gradient_cost(tu: Tune, engine: str, batch: rollout.Batch, strategy: str = "
 
 # ------------------------------------------------------------------------------------------------ loop
 
-def _atomic_json(path: str, obj) -> None:
-    with open(path + ".tmp", "w") as fh:
-        json.dump(obj, fh, indent=1)
-    os.replace(path + ".tmp", path)
-
-
 def _optimizer(tu: Tune):
     return optax.chain(optax.clip_by_global_norm(tu.clip),
                        optax.adam(optax.cosine_decay_schedule(tu.lr, tu.steps, alpha=0.1)))
@@ -433,9 +419,10 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
     status, bad_run = "done", 0
 
     def checkpoint(step):
-        _atomic_json(ck_path, {"digest": tu.digest(), "step": step, "z": {k: float(v) for k, v in z.items()},
-                               "opt_state": [np.asarray(x).tolist() for x in jax.tree_util.tree_leaves(state)],
-                               "history": history, "best": best})
+        atomic_write(ck_path, json.dumps({
+            "digest": tu.digest(), "step": step, "z": {k: float(v) for k, v in z.items()},
+            "opt_state": [np.asarray(x).tolist() for x in jax.tree_util.tree_leaves(state)],
+            "history": history, "best": best}, indent=1))
 
     t_start = time.perf_counter()
     for step in range(step0, tu.steps):
@@ -470,12 +457,7 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
     wall = time.perf_counter() - t_start
     final = {k: float(x) for k, x in tu.values(z).items()}
     if history:
-        keys = list(history[0])
-        with open(os.path.join(out, "history.csv.tmp"), "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=keys)
-            w.writeheader()
-            w.writerows(history)
-        os.replace(os.path.join(out, "history.csv.tmp"), os.path.join(out, "history.csv"))
+        write_csv(os.path.join(out, "history.csv"), history, list(history[0]))
     result = {"status": status, "steps_done": len(history), "wall_time_s": wall, "final": final,
               "final_z": {k: float(v) for k, v in z.items()}, "best": best, "engine": tu.engine}
     if best is not None:
@@ -484,7 +466,7 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
             fh.write(f"# tuned by hicjax tune ({out}), best batch objective {best['objective']:.5g} at step "
                      f"{best['step']}: {best['values']}\n")
             yaml.safe_dump(config_mod.to_dict(cfg), fh, sort_keys=False)
-    _atomic_json(os.path.join(out, "result.json"), result)
+    atomic_write(os.path.join(out, "result.json"), json.dumps(result, indent=1))
     return result
 
 
