@@ -1,9 +1,20 @@
-"""Throughput of (a) a bare mjx.step with zero torque and (c) the full closed-loop cycle, per batch size.
+"""``hicjax bench`` (also ``python -m hicjax.bench``): throughput and memory of the simulation, per batch size.
 
-``python -m hicjax.bench --batch 1 8 --steps 200`` prints env-steps/s and the ratio of (c) to (a) measured
-in the same process; compile time is reported apart; each timing is the median of ``--repeat`` runs after
-a warm-up, synchronized with block_until_ready.  Batches run as one vmapped program (``--strategy vmap``)
-or, batch size 1 only, unbatched.
+In one process, for each batch size and execution strategy, it measures env-steps per second of
+  (a) ``bare``       a scan of mjx.step with zero torque (the physics alone),
+  (b) ``controller`` the controller alone — dynamics.decouple (M, J1, C, J̇, Z2, J̄, Λ, μ) and the law — on
+                     sampled arm states (no physics),
+  (c) ``closed``     the full closed-loop cycle of a rollout (sensing, factors, modes, tank, law, mjx.step),
+  (d) ``grad_fwd``, ``grad_rev``  one gradient of a tuning objective (two parameters, K1g and K2g) through a
+                     rollout of the same horizon, forward and reverse engine, per simulated step,
+and, on a CPU, (e) ``reference``: the float64 NumPy controller on native MuJoCo (hicjax.baselines), one
+environment per core — the alternative a CPU user would pick.  Each figure is the median of ``--repeat`` timed
+runs after a warm-up (the warm-up's extra time is the compile time, reported apart), synchronized with
+block_until_ready; its ratio to (a) of the same batch and strategy is printed.  Memory is the compiled
+program's (XLA memory analysis: arguments + outputs + temporaries, × the number of concurrent programs).
+
+Strategies (DESIGN §6): ``vmap`` one batched program (GPUs); ``loop`` one compiled unbatched program
+dispatched per environment from a thread per core (CPUs); ``loop1`` the same from a single thread.
 
 Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
 * mjx.kinematics called on its own (outside mjx.step) took ~10 ms per call; our own serial-chain
@@ -12,70 +23,232 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
   the rollout is therefore one flat scan writing each cycle into its window's row of the Trajectory.
 * Passing a whole mjx.Model as a traced jit argument slowed the cycle ~3×; only the randomized fields
   travel (scenario.ModelVariation), the rest of the model stays a compile-time constant.
+* jax.jacfwd over a rollout on the CPU ran 86 ms per cycle against 0.7 ms for the value (it vmaps the
+  tangents); the forward engine on the CPU is one jvp per parameter (hicjax.tune.gradient_fn).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from hicjax import config, rollout, scenario
+from hicjax import config, dynamics, rollout, scenario, tune
+from hicjax import controller as ctl
 from hicjax.scene import init_data, load_scene, mjx
 
+KINDS = ("bare", "controller", "closed", "grad_fwd", "grad_rev", "reference")
+EVENTS = ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact")
 
-def _time(fn, args, repeat):
+
+def _program_bytes(jitted, args) -> int | None:
+    ma = jitted.lower(*args).compile().memory_analysis()
+    return None if ma is None else int(ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes)
+
+
+class _Runner:
+    """Runs fn over a stacked batch of inputs with one strategy; ``call()`` blocks until all are done."""
+
+    def __init__(self, fn, inputs, strategy: str, jit: bool = True):
+        self.n = jax.tree_util.tree_leaves(inputs)[0].shape[0]
+        self.strategy = strategy
+        if strategy == "vmap":
+            self.f = jax.jit(jax.vmap(fn)) if jit else fn
+            self.args = inputs
+            self.concurrent = 1
+        else:
+            self.f = jax.jit(fn) if jit else fn
+            self.items = [jax.tree_util.tree_map(lambda x, i=i: x[i], inputs) for i in range(self.n)]
+            self.args = self.items[0]
+            self.concurrent = 1 if strategy == "loop1" else min(os.cpu_count() or 1, self.n)
+        self.pool = ThreadPoolExecutor(self.concurrent) if strategy == "loop" and self.concurrent > 1 else None
+
+    def call(self):
+        if self.strategy == "vmap":
+            return jax.block_until_ready(self.f(*self.args))
+        run = lambda it: jax.block_until_ready(self.f(*it))
+        return list(self.pool.map(run, self.items)) if self.pool else [run(it) for it in self.items]
+
+    def memory(self):
+        if not hasattr(self.f, "lower"):
+            return None
+        b = _program_bytes(self.f, self.args)
+        return None if b is None else b * self.concurrent
+
+
+def _time(runner: _Runner, repeat: int) -> tuple[float, float]:
     t0 = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    compile_s = time.perf_counter() - t0
+    runner.call()
+    first = time.perf_counter() - t0
     runs = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
+        runner.call()
         runs.append(time.perf_counter() - t0)
-    return compile_s, statistics.median(runs)
+    med = statistics.median(runs)
+    return max(first - med, 0.0), med
 
 
-def bench(batches, steps, repeat=3):
+def _sampled_states(scene, n: int, steps: int, seed: int = 0):
+    """(n, steps, 7) joint positions and velocities within the limits around home."""
+    r = np.random.default_rng(seed)
+    lo, hi = scene.mj.jnt_range[:7].T
+    q = np.clip(np.array(scene.q_home) + r.uniform(-0.5, 0.5, (n, steps, 7)), lo + 0.05, hi - 0.05)
+    return jnp.asarray(q, float), jnp.asarray(r.uniform(-1.0, 1.0, (n, steps, 7)), float)
+
+
+def programs(steps: int):
+    """The single-environment functions of (a)–(d) and what builds their inputs for a batch size."""
     scene = load_scene()
     cfg = config.load(overrides={"scenario.duration": steps * rollout.DT, "run.stride": 10})
-    geo = scenario.geometry(scene)
-    rs = rollout.spec(cfg)
-    sp = config.study_params(cfg)
-    ro = rollout.make_rollout(scene, geo, rs)
+    geo, ro = rollout.for_spec(scene, rollout.spec(cfg))
+    sp = config.study_params(cfg, tuple(scene.mj.jnt_range[0]))
+    params = ctl.default_params()
+    kin0 = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
+    des = ctl.Desired(p=kin0.p, R=kin0.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.asarray(scene.q_home[0]))
+
+    def bare(d):
+        return jax.lax.scan(lambda d, _: (mjx.step(scene.mx, d), None), d, None, length=steps)[0].qpos
+
+    def controller(qs, qds):
+        def one(acc, x):
+            q, qd = x
+            info = ctl.torque(dynamics.decouple(scene, q, qd), qd, q[0], des, params.K1g, params.K2g, params)
+            return acc + info.tau, None
+        return jax.lax.scan(one, jnp.zeros(7), (qs, qds))[0]
+
+    def closed(sc, var, k):
+        return ro(sp, sc, var, k)[1].f_z
+
+    return scene, cfg, geo, {"bare": bare, "controller": controller, "closed": closed}
+
+
+def _tune_spec(steps: int) -> tune.Tune:
+    """A tuning objective over the default scenario mix for the gradient rows."""
+    return tune.Tune({"overrides": {"scenario.duration": steps * rollout.DT, "run.stride": 10},
+                      "params": {"controller.K1g": {"bounds": [0.25, 4.0]}, "controller.K2g": {"bounds": [5.0, 500.0]}},
+                      "weights": {"force_err": 1.0, "tracking_err": 100.0, "tau_rate": 1.0}})
+
+
+def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KINDS, grad_batches=None,
+          log=print) -> list[dict]:
+    """Rows of measurements (dicts); see the module docstring."""
+    backend = jax.default_backend()
+    strategies = strategies or (["loop", "vmap"] if backend == "cpu" else ["vmap"])
+    grad_batches = set(grad_batches if grad_batches is not None else batches)
+    scene, cfg, geo, progs = programs(steps)
+    tu = _tune_spec(steps) if {"grad_fwd", "grad_rev"} & set(kinds) else None
     rows = []
+    device = str(jax.devices()[0]) + f" ×{jax.device_count()}"
     for n in batches:
-        d0 = jax.vmap(lambda _: init_data(scene))(jnp.arange(n))
-        bare = jax.jit(jax.vmap(lambda d: jax.lax.scan(lambda d, _: (mjx.step(scene.mx, d), None), d, None,
-                                                        length=rs.steps)[0].qpos))
-        c_a, t_a = _time(bare, (d0,), repeat)
         b = rollout.make_batch(cfg, geo, n, 0)
-        loop = jax.jit(jax.vmap(lambda sc, var, k: ro(sp, sc, var, k)[1].f_z))
-        c_c, t_c = _time(loop, (b.scenarios, b.variations, b.keys), repeat)
-        row = {"batch": n, "steps": rs.steps, "bare_env_steps_per_s": n * rs.steps / t_a,
-               "closed_loop_env_steps_per_s": n * rs.steps / t_c, "ratio_closed_to_bare": t_a / t_c,
-               "compile_bare_s": c_a, "compile_closed_s": c_c, "device": str(jax.devices()[0])}
-        rows.append(row)
-        print(json.dumps(row), flush=True)
+        d0 = jax.vmap(lambda _: init_data(scene))(jnp.arange(n))
+        inputs = {"bare": (d0,), "controller": _sampled_states(scene, n, steps),
+                  "closed": (b.scenarios, b.variations, b.keys)}
+        for strategy in strategies:
+            base = None
+            for kind in kinds:
+                if kind == "reference":
+                    if backend != "cpu" or strategy == "vmap":
+                        continue
+                    from hicjax import baselines
+                    runner = _Runner(lambda sc, var, k: baselines.rollout_f_z(cfg, sc, var, steps),
+                                     (b.scenarios, b.variations, b.keys), strategy, jit=False)
+                elif kind in ("grad_fwd", "grad_rev"):
+                    if n not in grad_batches:
+                        continue
+                    grad, jitted = tune.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",
+                                                    "vmap" if strategy == "vmap" else "loop")
+                    z = tu.z0()
+                    if strategy == "vmap":
+                        runner = _Runner(lambda sc, var, k: grad(z, sc, var, k)[2], (b.scenarios, b.variations, b.keys),
+                                         strategy)
+                    else:  # the forward engine on the CPU is a host loop over jvps: not one jittable function
+                        runner = _Runner(lambda sc, var, k: grad(z, sc, var, k)[2], (b.scenarios, b.variations, b.keys),
+                                         strategy, jit=False)
+                else:
+                    runner = _Runner(progs[kind], inputs[kind], strategy)
+                if strategy == "vmap" and backend == "cpu" and n > 8 and kind != "controller":
+                    log(f"skipping {kind} batch {n} vmap on the CPU (a vmapped mjx.step runs ~100x slower per "
+                        f"environment there; use --strategy loop)")
+                    continue
+                try:
+                    compile_s, t = _time(runner, repeat)
+                    mem = runner.memory()
+                except Exception as e:  # noqa: BLE001 — e.g. out of device memory at a large batch: record and go on
+                    log(f"{kind} batch {n} {strategy}: failed: {type(e).__name__}: {str(e).splitlines()[0][:200]}")
+                    rows.append({"kind": kind, "batch": n, "strategy": strategy, "error": str(e).splitlines()[0]})
+                    continue
+                finally:
+                    if runner.pool:
+                        runner.pool.shutdown()
+                row = {"kind": kind, "batch": n, "strategy": strategy, "steps": steps,
+                       "env_steps_per_s": n * steps / t, "s_per_call": t, "compile_s": compile_s,
+                       "memory_bytes": mem, "device": device}
+                if kind == "bare":
+                    base = row["env_steps_per_s"]
+                row["ratio_to_bare"] = row["env_steps_per_s"] / base if base else None
+                rows.append(row)
+                log(_line(row))
     return rows
 
 
-def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m hicjax.bench", description=__doc__.split("\n")[0])
-    p.add_argument("--batch", type=int, nargs="+", default=[1, 8])
-    p.add_argument("--steps", type=int, default=200)
-    p.add_argument("--repeat", type=int, default=3)
+def _line(r: dict) -> str:
+    mem = f"{r['memory_bytes'] / 2**20:9.1f} MiB" if r.get("memory_bytes") else "        — MiB"
+    ratio = f"{r['ratio_to_bare']:6.3f}" if r.get("ratio_to_bare") else "     —"
+    return (f"{r['kind']:>10} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
+            f"ratio to bare {ratio}  compile {r['compile_s']:6.1f} s  {mem}")
+
+
+def table(rows: list[dict]) -> str:
+    """A Markdown table of the rows."""
+    out = ["| kind | strategy | batch | env-steps/s | ratio to bare | compile [s] | memory [MiB] |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "error" in r:
+            out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']} | failed: {r['error'][:60]} | | | |")
+            continue
+        mem = f"{r['memory_bytes'] / 2**20:.1f}" if r.get("memory_bytes") else "—"
+        ratio = f"{r['ratio_to_bare']:.3f}" if r.get("ratio_to_bare") else "—"
+        out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']:,} | {r['env_steps_per_s']:,.0f} | {ratio} | "
+                   f"{r['compile_s']:.1f} | {mem} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="hicjax bench", description=__doc__.split("\n")[0])
+    p.add_argument("--batch", type=int, nargs="+", default=None,
+                   help="batch sizes (default: 1 2 on a CPU, 1024 8192 32768 on a GPU)")
+    p.add_argument("--steps", type=int, default=200, help="simulated steps per environment (1 ms each)")
+    p.add_argument("--repeat", type=int, default=3, help="timed runs per figure (the median is reported)")
+    p.add_argument("--strategy", nargs="+", choices=("vmap", "loop", "loop1"), default=None,
+                   help="execution strategies (default: loop vmap on a CPU, vmap on a GPU)")
+    p.add_argument("--kind", nargs="+", choices=KINDS, default=list(KINDS), help="what to measure")
+    p.add_argument("--grad-batch", type=int, nargs="+", default=None,
+                   help="batch sizes for the gradient rows (default: the smallest two of --batch)")
     p.add_argument("--json", default=None, help="write the rows to this file")
     a = p.parse_args(argv)
-    rows = bench(a.batch, a.steps, a.repeat)
+    if a.steps < 10 or a.repeat < 1:
+        p.error("--steps must be >= 10 and --repeat >= 1")
+    gpu = jax.default_backend() != "cpu"
+    batches = a.batch or ([1024, 8192, 32768] if gpu else [1, 2])
+    grad_batches = a.grad_batch if a.grad_batch is not None else sorted(batches)[:2]
+    print(f"hicjax bench on {jax.devices()[0]} (×{jax.device_count()}), jax {jax.__version__}, {a.steps} steps",
+          flush=True)
+    rows = bench(batches, a.steps, a.repeat, a.strategy, a.kind, grad_batches, log=lambda s: print(s, flush=True))
+    print(table(rows))
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(rows, fh, indent=2)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

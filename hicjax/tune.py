@@ -57,6 +57,11 @@ SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle",
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
 
 
+def _scalar(x):
+    """A parameter-space scalar in the default float width (float64 under jax.enable_x64)."""
+    return jnp.asarray(x, dtype=float)
+
+
 class TuneError(ConfigError):
     """A problem with a tuning spec or its run directory; the message says what to do."""
 
@@ -237,8 +242,14 @@ class Tune:
     def digest(self) -> str:
         return hashlib.sha256(json.dumps(self.resolved, sort_keys=True).encode()).hexdigest()[:16]
 
+    def loss_digest(self) -> str:
+        """What the objective depends on (not the optimizer's settings): tunes that differ only in steps,
+        batch, lr, ... share their compiled engines."""
+        keys = ("base_config", "params", "weights", "target_force", "settle")
+        return hashlib.sha256(json.dumps({k: self.resolved[k] for k in keys}, sort_keys=True).encode()).hexdigest()[:16]
+
     def z0(self) -> dict:
-        return {p.key: jnp.float32(p.z_of(p.init)) for p in self.params}
+        return {p.key: _scalar(p.z_of(p.init)) for p in self.params}
 
     def values(self, z) -> dict:
         return {p.key: p.value(z[p.key]) for p in self.params}
@@ -296,7 +307,7 @@ def gradient_fn(tu: Tune, engine: str | None = None, strategy: str = "loop") -> 
     elif engine != "forward":
         raise TuneError(f"engine: {engine!r} is not one of ['forward', 'reverse']")
     directional = engine == "forward" and strategy == "loop"
-    key = (rs, engine, directional, tu.digest())
+    key = (rs, engine, directional, tu.loss_digest(), jax.config.jax_enable_x64)
     if key not in _ENGINES:
         loss = loss_fn(tu, rs)
         if engine == "reverse":
@@ -329,7 +340,7 @@ def gradient_fn(tu: Tune, engine: str | None = None, strategy: str = "loop") -> 
 
 def value_fn(tu: Tune) -> Callable:
     """A jitted (z, scenario, variation, key) -> (objective, terms) for one rollout (no gradient)."""
-    key = ("value", tu.digest())
+    key = ("value", tu.loss_digest(), jax.config.jax_enable_x64)
     if key not in _ENGINES:
         _ENGINES[key] = jax.jit(loss_fn(tu, rollout.spec(tu.base_cfg)))
     return _ENGINES[key]
@@ -353,7 +364,7 @@ def gradient_cost(tu: Tune, engine: str, batch: rollout.Batch, strategy: str = "
     grad, jitted = gradient_fn(tu, engine, strategy)
     z = tu.z0()
     item = rollout.take(batch, 0)
-    args = (z, {n: jnp.float32(1.0) for n in z}, *item) if jitted is not grad else (z, *item)
+    args = (z, {n: _scalar(1.0) for n in z}, *item) if jitted is not grad else (z, *item)
     t0 = time.perf_counter()
     compiled = jitted.lower(*args).compile()
     t_compile = time.perf_counter() - t0
@@ -393,7 +404,7 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
         if ck["digest"] != tu.digest():
             raise TuneError(f"{out!r} holds a different tuning run (digest {ck['digest']} vs {tu.digest()}); "
                             "choose another --out")
-        z = {k: jnp.float32(v) for k, v in ck["z"].items()}
+        z = {k: _scalar(v) for k, v in ck["z"].items()}
         leaves, treedef = jax.tree_util.tree_flatten(state)
         state = jax.tree_util.tree_unflatten(treedef, [jnp.asarray(x, dtype=l.dtype) for x, l in
                                                        zip(ck["opt_state"], leaves)])
@@ -412,7 +423,7 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
         if not np.any(ok):
             return float("nan"), {k: float("nan") for k in terms}, None, int(len(v))
         mean = lambda x: float(np.mean(x[ok]))
-        return mean(v), {k: mean(x) for k, x in terms.items()}, {k: jnp.float32(np.mean(x[ok])) for k, x in
+        return mean(v), {k: mean(x) for k, x in terms.items()}, {k: _scalar(np.mean(x[ok])) for k, x in
                                                                   g.items()}, int(np.sum(~ok))
 
     gradient = gradient or batch_gradient
@@ -459,9 +470,9 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
     if history:
         write_csv(os.path.join(out, "history.csv"), history, list(history[0]))
     result = {"status": status, "steps_done": len(history), "wall_time_s": wall, "final": final,
-              "final_z": {k: float(v) for k, v in z.items()}, "best": best, "engine": tu.engine}
+              "final_z": {k: float(v) for k, v in z.items()}, "best": best, "engine": tu.engine, "history": history}
     if best is not None:
-        cfg = tu.config_at({k: jnp.float32(v) for k, v in best["z"].items()})
+        cfg = tu.config_at({k: _scalar(v) for k, v in best["z"].items()})
         with open(os.path.join(out, "best.yaml"), "w") as fh:
             fh.write(f"# tuned by hicjax tune ({out}), best batch objective {best['objective']:.5g} at step "
                      f"{best['step']}: {best['values']}\n")
@@ -476,7 +487,7 @@ def _search_points(tu: Tune, n_points: int, kind: str, rng) -> list[dict]:
     """z of n_points random draws in the box (uniform in each parameter's scale), or of a grid with
     ⌊n_points^(1/d)⌋ levels per parameter."""
     if kind == "random":
-        return [{p.key: jnp.float32(p.z_of(v)) for p in tu.params for v in [
+        return [{p.key: _scalar(p.z_of(v)) for p in tu.params for v in [
             float(np.exp(rng.uniform(np.log(p.low), np.log(p.high)))) if p.log else float(rng.uniform(p.low, p.high))]}
             for _ in range(n_points)]
     levels = max(1, int(np.floor(n_points ** (1.0 / len(tu.params)) + 1e-9)))
@@ -484,7 +495,7 @@ def _search_points(tu: Tune, n_points: int, kind: str, rng) -> list[dict]:
     for p in tu.params:  # interior levels: the box's centres of `levels` equal cells (σ⁻¹ of the edges is ±inf)
         u = (np.arange(levels) + 0.5) / levels
         axes.append([p.key, np.log(u) - np.log1p(-u)])
-    return [{k: jnp.float32(z) for (k, _), z in zip(axes, combo)} for combo in itertools.product(*(a[1] for a in axes))]
+    return [{k: _scalar(z) for (k, _), z in zip(axes, combo)} for combo in itertools.product(*(a[1] for a in axes))]
 
 
 def evaluate(tu: Tune, tuned_z: dict, *, strategy: str | None = None, log=print) -> list[dict]:
@@ -494,7 +505,7 @@ def evaluate(tu: Tune, tuned_z: dict, *, strategy: str | None = None, log=print)
     strategy = rollout.resolve_strategy(strategy or tu.base_cfg.run.strategy)
     f = value_fn(tu)
     geo = scenario.geometry(load_scene())
-    cands = {"base config": tu.z0(), "tuned": {k: jnp.float32(v) for k, v in tuned_z.items()}}
+    cands = {"base config": tu.z0(), "tuned": {k: _scalar(v) for k, v in tuned_z.items()}}
     budget = tu.steps * tu.batch
     if tu.search:
         train = rollout.make_batch(tu.base_cfg, geo, tu.batch, tu.seed)

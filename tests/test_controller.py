@@ -1,4 +1,5 @@
-"""The hierarchical compliance law in closed loop with MJX: convergence, null-space isolation, gradients."""
+"""The hierarchical compliance law in closed loop with MJX: convergence, null-space isolation, and the
+independent NumPy reference on native MuJoCo.  (Gradients through whole rollouts: tests/test_gradients.py.)"""
 
 import jax
 import jax.numpy as jnp
@@ -7,7 +8,7 @@ import pytest
 
 import hicjax
 from hicjax import controller as ctl
-from hicjax import dynamics
+from hicjax import baselines, dynamics
 from hicjax.scene import mjx
 
 PERTURB = np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])  # [rad] start offset from home
@@ -18,13 +19,17 @@ def hold_home(scene):
     return ctl.Desired(p=kin.p, R=kin.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.asarray(scene.q_home[0]))
 
 
-def closed_loop(scene, steps, tau_null=0.0):
-    """Rollout of the law regulating to the home pose; an optional pure null-space torque J̄2ᵀ f2 [N m]
-    acts on the arm from t = 0.5 s.  Returns a jitted f(params, d0) -> per-step (|p̃|, |θ̃|, x̃2, q1)."""
+STEPS = 3000  # every closed loop of this module has this length: one compile serves all
+
+
+@pytest.fixture(scope="module")
+def closed_loop(scene):
+    """Rollout of the law regulating to the home pose; a pure null-space torque J̄2ᵀ f2 of ``tau_null`` [N m]
+    acts on the arm from t = 0.5 s.  A jitted f(params, d0, tau_null) -> per-step (|p̃|, |θ̃|, x̃2, q (7,), τ (7,))."""
     des = hold_home(scene)
 
     def step(carry, k):
-        d, params = carry
+        d, params, tau_null = carry
         q, qd = d.qpos[:7], d.qvel[:7]
         dec = dynamics.decouple(scene, q, qd)
         info = ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params)
@@ -32,66 +37,57 @@ def closed_loop(scene, steps, tau_null=0.0):
         d = d.replace(ctrl=info.tau, qfrc_applied=d.qfrc_applied.at[:7].set(dec.Jbar2[0] * f2))
         d = mjx.step(scene.mx, d)
         e = info.x1_err
-        return (d, params), (jnp.linalg.norm(e[:3]), jnp.linalg.norm(e[3:]), info.x2_err, q[0])
+        return (d, params, tau_null), (jnp.linalg.norm(e[:3]), jnp.linalg.norm(e[3:]), info.x2_err, q, info.tau)
 
-    return jax.jit(lambda params, d0: jax.lax.scan(step, (d0, params), jnp.arange(steps))[1])
+    return jax.jit(lambda params, d0, tau_null: jax.lax.scan(step, (d0, params, jnp.asarray(tau_null, float)),
+                                                             jnp.arange(STEPS))[1])
 
 
-def test_converges_to_a_fixed_pose(scene):
+@pytest.fixture(scope="module")
+def regulation(scene, closed_loop):
+    return closed_loop(ctl.default_params(), hicjax.init_data(scene, np.array(scene.q_home) + PERTURB), 0.0)
+
+
+def test_converges_to_a_fixed_pose(regulation):
     """From a perturbed start: < 1 mm and < 0.01 rad within 3 s at the default gains, q1 at its set-point."""
-    run = closed_loop(scene, 3000)
-    ep, er, e2, _ = run(ctl.default_params(), hicjax.init_data(scene, np.array(scene.q_home) + PERTURB))
+    ep, er, e2, _, _ = regulation
     assert float(ep[0]) > 0.05 and float(er[0]) > 0.1, "the start should be well off the target"
     assert float(ep[-1]) < 1e-3 and float(er[-1]) < 0.01
     assert abs(float(e2[-1])) < 0.01
 
 
+def test_reference_law_in_closed_loop_on_native_mujoco(scene, regulation):
+    """The float64 NumPy law on native MuJoCo (hicjax.baselines) from the same start: the joint trajectory
+    of the JAX law on MJX (float32) follows it to 2e-3 rad over the first second, the torques to 0.5 N m."""
+    _, _, _, q_jax, tau_jax = (np.asarray(x) for x in regulation)
+    p = ctl.default_params()
+    q_ref, tau_ref = baselines.regulate(scene.mj, scene.ids.tcp_site, np.array(scene.q_home) + PERTURB, 1000,
+                                        np.asarray(p.K1g, float), float(p.K2g), q_target=np.array(scene.q_home))
+    dq, dtau = np.abs(q_ref - q_jax[:1000]).max(), np.abs(tau_ref - tau_jax[:1000]).max()
+    print(f"JAX/MJX vs NumPy/native over 1 s: max |Δq| {dq:.2e} rad, max |Δτ| {dtau:.2e} N m")
+    assert np.abs(q_ref[-1] - q_ref[0]).max() > 0.1, "the arm moves well off its start"
+    assert dq < 2e-3 and dtau < 0.5
+
+
 @pytest.fixture(scope="module")
-def isolation(scene):
+def isolation(scene, closed_loop):
     """Main-task disturbance by a 30 N m null-space torque, with and without τ_d."""
-    run = closed_loop(scene, 2000, tau_null=30.0)
     d0 = hicjax.init_data(scene)
-    with_td = run(ctl.default_params(), d0)
-    without_td = run(ctl.default_params()._replace(use_tau_d=jnp.float32(0.0)), d0)
+    with_td = closed_loop(ctl.default_params(), d0, 30.0)
+    without_td = closed_loop(ctl.default_params()._replace(use_tau_d=jnp.float32(0.0)), d0, 30.0)
     return with_td, without_td
 
 
 def test_null_space_torque_moves_q1_not_the_tcp(isolation):
-    (ep, er, _, q1), _ = isolation
+    (ep, er, _, q, _), _ = isolation
+    q1 = q[:, 0]
     assert float(jnp.abs(q1[-1] - q1[0])) > 0.1, "the null-space torque should move joint 1"
     # measured (CPU, float32): 0.010 mm and 0.034 mrad at peak while q1 swings 0.86 rad
     assert float(ep.max()) < 1e-4 and float(er.max()) < 5e-4
 
 
 def test_tau_d_reduces_main_task_disturbance(isolation):
-    (ep_on, _, _, _), (ep_off, _, _, _) = isolation
+    (ep_on, _, _, _, _), (ep_off, _, _, _, _) = isolation
     print(f"peak TCP disturbance: with tau_d {float(ep_on.max()) * 1e3:.3f} mm, without {float(ep_off.max()) * 1e3:.3f} mm")
     # measured: 0.010 mm with τ_d, 0.310 mm without
     assert float(ep_off.max()) > 5 * float(ep_on.max())
-
-
-def test_rollout_gradient_matches_finite_differences():
-    """d/d(K1 scale, K2 scale) of Σ|x̃|² over a 0.1 s closed loop, reverse mode vs float64 central FD."""
-    with jax.enable_x64(True):
-        scene = hicjax.load_scene()
-        des = hold_home(scene)
-        d0 = hicjax.init_data(scene, np.array(scene.q_home) + 0.3 * PERTURB)
-
-        def cost(scales):
-            p = ctl.default_params()
-            p = p._replace(K1g=p.K1g.astype(jnp.float64) * scales[0], K2g=p.K2g.astype(jnp.float64) * scales[1])
-
-            def step(d, _):
-                q, qd = d.qpos[:7], d.qvel[:7]
-                info = ctl.torque(dynamics.decouple(scene, q, qd), qd, q[0], des, p.K1g, p.K2g, p)
-                return mjx.step(scene.mx, d.replace(ctrl=info.tau)), jnp.sum(info.x1_err**2) + info.x2_err**2
-
-            return jnp.sum(jax.lax.scan(step, d0, None, length=100)[1])
-
-        s0 = jnp.array([1.0, 1.0])
-        g = jax.jit(jax.grad(cost))(s0)
-        c = jax.jit(cost)
-        h = 1e-5
-        fd = np.array([(c(s0 + h * e) - c(s0 - h * e)) / (2 * h) for e in np.eye(2)])
-        assert np.all(np.isfinite(g)) and np.all(np.abs(fd) > 1e-6)
-        np.testing.assert_allclose(g, fd, rtol=1e-4)

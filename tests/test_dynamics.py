@@ -108,3 +108,38 @@ def test_null_space_basis_is_sign_continuous(x64):
             moved.append(d.qpos[:7].copy())
     assert np.ptp(np.array(moved), axis=0).max() > 0.3, "the random motion should move the arm"
     assert min(dots) > 0.9
+
+
+def test_reference_law_matches_the_jax_law(x64):
+    """hicjax.baselines (NumPy, mj_fullM / mj_jacSite, finite-difference ∂M/∂q and J̇1) against
+    dynamics.decouple + controller.torque in float64 on random states and desired values: Λ, μ to 1e-5
+    relative to their scale, τ to 1e-5 N m (the FD steps' truncation error)."""
+    from hicjax import baselines
+    from hicjax import controller as ctl
+
+    scene, decouple = x64
+    ref = baselines.Reference(scene.mj, scene.ids.tcp_site)
+    law = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p))
+    r = np.random.default_rng(5)
+    p = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), ctl.default_params())
+    for i, (q, qd) in enumerate(zip(*random_arm_states(scene, 4, seed=3))):
+        p_i = p._replace(lambda_damping=jnp.float64(i % 2))  # both damping rules
+        dec = decouple(q, qd)
+        kin = dec.kin
+        R_d = np.asarray(kin.R) @ _rot(r.normal(size=3) * 0.1)
+        des = ctl.Desired(p=kin.p + r.normal(size=3) * 0.02, R=jnp.asarray(R_d), v=jnp.asarray(r.normal(size=6) * 0.1),
+                          a=jnp.asarray(r.normal(size=6)), q1=jnp.float64(q[0] + 0.1))
+        K1, K2 = jnp.asarray([1200.0, 900.0, 1500.0, 80.0, 60.0, 100.0]), jnp.float64(40.0)
+        info = law(dec, jnp.asarray(qd), jnp.float64(q[0]), des, K1, K2, p_i)
+        tau, tau_cmd, t = ref.torque(q, qd, np.asarray(des.p), R_d, np.asarray(des.v), np.asarray(des.a), float(des.q1),
+                                     np.asarray(K1), float(K2), lambda_damping=float(i % 2))
+        for name, a, b in (("Lam", dec.Lam, t["Lam"]), ("mu", dec.mu, t["mu"]), ("Z2", dec.Z2, t["Z2"])):
+            np.testing.assert_allclose(a, b, atol=1e-5 * np.abs(b).max(), err_msg=name)
+        np.testing.assert_allclose(info.tau_cmd, tau_cmd, atol=1e-5)
+        assert np.abs(tau_cmd).max() > 1.0
+
+
+def _rot(w):
+    th = np.linalg.norm(w)
+    k = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]]) / th
+    return np.eye(3) + np.sin(th) * k + (1 - np.cos(th)) * k @ k

@@ -120,11 +120,14 @@
       <!-- [H] soft tissue as a spring: the neck (capsule r = 5.5 cm) rides on a slide joint along the neck
            frame's z with stiffness 1000 N/m, so a quasi-static 10 N push indents it by about 10 mm
            (soft-tissue indentation of the neck under an ultrasound probe is of this order; DESIGN 3 asks
-           5-15 mm at 10 N, tests/test_scene.py measures it).  Damping 30 N s/m is about critical for the
-           0.5 kg tissue mass, whose weight is compensated (gravcomp) so it rests at its reference. -->
+           5-15 mm at 10 N, tests/test_scene.py measures it).  The moving tissue mass is 0.05 kg (damping
+           10 N s/m, ζ ≈ 0.7; its weight is compensated, gravcomp, so it rests at its reference): with the
+           earlier 0.5 kg behind a stiff contact the probe hammered the tissue mass — 60-80 N impact peaks at
+           first contact and chatter between 0.6 and 14 N while scanning at 10 N (measured; the chatter also
+           made the rollout's objective non-differentiable in practice). -->
       <body name="neck" gravcomp="1">
-        <joint name="neck_z" type="slide" axis="0 0 1" stiffness="1000" damping="30" armature="0"/>
-        <inertial pos="0 0 0" mass="0.5" diaginertia="1e-3 1e-3 1e-3"/>
+        <joint name="neck_z" type="slide" axis="0 0 1" stiffness="1000" damping="10" armature="0"/>
+        <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
         <geom name="neck" type="capsule" fromto="-0.06 0 0 0.06 0 0" size="0.055" rgba="0.95 0.75 0.65 1"/>
       </body>
     </body>
@@ -144,11 +147,12 @@
   </worldbody>
 
   <contact>
-    <!-- [H] probe-neck: the compliance is the neck's spring above; the contact itself is stiff (time
-         constant 5 ms: well under 1 mm of penetration at 10 N).  Ultrasound gel makes it slippery
-         (friction 0.2). -->
+    <!-- [H] probe-neck: the compliance is the neck's spring above; the contact itself is stiffer (time
+         constant 20 ms, 20 control periods, so the single Newton iteration of the solver resolves it
+         without chatter; 0.2 mm of penetration at 10 N: the calibration test measures 10.18 mm in all).
+         Ultrasound gel makes it slippery (friction 0.2). -->
     <pair name="probe_neck" geom1="probe_tip" geom2="neck" condim="3" friction="0.2 0.2 0.005 0.0001 0.0001"
-          solref="0.005 1"/>
+          solref="0.02 1"/>
   </contact>
 
   <actuator>
