@@ -7,8 +7,9 @@ In one process, for each batch size and execution strategy, it measures env-step
   (c) ``closed``     the full closed-loop cycle of a rollout (sensing, factors, modes, tank, law, mjx.step),
   (d) ``grad_fwd``, ``grad_rev``  one gradient of a tuning objective (two parameters, K1g and K2g) through a
                      rollout of the same horizon, forward and reverse engine, per simulated step,
-and, on a CPU, (e) ``reference``: the float64 NumPy controller on native MuJoCo (hicjax.baselines), one
-environment per core — the alternative a CPU user would pick.  Each figure is the median of ``--repeat`` timed
+and, on a CPU, (e) ``reference``: the float64 NumPy law on native MuJoCo (hicjax.baselines.regulate: the law
+regulating a pose, mj_step at 1 kHz), one environment per core — the alternative a CPU user would pick; it
+runs the law and the physics only, no sensing, factors or modes, so it flatters the reference.  Each figure is the median of ``--repeat`` timed
 runs after a warm-up (the warm-up's extra time is the compile time, reported apart), synchronized with
 block_until_ready; its ratio to (a) of the same batch and strategy is printed.  Memory is the compiled
 program's (XLA memory analysis: arguments + outputs + temporaries, × the number of concurrent programs).
@@ -145,6 +146,7 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
     strategies = strategies or (["loop", "vmap"] if backend == "cpu" else ["vmap"])
     grad_batches = set(grad_batches if grad_batches is not None else batches)
     scene, cfg, geo, progs = programs(steps)
+    K1, K2 = np.asarray(ctl.default_params().K1g, float), float(ctl.default_params().K2g)
     tu = _tune_spec(steps) if {"grad_fwd", "grad_rev"} & set(kinds) else None
     rows = []
     device = str(jax.devices()[0]) + f" ×{jax.device_count()}"
@@ -160,8 +162,10 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
                     if backend != "cpu" or strategy == "vmap":
                         continue
                     from hicjax import baselines
-                    runner = _Runner(lambda sc, var, k: baselines.rollout_f_z(cfg, sc, var, steps),
-                                     (b.scenarios, b.variations, b.keys), strategy, jit=False)
+                    q0 = np.array(scene.q_home) + 0.1
+                    runner = _Runner(lambda i: baselines.regulate(scene.mj, scene.ids.tcp_site, q0, steps, K1, K2,
+                                                                  q_target=np.array(scene.q_home)),
+                                     (np.arange(n),), strategy, jit=False)
                 elif kind in ("grad_fwd", "grad_rev"):
                     if n not in grad_batches:
                         continue

@@ -127,7 +127,8 @@ def test_sneeze_shows_as_a_force_peak(sim):
     tr = sim(scripted(sneeze=(3.0, 0.2, 0.015)))
     sel = (tr.t > 3.0) & (tr.t < 3.4)
     before = (tr.t > 2.5) & (tr.t < 2.95)
-    assert tr.f_z_peak[sel].max() > 15.0, "the neck bumps into the probe"  # measured 18 N
+    # measured 12.0 N against 9.95 N before (18 N with the earlier 0.5 kg tissue mass, whose impact added to it)
+    assert tr.f_z_peak[sel].max() > tr.f_z_peak[before].max() + 1.5, "the neck bumps into the probe"
     assert tr.a[sel, 2].max() > np.median(tr.a[before, 2]) + 0.1, "a_f rises with it"
     assert mode_at(tr, 5.0, DURATION) == {modes.SCANNING}, "scanning resumes"
 

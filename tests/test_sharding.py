@@ -1,9 +1,11 @@
-"""A batch of rollouts sharded over two devices gives the results of one device.
+"""A batch of rollouts sharded over two devices: each item's result does not depend on the device it ran on.
 
 Runs in a subprocess with ``XLA_FLAGS=--xla_force_host_platform_device_count=2`` (two CPU devices; the flag
 must be set before JAX starts).  The vmapped mjx.step is slow on a CPU (~100× per environment), so the
 rollouts are 4 randomized items of 30 cycles — enough for the sensing noise, the model variation and the
-scenario draws to differ per item, which is what a wrong placement would mix up."""
+scenario draws to differ per item, which is what a wrong placement would mix up.  The batch runs twice,
+the second time with its items permuted so that every item runs on the other device; one compiled program
+serves both (a separate one-device program would be a second compile of ~1 min on the CPU)."""
 
 import json
 import os
@@ -13,7 +15,7 @@ import sys
 import numpy as np
 
 CHILD = r"""
-import json, sys
+import json, sys, time
 import jax, numpy as np
 from hicjax import config, rollout
 from hicjax.scene import load_scene
@@ -23,23 +25,29 @@ scene = load_scene()
 geo, ro = rollout.for_spec(scene, rollout.spec(cfg))
 b = rollout.make_batch(cfg, geo, 4, 7)
 sps = rollout.broadcast_params(config.study_params(cfg, tuple(scene.mj.jnt_range[0])), 4)
-args = jax.device_put((sps, b.scenarios, b.variations, b.keys), rollout.batch_sharding())
-out = rollout.jitted(ro, "vmap")(*args)
-both = sorted({d.id for d in out.f_z.sharding.device_set})
-two = rollout.run_items(ro, sps, b, strategy="vmap")
-one = rollout.run_items(ro, sps, b, strategy="vmap", devices=jax.devices()[:1])
-json.dump({"devices": both, "fields": list(rollout.Trajectory._fields),
-           "two": [np.asarray(x).tolist() for x in two], "one": [np.asarray(x).tolist() for x in one]}, sys.stdout)
+sharding = rollout.batch_sharding()
+placed = sorted((d.id, idx[0].start, idx[0].stop) for d, idx in sharding.devices_indices_map((4,)).items())
+t0 = time.perf_counter()
+perm = np.array([2, 3, 0, 1])  # items 0, 1 move from device 0 to device 1 and back
+swapped = jax.tree_util.tree_map(lambda x: x[perm], (sps, b))
+a = rollout.run_items(ro, sps, b, strategy="vmap")
+t1 = time.perf_counter()
+p = rollout.run_items(ro, swapped[0], swapped[1], strategy="vmap")
+print(f"compile and first run {t1 - t0:.1f} s, second run {time.perf_counter() - t1:.1f} s", file=sys.stderr)
+json.dump({"placed": placed, "fields": list(rollout.Trajectory._fields),
+           "a": [np.asarray(x).tolist() for x in a],
+           "p": [np.asarray(x)[np.argsort(perm)].tolist() for x in p]}, sys.stdout)
 """
 
 
-def test_two_devices_give_the_one_device_results():
+def test_items_give_the_same_results_on_either_device():
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
     res = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
+    print(res.stderr.strip().splitlines()[-1])
     out = json.loads(res.stdout)
-    assert out["devices"] == [0, 1], "the item axis is split over both devices"
-    for name, two, one in zip(out["fields"], out["two"], out["one"]):
-        np.testing.assert_array_equal(np.asarray(two), np.asarray(one), err_msg=name)
-    f_z = np.asarray(out["two"][out["fields"].index("f_z")])
-    assert not np.allclose(f_z[0], f_z[1]), "the items differ (noise, scenario), so a mix-up would show"
+    assert out["placed"] == [[0, 0, 2], [1, 2, 4]], "items 0-1 on device 0, items 2-3 on device 1"
+    for name, a, p in zip(out["fields"], out["a"], out["p"]):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(p), err_msg=name)
+    f_z = np.asarray(out["a"][out["fields"].index("f_z")])
+    assert not np.allclose(f_z[0], f_z[2]), "the items differ (noise, scenario), so a mix-up would show"
