@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import config, dynamics, rollout, scenario, tune
+from hicjax import config, dynamics, rollout, tune
 from hicjax import controller as ctl
 from hicjax.scene import init_data, load_scene, mjx
 

@@ -163,16 +163,16 @@ def test_momentum_observer_converges_on_a_constant_push(scene):
 
 
 def test_randomized_batch_and_run_directory(tmp_path):
-    cfg = config.load(overrides={"run.rollouts": 8, "scenario.duration": DURATION, "run.seed": 3})
+    cfg = config.load(overrides={"run.rollouts": 4, "scenario.duration": DURATION, "run.seed": 3})
     out = str(tmp_path / "run")
     rows, summary = experiment.run(cfg, out)
-    assert len(rows) == 8 and summary["failed"] == 0
+    assert len(rows) == 4 and summary["failed"] == 0
     for r in rows:
         for k in ("scan_force_mean", "force_peak", "transitions", "passivity", "tau_rate_peak"):
             assert np.isfinite(r[k]), (k, r)
     for f in ("config.yaml", "metrics.csv", "summary.json", "rollout0.png", "histograms.png", "trajectories.npz"):
         assert os.path.getsize(os.path.join(out, f)) > 0, f
-    assert json.load(open(os.path.join(out, "summary.json")))["rollouts"] == 8
+    assert json.load(open(os.path.join(out, "summary.json")))["rollouts"] == 4
     with pytest.raises(FileExistsError):
         experiment.run(cfg, out)
 

@@ -11,6 +11,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 
 import numpy as np
 
@@ -40,12 +41,24 @@ json.dump({"placed": placed, "fields": list(rollout.Trajectory._fields),
 """
 
 
-def test_items_give_the_same_results_on_either_device():
+def _start():
+    """Starts the child at collection time, so its compile overlaps the other modules."""
+    out, err = tempfile.TemporaryFile(), tempfile.TemporaryFile()
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
-    res = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, timeout=900)
-    assert res.returncode == 0, res.stderr[-3000:]
-    print(res.stderr.strip().splitlines()[-1])
-    out = json.loads(res.stdout)
+    return subprocess.Popen([sys.executable, "-c", CHILD], env=env, stdout=out, stderr=err), out, err
+
+
+_CHILD = _start()
+
+
+def test_items_give_the_same_results_on_either_device():
+    proc, out_f, err_f = _CHILD
+    rc = proc.wait(timeout=900)
+    out_f.seek(0), err_f.seek(0)
+    stdout, stderr = out_f.read().decode(), err_f.read().decode()
+    assert rc == 0, stderr[-3000:]
+    print(stderr.strip().splitlines()[-1])
+    out = json.loads(stdout)
     assert out["placed"] == [[0, 0, 2], [1, 2, 4]], "items 0-1 on device 0, items 2-3 on device 1"
     for name, a, p in zip(out["fields"], out["a"], out["p"]):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(p), err_msg=name)
