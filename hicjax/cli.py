@@ -97,6 +97,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    if argv is None:
+        argv = sys.argv[1:]
+    if argv[:1] == ["bench"]:  # its own argument parser (also `python -m hicjax.bench`)
+        from hicjax import bench
+
+        return bench.main(argv[1:])
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("scene", help="print a summary of the simulated scene")
@@ -121,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="tuning directory (default: runs/tune-NAME; rerun to resume)")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
     p.set_defaults(func=_cmd_tune)
+    sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
     args = parser.parse_args(argv)
     try:
         return args.func(args)
