@@ -23,3 +23,31 @@ def random_arm_states(scene, n, seed=0, spread=0.5):
     q = np.clip(np.array(scene.q_home) + r.uniform(-spread, spread, (n, 7)), lo + 0.05, hi - 0.05)
     qd = r.uniform(-1.0, 1.0, (n, 7))
     return q, qd
+
+
+# Subprocess tests (float64 gradients, forced host devices) start their child when the session's tests are
+# collected, so its compiling overlaps the other modules; a module opts in with a ``start_child()`` that
+# returns (Popen, stdout file, stderr file).  Nothing starts under --collect-only or when the module's tests
+# are deselected, and a child still running at the end of the session is killed.
+CHILDREN: dict = {}
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.option.collectonly:
+        return
+    for mod in {item.module for item in items}:
+        if hasattr(mod, "start_child") and mod.__name__ not in CHILDREN:
+            CHILDREN[mod.__name__] = mod.start_child()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    for proc, *_ in CHILDREN.values():
+        if proc.poll() is None:
+            proc.kill()
+
+
+def child(module_name: str, start):
+    """The (Popen, out, err) of a module's child, started now if collection did not start it."""
+    if module_name not in CHILDREN:
+        CHILDREN[module_name] = start()
+    return CHILDREN[module_name]

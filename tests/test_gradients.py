@@ -20,6 +20,8 @@ import tempfile
 
 import pytest
 
+from tests.conftest import child
+
 EVENTS = ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact")
 DURATION, SETTLE, TARGET = 1.0, 0.7, 11.0  # [s], [s], [N]
 
@@ -69,20 +71,18 @@ json.dump({"dtype": str(z["controller.K1g"].dtype), "v_f": float(v_f), "v_r": fl
 """
 
 
-def _start():
-    """Starts the float64 child at collection time, so its ~4 min of compiling overlaps the other modules."""
+def start_child():
+    """The float64 child (started by conftest at collection, so its ~4 min of compiling overlaps the other modules)."""
     out, err = tempfile.TemporaryFile(), tempfile.TemporaryFile()
     env = {**os.environ, "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu")}
     args = json.dumps([spec(), TUNING, TARGET, H])
     return subprocess.Popen([sys.executable, "-c", CHILD, args], env=env, stdout=out, stderr=err), out, err
 
 
-_CHILD = _start()
-
 
 @pytest.fixture(scope="module")
 def result():
-    proc, out, err = _CHILD
+    proc, out, err = child(__name__, start_child)
     rc = proc.wait(timeout=1500)
     out.seek(0), err.seek(0)
     assert rc == 0, err.read().decode()[-3000:]

@@ -15,6 +15,8 @@ import tempfile
 
 import numpy as np
 
+from tests.conftest import child
+
 CHILD = r"""
 import json, sys, time
 import jax, numpy as np
@@ -41,18 +43,16 @@ json.dump({"placed": placed, "fields": list(rollout.Trajectory._fields),
 """
 
 
-def _start():
-    """Starts the child at collection time, so its compile overlaps the other modules."""
+def start_child():
+    """The two-device child (started by conftest at collection, so its compile overlaps the other modules)."""
     out, err = tempfile.TemporaryFile(), tempfile.TemporaryFile()
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
     return subprocess.Popen([sys.executable, "-c", CHILD], env=env, stdout=out, stderr=err), out, err
 
 
-_CHILD = _start()
-
 
 def test_items_give_the_same_results_on_either_device():
-    proc, out_f, err_f = _CHILD
+    proc, out_f, err_f = child(__name__, start_child)
     rc = proc.wait(timeout=900)
     out_f.seek(0), err_f.seek(0)
     stdout, stderr = out_f.read().decode(), err_f.read().decode()
