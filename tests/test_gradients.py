@@ -34,7 +34,7 @@ def spec(**extra):
             "target_force": TARGET, "settle": SETTLE, **extra}
 
 
-TUNING = {"steps": 16, "batch": 1, "lr": 0.1, "clip": 10.0, "checkpoint_every": 16}
+TUNING = {"steps": 12, "batch": 1, "lr": 0.1, "clip": 10.0, "checkpoint_every": 12}
 H = 1e-6  # central-difference step in z
 
 CHILD = r"""
@@ -109,7 +109,7 @@ def test_engines_match_finite_differences_across_the_contact_onset(result):
 def test_tuning_reaches_the_known_optimum(result):
     """s* = f / ((1 − a_f(f)) K1z (δ − f/k_neck)) at f = 11 N; tuning from s = 1 (10 N) gets within 10 %: the closed form leaves out the 0.2 mm contact penetration (+2.6 % on s*, from the
     calibration's 10.18 mm at 10 N) and the force's remaining transient in the scored windows; measured: s* =
-    1.479, tuned 1.52-1.64 by schedule, objective 1.68 → 0.06 N² (force error 1.3 N → 0.25 N RMS)."""
+    1.479, tuned 1.52 after 12 steps (1.64 after 16: the valley is flat), objective 1.68 → 0.06 N²."""
     r = result
     obj = r["objectives"]
     print(f"s* = {r['s_star']:.4f} (closed form), tuned s = {r['s']:.4f}; objective {obj[0]:.4g} → {obj[-1]:.4g} N²")
