@@ -26,6 +26,13 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
   travel (scenario.ModelVariation), the rest of the model stays a compile-time constant.
 * jax.jacfwd over a rollout on the CPU ran 86 ms per cycle against 0.7 ms for the value (it vmaps the
   tangents); the forward engine on the CPU is one jvp per parameter (hicjax.tune.gradient_fn).
+* The controller's derivatives (one call of decouple + torque, float32, in a scan of 200 calls, batch 1):
+  ∂M/∂q and ∂J1/∂q by a forward-mode Jacobian of the kinematics (7 vmapped tangents) cost 313 µs of the
+  law's 566 µs; in closed form (dynamics.kinematics_and_derivatives) 64 µs, and J̄̇2 from Ż2 = −J1⁺J̇1Z2ᵀ
+  instead of a jvp through the determinants and solves: decouple 461 → 139 µs, the law 566 → 188 µs
+  (predicted ~3× from the op counts; measured 3.0×).  Closed loop 200 steps loop1: 1.2k → 2.7k env-steps/s.
+  What remains per cycle (~380 µs): mjx.step ~190 µs (stubbing it out), the law ~120–190 µs, the rest
+  (sensing, factors, modes, tank, interaction forces) small.
 """
 
 from __future__ import annotations

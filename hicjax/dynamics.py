@@ -6,8 +6,8 @@ kinematics, so the model used by the controller is exactly the simulated one; th
 separate kinematic tree and is left out (all matrices here are the arm's 7×7 / 6×7 blocks).
 
 C is the Christoffel Coriolis matrix, C_ij = ½ Σ_k (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) q̇_k, so that Ṁ − 2C is
-skew-symmetric; it comes from ∂M/∂q, which a forward-mode Jacobian of MJX's composite-rigid-body M(q) gives
-together with ∂J1/∂q in one pass (7 tangents).
+skew-symmetric; it comes from ∂M/∂q, computed in closed form from the derivatives of the bodies' Jacobians
+(as is ∂J1/∂q); J̄̇2 follows from Ż2 = −J1⁺ J̇1 Z2ᵀ and Ṁ.
 """
 
 from __future__ import annotations
@@ -55,15 +55,26 @@ def quat_to_mat(quat: jax.Array) -> jax.Array:
     ])
 
 
-def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
-    """Kinematics, composite inertia and gravity of the arm at joint angles q (7,).
+class _Chain(NamedTuple):
+    """World-frame geometry of the serial chain link1..link7, probe at q (internal to this module).
 
-    A serial-chain recursion over link1..link7 and the probe that reads every parameter (body poses,
-    joint axes, masses, inertias, armature, gravity) from the ``mjx.Model``, so it is the simulated model
-    (randomized models included).  Computed directly rather than through ``mjx.kinematics``: on the CPU
-    the latter costs ~10 ms per call outside ``mjx.step`` (measured, hicjax/bench.py notes), this ~50 µs.
-    Tests compare every output with native MuJoCo.
+    axes, anchors: (7, 3) joint axes a_j and anchors o_j.  coms: (8, 3) body centres of mass c_b.
+    inertias: (8, 3, 3) world inertias I_b about c_b.  masses: (8,).  frames_p (8, 3), frames_R (8, 3, 3).
+    x_tcp (3,), R_tcp (3, 3): the TCP site.
     """
+
+    axes: jax.Array
+    anchors: jax.Array
+    coms: jax.Array
+    inertias: jax.Array
+    masses: jax.Array
+    frames_p: jax.Array
+    frames_R: jax.Array
+    x_tcp: jax.Array
+    R_tcp: jax.Array
+
+
+def _chain(scene: Scene, q: jax.Array) -> _Chain:
     mx, ids = scene.mx, scene.ids
     chain = ids.link_bodies + (ids.probe_body,)
     joints = [int(scene.mj.dof_jntid[i]) for i in ids.arm_dof]
@@ -85,29 +96,52 @@ def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
         inertias.append(Ri @ jnp.diag(mx.body_inertia[b]) @ Ri.T)
         masses.append(mx.body_mass[b])
         frames.append((p, R))
-    axes, anchors = jnp.stack(axes), jnp.stack(anchors)  # (7, 3)
-    n = len(joints)
-
-    def point_jacobian(x, k):
-        """(3, 7) linear and (3, 7) angular Jacobian of a point x fixed to chain body k."""
-        mask = (np.arange(n) <= k).astype(np.float32)
-        Jv = jnp.cross(axes, x[None, :] - anchors).T * mask
-        Jw = axes.T * mask
-        return Jv, Jw
-
-    M = jnp.diag(mx.dof_armature[np.array(ids.arm_dof)])
-    g = jnp.zeros(n, dtype=q.dtype)
-    for k in range(len(chain)):
-        Jv, Jw = point_jacobian(coms[k], min(k, n - 1))
-        M = M + masses[k] * Jv.T @ Jv + Jw.T @ inertias[k] @ Jw
-        g = g - masses[k] * Jv.T @ mx.opt.gravity
     p_tcp, R_tcp = frames[-1]
-    x_tcp = p_tcp + R_tcp @ mx.site_pos[ids.tcp_site]
-    R_tcp = R_tcp @ quat_to_mat(mx.site_quat[ids.tcp_site])
-    Jv, Jw = point_jacobian(x_tcp, n - 1)
-    B = mx.dof_damping[np.array(ids.arm_dof)]
-    return Kinematics(M=M, J1=jnp.concatenate([Jv, Jw], axis=0), g=g, p=x_tcp, R=R_tcp, B=B,
-                      frames_p=jnp.stack([f[0] for f in frames]), frames_R=jnp.stack([f[1] for f in frames]))
+    return _Chain(axes=jnp.stack(axes), anchors=jnp.stack(anchors), coms=jnp.stack(coms),
+                  inertias=jnp.stack(inertias), masses=jnp.stack(masses),
+                  frames_p=jnp.stack([f[0] for f in frames]), frames_R=jnp.stack([f[1] for f in frames]),
+                  x_tcp=p_tcp + R_tcp @ mx.site_pos[ids.tcp_site],
+                  R_tcp=R_tcp @ quat_to_mat(mx.site_quat[ids.tcp_site]))
+
+
+def _moved_by(n_bodies: int, n: int) -> np.ndarray:
+    """(n_bodies, n) mask: joint j moves chain body b (the probe, last, hangs on joint n − 1)."""
+    return (np.arange(n)[None, :] <= np.minimum(np.arange(n_bodies), n - 1)[:, None]).astype(np.float32)
+
+
+def _jacobians(ch: _Chain, x: jax.Array, mask: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Linear (..., 3, 7) and angular (..., 3, 7) Jacobians of points x (..., 3) with joint masks (..., 7)."""
+    r = x[..., None, :] - ch.anchors  # (..., 7, 3) r_j = x − o_j
+    Jv = jnp.swapaxes(jnp.cross(ch.axes, r), -1, -2) * mask[..., None, :]
+    Jw = jnp.swapaxes(jnp.broadcast_to(ch.axes, r.shape), -1, -2) * mask[..., None, :]
+    return Jv, Jw
+
+
+def kinematics(scene: Scene, q: jax.Array) -> Kinematics:
+    """Kinematics, composite inertia and gravity of the arm at joint angles q (7,).
+
+    A serial-chain recursion over link1..link7 and the probe that reads every parameter (body poses,
+    joint axes, masses, inertias, armature, gravity) from the ``mjx.Model``, so it is the simulated model
+    (randomized models included).  Computed directly rather than through ``mjx.kinematics``: on the CPU
+    the latter costs ~10 ms per call outside ``mjx.step`` (measured, hicjax/bench.py notes), this ~30 µs.
+    Tests compare every output with native MuJoCo.
+    """
+    return _kinematics(scene, _chain(scene, q))[0]
+
+
+def _kinematics(scene: Scene, ch: _Chain):
+    """(Kinematics, Jv (8, 3, 7), Jw (8, 3, 7), body masks (8, 7)) from the chain geometry."""
+    mx, ids = scene.mx, scene.ids
+    n = ch.axes.shape[0]
+    mask = _moved_by(ch.coms.shape[0], n)
+    Jv, Jw = _jacobians(ch, ch.coms, mask)  # of the bodies' centres of mass
+    M = (jnp.diag(mx.dof_armature[np.array(ids.arm_dof)])
+         + jnp.einsum("b,bxi,bxj->ij", ch.masses, Jv, Jv) + jnp.einsum("bxi,bxy,byj->ij", Jw, ch.inertias, Jw))
+    g = -jnp.einsum("b,bxi,x->i", ch.masses, Jv, mx.opt.gravity)
+    Jv_t, Jw_t = _jacobians(ch, ch.x_tcp, jnp.ones(n, dtype=ch.x_tcp.dtype))
+    kin = Kinematics(M=M, J1=jnp.concatenate([Jv_t, Jw_t], axis=0), g=g, p=ch.x_tcp, R=ch.R_tcp,
+                     B=mx.dof_damping[np.array(ids.arm_dof)], frames_p=ch.frames_p, frames_R=ch.frames_R)
+    return kin, Jv, Jw, mask
 
 
 def point_jacobian(kin: Kinematics, x: jax.Array, k) -> jax.Array:
@@ -135,16 +169,58 @@ def gravity(scene: Scene, q: jax.Array) -> jax.Array:
     return kinematics(scene, q).g
 
 
+_LEVI_CIVITA = np.zeros((3, 3, 3))  # ε_xyz
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
+
+
+def _jacobian_derivatives(ch: _Chain, x: jax.Array, mask: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """∂Jv/∂q_k (..., 3, 7, 7) and ∂Jw/∂q_k (..., 3, 7, 7) (k last) of points x (..., 3) with joint masks (..., 7).
+
+    Turning joint k rigidly rotates everything distal to it about a_k, so with r_j = x − o_j:
+      ∂(a_j × r_j)/∂q_k = a_k × (a_j × r_j)  for k ≤ j,   a_j × (a_k × r_k)  for k > j;
+      ∂a_j/∂q_k = a_k × a_j  for k < j, 0 otherwise  (both zero unless joints j and k move the point).
+    """
+    a = ch.axes
+    n = a.shape[0]
+    r = x[..., None, :] - ch.anchors  # (..., 7, 3)
+    axr = jnp.cross(a, r)  # (..., 7, 3)  a_j × r_j
+    lower = np.arange(n)[None, :] <= np.arange(n)[:, None]  # [j, k]: k ≤ j
+    # [..., j, k, :]
+    d_v = jnp.where(lower[..., None], jnp.cross(a[None, :, :], axr[..., :, None, :]),
+                    jnp.cross(a[:, None, :], jnp.cross(a, r)[..., None, :, :]))
+    d_w = jnp.where((np.arange(n)[None, :] < np.arange(n)[:, None])[..., None],
+                    jnp.cross(a[None, :, :], a[:, None, :]), 0.0)
+    both = mask[..., :, None] * mask[..., None, :]  # (..., 7, 7)
+    dJv = jnp.moveaxis(d_v * both[..., None], -1, -3)
+    dJw = jnp.moveaxis(d_w * both[..., None], -1, -3)
+    return dJv, dJw
+
+
 def kinematics_and_derivatives(scene: Scene, q: jax.Array) -> tuple[Kinematics, jax.Array, jax.Array]:
-    """Kinematics at q with ∂M/∂q and ∂J1/∂q from one forward-mode pass.
+    """Kinematics at q with ∂M/∂q and ∂J1/∂q in closed form.
+
+    M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b Jw_b (+ armature), so ∂_k M follows from ∂_k Jv_b, ∂_k Jw_b
+    (``_jacobian_derivatives``) and ∂_k I_b = [a_k]× I_b − I_b [a_k]× for the joints k that move body b.
+    Exact, and ~4× cheaper on the CPU than the forward-mode Jacobian of M it replaces (bench notes); tests
+    check it against finite differences of native MuJoCo.
 
     Returns:
       (kin, dM, dJ1) with dM[i, j, k] = ∂M_ij/∂q_k (7, 7, 7) and dJ1[i, j, k] = ∂J1_ij/∂q_k (6, 7, 7).
     """
-    eye = jnp.eye(q.shape[0], dtype=q.dtype)
-    jvp = lambda t: jax.jvp(lambda q_: kinematics(scene, q_), (q,), (t,))
-    kin, tangents = jax.vmap(jvp, out_axes=(None, -1))(eye)  # tangent k along axis -1
-    return kin, tangents.M, tangents.J1
+    ch = _chain(scene, q)
+    kin, Jv, Jw, mask = _kinematics(scene, ch)
+    dJv, dJw = _jacobian_derivatives(ch, ch.coms, mask)  # (8, 3, 7, 7)
+    ax = jnp.einsum("xyz,kz->kxy", -_LEVI_CIVITA, ch.axes)  # [a_k]× (7, 3, 3):  ([a]×)_xy = −ε_xyz a_z
+    Ia = jnp.einsum("bxy,kyz->bkxz", ch.inertias, ax)
+    dI = (jnp.swapaxes(-Ia, -1, -2) - Ia) * mask[:, :, None, None]  # (8, 7, 3, 3): [a_k]× I − I [a_k]×
+    mJv = ch.masses[:, None, None] * Jv
+    dM = jnp.einsum("bxik,bxj->ijk", dJv, mJv) + jnp.einsum("bxi,bxjk->ijk", mJv, dJv)
+    IJw = jnp.einsum("bxy,byj->bxj", ch.inertias, Jw)
+    dM = dM + jnp.einsum("bxik,bxj->ijk", dJw, IJw) + jnp.einsum("bxi,bxjk->ijk", IJw, dJw)
+    dM = dM + jnp.einsum("bxi,bkxy,byj->ijk", Jw, dI, Jw)
+    dJv_t, dJw_t = _jacobian_derivatives(ch, ch.x_tcp, jnp.ones(q.shape[0], dtype=q.dtype))
+    return kin, dM, jnp.concatenate([dJv_t, dJw_t], axis=0)
 
 
 def christoffel(dM: jax.Array, qd: jax.Array) -> jax.Array:
@@ -203,22 +279,24 @@ class Decoupled(NamedTuple):
     v: jax.Array
 
 
-def _decoupled_jacobian(M: jax.Array, J1: jax.Array):
-    """(Z2, Z1, J̄2) from M and J1."""
+def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
+    """All decoupled quantities at (q (7,), q̇ (7,)), each computed once.
+
+    Time derivatives along q̇: Ż2 = −J1⁺ J̇1 Z2ᵀ (from J1 Z2ᵀ = 0 and |Z2| = 1, J1⁺ = J1ᵀ(J1 J1ᵀ)⁻¹), and
+    J̄2 = Z2 M / s with s = Z2 M Z2ᵀ gives J̄̇2 = (Ż2 M + Z2 Ṁ − J̄2 ṡ)/s, ṡ = 2 Ż2 M Z2ᵀ + Z2 Ṁ Z2ᵀ.
+    """
+    kin, dM, dJ1 = kinematics_and_derivatives(scene, q)
+    M, J1 = kin.M, kin.J1
+    C = christoffel(dM, qd)
+    Mdot, J1dot = dM @ qd, dJ1 @ qd
     Z2 = null_space_basis(J1)
     MinvJ1T = jnp.linalg.solve(M, J1.T)  # M⁻¹ J1ᵀ (7, 6)
     Z1 = jnp.linalg.solve(J1 @ MinvJ1T, MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
-    Z2M = Z2 @ M
-    Jbar2 = Z2M / (Z2M @ Z2.T)
-    return Z2, Z1, Jbar2
-
-
-def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
-    """All decoupled quantities at (q (7,), q̇ (7,)), each computed once."""
-    kin, dM, dJ1 = kinematics_and_derivatives(scene, q)
-    C = christoffel(dM, qd)
-    Mdot, J1dot = dM @ qd, dJ1 @ qd
-    (Z2, Z1, Jbar2), (_, _, Jbar2dot) = jax.jvp(_decoupled_jacobian, (kin.M, kin.J1), (Mdot, J1dot))
+    s = Z2 @ M @ Z2.T  # (1, 1)
+    Jbar2 = Z2 @ M / s
+    Z2dot = -(J1.T @ jnp.linalg.solve(J1 @ J1.T, J1dot @ Z2.T)).T
+    sdot = 2.0 * Z2dot @ M @ Z2.T + Z2 @ Mdot @ Z2.T
+    Jbar2dot = (Z2dot @ M + Z2 @ Mdot - Jbar2 * sdot) / s
     Jbar = jnp.concatenate([kin.J1, Jbar2], axis=0)
     Jbar_inv = jnp.concatenate([Z1.T, Z2.T], axis=1)
     Jbar_dot = jnp.concatenate([J1dot, Jbar2dot], axis=0)
