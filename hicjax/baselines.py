@@ -75,8 +75,9 @@ class Reference:
                 "Jbar": Jbar, "Jbar_inv": Jbar_inv, "Lam": Lam, "mu": mu, "v": Jbar @ qd}
 
     def torque(self, q, qd, des_p, des_R, des_v, des_a, des_q1, K1, K2, *, zeta=1.0, lambda_damping=0.0,
-               use_tau_d=1.0, friction_comp=1.0):
-        """(τ (7,) saturated, τ_cmd (7,), terms) of τ = g + B q̇ + τ_d + J1ᵀF1 + J̄2ᵀ(Z2 J2ᵀ)(−K2 x̃2 − D2 q̇1)."""
+               use_tau_d=1.0, friction_comp=1.0, kinematic_null=0.0):
+        """(τ (7,) saturated, τ_cmd (7,), terms) of τ = g + B q̇ + τ_d + J1ᵀF1 + J̄2ᵀ(Z2 J2ᵀ)(−K2 x̃2 − D2 q̇1);
+        ``kinematic_null`` = 1: (I − J1ᵀ J1ᵀ⁺) e1 (−K2 x̃2 − D2 q̇1) for the last term and C q̇ for τ_d."""
         t = self.terms(q, qd)
         J1, Lam, mu, v = t["J1"], t["Lam"], t["mu"], t["v"]
         sK1, sK2 = np.sqrt(K1), np.sqrt(K2)
@@ -88,8 +89,13 @@ class Reference:
         x1_err = np.r_[t["p"] - des_p, _so3_log(dR)]
         F1 = Lam[:6, :6] @ des_a + mu[:6, :6] @ des_v - K1 * x1_err - D1 @ (J1 @ qd - des_v)
         x2_err = q[0] - des_q1
-        tau2 = t["Jbar2"][0] * t["Z2"][0, 0] * (-K2 * x2_err - D2 * qd[0])
-        tau_d = use_tau_d * (J1.T @ (mu[:6, 6:] @ v[6:]) + t["Jbar2"].T @ (mu[6:, :6] @ v[:6]))
+        f2 = -K2 * x2_err - D2 * qd[0]
+        if kinematic_null:
+            P = np.eye(7) - J1.T @ np.linalg.pinv(J1.T)  # kinematic null-space projector
+            tau2, tau_d = P[:, 0] * f2, t["C"] @ qd
+        else:
+            tau2 = t["Jbar2"][0] * t["Z2"][0, 0] * f2
+            tau_d = use_tau_d * (J1.T @ (mu[:6, 6:] @ v[6:]) + t["Jbar2"].T @ (mu[6:, :6] @ v[:6]))
         tau_cmd = t["g"] + friction_comp * self.B * qd + tau_d + J1.T @ F1 + tau2
         return np.clip(tau_cmd, -TAU_MAX, TAU_MAX), tau_cmd, {**t, "x1_err": x1_err, "x2_err": x2_err}
 

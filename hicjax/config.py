@@ -44,6 +44,9 @@ class ControllerCfg:
     tau_d: bool = _field(True, traced=True, doc="apply the decoupling compensation tau_d")
     cancel_external: bool = _field(False, traced=True, doc="subtract the measured tau_e (printed law)")
     friction_comp: bool = _field(True, traced=True, doc="cancel the joint viscous damping")
+    null_space: str = _field("dynamic", choices=("dynamic", "kinematic"), traced=True,
+                             doc="dynamic: the decoupled law; kinematic: the projector I - J1^T J1^T+ with "
+                                 "C qd compensation instead of tau_d (ablation)")
 
 
 @dataclasses.dataclass
@@ -314,7 +317,8 @@ def study_params(cfg: Config, q1_limits: tuple[float, float] = (-2.8973, 2.8973)
     return StudyParams(
         controller=ControllerParams(K1g=f32(c.K1g), K2g=f32(c.K2g), zeta=f32(c.zeta),
                                     lambda_damping=f32(c.damping == "lambda"), use_tau_d=f32(c.tau_d),
-                                    cancel_external=f32(c.cancel_external), friction_comp=f32(c.friction_comp)),
+                                    cancel_external=f32(c.cancel_external), friction_comp=f32(c.friction_comp),
+                                    kinematic_null=f32(c.null_space == "kinematic")),
         factors=FactorParams(p=f32(fa.p), r_h=f32(fa.r_h), r_b=f32(fa.r_b), r_p=f32(fa.r_p), x_top=f32(fa.x_top),
                              x_bottom=f32(fa.x_bottom), f_0=f32(fa.f_0), tau_0=f32(fa.tau_0)),
         thresholds=Thresholds(a_ht=f32(th.a_ht), a_pt=f32(th.a_pt), a_ft=f32(th.a_ft), a_nt=f32(th.a_nt),

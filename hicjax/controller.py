@@ -8,6 +8,9 @@
 x̃1 = (p − p_d, rotvec(R R_dᵀ)) is the pose error in the world frame, consistent with J1's angular rows.
 The paper's tracking form adds ẍ1d, an acceleration, to forces; we scale it by the task inertia Λ1 and add
 μ11 ẋ1d, which is Ott's tracking form in decoupled coordinates (the two agree when ẍ1d = ẋ1d = 0).
+Ablation ``kinematic_null`` = 1, in the style of common Cartesian impedance controllers (e.g. Franka's
+example): τ2 = (I − J1ᵀ J1ᵀ⁺) J2ᵀ(−K2 x̃2 − D2 ẋ2) = Z2ᵀ Z2 J2ᵀ(...), the kinematic (not dynamically
+consistent) projector onto null(J1), and the full Coriolis compensation C q̇ in place of τ_d.
 B q̇ cancels the model's viscous joint damping (friction compensation, on by default), so the arm the law
 acts on is the paper's friction-free M q̈ + C q̇ + g = τ + τ_e; uncompensated, the damping torque −B q̇ is
 not in the null space and disturbs the main task during null-space motion more than τ_d removes.
@@ -39,6 +42,8 @@ class ControllerParams(NamedTuple):
       use_tau_d: () 1 → the decoupling compensation τ_d is applied, 0 → left out (ablation).
       cancel_external: () 1 → subtract the measured τ_e as the printed law does (DESIGN §2), 0 → not.
       friction_comp: () 1 → add B q̇ to cancel the joint damping, 0 → not.
+      kinematic_null: () 0 → the dynamically consistent law, 1 → kinematic null-space projection with
+        C q̇ compensation instead of τ_d (ablation; see the module docstring).
     """
 
     K1g: jax.Array
@@ -48,6 +53,7 @@ class ControllerParams(NamedTuple):
     use_tau_d: jax.Array
     cancel_external: jax.Array
     friction_comp: jax.Array
+    kinematic_null: jax.Array
 
 
 def default_params() -> ControllerParams:
@@ -56,7 +62,7 @@ def default_params() -> ControllerParams:
     f = lambda x: jnp.asarray(x, dtype=float)
     return ControllerParams(K1g=f([1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0]), K2g=f(50.0), zeta=f(1.0),
                             lambda_damping=f(0.0), use_tau_d=f(1.0), cancel_external=f(0.0),
-                            friction_comp=f(1.0))
+                            friction_comp=f(1.0), kinematic_null=f(0.0))
 
 
 class Desired(NamedTuple):
@@ -81,7 +87,7 @@ class TorqueInfo(NamedTuple):
     Attributes:
       tau_cmd: (7,) torque before saturation.  tau: (7,) applied (saturated) torque [N m].
       saturation: () largest |τ_cmd| − τ_max over the joints, 0 when no joint saturates [N m].
-      tau_d, tau1, tau2: (7,) the three terms.  x1_err: (6,) x̃1.  x2_err: () x̃2.
+      tau_d, tau1, tau2: (7,) the three terms (tau_d: C q̇ under ``kinematic_null``).  x1_err: (6,) x̃1.  x2_err: () x̃2.
       D1: (6, 6), D2: () the damping used.
     """
 
@@ -143,9 +149,12 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     tau1 = J1.T @ F1
     x2_err = q1 - des.q1
     x2_dot = qd[0]
-    Z2J2T = dec.Z2[:, 0:1]  # Z2 J2ᵀ with J2 = e1ᵀ: (1, 1)
-    tau2 = (dec.Jbar2.T @ Z2J2T)[:, 0] * (-K2 * x2_err - D2 * x2_dot)
-    tau_d = params.use_tau_d * (J1.T @ (mu12 @ v2) + dec.Jbar2.T @ (mu21 @ v1))
+    Z2J2T = dec.Z2[0, 0]  # Z2 J2ᵀ with J2 = e1ᵀ
+    w = params.kinematic_null
+    projector = (1 - w) * dec.Jbar2[0] + w * dec.Z2[0]  # J̄2ᵀ, or Z2ᵀ for the kinematic projector Z2ᵀZ2
+    tau2 = projector * Z2J2T * (-K2 * x2_err - D2 * x2_dot)
+    tau_d = ((1 - w) * params.use_tau_d * (J1.T @ (mu12 @ v2) + dec.Jbar2.T @ (mu21 @ v1))
+             + w * dec.C @ qd)
     tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd + tau_d + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e

@@ -75,11 +75,12 @@ def isolation(scene, closed_loop):
     d0 = hicjax.init_data(scene)
     with_td = closed_loop(ctl.default_params(), d0, 30.0)
     without_td = closed_loop(ctl.default_params()._replace(use_tau_d=jnp.float32(0.0)), d0, 30.0)
-    return with_td, without_td
+    kinematic = closed_loop(ctl.default_params()._replace(kinematic_null=jnp.float32(1.0)), d0, 30.0)
+    return with_td, without_td, kinematic
 
 
 def test_null_space_torque_moves_q1_not_the_tcp(isolation):
-    (ep, er, _, q, _), _ = isolation
+    (ep, er, _, q, _), _, _ = isolation
     q1 = q[:, 0]
     assert float(jnp.abs(q1[-1] - q1[0])) > 0.1, "the null-space torque should move joint 1"
     # measured (CPU, float32): 0.010 mm and 0.034 mrad at peak while q1 swings 0.86 rad
@@ -87,7 +88,17 @@ def test_null_space_torque_moves_q1_not_the_tcp(isolation):
 
 
 def test_tau_d_reduces_main_task_disturbance(isolation):
-    (ep_on, _, _, _, _), (ep_off, _, _, _, _) = isolation
+    (ep_on, _, _, _, _), (ep_off, _, _, _, _), _ = isolation
     print(f"peak TCP disturbance: with tau_d {float(ep_on.max()) * 1e3:.3f} mm, without {float(ep_off.max()) * 1e3:.3f} mm")
     # measured: 0.010 mm with τ_d, 0.310 mm without
     assert float(ep_off.max()) > 5 * float(ep_on.max())
+
+
+def test_kinematic_null_space_projection_disturbs_the_main_task(isolation):
+    """The ablation in the style of common impedance controllers (kinematic projector, C q̇ instead of τ_d):
+    as the external null-space torque swings joint 1 away, the law's own restoring torque Z2ᵀZ2 J2ᵀ f2 is not
+    dynamically consistent (Z1 Z2ᵀ ≠ 0) and pushes the TCP off (measured: 72 mm against 0.010 mm)."""
+    (ep_on, _, _, q_on, _), _, (ep_kin, _, _, q_kin, _) = isolation
+    print(f"peak TCP disturbance: decoupled {float(ep_on.max()) * 1e3:.3f} mm, kinematic {float(ep_kin.max()) * 1e3:.3f} mm")
+    assert float(jnp.abs(q_kin[-1, 0] - q_kin[0, 0])) > 0.1, "joint 1 still moves"
+    assert float(ep_kin.max()) > 5 * float(ep_on.max())

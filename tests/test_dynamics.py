@@ -113,7 +113,8 @@ def test_null_space_basis_is_sign_continuous(x64):
 def test_reference_law_matches_the_jax_law(x64):
     """hicjax.baselines (NumPy, mj_fullM / mj_jacSite, finite-difference ∂M/∂q and J̇1) against
     dynamics.decouple + controller.torque in float64 on random states and desired values: Λ, μ to 1e-5
-    relative to their scale, τ to 1e-5 N m (the FD steps' truncation error)."""
+    relative to their scale, τ to 1e-5 N m (the FD steps' truncation error); both damping rules, and the
+    kinematic null-space ablation on the last two states."""
     from hicjax import baselines
     from hicjax import controller as ctl
 
@@ -123,7 +124,7 @@ def test_reference_law_matches_the_jax_law(x64):
     r = np.random.default_rng(5)
     p = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), ctl.default_params())
     for i, (q, qd) in enumerate(zip(*random_arm_states(scene, 4, seed=3))):
-        p_i = p._replace(lambda_damping=jnp.float64(i % 2))  # both damping rules
+        p_i = p._replace(lambda_damping=jnp.float64(i % 2), kinematic_null=jnp.float64(i >= 2))
         dec = decouple(q, qd)
         kin = dec.kin
         R_d = np.asarray(kin.R) @ _rot(r.normal(size=3) * 0.1)
@@ -132,7 +133,8 @@ def test_reference_law_matches_the_jax_law(x64):
         K1, K2 = jnp.asarray([1200.0, 900.0, 1500.0, 80.0, 60.0, 100.0]), jnp.float64(40.0)
         info = law(dec, jnp.asarray(qd), jnp.float64(q[0]), des, K1, K2, p_i)
         tau, tau_cmd, t = ref.torque(q, qd, np.asarray(des.p), R_d, np.asarray(des.v), np.asarray(des.a), float(des.q1),
-                                     np.asarray(K1), float(K2), lambda_damping=float(i % 2))
+                                     np.asarray(K1), float(K2), lambda_damping=float(i % 2),
+                                     kinematic_null=float(i >= 2))
         for name, a, b in (("Lam", dec.Lam, t["Lam"]), ("mu", dec.mu, t["mu"]), ("Z2", dec.Z2, t["Z2"])):
             np.testing.assert_allclose(a, b, atol=1e-5 * np.abs(b).max(), err_msg=name)
         np.testing.assert_allclose(info.tau_cmd, tau_cmd, atol=1e-5)
