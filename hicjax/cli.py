@@ -96,9 +96,26 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0 if res["status"] == "done" else 1
 
 
+def _cmd_render(args: argparse.Namespace) -> int:
+    from hicjax import experiment, render
+
+    out = args.out or os.path.join(args.run_dir, f"rollout{args.rollout}.gif")
+    n = render.render(args.run_dir, args.rollout, out, fps=args.fps, width=args.width, height=args.height,
+                      progress=experiment.progress_printer("hicjax render", unit="frames"))
+    print(f"{n} frames ({n / args.fps:.1f} s at {args.fps:g} fps) written to {out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     if argv is None:
         argv = sys.argv[1:]
+    if argv[:1] == ["render"] and "MUJOCO_GL" not in os.environ:
+        # mujoco fixes its GL backend when imported (hicjax imports it): start again with the backend chosen
+        from hicjax.render import default_backend
+
+        gl = default_backend()
+        os.execve(sys.executable, [sys.executable, "-c", "import sys; from hicjax.cli import main; sys.exit(main())",
+                                   *argv], {**os.environ, "MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl})
     if argv[:1] == ["bench"]:  # its own argument parser (also `python -m hicjax.bench`)
         from hicjax import bench
 
@@ -127,11 +144,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="tuning directory (default: runs/tune-NAME; rerun to resume)")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
     p.set_defaults(func=_cmd_tune)
+    p = sub.add_parser("render", help="a GIF of one rollout of a run directory (mode and force overlaid)")
+    p.add_argument("run_dir", help="a run directory written by hicjax run")
+    p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
+    p.add_argument("--out", default=None, help="the GIF (default: RUN_DIR/rolloutI.gif)")
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second of simulated time")
+    p.add_argument("--width", type=int, default=320)
+    p.add_argument("--height", type=int, default=240)
+    p.set_defaults(func=_cmd_render)
     sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError, FileExistsError) as e:
+    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as e:
         print(f"hicjax {args.command}: error: {e}", file=sys.stderr)
         return 2
 

@@ -223,7 +223,7 @@ def _set(cfg: Config, key: str, value: Any) -> None:
     setattr(obj, name, value)
 
 
-def _dotted(tree: Any, prefix: str = "") -> dict:
+def dotted(tree: Any, prefix: str = "") -> dict:
     """{'a': {'b': 1}} -> {'a.b': 1}; an event section stays nested until its leaves."""
     if not isinstance(tree, dict):
         return {prefix[:-1]: tree}
@@ -231,13 +231,13 @@ def _dotted(tree: Any, prefix: str = "") -> dict:
     for k, v in tree.items():
         if not isinstance(k, str):
             raise ConfigError(f"config keys must be strings, got {k!r}")
-        out.update(_dotted(v, f"{prefix}{k}."))
+        out.update(dotted(v, f"{prefix}{k}."))
     return out
 
 
 def apply_overrides(cfg: Config, overrides: dict) -> Config:
     """Applies nested or dotted overrides in place and validates the whole config."""
-    for key, value in _dotted(overrides).items():
+    for key, value in dotted(overrides).items():
         _set(cfg, key, value)
     validate(cfg)
     return cfg

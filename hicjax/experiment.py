@@ -36,13 +36,13 @@ def atomic_write(path: str, text: str) -> None:
     os.replace(tmp, path)
 
 
-def progress_printer(label: str, stream=sys.stderr):
+def progress_printer(label: str, stream=sys.stderr, unit: str = "rollouts"):
     t0 = time.perf_counter()
 
     def show(done: int, total: int) -> None:
         el = time.perf_counter() - t0
         eta = el / done * (total - done) if done else float("nan")
-        stream.write(f"\r{label}: {done}/{total} rollouts, {el:6.1f} s elapsed, ETA {eta:6.1f} s")
+        stream.write(f"\r{label}: {done}/{total} {unit}, {el:6.1f} s elapsed, ETA {eta:6.1f} s")
         if done == total:
             stream.write("\n")
         stream.flush()

@@ -14,6 +14,7 @@ Each metric, with w the recording windows (stride cycles of dt each, length Δ =
   link_force_peak       largest doctor–link force [N]
   guiding_effort        mean hand–probe coupling force while guiding [N]
   tau_rate_peak         largest |τ̇| [N m/s]; tau_rate_over: time with |τ̇| > 1000 N m/s in its window [s]
+  transition_tau_jump   largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change [N m]
   saturation_time       time with a saturated joint torque [s]
   passivity             max_t [H(t) − H(0) − ∫ q̇ᵀτ_e] [J] (≤ 0 for a passive rollout)
   failed, failure       a NaN/inf state or a joint beyond its limits, and which (first one)
@@ -29,7 +30,8 @@ from hicjax.rollout import TAU_RATE_LIMIT, Trajectory
 METRIC_NAMES = (
     "scan_force_mean", "scan_force_rms_err", "scan_force_peak", "force_peak", "time_over_force_limit",
     "scan_progress", "scan_tracking_err", *(f"time_{m}" for m in modes.MODE_NAMES), "transitions",
-    "null_disturbance", "link_force_peak", "guiding_effort", "tau_rate_peak", "tau_rate_over", "saturation_time",
+    "null_disturbance", "link_force_peak", "guiding_effort", "tau_rate_peak", "tau_rate_over", "transition_tau_jump",
+    "saturation_time",
     "passivity", "failed",
 )
 
@@ -65,6 +67,7 @@ def rollout_metrics(tr: Trajectory, *, dt: float, stride: int, target_force: flo
     rate = np.asarray(tr.tau_rate_peak)
     out["tau_rate_peak"] = float(np.max(rate))
     out["tau_rate_over"] = float(np.sum(rate > TAU_RATE_LIMIT) * win)
+    out["transition_tau_jump"] = float(np.max(tr.tau_jump_peak))
     out["saturation_time"] = float(np.sum(tr.sat_cycles) * dt)
     out["passivity"] = float(tank.passivity_measure(np.asarray(tr.H), np.asarray(tr.E_port)))
     nonfinite, limit = np.asarray(tr.nonfinite), np.asarray(tr.limit)

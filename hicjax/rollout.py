@@ -63,6 +63,7 @@ class Trajectory(NamedTuple):
     q1: jax.Array  # (T,)
     f_z_peak: jax.Array  # (T,) max ᴱf_z (true) in the window
     tau_rate_peak: jax.Array  # (T,) max |τ̇| [N m/s]
+    tau_jump_peak: jax.Array  # (T,) max |τ_k − τ_k−1| over the cycles with a mode change [N m]
     link_force_peak: jax.Array  # (T,) max doctor–link force [N]
     grasp_force: jax.Array  # (T,) mean hand–probe coupling force [N]
     over_limit_cycles: jax.Array  # (T,) cycles with f_contact above the force limit
@@ -70,6 +71,8 @@ class Trajectory(NamedTuple):
     transitions: jax.Array  # (T,) mode changes in the window
     nonfinite: jax.Array  # (T,) bool: NaN/inf in the state
     limit: jax.Array  # (T,) bool: a joint beyond its range by > 0.01 rad
+    qpos: jax.Array  # (T, nq) simulator positions (arm, neck tissue) before the window's last step
+    mocap_pos: jax.Array  # (T, nmocap, 3) patient base and the two hands, as applied (for hicjax render)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,7 +176,9 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
 
         H = tank.storage(qd, kin.M, ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled)
         E_port = carry.E_port + DT * (qd @ tau_e_true)
-        tau_rate = jnp.max(jnp.abs(info.tau - carry.tau_prev)) / DT
+        tau_jump = jnp.max(jnp.abs(info.tau - carry.tau_prev))  # [N m] in one cycle
+        tau_rate = tau_jump / DT
+        changed = (ms.mode != carry.mode.mode) & (k > 0)
 
         mocap_pos = d.mocap_pos.at[ids.patient_mocap].set(neck_p)
         mocap_pos = mocap_pos.at[ids.hand_mocap[0]].set(left).at[ids.hand_mocap[1]].set(right)
@@ -190,16 +195,18 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
             t=t, mode=ms.mode, a=jnp.stack(list(fa)), K1=ts.K1, K2=ts.K2, x1_err=info.x1_err, x2_err=info.x2_err,
             p=kin.p, p_d=des.p, f_z=f_E[2], f_contact=f_z_true, t_p=ms.t_p, tank=ts.energy, H=H, E_port=E_port,
             tau=info.tau, q1=q[0], f_z_peak=f_z_true, tau_rate_peak=jnp.where(k > 0, tau_rate, 0.0),
+            tau_jump_peak=jnp.where(changed, tau_jump, 0.0),
             link_force_peak=f_link, grasp_force=f_grasp,
             over_limit_cycles=(f_z_true > rs.force_limit).astype(jnp.int32),
             sat_cycles=(info.saturation > 0).astype(jnp.int32),
-            transitions=(ms.mode != carry.mode.mode).astype(jnp.int32) * (k > 0),
+            transitions=changed.astype(jnp.int32),
             nonfinite=~(jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel))),
             limit=jnp.any((q < q_lo - 0.01) | (q > q_hi + 0.01)),
+            qpos=carry.d.qpos, mocap_pos=mocap_pos,
         )
         return new, rec
 
-    peak = {"f_z_peak", "tau_rate_peak", "link_force_peak", "nonfinite", "limit"}
+    peak = {"f_z_peak", "tau_rate_peak", "tau_jump_peak", "link_force_peak", "nonfinite", "limit"}
     count = {"over_limit_cycles", "sat_cycles", "transitions"}
     mean = {"grasp_force"}
     n_win = rs.steps // rs.stride

@@ -9,6 +9,8 @@ A spec (``sweeps/*.yaml``)::
       controller.K2g: {linspace: [10, 100, 4]}  # or logspace: [low, high, n] (geometric)
       factors.r_h: {uniform: [0.05, 0.2], n: 6} # or loguniform; drawn from the spec's seed
     combine: grid                     # grid (Cartesian product) or zip (axes of equal length)
+    # or, instead of axes, named variants (one point each: the base config with the variant's overrides):
+    # variants: {default: {}, hard_switching: {modes.switching: hard}, no_tau_d: {controller.tau_d: false}}
     rollouts: 4                       # randomized rollouts per point (the same seeds at every point)
     seed: 0
     objective: {metric: scan_force_rms_err, goal: min}
@@ -46,7 +48,7 @@ from hicjax.config import ConfigError
 from hicjax.experiment import atomic_write
 from hicjax.scene import init_data, load_scene
 
-SPEC_KEYS = ("base", "overrides", "axes", "combine", "rollouts", "seed", "objective", "chunk")
+SPEC_KEYS = ("base", "overrides", "axes", "variants", "combine", "rollouts", "seed", "objective", "chunk")
 RANGE_FORMS = ("linspace", "logspace", "uniform", "loguniform")
 STATIC_KEYS = {  # config fields that fix shapes or code paths of the compiled rollout (RolloutSpec)
     "scenario.duration": "it fixes the number of control cycles",
@@ -192,33 +194,32 @@ class Sweep:
             raise SweepError(f"objective.goal: {obj['goal']!r} is not one of ['min', 'max']")
         self.objective = {"metric": obj["metric"], "goal": obj.get("goal", "min")}
 
-        axes = spec.get("axes")
-        if not isinstance(axes, dict) or not axes:
-            raise SweepError("axes: a sweep needs at least one axis (a mapping of config keys to values)")
+        axes, variants = spec.get("axes"), spec.get("variants")
         valid = config_mod.valid_keys()
-        rng = np.random.default_rng(self.seed)
-        self.axes: dict[str, list] = {}
-        for key, ax in _dotted_axes(axes).items():
-            if key.startswith("run."):
-                raise SweepError(f"axes.{key}: run settings are not swept; set rollouts, seed and chunk in the spec")
-            if key not in valid:
-                close = difflib.get_close_matches(key, valid, n=3, cutoff=0.5)
-                hint = f"did you mean {', '.join(close)}?" if close else "see hicjax/config.py for the keys"
-                raise SweepError(f"axes: unknown config key {key!r}; {hint}")
-            self.axes[key] = axis_values(key, ax, rng)
-        if combine == "zip":
-            lens = {k: len(v) for k, v in self.axes.items()}
-            if len(set(lens.values())) != 1:
-                raise SweepError(f"combine: zip needs axes of equal length, got {lens}")
-            combos = list(zip(*self.axes.values()))
+        if variants is not None:
+            if axes is not None:
+                raise SweepError("a sweep has either axes or variants, not both")
+            self.axes, self.overrides = self._variants(variants, valid)
+            self.points = [{"variant": name} for name in self.axes["variant"]]
         else:
-            combos = list(itertools.product(*self.axes.values()))
-        self.points = [dict(zip(self.axes, c)) for c in combos]
+            if not isinstance(axes, dict) or not axes:
+                raise SweepError("axes: a sweep needs at least one axis (a mapping of config keys to values), "
+                                 "or variants")
+            self.axes = self._axes(axes, valid, np.random.default_rng(self.seed))
+            if combine == "zip":
+                lens = {k: len(v) for k, v in self.axes.items()}
+                if len(set(lens.values())) != 1:
+                    raise SweepError(f"combine: zip needs axes of equal length, got {lens}")
+                combos = list(zip(*self.axes.values()))
+            else:
+                combos = list(itertools.product(*self.axes.values()))
+            self.points = [dict(zip(self.axes, c)) for c in combos]
+            self.overrides = self.points
         self.configs = []
-        for i, pt in enumerate(self.points):
+        for i, (pt, ov) in enumerate(zip(self.points, self.overrides)):
             cfg = copy.deepcopy(self.base_cfg)
             try:
-                config_mod.apply_overrides(cfg, pt)
+                config_mod.apply_overrides(cfg, ov)
             except ConfigError as e:
                 raise SweepError(f"point {i} {pt}: {e}") from None
             self.configs.append(cfg)
@@ -226,9 +227,40 @@ class Sweep:
         self.resolved = {
             "base_config": config_mod.to_dict(self.base_cfg), "axes": self.axes, "combine": combine,
             "rollouts": self.rollouts, "seed": self.seed, "objective": self.objective,
-            "points": self.points,
+            "points": self.points, **({"variants": dict(zip(self.axes["variant"], self.overrides))}
+                                      if variants is not None else {}),
         }
-        self.static_axes = [k for k in self.axes if k in STATIC_KEYS]
+        self.static_axes = sorted({k for ov in self.overrides for k in ov if k in STATIC_KEYS})
+
+    @staticmethod
+    def _check_key(where: str, key: str, valid) -> None:
+        if key.startswith("run."):
+            raise SweepError(f"{where}.{key}: run settings are not swept; set rollouts, seed and chunk in the spec")
+        if key not in valid:
+            close = difflib.get_close_matches(key, valid, n=3, cutoff=0.5)
+            hint = f"did you mean {', '.join(close)}?" if close else "see hicjax/config.py for the keys"
+            raise SweepError(f"{where}: unknown config key {key!r}; {hint}")
+
+    def _axes(self, axes: dict, valid, rng) -> dict[str, list]:
+        out = {}
+        for key, ax in _dotted_axes(axes).items():
+            self._check_key("axes", key, valid)
+            out[key] = axis_values(key, ax, rng)
+        return out
+
+    def _variants(self, variants, valid) -> tuple[dict, list[dict]]:
+        """({"variant": names}, [overrides of each]) of a mapping name → overrides (dotted or nested)."""
+        if not isinstance(variants, dict) or not variants:
+            raise SweepError(f"variants: expected a mapping of names to config overrides, got {variants!r}")
+        overrides = []
+        for name, ov in variants.items():
+            if not isinstance(ov, dict) and ov is not None:
+                raise SweepError(f"variants.{name}: expected a mapping of config keys to values, got {ov!r}")
+            flat = config_mod.dotted(ov or {})
+            for key in flat:
+                self._check_key(f"variants.{name}", key, valid)
+            overrides.append(flat)
+        return {"variant": [str(n) for n in variants]}, overrides
 
     @property
     def n_items(self) -> int:
@@ -453,7 +485,7 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
     best = ranked(sw, table)
     b = best[0]
     cfg = copy.deepcopy(sw.base_cfg)
-    config_mod.apply_overrides(cfg, sw.points[b["point"]])
+    config_mod.apply_overrides(cfg, sw.overrides[b["point"]])
     atomic_write(os.path.join(out, "best.yaml"),
                  f"# best point of the sweep in {out} under {sw.objective}: point {b['point']} "
                  f"{sw.points[b['point']]}\n" + yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import config, dynamics, experiment, metrics, modes, rollout, scenario, sensing
+from hicjax import config, dynamics, experiment, metrics, modes, render, rollout, scenario, sensing
 from hicjax.scene import mjx
 
 DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
@@ -133,6 +133,34 @@ def test_sneeze_shows_as_a_force_peak(sim):
     assert mode_at(tr, 5.0, DURATION) == {modes.SCANNING}, "scanning resumes"
 
 
+def _with(cfg, **over):
+    return config.apply_overrides(cfg, {k.replace("__", "."): v for k, v in over.items()})
+
+
+def test_hard_switching_jumps_where_the_smooth_law_does_not(sim):
+    """The doctor's hand approaches the arm, then pushes a link (avoiding ⇄ contacting, 10 transitions after
+    2 s): with thresholded factors the stiffness switches in one cycle.  Measured after 2 s: largest torque
+    step at a transition 2.69 N m (hard) against 0.46 N m (smooth), peak |τ̇| 9062 against 1027 N m/s."""
+    events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 0.02)}
+    smooth, hard = sim(scripted(**events)), sim(_with(scripted(**events), modes__switching="hard"))
+    late = smooth.t > 2.0
+    assert smooth.transitions[late].sum() >= 4 and hard.transitions[late].sum() >= 4
+    assert hard.tau_jump_peak[late].max() > 3 * smooth.tau_jump_peak[late].max()
+    assert hard.tau_rate_peak[late].max() > 3 * smooth.tau_rate_peak[late].max()
+
+
+def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, quiet):
+    """The paper's printed law K1 = (1−a_h)(1−a_f)(1−a_p)K1g goes soft wherever a_p ≈ 1, i.e. on the neck, and
+    the scan loses its force; cancelling the measured τ_e (the printed law's −τ_e) removes the neck's reaction
+    from the loop and the probe presses far harder.  Measured (grasp scenario): 2.3 N and 27 N against 9.9 N."""
+    paper = sim(_with(scripted(), modes__stiffness_law="paper"))
+    cancel = sim(_with(scripted(), controller__cancel_external=True))
+    late = quiet.t > 2.5
+    assert paper.K1[late, 2].mean() < 0.2 * quiet.K1[late, 2].mean()
+    assert paper.f_z[late].mean() < 0.5 * quiet.f_z[late].mean()
+    assert cancel.f_z[late].mean() > 1.5 * quiet.f_z[late].mean()
+
+
 def test_metrics_of_the_undisturbed_scan(quiet):
     m = metrics.rollout_metrics(quiet, dt=rollout.DT, stride=10, target_force=10.0, scan_T=20.0)
     assert not m["failed"] and m["failure"] == ""
@@ -175,6 +203,46 @@ def test_randomized_batch_and_run_directory(tmp_path):
     assert json.load(open(os.path.join(out, "summary.json")))["rollouts"] == 4
     with pytest.raises(FileExistsError):
         experiment.run(cfg, out)
+    # hicjax render replays the recorded states (a stand-in renderer here; the real one: test_render_gif)
+    seen = []
+    fake = lambda qpos, mocap_pos: (seen.append(np.array(qpos)), np.full((24, 32, 3), 90, np.uint8))[1]
+    gif = str(tmp_path / "r1.gif")
+    n = render.render(out, 1, gif, fps=10.0, renderer=fake)
+    z = np.load(os.path.join(out, "trajectories.npz"))
+    rows = render.frame_rows(z["t"][1], 10.0)
+    assert n == len(seen) == len(rows) == 60, "6 s at 10 frames per second"
+    np.testing.assert_array_equal(np.stack(seen), z["qpos"][1][rows])
+    assert np.ptp(z["qpos"][1][:, :7], axis=0).max() > 0.05, "the arm moves in the recording"
+    from PIL import Image
+    with Image.open(gif) as im:
+        assert im.n_frames == 60
+    with pytest.raises(ValueError, match="rollouts 0..3"):
+        render.render(out, 4, gif, renderer=fake)
+    RUN_DIR.append(out)
+
+
+RUN_DIR = []  # the run directory above, for the real renderer
+
+
+def test_render_gif(tmp_path):
+    """`hicjax render` with MuJoCo's offscreen renderer (OSMesa on a CPU: .ci/run provides it), in a child
+    process because the GL backend is fixed when mujoco is imported."""
+    import subprocess
+    import sys
+
+    if not RUN_DIR:
+        pytest.skip("needs the run directory of test_randomized_batch_and_run_directory")
+    gif = str(tmp_path / "r0.gif")
+    p = subprocess.run([sys.executable, "-c", "import sys; from hicjax.cli import main; sys.exit(main())", "render", RUN_DIR[0], "--rollout", "0", "--fps", "2",
+                        "--out", gif], capture_output=True, text=True, timeout=300)
+    if p.returncode == 2 and "offscreen rendering failed" in p.stderr:
+        pytest.skip(p.stderr.strip().splitlines()[-1])
+    assert p.returncode == 0, p.stderr
+    from PIL import Image
+    with Image.open(gif) as im:
+        assert im.n_frames == 12
+        frame = np.asarray(im.convert("RGB"))
+    assert frame[20:].std() > 5.0, "a rendered scene, not a blank image"
 
 
 def test_failed_rollout_is_flagged_not_raised(quiet):

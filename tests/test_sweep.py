@@ -155,3 +155,22 @@ def test_best_yaml_is_a_config_hicjax_run_accepts(grid):
     means = [p["scan_force_rms_err_mean"] for p in summary["best"]]
     assert means == sorted(means)
     assert yaml.safe_load(open(os.path.join(out, "spec.yaml")))["points"] == sw.points
+
+
+def test_variants_are_named_points_of_a_sweep():
+    spec = {"overrides": QUIET, "variants": {"default": {}, "hard": {"modes": {"switching": "hard"}},
+                                             "no_tau_d": {"controller.tau_d": False}}, "rollouts": 2}
+    sw = sweep.Sweep(spec)
+    assert sw.points == [{"variant": "default"}, {"variant": "hard"}, {"variant": "no_tau_d"}]
+    assert [c.modes.switching for c in sw.configs] == ["smooth", "hard", "smooth"]
+    assert [c.controller.tau_d for c in sw.configs] == [True, True, False]
+    assert sw.configs[0].scenario.duration == 6.0, "the spec's overrides apply to every variant"
+    assert len({rollout.spec(c) for c in sw.configs}) == 1, "traced fields only: one compile"
+    with pytest.raises(ConfigError, match="either axes or variants"):
+        sweep.Sweep({**spec, "axes": {"factors.f_0": [1.0]}})
+    with pytest.raises(ConfigError, match=r"variants.hard: unknown config key 'modes.switch'.*modes.switching"):
+        sweep.Sweep({**spec, "variants": {"hard": {"modes.switch": "hard"}}})
+    with pytest.raises(ConfigError, match="not one of"):
+        sweep.Sweep({**spec, "variants": {"hard": {"modes.switching": "abrupt"}}})
+    study = sweep.load(os.path.join(os.path.dirname(__file__), "..", "sweeps", "study.yaml"))
+    assert study.points[0] == {"variant": "default"} and len(study.points) == 7

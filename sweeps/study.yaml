@@ -1,0 +1,16 @@
+# The study (README "Results"): the controller against its baselines and ablations on the default scenario
+# mix (every interaction type at random, randomized models), one point per variant, on common random numbers
+# (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 2048.
+base: configs/default.yaml
+variants:
+  default: {}
+  hard_switching: {modes.switching: hard}            # prior work: thresholded factors, stiffness switched in one cycle
+  no_tau_d: {controller.tau_d: false}                # no dynamic decoupling compensation
+  kinematic_null: {controller.null_space: kinematic} # projector I - J1^T J1^T+ and C qd, as common impedance controllers
+  paper_stiffness: {modes.stiffness_law: paper}      # the printed K1 = (1-a_h)(1-a_f)(1-a_p) K1g
+  cancel_external: {controller.cancel_external: true} # the printed law's -tau_e
+  no_tank: {tank.enabled: false}
+rollouts: 1024
+seed: 11
+objective: {metric: scan_force_rms_err, goal: min}
+chunk: 1024
