@@ -106,6 +106,27 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from hicjax import report
+
+    print(report.report(args.dirs, args.out))
+    print(f"written: {os.path.join(args.out, 'results.md')} and its figures")
+    return 0
+
+
+_RENDER_CHILD = """
+import os, sys
+try:
+    import mujoco  # noqa: F401 -- loads the GL backend named by MUJOCO_GL
+except Exception as e:
+    print(f"hicjax render: error: offscreen rendering failed with MUJOCO_GL={os.environ['MUJOCO_GL']!r} ({e}); "
+          "it needs EGL (an NVIDIA driver) or OSMesa (Debian: apt install libosmesa6)", file=sys.stderr)
+    sys.exit(2)
+from hicjax.cli import main
+sys.exit(main())
+"""
+
+
 def main(argv: list[str] | None = None) -> int:
     if argv is None:
         argv = sys.argv[1:]
@@ -114,8 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         from hicjax.render import default_backend
 
         gl = default_backend()
-        os.execve(sys.executable, [sys.executable, "-c", "import sys; from hicjax.cli import main; sys.exit(main())",
-                                   *argv], {**os.environ, "MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl})
+        os.execve(sys.executable, [sys.executable, "-c", _RENDER_CHILD, *argv],
+                  {**os.environ, "MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl})
     if argv[:1] == ["bench"]:  # its own argument parser (also `python -m hicjax.bench`)
         from hicjax import bench
 
@@ -152,6 +173,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=240)
     p.set_defaults(func=_cmd_render)
+    p = sub.add_parser("report", help="the README's tables and figures from study, tune, run and bench results")
+    p.add_argument("dirs", nargs="+", help="sweep (variants), tuning or run directories, or bench JSON files")
+    p.add_argument("--out", default="docs", help="where results.md and the figures go (default: docs)")
+    p.set_defaults(func=_cmd_report)
     sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
     args = parser.parse_args(argv)
     try:

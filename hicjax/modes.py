@@ -91,11 +91,13 @@ def init_state(p: jax.Array, R: jax.Array, q1: jax.Array) -> ModeState:
                      x2d_offset=z)
 
 
-def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array) -> jax.Array:
+def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array, recovering=False) -> jax.Array:
     """Algorithm 1's mode (int32) from the factors, the position error ‖x̃‖ [m] to x_d(t_p) and whether a
     trajectory is known.  Precedence: guiding, waiting, then (near and on track, or in contact) contacting,
-    avoiding, scanning, else recovery."""
-    on_task = ((err < th.eps) & (f.a_p > th.a_pt)) | (f.a_f > th.a_ft)
+    avoiding, scanning, else recovery.  ``recovering``: a recovery whose min-jerk has not ended yet, which
+    the task modes do not interrupt (their desired pose x_d(t_p) would jump ahead of the min-jerk's: up to
+    ε = 2 cm, a 30 N, 9 N m step at the default stiffness, measured)."""
+    on_task = (((err < th.eps) & (f.a_p > th.a_pt)) | (f.a_f > th.a_ft)) & ~jnp.asarray(recovering)
     near = f.a_b > th.a_bt
     task_mode = jnp.where(near & (f.a_n > th.a_nt), CONTACTING, jnp.where(near, AVOIDING, SCANNING))
     mode = jnp.where(on_task, task_mode, RECOVERY)
@@ -146,7 +148,8 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     target_n = path_point(path, state.t_p)  # x_d(t_p), neck frame
     target_R_n = path.R
     err = jnp.linalg.norm(p - to_world(target_n))
-    mode = select(f, th, err, t >= path.known_at)
+    recovering = (state.mode == RECOVERY) & (state.rec_t + dt < mp.T_rec)
+    mode = select(f, th, err, t >= path.known_at, recovering)
     entered = mode != state.mode
 
     hold_p = jnp.where(entered & (mode == WAITING), p, state.hold_p)

@@ -103,6 +103,10 @@ def test_mode_truth_table():
     assert got == set(range(6)), "all six modes are reached"
     for f, e, h, want in cases:
         assert int(modes.select(f, TH, jnp.float32(e), jnp.bool_(h))) == want, (f, e, h)
+    # an unfinished recovery is not cut short by the task modes, but guiding and waiting still take over
+    for f, e, h, want in cases:
+        during = int(modes.select(f, TH, jnp.float32(e), jnp.bool_(h), jnp.bool_(True)))
+        assert during == (want if want in (S.GUIDING, S.WAITING) else S.RECOVERY), (f, e, h)
 
 
 def test_min_jerk_boundaries_and_so3():

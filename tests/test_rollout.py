@@ -140,7 +140,7 @@ def _with(cfg, **over):
 def test_hard_switching_jumps_where_the_smooth_law_does_not(sim):
     """The doctor's hand approaches the arm, then pushes a link (avoiding ⇄ contacting, 10 transitions after
     2 s): with thresholded factors the stiffness switches in one cycle.  Measured after 2 s: largest torque
-    step at a transition 2.69 N m (hard) against 0.46 N m (smooth), peak |τ̇| 9062 against 1027 N m/s."""
+    step at a transition 2.75 N m (hard) against 0.33 N m (smooth), peak |τ̇| 8830 against 1047 N m/s."""
     events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 0.02)}
     smooth, hard = sim(scripted(**events)), sim(_with(scripted(**events), modes__switching="hard"))
     late = smooth.t > 2.0
@@ -233,7 +233,7 @@ def test_render_gif(tmp_path):
     if not RUN_DIR:
         pytest.skip("needs the run directory of test_randomized_batch_and_run_directory")
     gif = str(tmp_path / "r0.gif")
-    p = subprocess.run([sys.executable, "-c", "import sys; from hicjax.cli import main; sys.exit(main())", "render", RUN_DIR[0], "--rollout", "0", "--fps", "2",
+    p = subprocess.run([sys.executable, "-m", "hicjax.cli", "render", RUN_DIR[0], "--rollout", "0", "--fps", "2",
                         "--out", gif], capture_output=True, text=True, timeout=300)
     if p.returncode == 2 and "offscreen rendering failed" in p.stderr:
         pytest.skip(p.stderr.strip().splitlines()[-1])

@@ -174,3 +174,25 @@ def test_variants_are_named_points_of_a_sweep():
         sweep.Sweep({**spec, "variants": {"hard": {"modes.switching": "abrupt"}}})
     study = sweep.load(os.path.join(os.path.dirname(__file__), "..", "sweeps", "study.yaml"))
     assert study.points[0] == {"variant": "default"} and len(study.points) == 7
+
+
+def test_a_study_of_variants_and_its_report(tmp_path):
+    """Two variants on common random numbers, then hicjax report: the table has a row per variant, and the
+    variants differ where they must (hard switching: larger torque steps at mode changes)."""
+    from hicjax import report
+
+    spec = {"overrides": {**QUIET, "scenario.approach.prob": 1.0, "scenario.approach.onset": [2.5, 2.5],
+                          "scenario.contact.prob": 1.0, "scenario.contact.onset": [4.5, 4.5]},
+            "variants": {"default": {}, "hard_switching": {"modes.switching": "hard"}}, "rollouts": 1, "seed": 2}
+    out = str(tmp_path / "study")
+    sweep.run(sweep.Sweep(spec), out, log=lambda *_: None)
+    text = report.report([out], str(tmp_path / "docs"))
+    rows = [line for line in text.splitlines() if line.startswith("| default") or line.startswith("| hard_switching")]
+    assert len(rows) == 2 and all(r.endswith("0/1 |") for r in rows)
+    assert os.path.getsize(tmp_path / "docs" / "study.png") > 0
+    assert (tmp_path / "docs" / "results.md").read_text().startswith("<!-- written by: hicjax report")
+    with open(os.path.join(out, "points.csv"), newline="") as fh:
+        pts = {r["variant"]: r for r in csv.DictReader(fh)}
+    assert float(pts["hard_switching"]["tau_rate_peak_mean"]) > float(pts["default"]["tau_rate_peak_mean"])
+    with pytest.raises(FileNotFoundError, match="neither a study"):
+        report.report([str(tmp_path)], str(tmp_path / "docs"))
