@@ -142,6 +142,13 @@ def main(argv: list[str] | None = None) -> int:
 
         return bench.main(argv[1:])
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
+    parser.add_argument("--distributed", action="store_true",
+                        help="join a multi-process JAX run (jax.distributed.initialize; on Slurm or Open MPI "
+                             "the cluster is detected, else give the three options below); batches are "
+                             "sharded over the devices of all processes, process 0 writes the results")
+    parser.add_argument("--coordinator", default=None, help="host:port of process 0 (with --distributed)")
+    parser.add_argument("--num-processes", type=int, default=None, help="(with --distributed)")
+    parser.add_argument("--process-id", type=int, default=None, help="(with --distributed)")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("scene", help="print a summary of the simulated scene")
     p.add_argument("--scene", default=None, help="an MJCF file instead of the packaged scene")
@@ -179,6 +186,11 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_report)
     sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
     args = parser.parse_args(argv)
+    if args.distributed:
+        import jax
+
+        jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=args.num_processes,
+                                   process_id=args.process_id)
     try:
         return args.func(args)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as e:

@@ -29,7 +29,12 @@ def prepare_out_dir(out: str) -> None:
 
 
 def atomic_write(path: str, text: str) -> None:
-    """Writes text to path through a temporary file and a rename (never a half-written file)."""
+    """Writes text to path through a temporary file and a rename (never a half-written file).  Under
+    ``jax.distributed`` only process 0 writes (every process holds the same results)."""
+    import jax
+
+    if jax.process_index() != 0:
+        return
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
         fh.write(text)
@@ -51,8 +56,13 @@ def progress_printer(label: str, stream=sys.stderr, unit: str = "rollouts"):
 
 
 def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "experiment1") -> tuple[list[dict], dict]:
-    """Runs cfg.run.rollouts rollouts and writes the run directory ``out``.  Returns (rows, summary)."""
-    prepare_out_dir(out)
+    """Runs cfg.run.rollouts rollouts and writes the run directory ``out``.  Returns (rows, summary).
+    Under ``jax.distributed`` every process computes its share and gets all rows; process 0 writes."""
+    import jax
+
+    writer = jax.process_index() == 0
+    if writer:
+        prepare_out_dir(out)
     atomic_write(os.path.join(out, "config.yaml"), yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
     scene = load_scene()
     rs = rollout.spec(cfg)
@@ -67,6 +77,8 @@ def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "exper
     for i, r in enumerate(rows):
         r["rollout"] = i
         r["seed"] = cfg.run.seed
+    if not writer:
+        return rows, {**metrics.summarize(rows), "wall_time_s": wall}
     fields = ["rollout", "seed", *metrics.METRIC_NAMES, "failure"]
     with open(os.path.join(out, "metrics.csv.tmp"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields)

@@ -346,13 +346,24 @@ def batch_sharding(devices=None):
     return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch"))
 
 
+def to_host(x: jax.Array) -> np.ndarray:
+    """The whole of a (possibly sharded) array as NumPy, on every process: with several processes
+    (``jax.distributed``), each holds only its devices' shards and they are gathered first."""
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        return np.asarray(multihost_utils.process_allgather(x, tiled=True))
+    return np.asarray(x)
+
+
 def run_items(rollout: Callable, sps: StudyParams, batch: Batch, *, strategy: str = "auto",
               progress: Callable[[int, int], None] | None = None, devices=None, pad_to: int | None = None
               ) -> Trajectory:
     """Runs item i = (sps[i], batch[i]) for every i and stacks the Trajectories on axis 0 (NumPy arrays).
 
     strategy: "vmap" (one batched program, its item axis sharded over ``devices`` — all JAX devices by
-    default — with ``jax.sharding``: the way on GPUs), "loop" (one compiled unbatched rollout dispatched per
+    default, those of every process under ``jax.distributed`` — with ``jax.sharding``: the way on GPUs;
+    every process gets the whole result), "loop" (one compiled unbatched rollout dispatched per
     item from a thread per CPU core, items placed round-robin on the devices: the fastest on CPUs, where a
     vmapped mjx.step runs ~100× slower per environment, DESIGN §6), or "auto" (vmap on GPU/TPU, loop on CPU).
     pad_to: (vmap) pad the item axis to this size so batches of varying size share one compile.
@@ -367,7 +378,7 @@ def run_items(rollout: Callable, sps: StudyParams, batch: Batch, *, strategy: st
         args = jax.tree_util.tree_map(
             lambda x: np.concatenate([np.asarray(x), np.repeat(np.asarray(x)[-1:], size - n, 0)]), args)
         args = jax.device_put(args, batch_sharding(devices))
-        traj = jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], jitted(rollout, "vmap")(*args))
+        traj = jax.tree_util.tree_map(lambda x: to_host(x)[:n], jitted(rollout, "vmap")(*args))
         if progress:
             progress(n, n)
         return traj

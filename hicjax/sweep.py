@@ -423,6 +423,8 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
             n_chunks += 1
             computed += len(part)
     wall = time.perf_counter() - t_start
+    if jax.process_index() != 0:  # under jax.distributed, process 0 writes the tables
+        return {"computed_now": computed, "wall_time_s": wall}
     return finish(sw, out, computed=computed, wall=wall, strategy=strategy)
 
 
