@@ -53,7 +53,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from hicjax import experiment, sweep
 
-    sw = sweep.load(args.spec, chunk=args.chunk)
+    sw = sweep.load(args.spec, chunk=args.chunk, rollouts=args.rollouts)
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = args.out or os.path.join("runs", f"sweep-{name}")
     try:
@@ -164,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("spec", help="a sweep spec, e.g. sweeps/quick.yaml")
     p.add_argument("--out", default=None, help="sweep directory (default: runs/sweep-NAME; rerun to resume)")
     p.add_argument("--chunk", type=int, default=None, help="rollouts per compiled call and per file written")
+    p.add_argument("--rollouts", type=int, default=None, help="rollouts per point instead of the spec's")
     p.add_argument("--strategy", choices=("auto", "vmap", "loop"), default=None,
                    help="batch execution (default: the base config's run.strategy)")
     p.set_defaults(func=_cmd_sweep)

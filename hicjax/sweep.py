@@ -281,8 +281,12 @@ def read_spec(path: str, what: str, error: type[ConfigError]):
             raise error(f"{what} {path!r} is not valid YAML: {e}") from None
 
 
-def load(path: str, chunk: int | None = None) -> Sweep:
-    return Sweep(read_spec(path, "sweep spec", SweepError), path, chunk)
+def load(path: str, chunk: int | None = None, rollouts: int | None = None) -> Sweep:
+    """The spec at ``path``; ``rollouts`` replaces its rollouts per point (e.g. fewer on a CPU)."""
+    spec = read_spec(path, "sweep spec", SweepError)
+    if rollouts is not None and isinstance(spec, dict):
+        spec = {**spec, "rollouts": rollouts}
+    return Sweep(spec, path, chunk)
 
 
 # -------------------------------------------------------------------------------------------- execution
