@@ -175,6 +175,15 @@ def valid_keys() -> list[str]:
     return sorted(_flatten(Config()))
 
 
+def yaml_number_hint(value) -> str:
+    """YAML 1.1 (PyYAML) reads 1.0e5 as text: say how to write it."""
+    try:
+        float(value)
+    except (TypeError, ValueError):
+        return ""
+    return " (YAML reads an exponent without a sign as text: write 1.0e+5, not 1.0e5)"
+
+
 def _coerce(key, value, f, current):
     meta = f.metadata
     kind = type(current)
@@ -186,7 +195,7 @@ def _coerce(key, value, f, current):
             raise ConfigError(f"{key}: expected an integer, got {value!r}")
     elif kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key}: expected a number, got {value!r}")
+            raise ConfigError(f"{key}: expected a number, got {value!r}" + yaml_number_hint(value))
         value = float(value)
     elif kind is str:
         if not isinstance(value, str):

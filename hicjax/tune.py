@@ -175,7 +175,8 @@ def _num(spec, key, default, *, kind=float, minimum=None, positive=False):
     v = spec.get(key, default)
     ok = isinstance(v, (int, float)) and not isinstance(v, bool) and (kind is float or isinstance(v, int))
     if not ok or (kind is float and not np.isfinite(v)):
-        raise TuneError(f"{key}: expected {'an integer' if kind is int else 'a number'}, got {v!r}")
+        raise TuneError(f"{key}: expected {'an integer' if kind is int else 'a number'}, got {v!r}"
+                        + config_mod.yaml_number_hint(v))
     if positive and not v > 0:
         raise TuneError(f"{key}: must be > 0, got {v!r}")
     if minimum is not None and v < minimum:

@@ -11,7 +11,7 @@ weights:
   peak_force: 0.2         # [N] over the 20 N limit (soft)
   tracking_err: 1000.0    # [m] -> 1 per mm
   progress: 5.0
-  null_disturbance: 1.0e5 # [m^2] -> 0.1 per mm^2
+  null_disturbance: 1.0e+5 # [m^2] -> 0.1 per mm^2
   tau_rate: 1.0
 engine: forward
 steps: 20

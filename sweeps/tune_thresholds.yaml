@@ -14,7 +14,7 @@ weights:
   peak_force: 0.2
   link_force: 0.1
   guiding_effort: 0.2
-  null_disturbance: 1.0e5
+  null_disturbance: 1.0e+5
 engine: forward
 steps: 20
 batch: 4

@@ -45,6 +45,13 @@ def test_spec_errors(tmp_path):
         tune.Tune({**base, "steps": 0})
     with pytest.raises(ConfigError, match="does not exist"):
         tune.load(str(tmp_path / "none.yaml"))
+    bad = tmp_path / "exp.yaml"
+    bad.write_text("params: {controller.K2g: {bounds: [10.0, 100.0]}}\nweights: {null_disturbance: 1.0e5}\n")
+    with pytest.raises(ConfigError, match=r"write 1.0e\+5"):  # YAML 1.1 reads 1.0e5 as a string
+        tune.load(str(bad))
+    here = os.path.dirname(os.path.abspath(__file__))
+    for name in ("tune_gains.yaml", "tune_thresholds.yaml"):  # the shipped specs load
+        tune.load(os.path.join(here, "..", "sweeps", name))
 
 
 def test_parameter_transforms_stay_in_bounds():
