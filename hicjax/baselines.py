@@ -126,3 +126,53 @@ def regulate(m: mujoco.MjModel, tcp_site: int, q0, steps: int, K1, K2, *, q_targ
         d.ctrl[:7] = tau
         mujoco.mj_step(m, d)
     return qs, taus
+
+
+def _so3_exp(w):
+    th = np.linalg.norm(w)
+    if th < 1e-12:
+        return np.eye(3)
+    k = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]]) / th
+    return np.eye(3) + np.sin(th) * k + (1 - np.cos(th)) * k @ k
+
+
+def wait_then_recover(m: mujoco.MjModel, tcp_site: int, d0: mujoco.MjData, steps: int, K1, K2, *, known_at: float,
+                      T_rec: float, p_target, R_target, x2d_every: int = 100, **law):
+    """The first seconds of a scan on native MuJoCo, written apart from hicjax.modes: waiting (hold the
+    start pose and q1) until ``known_at`` [s], then recovery — a min-jerk from the pose at that instant to
+    (p_target (3,), R_target (3, 3)) over T_rec [s], position p0 + (p1 − p0)s(τ), orientation R0 Exp(s Log(R0ᵀR1)),
+    s = 10τ³ − 15τ⁴ + 6τ⁵, tracked with the tracking form (ẋ1d, ẍ1d), x2d ← q1 every ``x2d_every`` cycles.
+    Full stiffness throughout (valid before the probe touches anything).  ``d0`` is copied.  Returns per
+    cycle (q (steps, 7), τ (steps, 7)) before each step."""
+    ref = Reference(m, tcp_site)
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:], d.mocap_pos[:], d.mocap_quat[:] = d0.qpos, d0.qvel, d0.mocap_pos, d0.mocap_quat
+    mujoco.mj_forward(m, d)
+    _, _, p_hold, R_hold, _ = ref._at(d.qpos[:7].copy())
+    q1_hold = float(d.qpos[0])
+    k_rec = int(round(known_at / m.opt.timestep))
+    dt = m.opt.timestep
+    qs, taus = np.zeros((steps, 7)), np.zeros((steps, 7))
+    zero6 = np.zeros(6)
+    for k in range(steps):
+        q, qd = d.qpos[:7].copy(), d.qvel[:7].copy()
+        if k < k_rec:
+            des = (p_hold, R_hold, zero6, zero6, q1_hold)
+        else:
+            j = k - k_rec
+            if j == 0:
+                _, _, p0, R0, _ = ref._at(q)
+                phi = _so3_log(R0.T @ R_target)
+            if j % x2d_every == 0:
+                x2d = float(q[0])
+            tau_ = min(j * dt / T_rec, 1.0)
+            s = tau_**3 * (10 - 15 * tau_ + 6 * tau_**2)
+            sd = 30 * tau_**2 * (1 - tau_) ** 2 / T_rec
+            sdd = 60 * tau_ * (1 - tau_) * (1 - 2 * tau_) / T_rec**2
+            dp, w = p_target - p0, R0 @ phi
+            des = (p0 + dp * s, R0 @ _so3_exp(s * phi), np.r_[dp, w] * sd, np.r_[dp, w] * sdd, x2d)
+        tau, _, _ = ref.torque(q, qd, *des, K1, K2, **law)
+        qs[k], taus[k] = q, tau
+        d.ctrl[:7] = tau
+        mujoco.mj_step(m, d)
+    return qs, taus

@@ -266,13 +266,51 @@ def test_config_errors():
         config.load(overrides={"modes.stiffness_law": "literal"})
 
 
-def test_experiment1_follows_the_papers_narrative(tmp_path):
+@pytest.fixture(scope="module")
+def exp1(tmp_path_factory):
+    """configs/experiment1.yaml as `hicjax run` does it: (config, Trajectory of its one rollout)."""
+    cfg = config.load(os.path.join(os.path.dirname(__file__), "..", "configs", "experiment1.yaml"))
+    out = tmp_path_factory.mktemp("exp1") / "run"
+    experiment.run(cfg, str(out))
+    z = np.load(out / "trajectories.npz")
+    return cfg, rollout.Trajectory(*(z[k][0] for k in rollout.Trajectory._fields))
+
+
+def test_experiment1_start_matches_the_numpy_reference(scene, exp1):
+    """The first 1.1 s of experiment 1 (waiting, then recovery's min-jerk toward the neck, before the
+    probe touches it) with hicjax.baselines' float64 NumPy law and its own waiting/min-jerk on native
+    MuJoCo, from the same start and scan path: the JAX/MJX trajectory (float32, with sensor noise in the
+    factors) follows it to 1e-4 rad and 0.02 N m (recorded every 10 ms; measured 2.3e-6 rad, 3.5e-4 N m)."""
+    import mujoco
+
+    from hicjax import baselines
+
+    cfg, tr = exp1
+    geo = scenario.geometry(scene)
+    sc = rollout.take(rollout.make_batch(cfg, geo, 1, cfg.run.seed), 0)[0]
+    neck_p, neck_R = np.asarray(geo.patient_p, float), np.asarray(geo.patient_R, float)
+    d0 = mujoco.MjData(scene.mj)
+    d0.qpos[:] = np.asarray(hicjax.init_data(scene).qpos)
+    d0.mocap_pos[:] = tr.mocap_pos[0]
+    d0.mocap_quat[scene.ids.patient_mocap] = np.asarray(geo.patient_quat)
+    steps = 1100
+    K1, K2 = np.asarray(cfg.controller.K1g, float), float(cfg.controller.K2g)
+    q_ref, tau_ref = baselines.wait_then_recover(
+        scene.mj, scene.ids.tcp_site, d0, steps, K1, K2, known_at=float(sc.path.known_at), T_rec=cfg.modes.T_rec,
+        p_target=neck_p + neck_R @ np.asarray(sc.path.p[0], float), R_target=neck_R @ np.asarray(sc.path.R, float))
+    k = np.arange(9, steps, 10)  # the cycle each recorded window ends with
+    w = k // 10
+    assert set(tr.mode[w]) == {modes.WAITING, modes.RECOVERY} and tr.f_z_peak[w[1:]].max() < 0.5, "no contact yet"
+    dq, dtau = np.abs(q_ref[k] - tr.qpos[w, :7]).max(), np.abs(tau_ref[k] - tr.tau[w]).max()
+    print(f"experiment 1, first 1.1 s: max |Δq| {dq:.2e} rad, max |Δτ| {dtau:.2e} N m")
+    assert np.abs(q_ref[-1] - q_ref[0]).max() > 0.05, "the arm moves toward the neck"
+    assert dq < 1e-4 and dtau < 0.02
+
+
+def test_experiment1_follows_the_papers_narrative(exp1):
     """configs/experiment1.yaml, one rollout: the mode sequence of the paper's experiment 1 and its
     steady-scanning numbers (ᴱf_z ≈ 10 N within 7-13 N, ‖x̃1‖ ≤ 0.04 m, a_f ≤ 0.3)."""
-    cfg = config.load(os.path.join(os.path.dirname(__file__), "..", "configs", "experiment1.yaml"))
-    experiment.run(cfg, str(tmp_path / "exp1"))
-    z = np.load(tmp_path / "exp1" / "trajectories.npz")
-    tr = rollout.Trajectory(*(z[k][0] for k in rollout.Trajectory._fields))
+    _, tr = exp1
     seq = [int(tr.mode[0])] + [int(m) for a, m in zip(tr.mode[:-1], tr.mode[1:]) if m != a]
     order = [modes.WAITING, modes.RECOVERY, modes.SCANNING, modes.GUIDING, modes.SCANNING]
     it = iter(seq)
