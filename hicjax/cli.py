@@ -91,6 +91,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             fh.write(f"Held-out evaluation ({tu.eval_rollouts} rollouts, seed {tu.eval_seed}):\n\n{table}\n")
         with open(os.path.join(out, "evaluation.json"), "w") as fh:
             json.dump(rows, fh, indent=1)
+        from hicjax import plots
+
+        plots.tuning_figure(res["history"], rows, os.path.join(out, "evaluation.png"))
         print(table)
     print(f"tuning directory: {out} (best.yaml: a config for hicjax run / sweep)")
     return 0 if res["status"] == "done" else 1

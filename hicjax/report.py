@@ -92,12 +92,16 @@ def _section_study(d: str, out: str, name: str) -> str:
             f"{study_table(points, spec['rollouts'])}\n\n![{name}]({fig})\n")
 
 
-def _section_tune(d: str) -> str:
-    from hicjax import tune
+def _section_tune(d: str, out: str, name: str) -> str:
+    from hicjax import plots, tune
 
     with open(os.path.join(d, "evaluation.json")) as fh:
         rows = json.load(fh)
-    return f"### Tuning (`{d}`)\n\n{tune.evaluation_table(rows)}\n"
+    with open(os.path.join(d, "result.json")) as fh:
+        history = json.load(fh)["history"]
+    fig = f"{name}.png"
+    plots.tuning_figure(history, rows, os.path.join(out, fig))
+    return f"### Tuning (`{d}`)\n\n{tune.evaluation_table(rows)}\n\n![{name}]({fig})\n"
 
 
 def _section_run(d: str, out: str, name: str) -> str:
@@ -126,7 +130,7 @@ def report(dirs: list[str], out: str = "docs") -> str:
         elif os.path.isfile(os.path.join(d, "points.csv")) and os.path.isfile(os.path.join(d, "spec.yaml")):
             sections.append(_section_study(d, out, name))
         elif os.path.isfile(os.path.join(d, "evaluation.json")):
-            sections.append(_section_tune(d))
+            sections.append(_section_tune(d, out, name))
         elif os.path.isfile(os.path.join(d, "rollout0.png")):
             sections.append(_section_run(d, out, name))
         else:

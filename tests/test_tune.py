@@ -124,3 +124,19 @@ def test_diverging_run_is_reported_and_stops(tmp_path):
     assert any("diverged" in m for m in msgs)
     assert res["best"]["step"] == 1 and np.isfinite(res["final_z"]["controller.K2g"])
     assert os.path.exists(os.path.join(out, "best.yaml")) and os.path.exists(os.path.join(out, "result.json"))
+
+
+def test_report_of_a_tuning_directory(tmp_path):
+    """hicjax report on a tuning directory: the held-out table and the figure (training curve, held-out bars)."""
+    from hicjax import report
+
+    d = tmp_path / "tune"
+    d.mkdir()
+    hist = [{"step": i, "objective": 3.0 - 0.1 * i} for i in range(5)]
+    rows = [{"candidate": c, "objective_mean": m, "objective_ci95": [m - 0.5, m + 0.5], "nonfinite": 0,
+             "term_force_err": m, "controller.K2g": k} for c, m, k in (("base config", 3.0, 50.0), ("tuned", 2.5, 70.0))]
+    (d / "result.json").write_text(json.dumps({"history": hist}))
+    (d / "evaluation.json").write_text(json.dumps(rows))
+    text = report.report([str(d)], str(tmp_path / "docs"))
+    assert "| tuned |" in text and "| base config |" in text
+    assert os.path.getsize(tmp_path / "docs" / "tune.png") > 0
