@@ -61,9 +61,10 @@ def write_gif(images: list, path: str, fps: float) -> None:
 
 
 class SceneRenderer:
-    """MuJoCo's offscreen renderer of the packaged scene, looking at the patient's neck from the side."""
+    """MuJoCo's offscreen renderer of the packaged scene, looking from the side at the point halfway between
+    the arm's base and the patient's neck (its position in ``mocap_pos`` (nmocap, 3))."""
 
-    def __init__(self, width: int, height: int):
+    def __init__(self, width: int, height: int, mocap_pos: np.ndarray):
         import mujoco
 
         from hicjax.scene import load_scene
@@ -77,14 +78,11 @@ class SceneRenderer:
         except Exception as e:  # noqa: BLE001 — the GL backend's own errors are cryptic; say what to install
             raise RuntimeError(f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} ({e}); "
                                "it needs EGL (an NVIDIA driver) or OSMesa (Debian: apt install libosmesa6)") from None
-        self.patient = scene.ids.patient_mocap
         self.cam = mujoco.MjvCamera()
         self.cam.distance, self.cam.azimuth, self.cam.elevation = 1.6, 150.0, -25.0
-        self.cam.lookat[:] = np.nan
+        self.cam.lookat[:] = 0.5 * np.asarray(mocap_pos[scene.ids.patient_mocap]) + np.array([0.0, 0.0, 0.2])
 
     def __call__(self, qpos: np.ndarray, mocap_pos: np.ndarray) -> np.ndarray:
-        if np.isnan(self.cam.lookat[0]):  # halfway between the arm's base and the neck, fixed from the first frame
-            self.cam.lookat[:] = 0.5 * np.asarray(mocap_pos[self.patient]) + np.array([0.0, 0.0, 0.2])
         self.d.qpos[:] = qpos
         self.d.mocap_pos[:] = mocap_pos
         self.mujoco.mj_forward(self.m, self.d)
@@ -102,7 +100,7 @@ def render(run_dir: str, rollout: int, out: str, *, fps: float = 20.0, width: in
     rec = load_rollout(run_dir, rollout)
     rows = frame_rows(rec["t"], fps)
     own = renderer is None
-    renderer = SceneRenderer(width, height) if own else renderer
+    renderer = SceneRenderer(width, height, rec["mocap_pos"][0]) if own else renderer
     try:
         images = []
         for j, i in enumerate(rows):
