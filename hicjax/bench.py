@@ -129,7 +129,8 @@ def programs(steps: int):
     def controller(qs, qds):
         def one(acc, x):
             q, qd = x
-            info = ctl.torque(dynamics.decouple(scene, q, qd), qd, q[0], des, params.K1g, params.K2g, params)
+            info = ctl.torque(dynamics.decouple(scene, q, qd), qd, q[0], des, params.K1g, params.K2g, params,
+                              inertia_damping=False)
             return acc + info.tau, None
         return jax.lax.scan(one, jnp.zeros(7), (qs, qds))[0]
 

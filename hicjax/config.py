@@ -38,7 +38,7 @@ class ControllerCfg:
     K1g: list = _field([1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0], positive=True, traced=True,
                        doc="maximum main-task stiffness [N/m]x3, [N m/rad]x3")
     K2g: float = _field(50.0, positive=True, traced=True, doc="maximum q1 stiffness [N m/rad]")
-    damping: str = _field("paper", choices=("paper", "lambda"), traced=True,
+    damping: str = _field("paper", choices=("paper", "lambda"),
                           doc="paper: d = 2 sqrt(k); lambda: zeta-damping on the task inertia")
     zeta: float = _field(1.0, positive=True, traced=True, doc="damping ratio (damping: lambda)")
     tau_d: bool = _field(True, traced=True, doc="apply the decoupling compensation tau_d")

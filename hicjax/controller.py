@@ -113,14 +113,19 @@ def _sqrtm_spd(A: jax.Array) -> jax.Array:
     return (V * jnp.sqrt(jnp.maximum(w, 0.0))) @ V.T
 
 
-def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerParams) -> tuple[jax.Array, jax.Array]:
+def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerParams, inertia_damping: bool = True
+            ) -> tuple[jax.Array, jax.Array]:
     """D1 (6, 6) and D2 () for diagonal stiffnesses K1 (6,), K2 ().
 
     The paper's rule d_ij = 2√k_ij, blended by ``lambda_damping`` with ζ-damping on the task inertia:
-    D = ζ (Λ^½ K^½ + K^½ Λ^½), which is 2ζ√(λk) when Λ is diagonal.
+    D = ζ (Λ^½ K^½ + K^½ Λ^½), which is 2ζ√(λk) when Λ is diagonal.  ``inertia_damping`` (static) False
+    skips Λ1^½ — an eigendecomposition, a fifth of the law's time on a GPU (bench notes) — and returns the
+    paper's rule; the caller sets it False only where ``lambda_damping`` is 0.
     """
     sK1, sK2 = jnp.sqrt(K1), jnp.sqrt(K2)
     D1_paper, D2_paper = jnp.diag(2.0 * sK1), 2.0 * sK2
+    if not inertia_damping:
+        return D1_paper, D2_paper
     sL1 = _sqrtm_spd(dec.Lam[:6, :6])
     D1_lam = params.zeta * (sL1 * sK1[None, :] + sK1[:, None] * sL1)
     D2_lam = 2.0 * params.zeta * jnp.sqrt(dec.Lam[6, 6]) * sK2
@@ -129,7 +134,7 @@ def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerPara
 
 
 def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.Array, K2: jax.Array,
-           params: ControllerParams, tau_e: jax.Array | None = None) -> TorqueInfo:
+           params: ControllerParams, tau_e: jax.Array | None = None, inertia_damping: bool = True) -> TorqueInfo:
     """The control torque at one state.
 
     Args:
@@ -138,9 +143,10 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
       des: desired values.  K1: (6,) and K2: () current stiffness (after the factor schedules).
       params: controller parameters.  tau_e: (7,) measured external torque, used only when
         ``params.cancel_external`` is nonzero.
+      inertia_damping: static; see ``damping``.
     """
     J1 = dec.kin.J1
-    D1, D2 = damping(K1, K2, dec, params)
+    D1, D2 = damping(K1, K2, dec, params, inertia_damping)
     x1_err = pose_error(dec.kin.p, dec.kin.R, des.p, des.R)
     x1_dot = J1 @ qd
     Lam1, mu11, mu12, mu21 = dec.Lam[:6, :6], dec.mu[:6, :6], dec.mu[:6, 6:], dec.mu[6:, :6]

@@ -7,7 +7,7 @@ separate kinematic tree and is left out (all matrices here are the arm's 7×7 / 
 
 C is the Christoffel Coriolis matrix, C_ij = ½ Σ_k (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) q̇_k, so that Ṁ − 2C is
 skew-symmetric; it comes from ∂M/∂q, computed in closed form from the derivatives of the bodies' Jacobians
-(as is ∂J1/∂q); J̄̇2 follows from Ż2 = −J1⁺ J̇1 Z2ᵀ and Ṁ.
+(as is ∂J1/∂q); J̄̇2 follows from Ṁ and Ż2, the normalized rate of J1's cofactors.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import so3
+from hicjax import linalg, so3
 from hicjax.scene import Scene
 
 
@@ -239,14 +239,12 @@ def coriolis_matrix(scene: Scene, q: jax.Array, qd: jax.Array) -> jax.Array:
 def null_space_basis(J1: jax.Array) -> jax.Array:
     """Z2: (1, 7) unit row spanning null(J1) for a full-rank (6, 7) J1.
 
-    The generalized cross product of J1's rows: z_i = (−1)^i det(J1 without column i).  Unlike the SVD's
-    last right-singular vector it is a polynomial in J1, hence smooth, sign-continuous along any path on
-    which J1 keeps full rank, and differentiable in forward and reverse mode.
+    The generalized cross product of J1's rows: z_i = (−1)^i det(J1 without column i)
+    (``linalg.cofactors``).  Unlike the SVD's last right-singular vector it is a polynomial in J1, hence
+    smooth, sign-continuous along any path on which J1 keeps full rank, and differentiable in forward and
+    reverse mode.
     """
-    n = J1.shape[1]
-    cols = np.array([[j for j in range(n) if j != i] for i in range(n)])  # (7, 6)
-    minors = jax.vmap(lambda c: jnp.linalg.det(J1[:, c]))(cols)
-    z = minors * (-1.0) ** np.arange(n)
+    z = linalg.cofactors(J1)
     return (z / jnp.linalg.norm(z))[None, :]
 
 
@@ -282,19 +280,22 @@ class Decoupled(NamedTuple):
 def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     """All decoupled quantities at (q (7,), q̇ (7,)), each computed once.
 
-    Time derivatives along q̇: Ż2 = −J1⁺ J̇1 Z2ᵀ (from J1 Z2ᵀ = 0 and |Z2| = 1, J1⁺ = J1ᵀ(J1 J1ᵀ)⁻¹), and
-    J̄2 = Z2 M / s with s = Z2 M Z2ᵀ gives J̄̇2 = (Ż2 M + Z2 Ṁ − J̄2 ṡ)/s, ṡ = 2 Ż2 M Z2ᵀ + Z2 Ṁ Z2ᵀ.
+    Time derivatives along q̇: Z2 = z/|z| with z the cofactors of J1 gives Ż2 = (ż − Z2 (Z2·ż))/|z|, ż the
+    (polynomial) derivative of the cofactors along J̇1 — equal to −J1⁺ J̇1 Z2ᵀ, as J1 Z2ᵀ = 0 and |Z2| = 1 —
+    and J̄2 = Z2 M / s with s = Z2 M Z2ᵀ gives J̄̇2 = (Ż2 M + Z2 Ṁ − J̄2 ṡ)/s, ṡ = 2 Ż2 M Z2ᵀ + Z2 Ṁ Z2ᵀ.
+    The solves with M and Λ1⁻¹ = J1 M⁻¹ J1ᵀ (both positive definite) go through ``linalg.cholesky``.
     """
     kin, dM, dJ1 = kinematics_and_derivatives(scene, q)
     M, J1 = kin.M, kin.J1
     C = christoffel(dM, qd)
     Mdot, J1dot = dM @ qd, dJ1 @ qd
-    Z2 = null_space_basis(J1)
-    MinvJ1T = jnp.linalg.solve(M, J1.T)  # M⁻¹ J1ᵀ (7, 6)
-    Z1 = jnp.linalg.solve(J1 @ MinvJ1T, MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
+    z, zdot = jax.jvp(linalg.cofactors, (J1,), (J1dot,))  # z ∝ Z2, and its rate along q̇
+    Z2 = (z / jnp.linalg.norm(z))[None, :]
+    Z2dot = (zdot - Z2[0] * (Z2[0] @ zdot))[None, :] / jnp.linalg.norm(z)
+    MinvJ1T = linalg.cho_solve(linalg.cholesky(M), J1.T)  # M⁻¹ J1ᵀ (7, 6)
+    Z1 = linalg.cho_solve(linalg.cholesky(J1 @ MinvJ1T), MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
     s = Z2 @ M @ Z2.T  # (1, 1)
     Jbar2 = Z2 @ M / s
-    Z2dot = -(J1.T @ jnp.linalg.solve(J1 @ J1.T, J1dot @ Z2.T)).T
     sdot = 2.0 * Z2dot @ M @ Z2.T + Z2 @ Mdot @ Z2.T
     Jbar2dot = (Z2dot @ M + Z2 @ Mdot - Jbar2 * sdot) / s
     Jbar = jnp.concatenate([kin.J1, Jbar2], axis=0)

@@ -85,6 +85,7 @@ class RolloutSpec:
     camera_latency: float  # [s]
     ideal_tau_e: bool
     force_limit: float  # [N]
+    inertia_damping: bool = False  # controller.damping is "lambda": the law computes Λ1^½
     remat: bool = False  # jax.checkpoint each cycle (reverse-mode gradients: memory of one carry per cycle)
     grad_window: int = 0  # > 0: truncated backpropagation, the carry's gradient is cut every this many cycles
 
@@ -98,7 +99,7 @@ def spec(cfg: Config) -> RolloutSpec:
                          f"({stride} cycles)")
     return RolloutSpec(steps=steps, stride=stride, camera_period=max(1, int(round(1.0 / (cfg.sensing.camera_rate * DT)))),
                        camera_latency=cfg.sensing.camera_latency, ideal_tau_e=cfg.sensing.tau_e == "ideal",
-                       force_limit=cfg.scenario.force_limit)
+                       force_limit=cfg.scenario.force_limit, inertia_damping=cfg.controller.damping == "lambda")
 
 
 def _camera_truth(kin, hands_pos, hand_links, neck_p, neck_R):
@@ -170,7 +171,7 @@ def make_rollout(scene: Scene, geo: scenario.Geometry, rs: RolloutSpec) -> Calla
                              neck_p=neck_p, neck_R=neck_R, t=t, side=_avoid_side(geo, kin, hands_pos), dt=DT)
         x1_err = ctl.pose_error(kin.p, kin.R, des.p, des.R)
         ts, _ = tank.step(carry.tank, sp.tank, K1_t, K2_t, x1_err, q[0] - des.q1, carry.p_diss, DT)
-        info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_e)
+        info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_e, rs.inertia_damping)
         v_rel = kin.J1 @ qd - des.v
         p_diss = v_rel @ info.D1 @ v_rel + info.D2 * qd[0] ** 2
 

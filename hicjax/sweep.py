@@ -57,6 +57,7 @@ STATIC_KEYS = {  # config fields that fix shapes or code paths of the compiled r
     "sensing.camera_latency": "it fixes the camera's delay line",
     "sensing.tau_e": "it selects the external-torque code path",
     "scenario.force_limit": "it is compiled into the over-limit counter",
+    "controller.damping": "it decides whether the law computes the task inertia's square root",
 }
 DEFAULT_CHUNK = 64
 
@@ -399,8 +400,8 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
                     cfg = sw.configs[i]
                     key = yaml.safe_dump({"scenario": config_mod.to_dict(cfg)["scenario"],
                                           "depth": round(scenario.preload_depth(cfg, geo.neck_k), 12)})
-                    if key not in batches:
-                        batches[key] = rollout.make_batch(cfg, geo, sw.rollouts, sw.seed)
+                    if key not in batches:  # on the host: indexing device arrays item by item costs a transfer each
+                        batches[key] = jax.device_get(rollout.make_batch(cfg, geo, sw.rollouts, sw.seed))
                     per_point[i] = (config_mod.study_params(cfg, q1_limits), batches[key])
                 sp_i, batch_i = per_point[i]
                 sps.append(sp_i)
@@ -414,8 +415,10 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
                 if progress:
                     progress(base + k, len(todo))
 
+            t0 = time.perf_counter()
             traj = rollout.run_items(fn, sps, rollout.Batch(sc, var, keys), strategy=strategy,
                                      progress=chunk_progress, pad_to=chunk)
+            t_sim, t0 = time.perf_counter() - t0, time.perf_counter()
             rows = []
             for j, (i, r) in enumerate(part):
                 cfg = sw.configs[i]
@@ -424,6 +427,9 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
                                             scan_T=cfg.scenario.scan_T)
                 rows.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
             write_csv(os.path.join(out, "chunks", f"{n_chunks:05d}.csv"), rows, fields)
+            log(f"chunk {n_chunks}: {len(part)} rollouts simulated in {t_sim:.1f} s "
+                f"({len(part) * rs.steps / t_sim:,.0f} env-steps/s{', compile included' if c0 == 0 else ''}), "
+                f"metrics and writing {time.perf_counter() - t0:.1f} s")
             n_chunks += 1
             computed += len(part)
     wall = time.perf_counter() - t_start

@@ -145,3 +145,22 @@ def _rot(w):
     th = np.linalg.norm(w)
     k = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]]) / th
     return np.eye(3) + np.sin(th) * k + (1 - np.cos(th)) * k @ k
+
+
+def test_linalg_forms_match_lapack(x64):
+    """The fused small-matrix forms the decoupling uses (hicjax.linalg) against NumPy's LAPACK."""
+    from hicjax import linalg
+
+    r = np.random.default_rng(7)
+    for _ in range(3):
+        A = r.normal(size=(6, 7))
+        z = np.asarray(linalg.cofactors(jnp.asarray(A)))
+        np.testing.assert_allclose(z, [(-1) ** i * np.linalg.det(np.delete(A, i, axis=1)) for i in range(7)],
+                                   rtol=1e-12, atol=1e-12)
+        S = A.T @ A + 0.1 * np.eye(7)
+        L = linalg.cholesky(jnp.asarray(S))
+        np.testing.assert_allclose(L, np.linalg.cholesky(S), atol=1e-12)
+        B = r.normal(size=(7, 3))
+        np.testing.assert_allclose(linalg.cho_solve(L, jnp.asarray(B)), np.linalg.solve(S, B), atol=1e-10)
+    with pytest.raises(ValueError, match=r"\(n-1, n\)"):
+        linalg.cofactors(jnp.zeros((6, 6)))

@@ -1,0 +1,88 @@
+"""Small dense linear algebra of fixed size (n ≤ 7), written out in elementwise operations.
+
+On a GPU, a batched ``jnp.linalg`` solve, determinant or eigendecomposition of 6×6 matrices is a library
+call of its own (cuSOLVER/cuBLAS) that XLA cannot fuse with the arithmetic around it, and at thousands of
+rollouts those calls cost more than the arithmetic; these forms fuse into the surrounding kernels.  All are
+exact (no iteration) and differentiable in both modes.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+def _minor_levels(n: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Laplace-expansion tables for the minors of rows 0..k−1 over every k-subset of n columns, k = 2..n−1.
+
+    Level k lists the k-subsets S (lexicographic) and, for each S and each position t in it, the index of
+    S without S_t among the (k−1)-subsets, the column S_t and the sign (−1)^(k−1+t):
+      det A[:k, S] = Σ_t (−1)^(k−1+t) A[k−1, S_t] det A[:k−1, S∖S_t].
+    """
+    levels = []
+    prev = {s: i for i, s in enumerate(itertools.combinations(range(n), 1))}
+    for k in range(2, n):
+        subsets = list(itertools.combinations(range(n), k))
+        idx = np.array([[prev[s[:t] + s[t + 1:]] for t in range(k)] for s in subsets], dtype=np.int32)
+        col = np.array(subsets, dtype=np.int32)
+        sign = np.array([[(-1.0) ** (k - 1 + t) for t in range(k)] for _ in subsets])
+        levels.append((idx, col, sign))
+        prev = {s: i for i, s in enumerate(subsets)}
+    return levels
+
+
+_LEVELS = {}
+
+
+def cofactors(A: jax.Array) -> jax.Array:
+    """z (n,) with z_i = (−1)^i det(A without column i) for A of shape (n−1, n): the generalized cross
+    product of A's rows (A z = 0, and z ≠ 0 when A has full rank).
+
+    A polynomial in A, built row by row from the minors of the rows so far (Laplace expansion along the
+    newest row): 434 multiply-adds for a 6×7 matrix, against seven 6×6 LU factorizations.
+    """
+    m, n = A.shape
+    if m != n - 1:
+        raise ValueError(f"cofactors needs an (n-1, n) matrix, got {A.shape}")
+    if n not in _LEVELS:
+        _LEVELS[n] = _minor_levels(n)
+    minors = A[0]
+    for k, (idx, col, sign) in enumerate(_LEVELS[n], start=1):
+        minors = jnp.sum(sign.astype(A.dtype) * minors[idx] * A[k][col], axis=-1)
+    # the (n−1)-subsets in lexicographic order leave out column n−1, n−2, ..., 0
+    return minors[::-1] * (-1.0) ** np.arange(n)
+
+
+def cholesky(A: jax.Array) -> jax.Array:
+    """Lower-triangular L (n, n) with L Lᵀ = A for a symmetric positive definite A (n, n), column by column
+    (no pivoting: none is needed for a positive definite matrix)."""
+    n = A.shape[0]
+    cols = []
+    for j in range(n):
+        s = A[j:, j]
+        for i, c in enumerate(cols):  # s −= L[j:, i] L[j, i]
+            s = s - c[j:] * c[j]
+        c = jnp.concatenate([jnp.zeros(j, A.dtype), s / jnp.sqrt(s[0])])
+        cols.append(c)
+    return jnp.stack(cols, axis=1)
+
+
+def cho_solve(L: jax.Array, B: jax.Array) -> jax.Array:
+    """X = A⁻¹ B for A = L Lᵀ (L from ``cholesky``), B (n,) or (n, k): forward then back substitution."""
+    n = L.shape[0]
+    y = []
+    for i in range(n):  # L y = B
+        r = B[i]
+        for j in range(i):
+            r = r - L[i, j] * y[j]
+        y.append(r / L[i, i])
+    x = [None] * n
+    for i in reversed(range(n)):  # Lᵀ x = y
+        r = y[i]
+        for j in range(i + 1, n):
+            r = r - L[j, i] * x[j]
+        x[i] = r / L[i, i]
+    return jnp.stack(x)
