@@ -33,6 +33,20 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
   (predicted ~3× from the op counts; measured 3.0×).  Closed loop 200 steps loop1: 1.2k → 2.7k env-steps/s.
   What remains per cycle (~380 µs): mjx.step ~190 µs (stubbing it out), the law ~120–190 µs, the rest
   (sensing, factors, modes, tank, interaction forces) small.
+* GPU (NVIDIA H200, jax 0.11.2, session 5), the controller alone at 32,768 × 200 steps: its seven 6×6
+  determinants (Z2), the LU solves and eigh(Λ1) were cuSOLVER/cuBLAS calls XLA cannot fuse (4 getrf,
+  6 trsm, 1 syevd per cycle).  Z2 by Laplace expansion and the solves by written-out Cholesky
+  (hicjax.linalg) removed the getrf/trsm: 10.5 → 11.5 M env-steps/s (predicted: the 10 calls' share,
+  unknown beforehand); skipping eigh(Λ1) where controller.damping = paper (static now): → 14.7 M
+  (predicted from the stubbed-out eigh, measured the same).  Closed loop at 8,192: 3.84 → 4.26 M.
+  XLA_FLAGS=--xla_gpu_triton_gemm_any=true: closed loop 4.26 → 4.37 M (+3 %), controller alone unchanged
+  (one cuBLAS gemm per cycle is left); not made a default.
+* Of the controller's 447 ms (GPU, above, without eigh) the kinematics and their closed-form derivatives
+  took 272 ms.  ∂M/∂q as T + Tᵀ with the angular part from the composite rotational inertias
+  Σ_{b ≥ m} I_b (no ∂I_b tensor; dynamics.kinematics_and_derivatives): CPU 50 → 33 µs per call.
+* A 6 s rollout (6,000 cycles, 600 Trajectory rows in the scan's carry) runs at the 200-step rate on the GPU
+  (H200, 2,048 rollouts: 1.81 M env-steps/s both; 1.88 M returning ᴱf_z alone), so the flat scan is kept
+  on every backend.
 """
 
 from __future__ import annotations

@@ -169,11 +169,6 @@ def gravity(scene: Scene, q: jax.Array) -> jax.Array:
     return kinematics(scene, q).g
 
 
-_LEVI_CIVITA = np.zeros((3, 3, 3))  # ε_xyz
-for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
-
-
 def _jacobian_derivatives(ch: _Chain, x: jax.Array, mask: jax.Array) -> tuple[jax.Array, jax.Array]:
     """∂Jv/∂q_k (..., 3, 7, 7) and ∂Jw/∂q_k (..., 3, 7, 7) (k last) of points x (..., 3) with joint masks (..., 7).
 
@@ -200,26 +195,28 @@ def _jacobian_derivatives(ch: _Chain, x: jax.Array, mask: jax.Array) -> tuple[ja
 def kinematics_and_derivatives(scene: Scene, q: jax.Array) -> tuple[Kinematics, jax.Array, jax.Array]:
     """Kinematics at q with ∂M/∂q and ∂J1/∂q in closed form.
 
-    M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b Jw_b (+ armature), so ∂_k M follows from ∂_k Jv_b, ∂_k Jw_b
-    (``_jacobian_derivatives``) and ∂_k I_b = [a_k]× I_b − I_b [a_k]× for the joints k that move body b.
-    Exact, and ~4× cheaper on the CPU than the forward-mode Jacobian of M it replaces (bench notes); tests
-    check it against finite differences of native MuJoCo.
+    M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b Jw_b (+ armature), so ∂_k M = T + Tᵀ (transposed in i, j) with
+      T_ijk = Σ_b m_b ∂_k Jv_b,i · Jv_b,j + [k > i] (a_i × a_k) · (Σ_{b ≥ max(j, k)} I_b) a_j :
+    the linear part from ``_jacobian_derivatives``; in the angular part ∂_k Jw_b,i = a_k × a_i (k < i) and
+    ∂_k I_b = [a_k]× I_b − I_b [a_k]× (k moves b) cancel except for k > i, and the bodies moved by joints i, j
+    and k are those from max(i, j, k) on, whose rotational inertias add up.  Exact; tests check it against
+    finite differences of native MuJoCo.
 
     Returns:
       (kin, dM, dJ1) with dM[i, j, k] = ∂M_ij/∂q_k (7, 7, 7) and dJ1[i, j, k] = ∂J1_ij/∂q_k (6, 7, 7).
     """
     ch = _chain(scene, q)
     kin, Jv, Jw, mask = _kinematics(scene, ch)
-    dJv, dJw = _jacobian_derivatives(ch, ch.coms, mask)  # (8, 3, 7, 7)
-    ax = jnp.einsum("xyz,kz->kxy", -_LEVI_CIVITA, ch.axes)  # [a_k]× (7, 3, 3):  ([a]×)_xy = −ε_xyz a_z
-    Ia = jnp.einsum("bxy,kyz->bkxz", ch.inertias, ax)
-    dI = (jnp.swapaxes(-Ia, -1, -2) - Ia) * mask[:, :, None, None]  # (8, 7, 3, 3): [a_k]× I − I [a_k]×
-    mJv = ch.masses[:, None, None] * Jv
-    dM = jnp.einsum("bxik,bxj->ijk", dJv, mJv) + jnp.einsum("bxi,bxjk->ijk", mJv, dJv)
-    IJw = jnp.einsum("bxy,byj->bxj", ch.inertias, Jw)
-    dM = dM + jnp.einsum("bxik,bxj->ijk", dJw, IJw) + jnp.einsum("bxi,bxjk->ijk", IJw, dJw)
-    dM = dM + jnp.einsum("bxi,bkxy,byj->ijk", Jw, dI, Jw)
-    dJv_t, dJw_t = _jacobian_derivatives(ch, ch.x_tcp, jnp.ones(q.shape[0], dtype=q.dtype))
+    n = q.shape[0]
+    dJv, _ = _jacobian_derivatives(ch, ch.coms, mask)  # (8, 3, 7, 7)
+    T = jnp.einsum("bxik,bxj->ijk", dJv, ch.masses[:, None, None] * Jv)
+    a = ch.axes
+    I_from = jnp.cumsum(ch.inertias[::-1], axis=0)[::-1][:n]  # (7, 3, 3): Σ_{b ≥ m} I_b
+    Ia = jnp.einsum("mxy,jy->mjx", I_from, a)[np.maximum.outer(np.arange(n), np.arange(n)), np.arange(n)[:, None]]
+    axa = jnp.cross(a[:, None, :], a[None, :, :]) * (np.arange(n)[None, :] > np.arange(n)[:, None])[..., None]
+    T = T + jnp.einsum("ikx,jkx->ijk", axa, Ia)  # Ia[j, k] = (Σ_{b ≥ max(j, k)} I_b) a_j
+    dM = T + jnp.swapaxes(T, 0, 1)
+    dJv_t, dJw_t = _jacobian_derivatives(ch, ch.x_tcp, jnp.ones(n, dtype=q.dtype))
     return kin, dM, jnp.concatenate([dJv_t, dJw_t], axis=0)
 
 
