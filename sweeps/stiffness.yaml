@@ -8,7 +8,7 @@ axes:
     - [1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0]
     - [2500.0, 2500.0, 2500.0, 150.0, 150.0, 150.0]
   controller.K2g: {logspace: [20.0, 80.0, 3]}   # [N m/rad]
-  controller.damping: [paper, lambda]            # d = 2 sqrt(k), or zeta-damping on the task inertia
+  controller.damping: [paper, lambda]            # d = 2 sqrt(k), or zeta-damping on the task inertia (static: one compile each)
 combine: grid
 rollouts: 8
 seed: 2
