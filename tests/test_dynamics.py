@@ -121,6 +121,9 @@ def test_reference_law_matches_the_jax_law(x64):
     scene, decouple = x64
     ref = baselines.Reference(scene.mj, scene.ids.tcp_site)
     law = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p))
+    # the rollouts' form under controller.damping: paper (Λ1^½ not computed at all)
+    law_paper = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p,
+                                                                        inertia_damping=False))
     r = np.random.default_rng(5)
     p = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), ctl.default_params())
     for i, (q, qd) in enumerate(zip(*random_arm_states(scene, 4, seed=3))):
@@ -139,6 +142,13 @@ def test_reference_law_matches_the_jax_law(x64):
             np.testing.assert_allclose(a, b, atol=1e-5 * np.abs(b).max(), err_msg=name)
         np.testing.assert_allclose(info.tau_cmd, tau_cmd, atol=1e-5)
         assert np.abs(tau_cmd).max() > 1.0
+        if i % 2 == 0:
+            np.testing.assert_allclose(law_paper(dec, jnp.asarray(qd), jnp.float64(q[0]), des, K1, K2, p_i).tau_cmd,
+                                       tau_cmd, atol=1e-5)
+    from hicjax import config, rollout
+
+    assert not rollout.spec(config.load()).inertia_damping, "damping: paper compiles the form without Λ1^½"
+    assert rollout.spec(config.load(overrides={"controller.damping": "lambda"})).inertia_damping
 
 
 def _rot(w):
