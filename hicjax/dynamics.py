@@ -287,8 +287,9 @@ def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     C = christoffel(dM, qd)
     Mdot, J1dot = dM @ qd, dJ1 @ qd
     z, zdot = jax.jvp(linalg.cofactors, (J1,), (J1dot,))  # z ∝ Z2, and its rate along q̇
-    Z2 = (z / jnp.linalg.norm(z))[None, :]
-    Z2dot = (zdot - Z2[0] * (Z2[0] @ zdot))[None, :] / jnp.linalg.norm(z)
+    z_norm = jnp.linalg.norm(z)
+    Z2 = (z / z_norm)[None, :]  # = null_space_basis(J1)
+    Z2dot = (zdot - Z2[0] * (Z2[0] @ zdot))[None, :] / z_norm
     MinvJ1T = linalg.cho_solve(linalg.cholesky(M), J1.T)  # M⁻¹ J1ᵀ (7, 6)
     Z1 = linalg.cho_solve(linalg.cholesky(J1 @ MinvJ1T), MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
     s = Z2 @ M @ Z2.T  # (1, 1)

@@ -8,6 +8,7 @@ exact (no iteration) and differentiable in both modes.
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import jax
@@ -15,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 
+@functools.cache
 def _minor_levels(n: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Laplace-expansion tables for the minors of rows 0..k−1 over every k-subset of n columns, k = 2..n−1.
 
@@ -34,9 +36,6 @@ def _minor_levels(n: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     return levels
 
 
-_LEVELS = {}
-
-
 def cofactors(A: jax.Array) -> jax.Array:
     """z (n,) with z_i = (−1)^i det(A without column i) for A of shape (n−1, n): the generalized cross
     product of A's rows (A z = 0, and z ≠ 0 when A has full rank).
@@ -47,10 +46,10 @@ def cofactors(A: jax.Array) -> jax.Array:
     m, n = A.shape
     if m != n - 1:
         raise ValueError(f"cofactors needs an (n-1, n) matrix, got {A.shape}")
-    if n not in _LEVELS:
-        _LEVELS[n] = _minor_levels(n)
     minors = A[0]
-    for k, (idx, col, sign) in enumerate(_LEVELS[n], start=1):
+    for k, (idx, col, sign) in enumerate(_minor_levels(n), start=1):
+        # a fresh array of A's dtype: jax caches constants of a reused NumPy array, which goes wrong when
+        # jax_enable_x64 changes within a process
         minors = jnp.sum(sign.astype(A.dtype) * minors[idx] * A[k][col], axis=-1)
     # the (n−1)-subsets in lexicographic order leave out column n−1, n−2, ..., 0
     return minors[::-1] * (-1.0) ** np.arange(n)
