@@ -6,8 +6,8 @@ kinematics, so the model used by the controller is exactly the simulated one; th
 separate kinematic tree and is left out (all matrices here are the arm's 7×7 / 6×7 blocks).
 
 C is the Christoffel Coriolis matrix, C_ij = ½ Σ_k (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) q̇_k, so that Ṁ − 2C is
-skew-symmetric; it comes from ∂M/∂q, computed in closed form from the derivatives of the bodies' Jacobians
-(as is ∂J1/∂q); J̄̇2 follows from Ṁ and Ż2, the normalized rate of J1's cofactors.
+skew-symmetric; it and J̇1 come in closed form from the rates of the bodies' Jacobians along q̇ (the (7, 7, 7)
+tensor ∂M/∂q is never formed); J̄̇2 follows from Ṁ = C + Cᵀ and Ż2, the normalized rate of J1's cofactors.
 """
 
 from __future__ import annotations
@@ -169,68 +169,59 @@ def gravity(scene: Scene, q: jax.Array) -> jax.Array:
     return kinematics(scene, q).g
 
 
-def _jacobian_derivatives(ch: _Chain, x: jax.Array, mask: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """∂Jv/∂q_k (..., 3, 7, 7) and ∂Jw/∂q_k (..., 3, 7, 7) (k last) of points x (..., 3) with joint masks (..., 7).
+def _jacobian_rates(ch: _Chain, x: jax.Array, mask: jax.Array, qd: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """J̇v (..., 3, 7) and J̇w (3, 7) along q̇ (7,) of points x (..., 3) with joint masks (..., 7).
 
-    Turning joint k rigidly rotates everything distal to it about a_k, so with r_j = x − o_j:
-      ∂(a_j × r_j)/∂q_k = a_k × (a_j × r_j)  for k ≤ j,   a_j × (a_k × r_k)  for k > j;
-      ∂a_j/∂q_k = a_k × a_j  for k < j, 0 otherwise  (both zero unless joints j and k move the point).
+    Column j of Jv is a_j × (x − o_j) and of Jw is a_j: the axis turns with its body, ȧ_j = ω_j × a_j with
+    ω_j = Σ_{k ≤ j} a_k q̇_k, the anchor moves with ȯ_j = Σ_{k < j} q̇_k a_k × (o_j − o_k), the point with
+    ẋ = Jv q̇; so d/dt (a_j × (x − o_j)) = ȧ_j × (x − o_j) + a_j × (ẋ − ȯ_j).
     """
-    a = ch.axes
-    n = a.shape[0]
-    r = x[..., None, :] - ch.anchors  # (..., 7, 3)
-    axr = jnp.cross(a, r)  # (..., 7, 3)  a_j × r_j
-    lower = np.arange(n)[None, :] <= np.arange(n)[:, None]  # [j, k]: k ≤ j
-    # [..., j, k, :]
-    d_v = jnp.where(lower[..., None], jnp.cross(a[None, :, :], axr[..., :, None, :]),
-                    jnp.cross(a[:, None, :], jnp.cross(a, r)[..., None, :, :]))
-    d_w = jnp.where((np.arange(n)[None, :] < np.arange(n)[:, None])[..., None],
-                    jnp.cross(a[None, :, :], a[:, None, :]), 0.0)
-    both = mask[..., :, None] * mask[..., None, :]  # (..., 7, 7)
-    dJv = jnp.moveaxis(d_v * both[..., None], -1, -3)
-    dJw = jnp.moveaxis(d_w * both[..., None], -1, -3)
-    return dJv, dJw
+    a, o = ch.axes, ch.anchors
+    aq = a * qd[:, None]
+    a_dot = jnp.cross(jnp.cumsum(aq, axis=0), a)  # (7, 3)
+    w_before = jnp.cumsum(aq, axis=0) - aq  # Σ_{k < j} a_k q̇_k
+    o_dot = jnp.cross(w_before, o) - (jnp.cumsum(jnp.cross(aq, o), axis=0) - jnp.cross(aq, o))
+    r = x[..., None, :] - o  # (..., 7, 3)
+    x_dot = jnp.einsum("...jx,...j->...x", jnp.cross(aq, r), mask)  # (..., 3)
+    Jv_dot = jnp.cross(a_dot, r) + jnp.cross(a, x_dot[..., None, :] - o_dot)  # (..., 7, 3)
+    return jnp.swapaxes(Jv_dot * mask[..., :, None], -1, -2), a_dot.T
 
 
-def kinematics_and_derivatives(scene: Scene, q: jax.Array) -> tuple[Kinematics, jax.Array, jax.Array]:
-    """Kinematics at q with ∂M/∂q and ∂J1/∂q in closed form.
+def kinematics_and_rates(scene: Scene, q: jax.Array, qd: jax.Array) -> tuple[Kinematics, jax.Array, jax.Array]:
+    """Kinematics at q with the Christoffel C(q, q̇) and J̇1 along q̇ in closed form, without ∂M/∂q.
 
-    M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b Jw_b (+ armature), so ∂_k M = T + Tᵀ (transposed in i, j) with
-      T_ijk = Σ_b m_b ∂_k Jv_b,i · Jv_b,j + [k > i] (a_i × a_k) · (Σ_{b ≥ max(j, k)} I_b) a_j :
-    the linear part from ``_jacobian_derivatives``; in the angular part ∂_k Jw_b,i = a_k × a_i (k < i) and
-    ∂_k I_b = [a_k]× I_b − I_b [a_k]× (k moves b) cancel except for k > i, and the bodies moved by joints i, j
-    and k are those from max(i, j, k) on, whose rotational inertias add up.  Exact; tests check it against
-    finite differences of native MuJoCo.
+    M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b Jw_b (+ armature).  The linear part's Christoffel matrix is
+    Σ_b m_b Jv_bᵀ J̇v_b, because the columns of a point's Jacobian are partial derivatives of one map
+    (∂_k Jv_j = ∂_j Jv_k).  The angular part's ∂_k M = T + Tᵀ (transposed in i, j) with
+      T_ijk = [k > i] (a_i × a_k) · (Σ_{b ≥ max(j, k)} I_b) a_j
+    (∂_k Jw_b,i = a_k × a_i for k < i, and ∂_k I_b = [a_k]× I_b − I_b [a_k]× cancel except for k > i; the bodies
+    moved by joints i, j, k are those from max(i, j, k) on), whose contractions with q̇ give
+    C = ½ (Ṁ + P − Pᵀ), Ṁ_ij = Σ_k ∂_k M_ij q̇_k, P_ik = Σ_j ∂_k M_ij q̇_j, with (7, 7, 3) intermediates only.
+    Exact; tests check C, Ṁ − 2C skew and J̇1 against finite differences of native MuJoCo.
 
     Returns:
-      (kin, dM, dJ1) with dM[i, j, k] = ∂M_ij/∂q_k (7, 7, 7) and dJ1[i, j, k] = ∂J1_ij/∂q_k (6, 7, 7).
+      (kin, C (7, 7), J1dot (6, 7)).  Ṁ = C + Cᵀ.
     """
     ch = _chain(scene, q)
     kin, Jv, Jw, mask = _kinematics(scene, ch)
     n = q.shape[0]
-    dJv, _ = _jacobian_derivatives(ch, ch.coms, mask)  # (8, 3, 7, 7)
-    T = jnp.einsum("bxik,bxj->ijk", dJv, ch.masses[:, None, None] * Jv)
+    Jv_dot, _ = _jacobian_rates(ch, ch.coms, mask, qd)  # (8, 3, 7)
+    C = jnp.einsum("b,bxi,bxj->ij", ch.masses, Jv, Jv_dot)
     a = ch.axes
     I_from = jnp.cumsum(ch.inertias[::-1], axis=0)[::-1][:n]  # (7, 3, 3): Σ_{b ≥ m} I_b
     Ia = jnp.einsum("mxy,jy->mjx", I_from, a)[np.maximum.outer(np.arange(n), np.arange(n)), np.arange(n)[:, None]]
     axa = jnp.cross(a[:, None, :], a[None, :, :]) * (np.arange(n)[None, :] > np.arange(n)[:, None])[..., None]
-    T = T + jnp.einsum("ikx,jkx->ijk", axa, Ia)  # Ia[j, k] = (Σ_{b ≥ max(j, k)} I_b) a_j
-    dM = T + jnp.swapaxes(T, 0, 1)
-    dJv_t, dJw_t = _jacobian_derivatives(ch, ch.x_tcp, jnp.ones(n, dtype=q.dtype))
-    return kin, dM, jnp.concatenate([dJv_t, dJw_t], axis=0)
-
-
-def christoffel(dM: jax.Array, qd: jax.Array) -> jax.Array:
-    """Christoffel Coriolis matrix C(q, q̇) (7, 7) from dM[i, j, k] = ∂M_ij/∂q_k."""
-    Mdot = dM @ qd  # Ṁ_ij = Σ_k ∂_k M_ij q̇_k
-    P = jnp.einsum("ijk,j->ik", dM, qd)  # P_ik = ∂_k (M q̇)_i
-    return 0.5 * (Mdot + P - P.T)
+    A = jnp.einsum("ikx,k,jkx->ij", axa, qd, Ia)  # Σ_k T_ijk q̇_k
+    P = jnp.einsum("ikx,kx->ik", axa, jnp.einsum("j,jkx->kx", qd, Ia)) \
+        + jnp.einsum("kx,ikx->ik", jnp.einsum("j,jkx->kx", qd, axa), Ia)  # Σ_j (T_ijk + T_jik) q̇_j
+    C = C + 0.5 * (A + A.T + P - P.T)
+    Jv_t_dot, Jw_t_dot = _jacobian_rates(ch, ch.x_tcp, jnp.ones(n, dtype=q.dtype), qd)
+    return kin, C, jnp.concatenate([Jv_t_dot, Jw_t_dot], axis=0)
 
 
 def coriolis_matrix(scene: Scene, q: jax.Array, qd: jax.Array) -> jax.Array:
     """C(q, q̇): (7, 7), Christoffel form (Ṁ − 2C skew), C q̇ = qfrc_bias − g."""
-    _, dM, _ = kinematics_and_derivatives(scene, q)
-    return christoffel(dM, qd)
+    return kinematics_and_rates(scene, q, qd)[1]
 
 
 def null_space_basis(J1: jax.Array) -> jax.Array:
@@ -282,10 +273,9 @@ def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     and J̄2 = Z2 M / s with s = Z2 M Z2ᵀ gives J̄̇2 = (Ż2 M + Z2 Ṁ − J̄2 ṡ)/s, ṡ = 2 Ż2 M Z2ᵀ + Z2 Ṁ Z2ᵀ.
     The solves with M and Λ1⁻¹ = J1 M⁻¹ J1ᵀ (both positive definite) go through ``linalg.cholesky``.
     """
-    kin, dM, dJ1 = kinematics_and_derivatives(scene, q)
+    kin, C, J1dot = kinematics_and_rates(scene, q, qd)
     M, J1 = kin.M, kin.J1
-    C = christoffel(dM, qd)
-    Mdot, J1dot = dM @ qd, dJ1 @ qd
+    Mdot = C + C.T
     z, zdot = jax.jvp(linalg.cofactors, (J1,), (J1dot,))  # z ∝ Z2, and its rate along q̇
     z_norm = jnp.linalg.norm(z)
     Z2 = (z / z_norm)[None, :]  # = null_space_basis(J1)
