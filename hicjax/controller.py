@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import so3
+from hicjax import linalg, so3
 from hicjax.dynamics import Decoupled
 
 TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])  # [N m], Franka's limits
@@ -105,7 +105,7 @@ class TorqueInfo(NamedTuple):
 
 def pose_error(p: jax.Array, R: jax.Array, p_d: jax.Array, R_d: jax.Array) -> jax.Array:
     """x̃1 (6,): position error and the rotation vector of R R_dᵀ, world frame."""
-    return jnp.concatenate([p - p_d, so3.log(R @ R_d.T)])
+    return jnp.concatenate([p - p_d, so3.log(linalg.mm(R, R_d.T))])
 
 
 def _sqrtm_spd(A: jax.Array) -> jax.Array:
@@ -145,22 +145,23 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
         ``params.cancel_external`` is nonzero.
       inertia_damping: static; see ``damping``.
     """
+    mm = linalg.mm
     J1 = dec.kin.J1
     D1, D2 = damping(K1, K2, dec, params, inertia_damping)
     x1_err = pose_error(dec.kin.p, dec.kin.R, des.p, des.R)
-    x1_dot = J1 @ qd
+    x1_dot = mm(J1, qd)
     Lam1, mu11, mu12, mu21 = dec.Lam[:6, :6], dec.mu[:6, :6], dec.mu[:6, 6:], dec.mu[6:, :6]
     v1, v2 = dec.v[:6], dec.v[6:]
-    F1 = Lam1 @ des.a + mu11 @ des.v - K1 * x1_err - D1 @ (x1_dot - des.v)
-    tau1 = J1.T @ F1
+    F1 = mm(Lam1, des.a) + mm(mu11, des.v) - K1 * x1_err - mm(D1, x1_dot - des.v)
+    tau1 = mm(F1, J1)
     x2_err = q1 - des.q1
     x2_dot = qd[0]
     Z2J2T = dec.Z2[0, 0]  # Z2 J2ᵀ with J2 = e1ᵀ
     w = params.kinematic_null
     projector = (1 - w) * dec.Jbar2[0] + w * dec.Z2[0]  # J̄2ᵀ, or Z2ᵀ for the kinematic projector Z2ᵀZ2
     tau2 = projector * Z2J2T * (-K2 * x2_err - D2 * x2_dot)
-    tau_d = ((1 - w) * params.use_tau_d * (J1.T @ (mu12 @ v2) + dec.Jbar2.T @ (mu21 @ v1))
-             + w * dec.C @ qd)
+    tau_d = ((1 - w) * params.use_tau_d * (mm(mu12[:, 0] * v2[0], J1) + dec.Jbar2[0] * mm(mu21[0], v1))
+             + w * mm(dec.C, qd))
     tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd + tau_d + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e

@@ -78,30 +78,37 @@ def _chain(scene: Scene, q: jax.Array) -> _Chain:
     mx, ids = scene.mx, scene.ids
     chain = ids.link_bodies + (ids.probe_body,)
     joints = [int(scene.mj.dof_jntid[i]) for i in ids.arm_dof]
+    mm = linalg.mm
     R, p = jnp.eye(3, dtype=q.dtype), jnp.zeros(3, dtype=q.dtype)
     axes, anchors, coms, inertias, masses, frames = [], [], [], [], [], []
     for k, b in enumerate(chain):
-        p = p + R @ mx.body_pos[b]
-        R = R @ quat_to_mat(mx.body_quat[b])
+        p = p + mm(R, mx.body_pos[b])
+        R = mm(R, quat_to_mat(mx.body_quat[b]))
         if k < len(joints):
             j = joints[k]
             a_local = mx.jnt_axis[j]
-            axes.append(R @ a_local)
-            anchors.append(p + R @ mx.jnt_pos[j])
-            Rj = so3.exp(a_local * (q[k] - mx.qpos0[ids.arm_qpos[k]]))
-            p = p + R @ (mx.jnt_pos[j] - Rj @ mx.jnt_pos[j])  # rotation about the anchor
-            R = R @ Rj
-        Ri = R @ quat_to_mat(mx.body_iquat[b])
-        coms.append(p + R @ mx.body_ipos[b])
-        inertias.append(Ri @ jnp.diag(mx.body_inertia[b]) @ Ri.T)
+            axes.append(mm(R, a_local))
+            anchors.append(p + mm(R, mx.jnt_pos[j]))
+            Rj = _hinge(a_local, q[k] - mx.qpos0[ids.arm_qpos[k]])
+            p = p + mm(R, mx.jnt_pos[j] - mm(Rj, mx.jnt_pos[j]))  # rotation about the anchor
+            R = mm(R, Rj)
+        Ri = mm(R, quat_to_mat(mx.body_iquat[b]))
+        coms.append(p + mm(R, mx.body_ipos[b]))
+        inertias.append(mm(Ri * mx.body_inertia[b], Ri.T))
         masses.append(mx.body_mass[b])
         frames.append((p, R))
     p_tcp, R_tcp = frames[-1]
     return _Chain(axes=jnp.stack(axes), anchors=jnp.stack(anchors), coms=jnp.stack(coms),
                   inertias=jnp.stack(inertias), masses=jnp.stack(masses),
                   frames_p=jnp.stack([f[0] for f in frames]), frames_R=jnp.stack([f[1] for f in frames]),
-                  x_tcp=p_tcp + R_tcp @ mx.site_pos[ids.tcp_site],
-                  R_tcp=R_tcp @ quat_to_mat(mx.site_quat[ids.tcp_site]))
+                  x_tcp=p_tcp + mm(R_tcp, mx.site_pos[ids.tcp_site]),
+                  R_tcp=mm(R_tcp, quat_to_mat(mx.site_quat[ids.tcp_site])))
+
+
+def _hinge(a: jax.Array, theta: jax.Array) -> jax.Array:
+    """Rotation (3, 3) by theta [rad] about the unit axis a (3,): I + sin θ [a]× + (1 − cos θ) [a]×²."""
+    K = so3.hat(a)
+    return jnp.eye(3, dtype=theta.dtype) + jnp.sin(theta) * K + (1.0 - jnp.cos(theta)) * linalg.mm(K, K)
 
 
 def _moved_by(n_bodies: int, n: int) -> np.ndarray:
@@ -135,9 +142,10 @@ def _kinematics(scene: Scene, ch: _Chain):
     n = ch.axes.shape[0]
     mask = _moved_by(ch.coms.shape[0], n)
     Jv, Jw = _jacobians(ch, ch.coms, mask)  # of the bodies' centres of mass
+    IJw = linalg.einsum("bxy,byj->bxj", ch.inertias, Jw)
     M = (jnp.diag(mx.dof_armature[np.array(ids.arm_dof)])
-         + jnp.einsum("b,bxi,bxj->ij", ch.masses, Jv, Jv) + jnp.einsum("bxi,bxy,byj->ij", Jw, ch.inertias, Jw))
-    g = -jnp.einsum("b,bxi,x->i", ch.masses, Jv, mx.opt.gravity)
+         + linalg.einsum("bxi,bxj->ij", ch.masses[:, None, None] * Jv, Jv) + linalg.einsum("bxi,bxj->ij", Jw, IJw))
+    g = -linalg.einsum("bxi,x->i", ch.masses[:, None, None] * Jv, mx.opt.gravity)
     Jv_t, Jw_t = _jacobians(ch, ch.x_tcp, jnp.ones(n, dtype=ch.x_tcp.dtype))
     kin = Kinematics(M=M, J1=jnp.concatenate([Jv_t, Jw_t], axis=0), g=g, p=ch.x_tcp, R=ch.R_tcp,
                      B=mx.dof_damping[np.array(ids.arm_dof)], frames_p=ch.frames_p, frames_R=ch.frames_R)
@@ -182,7 +190,7 @@ def _jacobian_rates(ch: _Chain, x: jax.Array, mask: jax.Array, qd: jax.Array) ->
     w_before = jnp.cumsum(aq, axis=0) - aq  # Σ_{k < j} a_k q̇_k
     o_dot = jnp.cross(w_before, o) - (jnp.cumsum(jnp.cross(aq, o), axis=0) - jnp.cross(aq, o))
     r = x[..., None, :] - o  # (..., 7, 3)
-    x_dot = jnp.einsum("...jx,...j->...x", jnp.cross(aq, r), mask)  # (..., 3)
+    x_dot = sum(jnp.cross(aq[j], r[..., j, :]) * mask[..., j, None] for j in range(a.shape[0]))  # (..., 3) = Jv q̇
     Jv_dot = jnp.cross(a_dot, r) + jnp.cross(a, x_dot[..., None, :] - o_dot)  # (..., 7, 3)
     return jnp.swapaxes(Jv_dot * mask[..., :, None], -1, -2), a_dot.T
 
@@ -206,14 +214,14 @@ def kinematics_and_rates(scene: Scene, q: jax.Array, qd: jax.Array) -> tuple[Kin
     kin, Jv, Jw, mask = _kinematics(scene, ch)
     n = q.shape[0]
     Jv_dot, _ = _jacobian_rates(ch, ch.coms, mask, qd)  # (8, 3, 7)
-    C = jnp.einsum("b,bxi,bxj->ij", ch.masses, Jv, Jv_dot)
+    C = linalg.einsum("bxi,bxj->ij", ch.masses[:, None, None] * Jv, Jv_dot)
     a = ch.axes
     I_from = jnp.cumsum(ch.inertias[::-1], axis=0)[::-1][:n]  # (7, 3, 3): Σ_{b ≥ m} I_b
-    Ia = jnp.einsum("mxy,jy->mjx", I_from, a)[np.maximum.outer(np.arange(n), np.arange(n)), np.arange(n)[:, None]]
+    Ia = linalg.einsum("mxy,jy->mjx", I_from, a)[np.maximum.outer(np.arange(n), np.arange(n)), np.arange(n)[:, None]]
     axa = jnp.cross(a[:, None, :], a[None, :, :]) * (np.arange(n)[None, :] > np.arange(n)[:, None])[..., None]
-    A = jnp.einsum("ikx,k,jkx->ij", axa, qd, Ia)  # Σ_k T_ijk q̇_k
-    P = jnp.einsum("ikx,kx->ik", axa, jnp.einsum("j,jkx->kx", qd, Ia)) \
-        + jnp.einsum("kx,ikx->ik", jnp.einsum("j,jkx->kx", qd, axa), Ia)  # Σ_j (T_ijk + T_jik) q̇_j
+    A = linalg.einsum("ikx,jkx->ij", axa * qd[None, :, None], Ia)  # Σ_k T_ijk q̇_k
+    P = (linalg.einsum("ikx,kx->ik", axa, linalg.einsum("j,jkx->kx", qd, Ia))
+         + linalg.einsum("kx,ikx->ik", linalg.einsum("j,jkx->kx", qd, axa), Ia))  # Σ_j (T_ijk + T_jik) q̇_j
     C = C + 0.5 * (A + A.T + P - P.T)
     Jv_t_dot, Jw_t_dot = _jacobian_rates(ch, ch.x_tcp, jnp.ones(n, dtype=q.dtype), qd)
     return kin, C, jnp.concatenate([Jv_t_dot, Jw_t_dot], axis=0)
@@ -273,23 +281,25 @@ def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     and J̄2 = Z2 M / s with s = Z2 M Z2ᵀ gives J̄̇2 = (Ż2 M + Z2 Ṁ − J̄2 ṡ)/s, ṡ = 2 Ż2 M Z2ᵀ + Z2 Ṁ Z2ᵀ.
     The solves with M and Λ1⁻¹ = J1 M⁻¹ J1ᵀ (both positive definite) go through ``linalg.cholesky``.
     """
+    mm = linalg.mm
     kin, C, J1dot = kinematics_and_rates(scene, q, qd)
     M, J1 = kin.M, kin.J1
     Mdot = C + C.T
     z, zdot = jax.jvp(linalg.cofactors, (J1,), (J1dot,))  # z ∝ Z2, and its rate along q̇
-    z_norm = jnp.linalg.norm(z)
-    Z2 = (z / z_norm)[None, :]  # = null_space_basis(J1)
-    Z2dot = (zdot - Z2[0] * (Z2[0] @ zdot))[None, :] / z_norm
+    z_norm = jnp.sqrt(mm(z, z))
+    Z2 = z / z_norm  # (7,) = null_space_basis(J1)
+    Z2dot = (zdot - Z2 * mm(Z2, zdot)) / z_norm
     MinvJ1T = linalg.cho_solve(linalg.cholesky(M), J1.T)  # M⁻¹ J1ᵀ (7, 6)
-    Z1 = linalg.cho_solve(linalg.cholesky(J1 @ MinvJ1T), MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
-    s = Z2 @ M @ Z2.T  # (1, 1)
-    Jbar2 = Z2 @ M / s
-    sdot = 2.0 * Z2dot @ M @ Z2.T + Z2 @ Mdot @ Z2.T
-    Jbar2dot = (Z2dot @ M + Z2 @ Mdot - Jbar2 * sdot) / s
-    Jbar = jnp.concatenate([kin.J1, Jbar2], axis=0)
-    Jbar_inv = jnp.concatenate([Z1.T, Z2.T], axis=1)
-    Jbar_dot = jnp.concatenate([J1dot, Jbar2dot], axis=0)
-    Lam = Jbar_inv.T @ kin.M @ Jbar_inv
-    mu = (Jbar_inv.T @ C - Lam @ Jbar_dot) @ Jbar_inv
-    return Decoupled(kin=kin, Z2=Z2, Z1=Z1, Jbar2=Jbar2, Jbar=Jbar, Jbar_inv=Jbar_inv, Jbar_dot=Jbar_dot,
-                     Lam=Lam, mu=mu, C=C, v=Jbar @ qd)
+    Z1 = linalg.cho_solve(linalg.cholesky(mm(J1, MinvJ1T)), MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
+    MZ2, MdotZ2 = mm(M, Z2), mm(Mdot, Z2)  # (M, Ṁ symmetric: Z2 M = (M Z2)ᵀ)
+    s = mm(Z2, MZ2)
+    Jbar2 = MZ2 / s
+    sdot = 2.0 * mm(Z2dot, MZ2) + mm(Z2, MdotZ2)
+    Jbar2dot = (mm(M, Z2dot) + MdotZ2 - Jbar2 * sdot) / s
+    Jbar = jnp.concatenate([kin.J1, Jbar2[None, :]], axis=0)
+    Jbar_inv = jnp.concatenate([Z1.T, Z2[:, None]], axis=1)
+    Jbar_dot = jnp.concatenate([J1dot, Jbar2dot[None, :]], axis=0)
+    Lam = mm(mm(Jbar_inv.T, M), Jbar_inv)
+    mu = mm(mm(Jbar_inv.T, C) - mm(Lam, Jbar_dot), Jbar_inv)
+    return Decoupled(kin=kin, Z2=Z2[None, :], Z1=Z1, Jbar2=Jbar2[None, :], Jbar=Jbar, Jbar_inv=Jbar_inv,
+                     Jbar_dot=Jbar_dot, Lam=Lam, mu=mu, C=C, v=mm(Jbar, qd))

@@ -1,9 +1,13 @@
-"""Small dense linear algebra of fixed size (n ≤ 7), written out in elementwise operations.
+"""Small dense linear algebra of fixed size (n ≤ 8), written out in elementwise operations.
 
 On a GPU, a batched ``jnp.linalg`` solve, determinant or eigendecomposition of 6×6 matrices is a library
 call of its own (cuSOLVER/cuBLAS) that XLA cannot fuse with the arithmetic around it, and at thousands of
-rollouts those calls cost more than the arithmetic; these forms fuse into the surrounding kernels.  All are
-exact (no iteration) and differentiable in both modes.
+rollouts those calls cost more than the arithmetic; these forms fuse into the surrounding kernels.  The same
+holds, less severely, for small products: XLA lowers each batched ``dot``/``einsum``/``sum`` to a reduction
+that ends a kernel, so a chain of 3×3 and 7×7 products becomes a chain of kernels whose cost at 32k rollouts
+is the launch and the round trip to memory, not the arithmetic; ``einsum`` and ``mm`` add the products up
+instead, and XLA fuses them with their neighbours.  All are exact (no iteration) and differentiable in both
+modes.
 """
 
 from __future__ import annotations
@@ -14,6 +18,36 @@ import itertools
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+
+def einsum(subscripts: str, *operands: jax.Array) -> jax.Array:
+    """``jnp.einsum`` (explicit ``->``, no ellipsis) for small operands, summed by additions: every product of
+    the broadcast operands is formed and the summed indices are added up slice by slice, so the result is
+    one elementwise expression (no dot or reduce op).  Meant for contractions of a few hundred terms."""
+    inputs, out = subscripts.replace(" ", "").split("->")
+    terms = inputs.split(",")
+    if len(terms) != len(operands):
+        raise ValueError(f"einsum {subscripts!r} names {len(terms)} operands, got {len(operands)}")
+    summed = sorted(set("".join(terms)) - set(out))
+    order = out + "".join(summed)
+    prod = None
+    for term, x in zip(terms, operands):
+        if len(set(term)) != len(term) or x.ndim != len(term):
+            raise ValueError(f"einsum operand {term!r} does not match shape {x.shape}")
+        x = jnp.transpose(x, sorted(range(len(term)), key=lambda a: order.index(term[a])))
+        present = sorted(term, key=order.index)
+        x = jnp.expand_dims(x, [i for i, c in enumerate(order) if c not in present])
+        prod = x if prod is None else prod * x
+    for _ in summed:  # the last axis is a summed one
+        prod = functools.reduce(lambda s, i: s + prod[..., i], range(1, prod.shape[-1]), prod[..., 0])
+    return jnp.broadcast_to(prod, tuple(max(x.shape[t.index(c)] for t, x in zip(terms, operands) if c in t)
+                                        for c in out))
+
+
+def mm(A: jax.Array, B: jax.Array) -> jax.Array:
+    """A @ B for small A (m, n) or (n,) and B (n, k) or (n,), summed by additions (see ``einsum``)."""
+    return einsum(f"{'i' if A.ndim == 2 else ''}j,j{'k' if B.ndim == 2 else ''}->"
+                  f"{'i' if A.ndim == 2 else ''}{'k' if B.ndim == 2 else ''}", A, B)
 
 
 @functools.cache
@@ -50,7 +84,7 @@ def cofactors(A: jax.Array) -> jax.Array:
     for k, (idx, col, sign) in enumerate(_minor_levels(n), start=1):
         # a fresh array of A's dtype: jax caches constants of a reused NumPy array, which goes wrong when
         # jax_enable_x64 changes within a process
-        minors = jnp.sum(sign.astype(A.dtype) * minors[idx] * A[k][col], axis=-1)
+        minors = sum(sign[:, t].astype(A.dtype) * minors[idx[:, t]] * A[k][col[:, t]] for t in range(k + 1))
     # the (n−1)-subsets in lexicographic order leave out column n−1, n−2, ..., 0
     return minors[::-1] * (-1.0) ** np.arange(n)
 
