@@ -47,6 +47,18 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
 * A 6 s rollout (6,000 cycles, 600 Trajectory rows in the scan's carry) runs at the 200-step rate on the GPU
   (H200, 2,048 rollouts: 1.81 M env-steps/s both; 1.88 M returning ᴱf_z alone), so the flat scan is kept
   on every backend.
+* GPU (NVIDIA H100 80GB HBM3, jax 0.11.2, session 6; A/B in one process, 200 cycles at 32,768): at this
+  batch every fused kernel of the law took ~4.5 µs (kinematics alone: 90 kernels, 82 ms per 200 cycles for
+  ~1k flops per environment), i.e. the cost was the number of kernels, not arithmetic.  Two changes:
+  (1) C and J̇1 from the Jacobians' rates along q̇ (dynamics.kinematics_and_rates: C_lin = Σ m Jvᵀ J̇v, the
+  angular part by (7, 7, 3) contractions) instead of the (8, 3, 7, 7) ∂Jv and (7, 7, 7) ∂M tensors:
+  decouple 287 → 211 ms, closed loop at 8,192 4.86 → 5.14 M (predicted: the tensors' share of the memory
+  traffic, ~30 %; measured 27 % on decouple).  CPU: no change (decouple ~50 µs either way).
+  (2) every small product as additions (hicjax.linalg.einsum/mm) so that XLA fuses it with its neighbours
+  (each batched dot or reduce had ended a kernel): kinematics 90 → 20 kernels, 82 → 40 ms; decouple 152 → 69
+  kernels, 212 → 160 ms; closed loop at 32,768 9.56 → 10.79 M env-steps/s, 0.49 → 0.55× bare.  On the CPU
+  the controller alone got slower (21.1k → 13.2k env-steps/s, loop1), the closed loop did not
+  (4.65k → 4.87k: mjx.step dominates there), so one form serves both backends.
 """
 
 from __future__ import annotations
