@@ -28,7 +28,7 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
   tangents); the forward engine on the CPU is one jvp per parameter (hicjax.tune.gradient_fn).
 * The controller's derivatives (one call of decouple + torque, float32, in a scan of 200 calls, batch 1):
   ∂M/∂q and ∂J1/∂q by a forward-mode Jacobian of the kinematics (7 vmapped tangents) cost 313 µs of the
-  law's 566 µs; in closed form (dynamics.kinematics_and_derivatives) 64 µs, and J̄̇2 from Ż2 = −J1⁺J̇1Z2ᵀ
+  law's 566 µs; in closed form (then dynamics.kinematics_and_derivatives) 64 µs, and J̄̇2 from Ż2 = −J1⁺J̇1Z2ᵀ
   instead of a jvp through the determinants and solves: decouple 461 → 139 µs, the law 566 → 188 µs
   (predicted ~3× from the op counts; measured 3.0×).  Closed loop 200 steps loop1: 1.2k → 2.7k env-steps/s.
   What remains per cycle (~380 µs): mjx.step ~190 µs (stubbing it out), the law ~120–190 µs, the rest
@@ -43,7 +43,7 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
   (one cuBLAS gemm per cycle is left); not made a default.
 * Of the controller's 447 ms (GPU, above, without eigh) the kinematics and their closed-form derivatives
   took 272 ms.  ∂M/∂q as T + Tᵀ with the angular part from the composite rotational inertias
-  Σ_{b ≥ m} I_b (no ∂I_b tensor; dynamics.kinematics_and_derivatives): CPU 50 → 33 µs per call.
+  Σ_{b ≥ m} I_b (no ∂I_b tensor; then dynamics.kinematics_and_derivatives): CPU 50 → 33 µs per call.
 * A 6 s rollout (6,000 cycles, 600 Trajectory rows in the scan's carry) runs at the 200-step rate on the GPU
   (H200, 2,048 rollouts: 1.81 M env-steps/s both; 1.88 M returning ᴱf_z alone), so the flat scan is kept
   on every backend.

@@ -1,6 +1,6 @@
 # The study (README "Results"): the controller against its baselines and ablations on the default scenario
 # mix (every interaction type at random, randomized models), one point per variant, on common random numbers
-# (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 2048.
+# (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 7168 (one H100: 72 s).
 base: configs/default.yaml
 variants:
   default: {}
