@@ -158,7 +158,7 @@ def _rot(w):
 
 
 def test_linalg_forms_match_lapack(x64):
-    """The fused small-matrix forms the decoupling uses (hicjax.linalg) against NumPy's LAPACK."""
+    """The fused small-matrix forms the decoupling uses (hicjax.linalg) against NumPy's LAPACK and einsum."""
     from hicjax import linalg
 
     r = np.random.default_rng(7)
@@ -174,3 +174,17 @@ def test_linalg_forms_match_lapack(x64):
         np.testing.assert_allclose(linalg.cho_solve(L, jnp.asarray(B)), np.linalg.solve(S, B), atol=1e-10)
     with pytest.raises(ValueError, match=r"\(n-1, n\)"):
         linalg.cofactors(jnp.zeros((6, 6)))
+    # the summed-by-additions products against NumPy's, on the forms the dynamics and the law use
+    for subscripts, shapes in (("bxi,bxj->ij", [(8, 3, 7), (8, 3, 7)]), ("mxy,jy->mjx", [(7, 3, 3), (7, 3)]),
+                               ("ikx,jkx->ij", [(7, 7, 3), (7, 7, 3)]), ("j,jkx->kx", [(7,), (7, 7, 3)]),
+                               ("ji->ij", [(3, 4)]), ("i,i->", [(5,), (5,)])):
+        ops = [r.normal(size=s) for s in shapes]
+        np.testing.assert_allclose(linalg.einsum(subscripts, *map(jnp.asarray, ops)), np.einsum(subscripts, *ops),
+                                   atol=1e-12)
+    A, B, v = r.normal(size=(6, 7)), r.normal(size=(7, 3)), r.normal(size=7)
+    for x, y in ((A, B), (A, v), (v, B), (v, v)):
+        np.testing.assert_allclose(linalg.mm(jnp.asarray(x), jnp.asarray(y)), x @ y, atol=1e-12)
+    jaxpr = str(jax.make_jaxpr(linalg.mm)(jnp.asarray(A), jnp.asarray(B)))
+    assert "dot_general" not in jaxpr and "reduce_sum" not in jaxpr, "mm must stay elementwise (fusible)"
+    with pytest.raises(ValueError, match="does not match shape"):
+        linalg.einsum("ij,jk->ik", jnp.zeros((2, 3)), jnp.zeros(3))
