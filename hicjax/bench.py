@@ -57,8 +57,9 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
   (2) every small product as additions (hicjax.linalg.einsum/mm) so that XLA fuses it with its neighbours
   (each batched dot or reduce had ended a kernel): kinematics 90 → 20 kernels, 82 → 40 ms; decouple 152 → 69
   kernels, 212 → 160 ms; closed loop at 32,768 9.56 → 10.79 M env-steps/s, 0.49 → 0.55× bare.  On the CPU
-  the controller alone got slower (21.1k → 13.2k env-steps/s, loop1), the closed loop did not
-  (4.65k → 4.87k: mjx.step dominates there), so one form serves both backends.
+  the controller alone got slower (21.1k → 13.2k env-steps/s, loop1), the closed loop 0–7 % (bench runs in
+  two processes: 4.65k → 4.87k; in one process against jnp.einsum/matmul, 400 cycles: 5.0k/5.3k → 4.7k/4.9k):
+  mjx.step dominates there, so one form serves both backends.
 """
 
 from __future__ import annotations
