@@ -142,10 +142,10 @@ def _kinematics(scene: Scene, ch: _Chain):
     n = ch.axes.shape[0]
     mask = _moved_by(ch.coms.shape[0], n)
     Jv, Jw = _jacobians(ch, ch.coms, mask)  # of the bodies' centres of mass
-    IJw = linalg.einsum("bxy,byj->bxj", ch.inertias, Jw)
+    mJv, IJw = ch.masses[:, None, None] * Jv, linalg.einsum("bxy,byj->bxj", ch.inertias, Jw)
     M = (jnp.diag(mx.dof_armature[np.array(ids.arm_dof)])
-         + linalg.einsum("bxi,bxj->ij", ch.masses[:, None, None] * Jv, Jv) + linalg.einsum("bxi,bxj->ij", Jw, IJw))
-    g = -linalg.einsum("bxi,x->i", ch.masses[:, None, None] * Jv, mx.opt.gravity)
+         + linalg.einsum("bxi,bxj->ij", mJv, Jv) + linalg.einsum("bxi,bxj->ij", Jw, IJw))
+    g = -linalg.einsum("bxi,x->i", mJv, mx.opt.gravity)
     Jv_t, Jw_t = _jacobians(ch, ch.x_tcp, jnp.ones(n, dtype=ch.x_tcp.dtype))
     kin = Kinematics(M=M, J1=jnp.concatenate([Jv_t, Jw_t], axis=0), g=g, p=ch.x_tcp, R=ch.R_tcp,
                      B=mx.dof_damping[np.array(ids.arm_dof)], frames_p=ch.frames_p, frames_R=ch.frames_R)
@@ -186,9 +186,10 @@ def _jacobian_rates(ch: _Chain, x: jax.Array, mask: jax.Array, qd: jax.Array) ->
     """
     a, o = ch.axes, ch.anchors
     aq = a * qd[:, None]
-    a_dot = jnp.cross(jnp.cumsum(aq, axis=0), a)  # (7, 3)
-    w_before = jnp.cumsum(aq, axis=0) - aq  # Σ_{k < j} a_k q̇_k
-    o_dot = jnp.cross(w_before, o) - (jnp.cumsum(jnp.cross(aq, o), axis=0) - jnp.cross(aq, o))
+    w = jnp.cumsum(aq, axis=0)  # ω_j = Σ_{k ≤ j} a_k q̇_k (7, 3)
+    a_dot = jnp.cross(w, a)
+    aqxo = jnp.cross(aq, o)
+    o_dot = jnp.cross(w - aq, o) - (jnp.cumsum(aqxo, axis=0) - aqxo)  # sums over k < j
     r = x[..., None, :] - o  # (..., 7, 3)
     x_dot = sum(jnp.cross(aq[j], r[..., j, :]) * mask[..., j, None] for j in range(a.shape[0]))  # (..., 3) = Jv q̇
     Jv_dot = jnp.cross(a_dot, r) + jnp.cross(a, x_dot[..., None, :] - o_dot)  # (..., 7, 3)

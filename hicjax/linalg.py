@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import operator
 
 import jax
 import jax.numpy as jnp
@@ -28,20 +29,20 @@ def einsum(subscripts: str, *operands: jax.Array) -> jax.Array:
     terms = inputs.split(",")
     if len(terms) != len(operands):
         raise ValueError(f"einsum {subscripts!r} names {len(terms)} operands, got {len(operands)}")
+    if not set(out) <= set("".join(terms)):
+        raise ValueError(f"einsum {subscripts!r}: every output index must name an operand's axis")
     summed = sorted(set("".join(terms)) - set(out))
-    order = out + "".join(summed)
+    order = out + "".join(summed)  # the product's axes: the output's, then the summed ones
     prod = None
     for term, x in zip(terms, operands):
         if len(set(term)) != len(term) or x.ndim != len(term):
             raise ValueError(f"einsum operand {term!r} does not match shape {x.shape}")
         x = jnp.transpose(x, sorted(range(len(term)), key=lambda a: order.index(term[a])))
-        present = sorted(term, key=order.index)
-        x = jnp.expand_dims(x, [i for i, c in enumerate(order) if c not in present])
+        x = jnp.expand_dims(x, [i for i, c in enumerate(order) if c not in term])
         prod = x if prod is None else prod * x
-    for _ in summed:  # the last axis is a summed one
-        prod = functools.reduce(lambda s, i: s + prod[..., i], range(1, prod.shape[-1]), prod[..., 0])
-    return jnp.broadcast_to(prod, tuple(max(x.shape[t.index(c)] for t, x in zip(terms, operands) if c in t)
-                                        for c in out))
+    for _ in summed:  # add up the last axis, a summed one
+        prod = functools.reduce(operator.add, [prod[..., i] for i in range(prod.shape[-1])])
+    return prod
 
 
 def mm(A: jax.Array, B: jax.Array) -> jax.Array:
