@@ -5,19 +5,21 @@ import jax.numpy as jnp
 import numpy as np
 
 import hicjax
-from hicjax import controller, dynamics
+from hicjax import config, controller, dynamics, plan
 from hicjax.scene import mjx
 
 scene = hicjax.load_scene()
 home = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
 desired = controller.Desired(p=home.p + jnp.array([0.0, 0.05, 0.0]), R=home.R, v=jnp.zeros(6), a=jnp.zeros(6),
                              q1=jnp.asarray(0.0))
-params = controller.default_params()
+params = plan.study_params(config.Config(), scene).controller  # the default gains
+tau_max = jnp.asarray(scene.tau_max)
 
 
 def step(d, _):
     q, qd = d.qpos[:7], d.qvel[:7]
-    info = controller.torque(dynamics.decouple(scene, q, qd), qd, q[0], desired, params.K1g, params.K2g, params)
+    info = controller.torque(dynamics.decouple(scene, q, qd), qd, q[0], desired, params.K1g, params.K2g, params,
+                             tau_max=tau_max)
     return mjx.step(scene.mx, d.replace(ctrl=info.tau)), info.x1_err
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])  # [N m], Franka's limits
 H_FD = 1e-6  # central-difference step for ∂M/∂q and J̇1
 
 
@@ -25,6 +24,7 @@ class Reference:
         self.d = mujoco.MjData(m)
         self.n = 7
         self.B = m.dof_damping[:7].copy()
+        self.tau_max = m.actuator_ctrlrange[:7, 1].copy()  # [N m], the motors' limits
 
     def _at(self, q, qd=None):
         """(M (7, 7), J1 (6, 7), p (3,), R (3, 3), bias (7,)) at (q, q̇)."""
@@ -97,7 +97,7 @@ class Reference:
             tau2 = t["Jbar2"][0] * t["Z2"][0, 0] * f2
             tau_d = use_tau_d * (J1.T @ (mu[:6, 6:] @ v[6:]) + t["Jbar2"].T @ (mu[6:, :6] @ v[:6]))
         tau_cmd = t["g"] + friction_comp * self.B * qd + tau_d + J1.T @ F1 + tau2
-        return np.clip(tau_cmd, -TAU_MAX, TAU_MAX), tau_cmd, {**t, "x1_err": x1_err, "x2_err": x2_err}
+        return np.clip(tau_cmd, -self.tau_max, self.tau_max), tau_cmd, {**t, "x1_err": x1_err, "x2_err": x2_err}
 
 
 def _so3_log(R):

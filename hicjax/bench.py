@@ -25,7 +25,7 @@ Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
 * Passing a whole mjx.Model as a traced jit argument slowed the cycle ~3×; only the randomized fields
   travel (scenario.ModelVariation), the rest of the model stays a compile-time constant.
 * jax.jacfwd over a rollout on the CPU ran 86 ms per cycle against 0.7 ms for the value (it vmaps the
-  tangents); the forward engine on the CPU is one jvp per parameter (hicjax.tune.gradient_fn).
+  tangents); the forward engine on the CPU is one jvp per parameter (hicjax.objective.gradient_fn).
 * The controller's derivatives (one call of decouple + torque, float32, in a scan of 200 calls, batch 1):
   ∂M/∂q and ∂J1/∂q by a forward-mode Jacobian of the kinematics (7 vmapped tangents) cost 313 µs of the
   law's 566 µs; in closed form (then dynamics.kinematics_and_derivatives) 64 µs, and J̄̇2 from Ż2 = −J1⁺J̇1Z2ᵀ
@@ -76,12 +76,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import config, dynamics, rollout, tune
+from hicjax import config, dynamics, objective, tables
 from hicjax import controller as ctl
+from hicjax.plan import make_plan
 from hicjax.scene import init_data, load_scene, mjx
 
 KINDS = ("bare", "controller", "closed", "grad_fwd", "grad_rev", "reference")
-EVENTS = ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact")
 
 
 def _program_bytes(jitted, args) -> int | None:
@@ -143,10 +143,9 @@ def _sampled_states(scene, n: int, steps: int, seed: int = 0):
 def programs(steps: int):
     """The single-environment functions of (a)–(d) and what builds their inputs for a batch size."""
     scene = load_scene()
-    cfg = config.load(overrides={"scenario.duration": steps * rollout.DT, "run.stride": 10})
-    geo, ro = rollout.for_spec(scene, rollout.spec(cfg))
-    sp = config.study_params(cfg, tuple(scene.mj.jnt_range[0]))
-    params = ctl.default_params()
+    dt = float(scene.mj.opt.timestep)
+    pl = make_plan(config.load(overrides={"scenario.duration": steps * dt, "run.stride": 10}), scene)
+    sp, params, tau_max = pl.params, pl.params.controller, jnp.asarray(scene.tau_max)
     kin0 = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
     des = ctl.Desired(p=kin0.p, R=kin0.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.asarray(scene.q_home[0]))
 
@@ -157,19 +156,19 @@ def programs(steps: int):
         def one(acc, x):
             q, qd = x
             info = ctl.torque(dynamics.decouple(scene, q, qd), qd, q[0], des, params.K1g, params.K2g, params,
-                              inertia_damping=False)
+                              tau_max=tau_max, inertia_damping=False)
             return acc + info.tau, None
         return jax.lax.scan(one, jnp.zeros(7), (qs, qds))[0]
 
     def closed(sc, var, k):
-        return ro(sp, sc, var, k)[1].f_z
+        return pl.rollout(sp, sc, var, k)[1].f_z
 
-    return scene, cfg, geo, {"bare": bare, "controller": controller, "closed": closed}
+    return pl, {"bare": bare, "controller": controller, "closed": closed}
 
 
-def _tune_spec(steps: int) -> tune.Tune:
-    """A tuning objective over the default scenario mix for the gradient rows."""
-    return tune.Tune({"overrides": {"scenario.duration": steps * rollout.DT, "run.stride": 10},
+def _tune_spec(pl) -> objective.Tune:
+    """A tuning objective over the default scenario mix for the gradient rows, of the plan's horizon."""
+    return objective.Tune({"overrides": {"scenario.duration": pl.cfg.scenario.duration, "run.stride": 10},
                       "params": {"controller.K1g": {"bounds": [0.25, 4.0]}, "controller.K2g": {"bounds": [5.0, 500.0]}},
                       "weights": {"force_err": 1.0, "tracking_err": 100.0, "tau_rate": 1.0}})
 
@@ -180,13 +179,14 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
     backend = jax.default_backend()
     strategies = strategies or (["loop", "vmap"] if backend == "cpu" else ["vmap"])
     grad_batches = set(grad_batches if grad_batches is not None else batches)
-    scene, cfg, geo, progs = programs(steps)
-    K1, K2 = np.asarray(ctl.default_params().K1g, float), float(ctl.default_params().K2g)
-    tu = _tune_spec(steps) if {"grad_fwd", "grad_rev"} & set(kinds) else None
+    pl, progs = programs(steps)
+    scene = pl.scene
+    K1, K2 = np.asarray(pl.params.controller.K1g, float), float(pl.params.controller.K2g)
+    tu = _tune_spec(pl) if {"grad_fwd", "grad_rev"} & set(kinds) else None
     rows = []
     device = str(jax.devices()[0]) + f" ×{jax.device_count()}"
     for n in batches:
-        b = rollout.make_batch(cfg, geo, n, 0)
+        b = pl.batch(n, 0)
         d0 = jax.vmap(lambda _: init_data(scene))(jnp.arange(n))
         inputs = {"bare": (d0,), "controller": _sampled_states(scene, n, steps),
                   "closed": (b.scenarios, b.variations, b.keys)}
@@ -204,7 +204,7 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
                 elif kind in ("grad_fwd", "grad_rev"):
                     if n not in grad_batches:
                         continue
-                    grad, jitted = tune.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",
+                    grad, jitted = objective.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",
                                                     "vmap" if strategy == "vmap" else "loop")
                     z = tu.z0()
                     if strategy == "vmap":
@@ -236,29 +236,8 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
                     base = row["env_steps_per_s"]
                 row["ratio_to_bare"] = row["env_steps_per_s"] / base if base else None
                 rows.append(row)
-                log(_line(row))
+                log(tables.bench_line(row))
     return rows
-
-
-def _line(r: dict) -> str:
-    mem = f"{r['memory_bytes'] / 2**20:9.1f} MiB" if r.get("memory_bytes") else "        — MiB"
-    ratio = f"{r['ratio_to_bare']:6.3f}" if r.get("ratio_to_bare") else "     —"
-    return (f"{r['kind']:>10} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
-            f"ratio to bare {ratio}  compile {r['compile_s']:6.1f} s  {mem}")
-
-
-def table(rows: list[dict]) -> str:
-    """A Markdown table of the rows."""
-    out = ["| kind | strategy | batch | env-steps/s | ratio to bare | compile [s] | memory [MiB] |", "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        if "error" in r:
-            out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']} | failed: {r['error'][:60]} | | | |")
-            continue
-        mem = f"{r['memory_bytes'] / 2**20:.1f}" if r.get("memory_bytes") else "—"
-        ratio = f"{r['ratio_to_bare']:.3f}" if r.get("ratio_to_bare") else "—"
-        out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']:,} | {r['env_steps_per_s']:,.0f} | {ratio} | "
-                   f"{r['compile_s']:.1f} | {mem} |")
-    return "\n".join(out)
 
 
 def main(argv=None) -> int:
@@ -282,7 +261,7 @@ def main(argv=None) -> int:
     print(f"hicjax bench on {jax.devices()[0]} (×{jax.device_count()}), jax {jax.__version__}, {a.steps} steps",
           flush=True)
     rows = bench(batches, a.steps, a.repeat, a.strategy, a.kind, grad_batches, log=lambda s: print(s, flush=True))
-    print(table(rows))
+    print(tables.bench_table(rows))
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(rows, fh, indent=2)

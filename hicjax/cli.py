@@ -30,7 +30,8 @@ def _cmd_scene(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     import datetime
 
-    from hicjax import config, experiment
+    from hicjax import config, experiment, tables
+    from hicjax.helpers import progress_printer
 
     overrides = {}
     if args.rollouts is not None:
@@ -41,8 +42,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     name = os.path.splitext(os.path.basename(args.config))[0] if args.config else "default"
     out = args.out or os.path.join("runs", f"{name}-{datetime.datetime.now():%Y%m%d-%H%M%S}")
     figure = "experiment2" if name == "experiment2" else "experiment1"
-    rows, summary = experiment.run(cfg, out, progress=experiment.progress_printer(f"hicjax run {name}"), figure=figure)
-    print(experiment.summary_table(summary))
+    rows, summary = experiment.run(cfg, out, progress=progress_printer(f"hicjax run {name}"), figure=figure)
+    print(tables.summary_table(summary))
     for r in rows:
         if r["failed"]:
             print(f"rollout {r['rollout']} FAILED: {r['failure']} (its metrics are blank in metrics.csv)")
@@ -51,19 +52,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from hicjax import experiment, sweep
+    from hicjax import sweep, tables
+    from hicjax.helpers import progress_printer
 
     sw = sweep.load(args.spec, chunk=args.chunk, rollouts=args.rollouts)
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = args.out or os.path.join("runs", f"sweep-{name}")
     try:
-        summary = sweep.run(sw, out, progress=experiment.progress_printer(f"hicjax sweep {name}"),
+        summary = sweep.run(sw, out, progress=progress_printer(f"hicjax sweep {name}"),
                             strategy=args.strategy)
     except KeyboardInterrupt:
         print(f"\ninterrupted: the finished chunks are kept in {out}; rerun the same command to resume",
               file=sys.stderr)
         return 130
-    print(sweep.best_table(summary))
+    print(tables.best_table(summary))
     per = f", {summary['s_per_item']:.3f} s per rollout" if summary["s_per_item"] else ""
     print(f"{summary['computed_now']} rollouts computed in {summary['wall_time_s']:.1f} s{per}")
     print(f"sweep directory: {out} (points.csv, rollouts.csv, best.yaml, sweep.png)")
@@ -71,9 +73,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from hicjax import tune
+    from hicjax import objective, plots, tables, tune
 
-    tu = tune.load(args.spec)
+    tu = objective.load(args.spec)
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = args.out or os.path.join("runs", f"tune-{name}")
     try:
@@ -86,13 +88,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
           if res["best"] else f"tuning {res['status']}: no finite gradient at all")
     if res["best"] and not args.no_eval:
         rows = tune.evaluate(tu, res["best"]["z"])
-        table = tune.evaluation_table(rows)
+        table = tables.evaluation_table(rows)
         with open(os.path.join(out, "evaluation.md"), "w") as fh:
             fh.write(f"Held-out evaluation ({tu.eval_rollouts} rollouts, seed {tu.eval_seed}):\n\n{table}\n")
         with open(os.path.join(out, "evaluation.json"), "w") as fh:
             json.dump(rows, fh, indent=1)
-        from hicjax import plots
-
         plots.tuning_figure(res["history"], rows, os.path.join(out, "evaluation.png"))
         print(table)
     print(f"tuning directory: {out} (best.yaml: a config for hicjax run / sweep)")
@@ -100,11 +100,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from hicjax import experiment, render
+    from hicjax import render
+    from hicjax.helpers import progress_printer
 
     out = args.out or os.path.join(args.run_dir, f"rollout{args.rollout}.gif")
     n = render.render(args.run_dir, args.rollout, out, fps=args.fps, width=args.width, height=args.height,
-                      progress=experiment.progress_printer("hicjax render", unit="frames"))
+                      progress=progress_printer("hicjax render", unit="frames"))
     print(f"{n} frames ({n / args.fps:.1f} s at {args.fps:g} fps) written to {out}")
     return 0
 

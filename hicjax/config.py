@@ -1,33 +1,33 @@
-"""Typed configuration: defaults in code, YAML overrides with dotted keys, validation, traced parameters.
+"""Typed configuration: defaults in code, YAML overrides with dotted keys, validation.
 
-A config has static fields (they fix shapes: durations, the batch size, the recording stride, camera rate)
-and traced fields (gains, thresholds, factor shapes, noise levels: sweeps vmap them, tuning differentiates
-them).  ``study_params(cfg)`` turns the traced part into the ``StudyParams`` pytree.
+Every field declares in its metadata what it is for, once:
+  traced  a leaf of the rollout's parameter pytree (gains, thresholds, factor shapes, noise levels: sweeps
+          vmap them, tuning differentiates the continuous ones); ``plan.study_params`` builds the pytree.
+  static  it fixes a shape or a code path of the compiled rollout (the rollout's length, the recording
+          stride, the camera's period); the reason is the metadata's value.  ``plan.rollout_spec`` reads them.
+  neither the scenario sampling (events, the scan path) or the run (rollouts, seed, strategy).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import os
-from typing import Any, NamedTuple
+from typing import Any
 
-import jax.numpy as jnp
 import yaml
 
-from hicjax.controller import ControllerParams
-from hicjax.factors import FactorParams, Thresholds
-from hicjax.modes import ModeParams
-from hicjax.tank import TankParams
+from hicjax.helpers import suggest
 
 
 class ConfigError(ValueError):
     """A configuration problem; the message names the key and what would be valid."""
 
 
-def _field(default, *, doc="", positive=False, unit_interval=False, choices=None, traced=False):
-    meta = dict(doc=doc, positive=positive, unit_interval=unit_interval, choices=choices, traced=traced)
+def _field(default, *, doc="", positive=False, unit_interval=False, choices=None, traced=False, static=""):
+    """A config field; ``static``: why the field fixes the compiled rollout (empty when it does not)."""
+    meta = dict(doc=doc, positive=positive, unit_interval=unit_interval, choices=choices, traced=traced,
+                static=static)
     if isinstance(default, list):
         return dataclasses.field(default_factory=lambda: list(default), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -39,6 +39,7 @@ class ControllerCfg:
                        doc="maximum main-task stiffness [N/m]x3, [N m/rad]x3")
     K2g: float = _field(50.0, positive=True, traced=True, doc="maximum q1 stiffness [N m/rad]")
     damping: str = _field("paper", choices=("paper", "lambda"),
+                          static="it decides whether the law computes the task inertia's square root",
                           doc="paper: d = 2 sqrt(k); lambda: zeta-damping on the task inertia")
     zeta: float = _field(1.0, positive=True, traced=True, doc="damping ratio (damping: lambda)")
     tau_d: bool = _field(True, traced=True, doc="apply the decoupling compensation tau_d")
@@ -92,11 +93,13 @@ class TankCfg:
 
 @dataclasses.dataclass
 class SensingCfg:
-    tau_e: str = _field("observer", choices=("observer", "ideal"),
+    tau_e: str = _field("observer", choices=("observer", "ideal"), static="it selects the external-torque code path",
                         doc="external torque: momentum observer or the simulator's")
     observer_gain: float = _field(100.0, positive=True, traced=True, doc="momentum observer gain [1/s]")
-    camera_rate: float = _field(30.0, positive=True, doc="camera rate [Hz]")
-    camera_latency: float = _field(0.02, doc="camera latency [s], below one camera period")
+    camera_rate: float = _field(30.0, positive=True, doc="camera rate [Hz]",
+                                static="it fixes the camera's sampling period")
+    camera_latency: float = _field(0.02, doc="camera latency [s], below one camera period",
+                                   static="it fixes the camera's delay line")
     camera_noise: float = _field(0.003, traced=True, doc="camera distance noise std [m]")
     ft_noise: float = _field(0.2, traced=True, doc="F/T force noise std [N]")
     ft_cutoff: float = _field(30.0, positive=True, traced=True, doc="F/T first-order low-pass cut-off [Hz]")
@@ -119,12 +122,14 @@ def _event(prob, onset, duration, magnitude):
 
 @dataclasses.dataclass
 class ScenarioCfg:
-    duration: float = _field(6.0, positive=True, doc="rollout length [s]")
+    duration: float = _field(6.0, positive=True, doc="rollout length [s]",
+                             static="it fixes the number of control cycles")
     known_at: list = _field([0.2, 0.5], doc="time the scan path becomes known [s], range")
     scan_T: float = _field(20.0, positive=True, doc="task time T of the scan path [s]")
     scan_length: float = _field(0.10, positive=True, doc="length of the scan path along the neck [m]")
     target_force: float = _field(10.0, positive=True, doc="pre-load force the path is designed for [N]")
-    force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]")
+    force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
+                                static="it is compiled into the over-limit counter")
     path_depth: float = _field(0.0, doc="depth of the scan path below the neck surface [m]; 0: designed from "
                                         "the gains so the default law settles at target_force")
     push: EventCfg = _event(0.3, [1.5, 4.0], [0.3, 0.8], [5.0, 15.0])  # patient pushes the probe [N]
@@ -142,7 +147,8 @@ class ScenarioCfg:
 class RunCfg:
     rollouts: int = _field(8, positive=True, doc="number of randomized rollouts")
     seed: int = _field(0, doc="random seed")
-    stride: int = _field(10, positive=True, doc="record every stride-th control cycle")
+    stride: int = _field(10, positive=True, doc="record every stride-th control cycle",
+                         static="it fixes the Trajectory's length")
     strategy: str = _field("auto", choices=("auto", "vmap", "loop"),
                            doc="batch execution: vmap (GPU), a loop of jitted rollouts (CPU), auto by backend")
 
@@ -159,20 +165,29 @@ class Config:
     run: RunCfg = dataclasses.field(default_factory=RunCfg)
 
 
-def _flatten(obj, prefix=""):
+EVENTS = tuple(f.name for f in dataclasses.fields(ScenarioCfg) if isinstance(getattr(ScenarioCfg(), f.name), EventCfg))
+
+
+def fields(obj, prefix: str = "") -> dict:
+    """{dotted key: (value, dataclasses.Field)} of every leaf field of a config (or of one section)."""
     out = {}
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
         key = prefix + f.name
         if dataclasses.is_dataclass(v):
-            out.update(_flatten(v, key + "."))
+            out.update(fields(v, key + "."))
         else:
             out[key] = (v, f)
     return out
 
 
 def valid_keys() -> list[str]:
-    return sorted(_flatten(Config()))
+    return sorted(fields(Config()))
+
+
+def static_keys() -> dict[str, str]:
+    """{key: why it is static} of the fields that fix the compiled rollout."""
+    return {k: f.metadata["static"] for k, (_, f) in fields(Config()).items() if f.metadata.get("static")}
 
 
 def yaml_number_hint(value) -> str:
@@ -218,11 +233,9 @@ def _coerce(key, value, f, current):
 
 
 def _set(cfg: Config, key: str, value: Any) -> None:
-    flat = _flatten(cfg)
+    flat = fields(cfg)
     if key not in flat:
-        close = difflib.get_close_matches(key, flat.keys(), n=3, cutoff=0.5)
-        hint = f"; did you mean {', '.join(close)}?" if close else f"; valid keys: {', '.join(sorted(flat))}"
-        raise ConfigError(f"unknown config key {key!r}{hint}")
+        raise ConfigError(f"unknown config key {key!r}; {suggest(key, sorted(flat))}")
     current, f = flat[key]
     value = _coerce(key, value, f, current)
     *path, name = key.split(".")
@@ -265,7 +278,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"sensing.camera_latency must lie in [0, 1/camera_rate = {1 / s.camera_rate:.4f}) s, "
                           f"got {s.camera_latency}")
     sc = cfg.scenario
-    for name in ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact"):
+    for name in EVENTS:
         ev = getattr(sc, name)
         for rng in ("onset", "duration", "magnitude"):
             lo, hi = getattr(ev, rng)
@@ -301,42 +314,3 @@ def load(path: str | None = None, overrides: dict | None = None) -> Config:
 
 def to_dict(cfg: Config) -> dict:
     return dataclasses.asdict(cfg)
-
-
-class StudyParams(NamedTuple):
-    """Every traced parameter of a rollout, as one pytree."""
-
-    controller: ControllerParams
-    factors: FactorParams
-    thresholds: Thresholds
-    modes: ModeParams
-    tank: TankParams
-    paper_law: jnp.ndarray
-    hard_switch: jnp.ndarray
-    observer_gain: jnp.ndarray
-    camera_noise: jnp.ndarray
-    ft_noise: jnp.ndarray
-    ft_cutoff: jnp.ndarray
-
-
-def study_params(cfg: Config, q1_limits: tuple[float, float] = (-2.8973, 2.8973)) -> StudyParams:
-    f32 = lambda x: jnp.asarray(x, dtype=float)
-    c, fa, th, mo, ta, se = cfg.controller, cfg.factors, cfg.thresholds, cfg.modes, cfg.tank, cfg.sensing
-    margin = 0.1  # [rad] avoiding keeps q1 this far inside its limits
-    return StudyParams(
-        controller=ControllerParams(K1g=f32(c.K1g), K2g=f32(c.K2g), zeta=f32(c.zeta),
-                                    lambda_damping=f32(c.damping == "lambda"), use_tau_d=f32(c.tau_d),
-                                    cancel_external=f32(c.cancel_external), friction_comp=f32(c.friction_comp),
-                                    kinematic_null=f32(c.null_space == "kinematic")),
-        factors=FactorParams(p=f32(fa.p), r_h=f32(fa.r_h), r_b=f32(fa.r_b), r_p=f32(fa.r_p), x_top=f32(fa.x_top),
-                             x_bottom=f32(fa.x_bottom), f_0=f32(fa.f_0), tau_0=f32(fa.tau_0)),
-        thresholds=Thresholds(a_ht=f32(th.a_ht), a_pt=f32(th.a_pt), a_ft=f32(th.a_ft), a_nt=f32(th.a_nt),
-                              a_bt=f32(th.a_bt), eps=f32(th.eps)),
-        modes=ModeParams(delta=f32(mo.delta), T_rec=f32(mo.T_rec), q1_min=f32(q1_limits[0] + margin),
-                         q1_max=f32(q1_limits[1] - margin)),
-        tank=TankParams(enabled=f32(ta.enabled), T0=f32(ta.T0), T_max=f32(ta.T_max), T_min=f32(ta.T_min),
-                        sigma=f32(ta.sigma)),
-        paper_law=f32(mo.stiffness_law == "paper"), hard_switch=f32(mo.switching == "hard"),
-        observer_gain=f32(se.observer_gain), camera_noise=f32(se.camera_noise), ft_noise=f32(se.ft_noise),
-        ft_cutoff=f32(se.ft_cutoff),
-    )

@@ -22,12 +22,9 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from hicjax import linalg, so3
 from hicjax.dynamics import Decoupled
-
-TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])  # [N m], Franka's limits
 
 
 class ControllerParams(NamedTuple):
@@ -56,15 +53,6 @@ class ControllerParams(NamedTuple):
     kinematic_null: jax.Array
 
 
-def default_params() -> ControllerParams:
-    """Gains of the study's default: 1500 N/m, 100 N m/rad, 50 N m/rad on q1 (Franka's Cartesian impedance
-    examples use 200–3000 N/m and 10–300 N m/rad; the paper does not print its values)."""
-    f = lambda x: jnp.asarray(x, dtype=float)
-    return ControllerParams(K1g=f([1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0]), K2g=f(50.0), zeta=f(1.0),
-                            lambda_damping=f(0.0), use_tau_d=f(1.0), cancel_external=f(0.0),
-                            friction_comp=f(1.0), kinematic_null=f(0.0))
-
-
 class Desired(NamedTuple):
     """Desired values of the two tasks.
 
@@ -87,7 +75,8 @@ class TorqueInfo(NamedTuple):
     Attributes:
       tau_cmd: (7,) torque before saturation.  tau: (7,) applied (saturated) torque [N m].
       saturation: () largest |τ_cmd| − τ_max over the joints, 0 when no joint saturates [N m].
-      tau_d, tau1, tau2: (7,) the three terms (tau_d: C q̇ under ``kinematic_null``).  x1_err: (6,) x̃1.  x2_err: () x̃2.
+      tau_d, tau1, tau2: (7,) the three terms; under ``kinematic_null`` tau_d holds the full Coriolis
+        compensation C q̇ that replaces the decoupling terms.  x1_err: (6,) x̃1.  x2_err: () x̃2.
       D1: (6, 6), D2: () the damping used.
     """
 
@@ -134,21 +123,24 @@ def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerPara
 
 
 def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.Array, K2: jax.Array,
-           params: ControllerParams, tau_e: jax.Array | None = None, inertia_damping: bool = True) -> TorqueInfo:
+           params: ControllerParams, *, tau_max: jax.Array, tau_e: jax.Array | None = None,
+           x1_err: jax.Array | None = None, inertia_damping: bool = True) -> TorqueInfo:
     """The control torque at one state.
 
     Args:
       dec: decoupled quantities at (q, q̇) (``dynamics.decouple``).
       qd: (7,) joint velocity [rad/s].  q1: () joint-1 angle x2 [rad].
       des: desired values.  K1: (6,) and K2: () current stiffness (after the factor schedules).
-      params: controller parameters.  tau_e: (7,) measured external torque, used only when
-        ``params.cancel_external`` is nonzero.
+      params: controller parameters.  tau_max: (7,) the joints' torque limits [N m] (``Scene.tau_max``).
+      tau_e: (7,) measured external torque, used only when ``params.cancel_external`` is nonzero.
+      x1_err: (6,) x̃1 when the caller has it already (``pose_error``), else computed here.
       inertia_damping: static; see ``damping``.
     """
     mm = linalg.mm
     J1 = dec.kin.J1
     D1, D2 = damping(K1, K2, dec, params, inertia_damping)
-    x1_err = pose_error(dec.kin.p, dec.kin.R, des.p, des.R)
+    if x1_err is None:
+        x1_err = pose_error(dec.kin.p, dec.kin.R, des.p, des.R)
     x1_dot = mm(J1, qd)
     Lam1, mu11, mu12, mu21 = dec.Lam[:6, :6], dec.mu[:6, :6], dec.mu[:6, 6:], dec.mu[6:, :6]
     v1, v2 = dec.v[:6], dec.v[6:]
@@ -165,7 +157,7 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd + tau_d + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e
-    tau = jnp.clip(tau_cmd, -TAU_MAX, TAU_MAX)
-    saturation = jnp.max(jnp.maximum(jnp.abs(tau_cmd) - TAU_MAX, 0.0))
+    tau = jnp.clip(tau_cmd, -tau_max, tau_max)
+    saturation = jnp.max(jnp.maximum(jnp.abs(tau_cmd) - tau_max, 0.0))
     return TorqueInfo(tau_cmd=tau_cmd, tau=tau, saturation=saturation, tau_d=tau_d, tau1=tau1, tau2=tau2,
                       x1_err=x1_err, x2_err=x2_err, D1=D1, D2=D2)

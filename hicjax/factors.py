@@ -11,6 +11,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from hicjax.linalg import safe_norm
+
 _S_MIN = 1e-12  # below this s counts as 0: b(s) = 1 − s^p differs from 1 by < 1e-60 for p ≥ 5
 
 
@@ -22,12 +24,6 @@ def basic(s: jax.Array, p: jax.Array) -> jax.Array:
     pos = s > _S_MIN
     log_s = jnp.log(jnp.where(pos, s, 1.0))
     return jnp.where(pos, jax.nn.sigmoid(-p * log_s), 1.0)
-
-
-def _safe_norm(x: jax.Array) -> jax.Array:
-    """‖x‖ with a zero (not NaN) gradient at x = 0."""
-    sq = jnp.sum(x**2)
-    return jnp.where(sq > 0, jnp.sqrt(jnp.where(sq > 0, sq, 1.0)), 0.0)
 
 
 class FactorParams(NamedTuple):
@@ -73,7 +69,7 @@ def a_b(d_b: jax.Array, fp: FactorParams) -> jax.Array:
 def a_p(d_p: jax.Array, fp: FactorParams) -> jax.Array:
     """Probe near the neck: d_p (3,) = probe position in the neck frame [m]; the neck region is the cylinder
     of radius r_p about the neck frame's x axis between x_bottom and x_top."""
-    radial = basic(_safe_norm(d_p[1:]) / fp.r_p, fp.p)
+    radial = basic(safe_norm(d_p[1:]) / fp.r_p, fp.p)
     half = 0.5 * (fp.x_top - fp.x_bottom)
     axial = basic(jnp.abs(d_p[0] - 0.5 * (fp.x_top + fp.x_bottom)) / half, fp.p)
     return radial * axial
@@ -91,7 +87,7 @@ def a_n(tau_e: jax.Array, J1: jax.Array, F_1e: jax.Array, fp: FactorParams) -> j
       tau_e: (7,) external joint torque [N m].  J1: (6, 7).  F_1e: (6,) external wrench at the TCP
         measured by the wrist F/T sensor (world frame, force over torque) [N, N m].
     """
-    return 1.0 - basic(_safe_norm(tau_e - J1.T @ F_1e) / fp.tau_0, fp.p)
+    return 1.0 - basic(safe_norm(tau_e - J1.T @ F_1e) / fp.tau_0, fp.p)
 
 
 def factors(d_h, d_b, d_p, f_z, tau_e, J1, F_1e, fp: FactorParams) -> Factors:
@@ -111,9 +107,9 @@ class Thresholds(NamedTuple):
     eps: jax.Array
 
 
-def hard(f: Factors, th: Thresholds, hard_switch: jax.Array) -> Factors:
-    """Factors for the stiffness schedule: smooth (hard_switch = 0) or steps at the thresholds (= 1), the
-    hard-switching baseline the paper argues against."""
+def scheduled(f: Factors, th: Thresholds, hard_switch: jax.Array) -> Factors:
+    """The factors the stiffness schedule uses: the smooth ones (hard_switch = 0) or steps at the thresholds
+    (hard_switch = 1: the hard-switching baseline the paper argues against)."""
     step = lambda a, t: jnp.where(a >= t, 1.0, 0.0)
     mix = lambda a, t: (1.0 - hard_switch) * a + hard_switch * step(a, t)
     return Factors(a_h=mix(f.a_h, th.a_ht), a_p=mix(f.a_p, th.a_pt), a_f=mix(f.a_f, th.a_ft),

@@ -51,6 +51,12 @@ def mm(A: jax.Array, B: jax.Array) -> jax.Array:
                   f"{'i' if A.ndim == 2 else ''}{'k' if B.ndim == 2 else ''}", A, B)
 
 
+def safe_norm(x: jax.Array) -> jax.Array:
+    """‖x‖ with a zero (not NaN) derivative at x = 0."""
+    sq = jnp.sum(x**2)
+    return jnp.where(sq > 0, jnp.sqrt(jnp.where(sq > 0, sq, 1.0)), 0.0)
+
+
 @functools.cache
 def _minor_levels(n: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Laplace-expansion tables for the minors of rows 0..k−1 over every k-subset of n columns, k = 2..n−1.

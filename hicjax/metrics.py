@@ -25,7 +25,9 @@ from __future__ import annotations
 import numpy as np
 
 from hicjax import modes, tank
-from hicjax.rollout import TAU_RATE_LIMIT, Trajectory
+from hicjax.rollout import Trajectory
+
+TAU_RATE_LIMIT = 1000.0  # [N m/s], Franka's torque-rate limit per joint
 
 METRIC_NAMES = (
     "scan_force_mean", "scan_force_rms_err", "scan_force_peak", "force_peak", "time_over_force_limit",

@@ -11,13 +11,15 @@ Writes ``OUT/results.md`` (all sections, each naming its source) and the figures
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import shutil
 
 import numpy as np
 import yaml
+
+from hicjax import plots, tables
+from hicjax.helpers import read_csv
 
 STUDY_METRICS = (  # (metric, label, scale, unit)
     ("force_peak", "peak ᴱf_z", 1.0, "N"),
@@ -31,13 +33,6 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
     ("passivity", "passivity measure", 1.0, "J"),
     ("scan_progress", "scan completion", 100.0, "%"),
 )
-
-
-def _read_csv(path: str) -> list[dict]:
-    from hicjax.sweep import _parse
-
-    with open(path, newline="") as fh:
-        return [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
 def study_table(points: list[dict], rollouts: int) -> str:
@@ -55,8 +50,6 @@ def study_table(points: list[dict], rollouts: int) -> str:
 
 def study_figure(points: list[dict], path: str,
                  names=("force_peak", "transition_tau_jump", "null_disturbance", "scan_force_rms_err")) -> None:
-    from hicjax import plots
-
     plt = plots.plt
     spec = {m: (lab, scale, u) for m, lab, scale, u in STUDY_METRICS}
     fig, axs = plt.subplots(1, len(names), figsize=(3.0 * len(names), 3.0))
@@ -77,7 +70,7 @@ def study_figure(points: list[dict], path: str,
 def _section_study(d: str, out: str, name: str) -> str:
     with open(os.path.join(d, "spec.yaml")) as fh:
         spec = yaml.safe_load(fh)
-    points = _read_csv(os.path.join(d, "points.csv"))
+    points = read_csv(os.path.join(d, "points.csv"))
     if "variants" not in spec:
         raise ValueError(f"{d!r} is a sweep over axes, not a study of named variants (see sweeps/study.yaml); "
                          "its own sweep.png and points.csv are its report")
@@ -93,15 +86,13 @@ def _section_study(d: str, out: str, name: str) -> str:
 
 
 def _section_tune(d: str, out: str, name: str) -> str:
-    from hicjax import plots, tune
-
     with open(os.path.join(d, "evaluation.json")) as fh:
         rows = json.load(fh)
     with open(os.path.join(d, "result.json")) as fh:
         history = json.load(fh)["history"]
     fig = f"{name}.png"
     plots.tuning_figure(history, rows, os.path.join(out, fig))
-    return f"### Tuning (`{d}`)\n\n{tune.evaluation_table(rows)}\n\n![{name}]({fig})\n"
+    return f"### Tuning (`{d}`)\n\n{tables.evaluation_table(rows)}\n\n![{name}]({fig})\n"
 
 
 def _section_run(d: str, out: str, name: str) -> str:
@@ -111,12 +102,10 @@ def _section_run(d: str, out: str, name: str) -> str:
 
 
 def _section_bench(path: str) -> str:
-    from hicjax import bench
-
     with open(path) as fh:
         rows = json.load(fh)
     dev = rows[0].get("device", "?") if rows else "?"
-    return f"### Bench (`{path}`, {dev}, {rows[0].get('steps', '?')} steps)\n\n{bench.table(rows)}\n"
+    return f"### Bench (`{path}`, {dev}, {rows[0].get('steps', '?')} steps)\n\n{tables.bench_table(rows)}\n"
 
 
 def report(dirs: list[str], out: str = "docs") -> str:

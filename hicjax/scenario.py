@@ -1,4 +1,5 @@
-"""Randomized interaction timelines: the patient's motions, the doctor's hands, the scan path.
+"""Randomized scenarios: which interactions happen, when and how strongly, the scan path, the model
+variation and the sensor-noise keys of every rollout (sampling only; ``humans`` moves the people).
 
 Each interaction type occurs at most once per rollout, with probability ``prob`` from the config; onset,
 duration and magnitude are drawn uniformly from the config's ranges (distributions stated below).
@@ -27,17 +28,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax import dynamics, factors, modes
-from hicjax.config import Config
+from hicjax.config import EVENTS, Config
 from hicjax.scene import Scene
 
-EVENTS = ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact")
-HAND_RADIUS = 0.04  # [m], the mocap spheres
-GRASP_K, GRASP_C = 300.0, 20.0  # hand–probe coupling [N/m], [N s/m]
-GRASP_OFFSET = 0.06  # [m] hand centre beside the TCP while holding it (hand radius + half the probe)
-GRASP_REACH = 0.5  # [s] to reach the probe or leave it
-TISSUE_K, TISSUE_C = 2000.0, 10.0  # the hand's soft tissue against a link [N/m], [N s/m]
-SWAY_HZ = 0.4
-ELBOW = 3  # chain index of link4
+ELBOW = 3  # chain index of link4, the link the doctor's right hand approaches
 
 
 class Event(NamedTuple):
@@ -68,10 +62,21 @@ class Geometry(NamedTuple):
     elbow_p: np.ndarray  # (3,) link4 capsule centre at home
     elbow_radius: float
     lateral: np.ndarray  # (3,) unit horizontal normal of the arm's plane at home (toward +y)
+    hand_radius: float  # [m], the hands' spheres
+    probe_com: np.ndarray  # (3,) the probe's centre of mass in its body frame [m]
     neck_radius: float
     neck_k: float  # nominal tissue spring [N/m]
     R_scan_n: np.ndarray  # (3, 3) TCP orientation in the neck frame at home
     link_geoms: tuple  # per link capsule: (chain index, local centre (3,), local axis (3,), half-length, radius)
+
+
+def lateral(x):
+    """(3,) the unit horizontal normal of the vertical plane through the base's z axis and the point x (3,),
+    toward +y for a point on +x: the side direction of the arm's plane.  NumPy in, NumPy out (float64
+    geometry); JAX in, JAX out (traced)."""
+    xp = np if isinstance(x, np.ndarray) else jnp
+    u = x[:2] / xp.linalg.norm(x[:2])
+    return xp.array([-u[1], u[0], 0.0])
 
 
 def geometry(scene: Scene) -> Geometry:
@@ -86,11 +91,11 @@ def geometry(scene: Scene) -> Geometry:
         links.append((k, m.geom_pos[g].copy(), Rg[:, 2].copy(), float(m.geom_size[g][1]), float(m.geom_size[g][0])))
     k_e = links[ELBOW]
     elbow = np.asarray(kin.frames_p[ELBOW]) + np.asarray(kin.frames_R[ELBOW]) @ k_e[1]
-    u = elbow[:2] / np.linalg.norm(elbow[:2])
     return Geometry(
         patient_p=m.body_pos[pat].copy(), patient_quat=quat.copy(), patient_R=R,
         park=np.array([m.body_pos[b] for b in ids.hand_bodies]), elbow_p=elbow, elbow_radius=k_e[4],
-        lateral=np.array([-u[1], u[0], 0.0]), neck_radius=float(m.geom_size[ids.neck_geom][0]),
+        lateral=lateral(elbow), hand_radius=float(m.geom_size[ids.hand_geoms[0]][0]),
+        probe_com=m.body_ipos[ids.probe_body].copy(), neck_radius=float(m.geom_size[ids.neck_geom][0]),
         neck_k=float(m.jnt_stiffness[m.dof_jntid[ids.neck_dof]]),
         R_scan_n=R.T @ np.asarray(kin.R), link_geoms=tuple(links))
 
@@ -130,137 +135,10 @@ def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
     return Scenario(events=events, path=path, lead_dir=jnp.array([jnp.cos(ang), jnp.sin(ang), 0.0]))
 
 
-def _smoothstep(x):
-    x = jnp.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
-
-
-def window(ev: Event, t, ramp):
-    """0 before, 1 inside [t0, t0 + dur] (smooth ramps of ``ramp`` s at each end), 0 after; 0 if off."""
-    w = _smoothstep((t - ev.t0) / ramp) * _smoothstep((ev.t0 + ev.dur - t) / ramp)
-    return jnp.where(ev.on, w, 0.0)
-
-
-def patient_offset(sc: Scenario, t) -> jax.Array:
-    """(3,) displacement of the neck frame, in the neck frame [m]."""
-    e = sc.events
-    sway = e["sway"].mag * jnp.sin(2 * np.pi * SWAY_HZ * (t - e["sway"].t0)) * window(e["sway"], t, 0.3)
-    lean = e["lean"].mag * window(e["lean"], t, 0.4 * e["lean"].dur)
-    turn = e["turn"].side * e["turn"].mag * window(e["turn"], t, 0.25)
-    sneeze = e["sneeze"].mag * window(e["sneeze"], t, 0.5 * e["sneeze"].dur)
-    return jnp.array([0.0, sway + turn, lean + sneeze])
-
-
-class DoctorState(NamedTuple):
-    """anchor: (3,) TCP position when the grasp began; grasped: () whether it has begun."""
-
-    anchor: jax.Array
-    grasped: jax.Array
-
-
-def doctor_init() -> DoctorState:
-    return DoctorState(anchor=jnp.zeros(3), grasped=jnp.bool_(False))
-
-
-def hands(sc: Scenario, geo: Geometry, t, tcp, doc: DoctorState):
-    """Hand positions and the grasp coupling.
-
-    Returns (left (3,), right (3,), grasp weight w_g () in [0, 1] scaling the coupling, grasp target (3,)
-    the TCP is pulled to, new DoctorState).
-    """
-    g = sc.events["grasp"]
-    park_l, park_r = jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1])
-    t_rel = t - g.t0
-    hold_start = GRASP_REACH
-    hold = g.on & (t_rel >= hold_start) & (t_rel < hold_start + g.dur)
-    start_now = hold & ~doc.grasped
-    anchor = jnp.where(start_now, tcp, doc.anchor)
-    grasped = doc.grasped | start_now
-    beside = jnp.asarray(geo.lateral) * GRASP_OFFSET
-    lead = sc.lead_dir * g.mag * jnp.sin(np.pi * jnp.clip((t_rel - hold_start) / g.dur, 0.0, 1.0))
-    target = anchor + lead
-    reach = _smoothstep(t_rel / GRASP_REACH)
-    leave = _smoothstep((t_rel - hold_start - g.dur) / GRASP_REACH)
-    hand_free = jnp.where(t_rel < hold_start, park_l + (tcp + beside - park_l) * reach,
-                          target + beside + (park_l - target - beside) * leave)
-    left = jnp.where(g.on & (t_rel >= 0), jnp.where(hold, target + beside, hand_free), park_l)
-    w_g = jnp.where(hold, _smoothstep((t_rel - hold_start) / 0.1), 0.0)  # 0.1 s grip build-up
-
-    a, c = sc.events["approach"], sc.events["contact"]
-    lateral = jnp.asarray(geo.lateral)
-    surface = HAND_RADIUS + geo.elbow_radius
-    elbow = jnp.asarray(geo.elbow_p)
-    near = elbow + a.side * lateral * (surface + a.mag)
-    press = elbow + c.side * lateral * (surface - c.mag)
-    w_a, w_c = window(a, t, 0.4), window(c, t, 0.3)
-    right = jnp.where(w_c > 0, park_r + (press - park_r) * w_c, park_r + (near - park_r) * w_a)
-    return left, right, w_g, target, DoctorState(anchor=anchor, grasped=grasped)
-
-
-def _segment_point(c, axis, half, x):
-    """Closest point to x (3,) on the segment c ± half·axis."""
-    s = jnp.clip((x - c) @ axis, -half, half)
-    return c + s * axis
-
-
-def link_capsules(geo: Geometry, kin: dynamics.Kinematics):
-    """World (centre (L, 3), axis (L, 3), half-length (L,), radius (L,)) of the link capsules."""
-    cs, ax = [], []
-    for k, c_loc, a_loc, _, _ in geo.link_geoms:
-        cs.append(kin.frames_p[k] + kin.frames_R[k] @ c_loc)
-        ax.append(kin.frames_R[k] @ a_loc)
-    half = np.array([g[3] for g in geo.link_geoms])
-    rad = np.array([g[4] for g in geo.link_geoms])
-    return jnp.stack(cs), jnp.stack(ax), half, rad
-
-
-def hand_link_distance(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array):
-    """Least surface distance [m] from a hand sphere to the link capsules (negative when penetrating), and
-    for that link: (chain index, the point on its surface nearest the hand, unit normal from link to hand)."""
-    c, ax, half, rad = link_capsules(geo, kin)
-    pts = jax.vmap(_segment_point, in_axes=(0, 0, 0, None))(c, ax, half, hand)
-    vec = hand[None, :] - pts
-    dist = jnp.sqrt(jnp.sum(vec**2, axis=1) + 1e-12)
-    surf = dist - rad - HAND_RADIUS
-    i = jnp.argmin(surf)
-    n = vec[i] / dist[i]
-    return surf[i], i, pts[i] + n * jnp.asarray(rad)[i], n
-
-
-def _safe_norm(x: jax.Array) -> jax.Array:
-    """‖x‖ with a zero (not NaN) derivative at x = 0."""
-    sq = jnp.sum(x**2)
-    return jnp.where(sq > 0, jnp.sqrt(jnp.where(sq > 0, sq, 1.0)), 0.0)
-
-
-def interaction_torque(sc: Scenario, kin: dynamics.Kinematics, qd: jax.Array, t, hand_links, w_g, grasp_target):
-    """The interaction forces on the robot.
-
-    The patient's push and the doctor's grasp act on the probe, below the F/T sensor (which measures them,
-    as the real one would); the hands' contacts act on the links.  ``hand_links``: hand_link_distance of
-    each hand.
-    Returns (force on the probe at the TCP (3,) [N], joint torque of the link contacts (7,) [N m],
-    grasp force [N], doctor–link force [N]).
-    """
-    v_tcp = kin.J1[:3] @ qd
-    push_ev = sc.events["push"]
-    f_push = push_ev.mag * window(push_ev, t, 0.15) * (-kin.R[:, 2])  # back along the probe axis
-    f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * v_tcp)
-    tau = jnp.zeros_like(qd)
-    f_link = jnp.zeros(())
-    for surf, i, x_c, n in hand_links:  # each hand against its nearest link: its tissue as a penalty spring
-        Jc = dynamics.point_jacobian(kin, x_c, i)
-        pen = jnp.maximum(-surf, 0.0)
-        f_mag = jnp.where(pen > 0, jnp.maximum(TISSUE_K * pen + TISSUE_C * ((Jc @ qd) @ n), 0.0), 0.0)
-        tau = tau - Jc.T @ (f_mag * n)
-        f_link = f_link + f_mag
-    return f_push + f_grasp, tau, _safe_norm(f_grasp), f_link
-
-
 class ModelVariation(NamedTuple):
-    """Per-rollout model randomization (scales of the nominal values), applied inside the rollout so that
-    the rest of the MJX model stays a compile-time constant (passing a whole mjx.Model as a traced argument
-    makes every step ~60× slower on the CPU: measured)."""
+    """Per-rollout model randomization (scales of the nominal values), applied inside the rollout
+    (``physics.simulated_model``) so that the rest of the MJX model stays a compile-time constant (a whole
+    mjx.Model as a traced argument made the CPU cycle several times slower: docs/performance.md)."""
 
     neck_stiffness: jax.Array  # () × nominal
     probe_mass: jax.Array  # () × nominal (mass and inertia)
@@ -281,14 +159,23 @@ def randomize(key: jax.Array) -> ModelVariation:
                           joint_damping=jax.random.uniform(k3, (7,), minval=0.8, maxval=1.2))
 
 
-def apply_variation(scene: Scene, var: ModelVariation):
-    """The simulated mjx.Model: the nominal one with the variation's fields scaled."""
-    mx, ids = scene.mx, scene.ids
-    neck_j = int(scene.mj.dof_jntid[ids.neck_dof])
-    arm = np.array(ids.arm_dof)
-    return mx.replace(
-        jnt_stiffness=mx.jnt_stiffness.at[neck_j].multiply(var.neck_stiffness),
-        body_mass=mx.body_mass.at[ids.probe_body].multiply(var.probe_mass),
-        body_inertia=mx.body_inertia.at[ids.probe_body].multiply(var.probe_mass),
-        dof_damping=mx.dof_damping.at[arm].multiply(var.joint_damping),
-    )
+class Batch(NamedTuple):
+    """Inputs of a batch of rollouts, stacked on axis 0: scenarios, model variations, sensor-noise keys."""
+
+    scenarios: Scenario
+    variations: ModelVariation
+    keys: jax.Array
+
+
+def sample_batch(cfg: Config, geo: Geometry, n: int, seed: int, first: int = 0) -> Batch:
+    """Rollouts first..first+n−1 of ``seed``: rollout i draws its scenario, model variation and sensor noise
+    from fold_in(PRNGKey(seed), i), so any subset of a batch can be recomputed alone."""
+    base = jax.random.PRNGKey(seed)
+    keys = jax.vmap(lambda i: jax.random.fold_in(base, i))(jnp.arange(first, first + n))
+    k_sc, k_model, k_noise = (jax.vmap(lambda k, j=j: jax.random.fold_in(k, j))(keys) for j in range(3))
+    scenarios = jax.vmap(lambda k: sample_scenario(k, cfg, geo))(k_sc)
+    if cfg.scenario.randomize_model:
+        variations = jax.vmap(randomize)(k_model)
+    else:
+        variations = jax.vmap(lambda _: nominal_variation())(k_model)
+    return Batch(scenarios=scenarios, variations=variations, keys=k_noise)

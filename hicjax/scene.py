@@ -25,23 +25,26 @@ with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
     from mujoco.mjx._src import solver as _mjx_solver
 
-
-_ls_point_create = _mjx_solver._LSPoint.create.__func__
+_LS_POINT_CREATE = _mjx_solver._LSPoint.create  # MJX's own, kept to undo the patch (tests)
 
 
 def _ls_point_with_curvature_floor(cls, *args, **kwargs):
-    """MJX's line-search point with its second derivative floored at mjMINVAL (1e-15).
-
-    Workaround (mujoco-mjx 3.17): when the warm start already solves the step (the arm at rest under
-    gravity compensation), the search direction is ~0 and so is the curvature deriv_1; the Newton step
-    −deriv_0/deriv_1 then has a tangent with deriv_1² underflowing float32 to 0 (∞ or NaN), which
-    `improved * search * alpha` multiplies by 0: NaN tangents and cotangents from the first cycle of every
-    rollout.  The floor changes no primal value of a non-degenerate step."""
-    p = _ls_point_create(cls, *args, **kwargs)
+    p = _LS_POINT_CREATE.__func__(cls, *args, **kwargs)
     return p.replace(deriv_1=jnp.maximum(p.deriv_1, mujoco.mjMINVAL))
 
 
-_mjx_solver._LSPoint.create = classmethod(_ls_point_with_curvature_floor)
+def patch_mjx_line_search(enable: bool = True) -> None:
+    """Floors the second derivative of MJX's line-search point at mjMINVAL (1e-15); ``enable=False`` restores
+    MJX's own.  ``load_scene`` applies it: it patches the private ``mujoco.mjx._src.solver._LSPoint.create``
+    for the whole process, and is needed by mujoco-mjx 3.17.
+
+    Why: when the warm start already solves the step (the arm at rest under gravity compensation), the
+    search direction is ~0 and so is the curvature deriv_1; the Newton step −deriv_0/deriv_1 then has a
+    tangent with deriv_1² underflowing float32 to 0 (∞ or NaN), which `improved * search * alpha` multiplies
+    by 0: NaN tangents and cotangents from the first cycle of every rollout.  The floor changes no primal
+    value of a non-degenerate step.  tests/test_scene.py tells when a new MJX no longer needs it."""
+    _mjx_solver._LSPoint.create = classmethod(_ls_point_with_curvature_floor) if enable else _LS_POINT_CREATE
+
 
 N_ARM = 7  # arm DOFs; qpos[:7], qvel[:7] and ctrl[:7] are the Panda's joints
 ARM_LINKS = tuple(f"link{i}" for i in range(1, 8))
@@ -84,6 +87,7 @@ class Scene:
       ids: named integer ids.
       q_home: (7,) home joint angles [rad] (keyframe "home").
       probe_mass: mass of the probe below the F/T sensor [kg], for weight compensation.
+      tau_max: (7,) the arm's torque limits [N m] (its motors' ctrlrange).
     """
 
     mx: mjx.Model
@@ -91,6 +95,7 @@ class Scene:
     ids: SceneIds = dataclasses.field(metadata=dict(static=True))
     q_home: tuple[float, ...] = dataclasses.field(metadata=dict(static=True))
     probe_mass: float = dataclasses.field(metadata=dict(static=True))
+    tau_max: tuple[float, ...] = dataclasses.field(metadata=dict(static=True))
 
 
 def scene_path() -> str:
@@ -155,6 +160,7 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None)
 
 
 def _load(path: str, solver_iterations: int | None) -> Scene:
+    patch_mjx_line_search()
     try:
         mj = mujoco.MjModel.from_xml_path(path)
     except ValueError as e:  # mujoco raises ValueError for missing files and bad XML alike
@@ -167,7 +173,8 @@ def _load(path: str, solver_iterations: int | None) -> Scene:
     key = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_KEY, "home")
     q_home = tuple(float(x) for x in mj.key_qpos[key][list(ids.arm_qpos)])
     probe_mass = float(mj.body_subtreemass[ids.probe_body])
-    return Scene(mx=mjx.put_model(mj), mj=mj, ids=ids, q_home=q_home, probe_mass=probe_mass)
+    tau_max = tuple(float(x) for x in mj.actuator_ctrlrange[:N_ARM, 1])
+    return Scene(mx=mjx.put_model(mj), mj=mj, ids=ids, q_home=q_home, probe_mass=probe_mass, tau_max=tau_max)
 
 
 def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = None) -> mjx.Data:

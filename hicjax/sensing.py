@@ -1,4 +1,9 @@
-"""Sensing models: the wrist F/T sensor, the external-torque observer and the camera distances.
+"""The sensing stage: the wrist F/T sensor, the external-torque observer and the camera distances.
+
+State: ``SensingState`` (the F/T low-pass filter, the observer, the camera's delay line).  Inputs per cycle:
+the simulator's data after the last step, the arm's kinematics, the humans.  Outputs (``Sensed``): what the
+controller may use (filtered F/T wrench, τ_e, camera distances d_h, d_b, d_p) and the truths the metrics use.
+``observe`` updates the observer with the torque applied in the cycle (after the controller).
 
 F/T: MuJoCo's force/torque sensors give the wrench of the flange on the probe in the F/T frame {E} (z along
 the probe, into the patient).  With the probe's weight compensated (static model: m g at its centre of mass)
@@ -19,8 +24,21 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hicjax.dynamics import Decoupled
+import numpy as np
+
+from hicjax.dynamics import Decoupled, Kinematics
+from hicjax.humans import Humans
 from hicjax.scene import Scene
+
+
+class SensingParams(NamedTuple):
+    """Traced sensing parameters: observer_gain () [1/s], camera_noise () std [m], ft_noise () std [N],
+    ft_cutoff () first-order low-pass cut-off [Hz]."""
+
+    observer_gain: jax.Array
+    camera_noise: jax.Array
+    ft_noise: jax.Array
+    ft_cutoff: jax.Array
 
 
 def ft_wrench(scene: Scene, sensordata: jax.Array, R_E: jax.Array, probe_mass: float, gravity: jax.Array):
@@ -87,3 +105,71 @@ def camera_step(cam: CameraState, true_values: jax.Array, k: jax.Array, t: jax.A
     due = jnp.where(sample, t + latency, cam.due)
     held = jnp.where(t >= due - 1e-9, pending, cam.held)
     return CameraState(held=held, pending=pending, due=due)
+
+
+class SensingState(NamedTuple):
+    """ft: (3,) filtered F/T force f_E [N]; obs: the momentum observer; cam: the camera's delay line."""
+
+    ft: jax.Array
+    obs: ObserverState
+    cam: CameraState
+
+
+class Sensed(NamedTuple):
+    """One cycle's measurements.
+
+    Attributes:
+      f_E: (3,) filtered probe force in {E} [N].  F_1e: (6,) the external wrench at the TCP, world frame.
+      f_z_true: () the unfiltered, noise-free ᴱf_z [N].
+      tau_e: (7,) external torque the controller sees (observer or ideal) [N m].  tau_e_true: (7,) the simulator's.
+      d_h, d_b: () camera distances hand–probe and hand–arm [m].  d_p: (3,) probe in the neck frame [m].
+    """
+
+    f_E: jax.Array
+    F_1e: jax.Array
+    f_z_true: jax.Array
+    tau_e: jax.Array
+    tau_e_true: jax.Array
+    d_h: jax.Array
+    d_b: jax.Array
+    d_p: jax.Array
+
+
+def camera_truth(kin: Kinematics, hum: Humans, neck_R: jax.Array) -> jax.Array:
+    """(5,) the true d_h, d_b and d_p the camera samples."""
+    d_h = jnp.min(jnp.stack([jnp.linalg.norm(h - kin.p) for h in hum.hands]))
+    d_b = jnp.min(jnp.stack([hl.dist for hl in hum.hand_links]))
+    d_p = neck_R.T @ (kin.p - hum.neck_p)
+    return jnp.concatenate([jnp.stack([d_h, d_b]), d_p])
+
+
+def init(dec: Decoupled, qd: jax.Array, hum: Humans, neck_R: jax.Array) -> SensingState:
+    return SensingState(ft=jnp.zeros(3), obs=observer_init(dec, qd), cam=camera_init(camera_truth(dec.kin, hum, neck_R)))
+
+
+def step(state: SensingState, sp: SensingParams, scene: Scene, d, kin: Kinematics, hum: Humans, neck_R: jax.Array,
+         k: jax.Array, t: jax.Array, key: jax.Array, *, dt: float, ideal_tau_e: bool, camera_period: int,
+         camera_latency: float) -> tuple[SensingState, Sensed]:
+    """Cycle k at time t [s]: the F/T reading and the simulator's forces are those of the step just taken.
+    ``key``: the rollout's sensor-noise key; ``ideal_tau_e`` (static): τ_e from the simulator, not the observer."""
+    ids = scene.ids
+    k_ft, k_cam = jax.random.split(jax.random.fold_in(key, k))
+    f_E, F_1e = ft_wrench(scene, d.sensordata, kin.R, scene.probe_mass, jnp.asarray(scene.mj.opt.gravity, float))
+    f_z_true = f_E[2]
+    alpha = dt / (dt + 1.0 / (2 * np.pi * sp.ft_cutoff))  # first-order low-pass, as F/T drivers do
+    f_E = state.ft + alpha * (f_E + sp.ft_noise * jax.random.normal(k_ft, (3,)) - state.ft)
+    F_1e = F_1e.at[:3].set(-kin.R @ f_E)
+    # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
+    tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + kin.J1[:3].T @ d.xfrc_applied[ids.probe_body, :3]
+    tau_e = tau_e_true if ideal_tau_e else state.obs.r
+    cam = camera_step(state.cam, camera_truth(kin, hum, neck_R), k, t, k_cam, sp.camera_noise, camera_period,
+                      camera_latency)
+    out = Sensed(f_E=f_E, F_1e=F_1e, f_z_true=f_z_true, tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0],
+                 d_b=cam.held[1], d_p=cam.held[2:])
+    return state._replace(ft=f_E, cam=cam), out
+
+
+def observe(state: SensingState, dec: Decoupled, qd: jax.Array, tau: jax.Array, gain: jax.Array, dt: float
+            ) -> SensingState:
+    """The observer after the torque τ (7,) of this cycle was applied."""
+    return state._replace(obs=observer_step(state.obs, dec, qd, tau, gain, dt))

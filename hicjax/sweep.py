@@ -20,7 +20,7 @@ Every point is the base config with its axis values applied (validated as any co
 point draws its scenario from (seed, r) as ``hicjax run`` does, so points are compared on common random
 numbers and a point's rows equal a ``hicjax run`` of that point.  Points whose static fields (those that fix
 the rollout's shapes or code paths: ``rollout.RolloutSpec``) agree share one compile; a static axis gives one
-compile per value.  The items of a group run chunk by chunk (``rollout.run_items``: vmapped and sharded
+compile per value.  The items of a group run chunk by chunk (``batch.run_items``: vmapped and sharded
 over all devices on a GPU, a loop of one compiled rollout on a CPU); each finished chunk is written
 atomically to ``chunks/``, so an interrupted sweep resumes where it stopped and repeats nothing.
 """
@@ -29,10 +29,7 @@ from __future__ import annotations
 
 import copy
 import csv
-import difflib
 import glob
-import hashlib
-import io
 import itertools
 import json
 import os
@@ -43,22 +40,16 @@ import numpy as np
 import yaml
 
 from hicjax import config as config_mod
-from hicjax import metrics, rollout, scenario
+from hicjax import metrics, scenario
+from hicjax.batch import jitted, resolve_strategy, run_items, take
 from hicjax.config import ConfigError
-from hicjax.experiment import atomic_write
-from hicjax.scene import init_data, load_scene
+from hicjax.helpers import atomic_write, digest, is_writer, parse_cell, read_yaml, resolve_path, suggest, write_csv
+from hicjax.plan import make_plan
+from hicjax.rollout import Trajectory
+from hicjax.scene import init_data
 
 SPEC_KEYS = ("base", "overrides", "axes", "variants", "combine", "rollouts", "seed", "objective", "chunk")
 RANGE_FORMS = ("linspace", "logspace", "uniform", "loguniform")
-STATIC_KEYS = {  # config fields that fix shapes or code paths of the compiled rollout (RolloutSpec)
-    "scenario.duration": "it fixes the number of control cycles",
-    "run.stride": "it fixes the Trajectory's length",
-    "sensing.camera_rate": "it fixes the camera's sampling period",
-    "sensing.camera_latency": "it fixes the camera's delay line",
-    "sensing.tau_e": "it selects the external-torque code path",
-    "scenario.force_limit": "it is compiled into the over-limit counter",
-    "controller.damping": "it decides whether the law computes the task inertia's square root",
-}
 DEFAULT_CHUNK = 64
 
 
@@ -67,18 +58,6 @@ class SweepError(ConfigError):
 
 
 # ---------------------------------------------------------------------------------------------- the spec
-
-def resolve_path(path: str, spec_path: str | None) -> str:
-    """A base config path as given, else relative to the spec's folder or its parent (the repository)."""
-    tried = [path]
-    if not os.path.isabs(path) and spec_path:
-        d = os.path.dirname(os.path.abspath(spec_path))
-        tried += [os.path.join(d, path), os.path.join(os.path.dirname(d), path)]
-    for p in tried:
-        if os.path.isfile(p):
-            return p
-    raise SweepError(f"base config {path!r} does not exist (looked at {', '.join(tried)})")
-
 
 def _number(key, x, what):
     if isinstance(x, bool) or not isinstance(x, (int, float)) or not np.isfinite(x):
@@ -165,17 +144,14 @@ class Sweep:
             raise SweepError(f"a sweep spec must be a mapping of keys {list(SPEC_KEYS)}, got {type(spec).__name__}")
         unknown = [k for k in spec if k not in SPEC_KEYS]
         if unknown:
-            k = unknown[0]
-            close = difflib.get_close_matches(str(k), SPEC_KEYS, n=2, cutoff=0.5)
-            hint = f"did you mean {', '.join(close)}?" if close else f"valid keys: {', '.join(SPEC_KEYS)}"
-            raise SweepError(f"unknown sweep key {k!r}; {hint}")
+            raise SweepError(f"unknown sweep key {unknown[0]!r}; {suggest(unknown[0], SPEC_KEYS, 2)}")
         base = spec.get("base")
         if base is not None and not isinstance(base, str):
             raise SweepError(f"base: expected a path to a config YAML, got {base!r}")
         overrides = spec.get("overrides") or {}
         if not isinstance(overrides, dict):
             raise SweepError(f"overrides: expected a mapping of config keys, got {overrides!r}")
-        self.base_cfg = config_mod.load(resolve_path(base, spec_path) if base else None, overrides)
+        self.base_cfg = config_mod.load(resolve_path(base, spec_path, SweepError) if base else None, overrides)
         self.rollouts = _int(spec, "rollouts", 4, minimum=1)
         self.seed = _int(spec, "seed", 0, minimum=0)
         self.chunk = chunk if chunk is not None else _int(spec, "chunk", DEFAULT_CHUNK, minimum=1)
@@ -188,9 +164,8 @@ class Sweep:
         if not isinstance(obj, dict) or set(obj) - {"metric", "goal"} or "metric" not in obj:
             raise SweepError(f"objective: expected {{metric: NAME, goal: min|max}}, got {obj!r}")
         if obj["metric"] not in metrics.METRIC_NAMES:
-            close = difflib.get_close_matches(str(obj["metric"]), metrics.METRIC_NAMES, n=3, cutoff=0.5)
             raise SweepError(f"objective.metric {obj['metric']!r} is not a metric; "
-                             f"{'did you mean ' + ', '.join(close) + '?' if close else 'metrics: ' + ', '.join(metrics.METRIC_NAMES)}")
+                             f"{suggest(obj['metric'], metrics.METRIC_NAMES)}")
         if obj.get("goal", "min") not in ("min", "max"):
             raise SweepError(f"objective.goal: {obj['goal']!r} is not one of ['min', 'max']")
         self.objective = {"metric": obj["metric"], "goal": obj.get("goal", "min")}
@@ -231,16 +206,15 @@ class Sweep:
             "points": self.points, **({"variants": dict(zip(self.axes["variant"], self.overrides))}
                                       if variants is not None else {}),
         }
-        self.static_axes = sorted({k for ov in self.overrides for k in ov if k in STATIC_KEYS})
+        static = config_mod.static_keys()
+        self.static_axes = sorted({k for ov in self.overrides for k in ov if k in static})
 
     @staticmethod
     def _check_key(where: str, key: str, valid) -> None:
         if key.startswith("run."):
             raise SweepError(f"{where}.{key}: run settings are not swept; set rollouts, seed and chunk in the spec")
         if key not in valid:
-            close = difflib.get_close_matches(key, valid, n=3, cutoff=0.5)
-            hint = f"did you mean {', '.join(close)}?" if close else "see hicjax/config.py for the keys"
-            raise SweepError(f"{where}: unknown config key {key!r}; {hint}")
+            raise SweepError(f"{where}: unknown config key {key!r}; {suggest(key, valid)}")
 
     def _axes(self, axes: dict, valid, rng) -> dict[str, list]:
         out = {}
@@ -268,23 +242,12 @@ class Sweep:
         return len(self.points) * self.rollouts
 
     def digest(self) -> str:
-        return hashlib.sha256(json.dumps(self.resolved, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def read_spec(path: str, what: str, error: type[ConfigError]):
-    """The YAML document of a spec file (safe loading); ``error`` names what is wrong and where to look."""
-    if not os.path.isfile(path):
-        raise error(f"{what} {path!r} does not exist (sweeps/ has the shipped ones)")
-    with open(path) as fh:
-        try:
-            return yaml.safe_load(fh)
-        except yaml.YAMLError as e:
-            raise error(f"{what} {path!r} is not valid YAML: {e}") from None
+        return digest(self.resolved)
 
 
 def load(path: str, chunk: int | None = None, rollouts: int | None = None) -> Sweep:
     """The spec at ``path``; ``rollouts`` replaces its rollouts per point (e.g. fewer on a CPU)."""
-    spec = read_spec(path, "sweep spec", SweepError)
+    spec = read_yaml(path, "sweep spec", SweepError)
     if rollouts is not None and isinstance(spec, dict):
         spec = {**spec, "rollouts": rollouts}
     return Sweep(spec, path, chunk)
@@ -330,19 +293,6 @@ def _read_chunks(out: str) -> dict:
     return rows
 
 
-def _fmt(v):
-    return json.dumps(v) if isinstance(v, (list, dict)) else v
-
-
-def write_csv(path: str, rows: list[dict], fields: list[str]) -> None:
-    """rows as CSV (lists and dicts as JSON), written atomically."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=fields)
-    w.writeheader()
-    w.writerows([{k: _fmt(r.get(k, "")) for k in fields} for r in rows])
-    atomic_write(path, buf.getvalue())
-
-
 def prepare(sw: Sweep, out: str) -> dict:
     """Creates ``out`` or checks that it holds this very sweep (then it resumes); returns the finished rows."""
     spec_path = os.path.join(out, "spec.yaml")
@@ -358,16 +308,58 @@ def prepare(sw: Sweep, out: str) -> dict:
     return {}
 
 
+def _check_group_memory(plan, chunk: int, strategy: str) -> None:
+    """check_memory for one group: the shapes of one item's Trajectory (this trace is cached and reused by the
+    loop form's first call) and of the simulator state, which dominates the carry."""
+    traj = jax.eval_shape(jitted(plan.rollout, "loop"), plan.params, *take(plan.batch(1, 0), 0))
+    nbytes = lambda tree: sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tree))
+    check_memory(nbytes(traj), nbytes(jax.eval_shape(lambda: init_data(plan.scene))), chunk, strategy)
+
+
+class _Inputs:
+    """Each point's parameters and scenario batch, made once; points whose scenario settings agree share one
+    batch (common random numbers), kept on the host (indexing device arrays item by item costs a transfer each)."""
+
+    def __init__(self, sw: Sweep, plans: list):
+        self.sw, self.plans, self.batches, self.points = sw, plans, {}, {}
+
+    def __call__(self, i: int, r: int):
+        if i not in self.points:
+            plan = self.plans[i]
+            key = yaml.safe_dump({"scenario": config_mod.to_dict(plan.cfg)["scenario"],
+                                  "depth": round(scenario.preload_depth(plan.cfg, plan.geometry.neck_k), 12)})
+            if key not in self.batches:
+                self.batches[key] = jax.device_get(plan.batch(self.sw.rollouts, self.sw.seed))
+            self.points[i] = (plan.params, self.batches[key])
+        sp, batch = self.points[i]
+        return sp, take(batch, r)
+
+
+def _run_chunk(sw: Sweep, plan, part: list, inputs: _Inputs, strategy: str, chunk: int, progress) -> list[dict]:
+    """The metric rows of the (point, rollout) items ``part``, all of one static group."""
+    stack = lambda *xs: np.stack([np.asarray(x) for x in xs])
+    sps, items = zip(*(inputs(i, r) for i, r in part))
+    sc, var, keys = jax.tree_util.tree_map(stack, *items)
+    traj = run_items(plan.rollout, jax.tree_util.tree_map(stack, *sps), scenario.Batch(sc, var, keys),
+                     strategy=strategy, progress=progress, pad_to=chunk)
+    rows = []
+    for j, (i, r) in enumerate(part):
+        cfg = sw.configs[i]
+        m = metrics.rollout_metrics(Trajectory(*(x[j] for x in traj)), dt=plan.spec.dt, stride=plan.spec.stride,
+                                    target_force=cfg.scenario.target_force, scan_T=cfg.scenario.scan_T)
+        rows.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
+    return rows
+
+
 def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=print) -> dict:
     """Runs the missing items of the sweep into ``out`` and writes the tables and plots.  Returns the
     summary dict (also summary.json)."""
     done = prepare(sw, out)
-    strategy = rollout.resolve_strategy(strategy or sw.base_cfg.run.strategy)
-    scene = load_scene()
-    q1_limits = tuple(scene.mj.jnt_range[0])
+    strategy = resolve_strategy(strategy or sw.base_cfg.run.strategy)
+    plans = [make_plan(cfg) for cfg in sw.configs]
     groups: dict = {}
-    for i, cfg in enumerate(sw.configs):
-        groups.setdefault(rollout.spec(cfg), []).append(i)
+    for i, plan in enumerate(plans):
+        groups.setdefault(plan.spec, []).append(i)
     if len(groups) > 1:
         log(f"static axes {sw.static_axes}: {len(groups)} groups of points, one compile each")
     todo = [(i, r) for i in range(len(sw.points)) for r in range(sw.rollouts) if (i, r) not in done]
@@ -376,83 +368,34 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
         f"{len(jax.devices())} device(s)")
     fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
     n_chunks = len(glob.glob(os.path.join(out, "chunks", "*.csv")))
-    batches: dict = {}  # common random numbers: one Batch per distinct scenario-affecting config
-    per_point: dict = {}
+    inputs = _Inputs(sw, plans)
     t_start, computed = time.perf_counter(), 0
-    for rs, members in groups.items():
+    for members in groups.values():
         mine = set(members)
         items = [it for it in todo if it[0] in mine]
         if not items:
             continue
-        geo, fn = rollout.for_spec(scene, rs)
-        chunk = min(sw.chunk, len(items))
-        # shapes of one item's Trajectory (this trace is cached and reused by the loop form's first call) and
-        # of the simulator state, which dominates the carry
-        traj = jax.eval_shape(rollout.jitted(fn, "loop"), config_mod.study_params(sw.configs[members[0]], q1_limits),
-                              *rollout.take(rollout.make_batch(sw.configs[members[0]], geo, 1, sw.seed), 0))
-        nbytes = lambda tree: sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tree))
-        check_memory(nbytes(traj), nbytes(jax.eval_shape(lambda: init_data(scene))), chunk, strategy)
+        plan, chunk = plans[members[0]], min(sw.chunk, len(items))
+        _check_group_memory(plan, chunk, strategy)
         for c0 in range(0, len(items), chunk):
             part = items[c0:c0 + chunk]
-            sps, bs = [], []
-            for i, r in part:
-                if i not in per_point:  # study params and the scenario batch, once per point
-                    cfg = sw.configs[i]
-                    key = yaml.safe_dump({"scenario": config_mod.to_dict(cfg)["scenario"],
-                                          "depth": round(scenario.preload_depth(cfg, geo.neck_k), 12)})
-                    if key not in batches:  # on the host: indexing device arrays item by item costs a transfer each
-                        batches[key] = jax.device_get(rollout.make_batch(cfg, geo, sw.rollouts, sw.seed))
-                    per_point[i] = (config_mod.study_params(cfg, q1_limits), batches[key])
-                sp_i, batch_i = per_point[i]
-                sps.append(sp_i)
-                bs.append(rollout.take(batch_i, r))
-            stack = lambda *xs: np.stack([np.asarray(x) for x in xs])
-            sps = jax.tree_util.tree_map(stack, *sps)
-            sc, var, keys = jax.tree_util.tree_map(stack, *bs)
-            base = computed
-
-            def chunk_progress(k, _n, base=base):
-                if progress:
-                    progress(base + k, len(todo))
-
+            shown = (lambda k, _n, base=computed: progress(base + k, len(todo))) if progress else None
             t0 = time.perf_counter()
-            traj = rollout.run_items(fn, sps, rollout.Batch(sc, var, keys), strategy=strategy,
-                                     progress=chunk_progress, pad_to=chunk)
+            rows = _run_chunk(sw, plan, part, inputs, strategy, chunk, shown)
             t_sim, t0 = time.perf_counter() - t0, time.perf_counter()
-            rows = []
-            for j, (i, r) in enumerate(part):
-                cfg = sw.configs[i]
-                m = metrics.rollout_metrics(rollout.Trajectory(*(x[j] for x in traj)), dt=rollout.DT,
-                                            stride=rs.stride, target_force=cfg.scenario.target_force,
-                                            scan_T=cfg.scenario.scan_T)
-                rows.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
             write_csv(os.path.join(out, "chunks", f"{n_chunks:05d}.csv"), rows, fields)
-            log(f"chunk {n_chunks}: {len(part)} rollouts simulated in {t_sim:.1f} s "
-                f"({len(part) * rs.steps / t_sim:,.0f} env-steps/s{', compile included' if c0 == 0 else ''}), "
-                f"metrics and writing {time.perf_counter() - t0:.1f} s")
+            log(f"chunk {n_chunks}: {len(part)} rollouts simulated with their metrics in {t_sim:.1f} s "
+                f"({len(part) * plan.spec.steps / t_sim:,.0f} env-steps/s{', compile included' if c0 == 0 else ''}),"
+                f" writing {time.perf_counter() - t0:.1f} s")
             n_chunks += 1
             computed += len(part)
     wall = time.perf_counter() - t_start
-    if jax.process_index() != 0:  # under jax.distributed, process 0 writes the tables
+    if not is_writer():  # under jax.distributed, process 0 writes the tables
         return {"computed_now": computed, "wall_time_s": wall}
     return finish(sw, out, computed=computed, wall=wall, strategy=strategy)
 
 
 # ------------------------------------------------------------------------------------------------ output
-
-def _parse(v: str):
-    """A CSV cell back to its value: JSON (numbers, lists, true/false), Python's True/False and nan."""
-    if v in ("True", "False"):
-        return v == "True"
-    try:
-        return json.loads(v)
-    except (json.JSONDecodeError, TypeError):
-        pass
-    try:
-        return float(v)
-    except ValueError:
-        return v
-
 
 def point_table(sw: Sweep, rows: list[dict]) -> list[dict]:
     """One row per point: its axis values, rollouts, failures and, per metric, mean and 95 % interval."""
@@ -487,7 +430,7 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
         raise SweepError(f"{missing} items of {out!r} are missing; rerun the same command to compute them")
     rows = []
     for (i, r), d in sorted(raw.items()):
-        row = {k: _parse(v) for k, v in d.items()}
+        row = {k: parse_cell(v) for k, v in d.items()}
         row["failure"] = d["failure"]
         rows.append(row)
     fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
@@ -512,13 +455,3 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
     }
     atomic_write(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
     return summary
-
-
-def best_table(summary: dict) -> str:
-    m = summary["objective"]["metric"]
-    lines = [f"best points by {m} ({summary['objective']['goal']}):"]
-    for r in summary["best"]:
-        vals = ", ".join(f"{k}={v}" for k, v in r.items() if k not in ("point", "failed") and not k.startswith(m))
-        lines.append(f"  point {r['point']:4d}  {m} = {r[m + '_mean']:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]"
-                     f"  {vals}{'  (failures: ' + str(r['failed']) + ')' if r['failed'] else ''}")
-    return "\n".join(lines)

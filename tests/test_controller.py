@@ -8,7 +8,7 @@ import pytest
 
 import hicjax
 from hicjax import controller as ctl
-from hicjax import baselines, dynamics
+from hicjax import baselines, config, dynamics, plan
 from hicjax.scene import mjx
 
 PERTURB = np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])  # [rad] start offset from home
@@ -22,6 +22,11 @@ def hold_home(scene):
 STEPS = 3000  # every closed loop of this module has this length: one compile serves all
 
 
+def default_params(scene):
+    """The default config's controller parameters."""
+    return plan.study_params(config.Config(), scene).controller
+
+
 @pytest.fixture(scope="module")
 def closed_loop(scene):
     """Rollout of the law regulating to the home pose; a pure null-space torque J̄2ᵀ f2 of ``tau_null`` [N m]
@@ -32,7 +37,7 @@ def closed_loop(scene):
         d, params, tau_null = carry
         q, qd = d.qpos[:7], d.qvel[:7]
         dec = dynamics.decouple(scene, q, qd)
-        info = ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params)
+        info = ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params, tau_max=jnp.asarray(scene.tau_max))
         f2 = jnp.where(k >= 500, tau_null, 0.0)
         d = d.replace(ctrl=info.tau, qfrc_applied=d.qfrc_applied.at[:7].set(dec.Jbar2[0] * f2))
         d = mjx.step(scene.mx, d)
@@ -45,7 +50,7 @@ def closed_loop(scene):
 
 @pytest.fixture(scope="module")
 def regulation(scene, closed_loop):
-    return closed_loop(ctl.default_params(), hicjax.init_data(scene, np.array(scene.q_home) + PERTURB), 0.0)
+    return closed_loop(default_params(scene), hicjax.init_data(scene, np.array(scene.q_home) + PERTURB), 0.0)
 
 
 def test_converges_to_a_fixed_pose(regulation):
@@ -60,7 +65,7 @@ def test_reference_law_in_closed_loop_on_native_mujoco(scene, regulation):
     """The float64 NumPy law on native MuJoCo (hicjax.baselines) from the same start: the joint trajectory
     of the JAX law on MJX (float32) follows it to 2e-3 rad over the first second, the torques to 0.5 N m."""
     _, _, _, q_jax, tau_jax = (np.asarray(x) for x in regulation)
-    p = ctl.default_params()
+    p = default_params(scene)
     q_ref, tau_ref = baselines.regulate(scene.mj, scene.ids.tcp_site, np.array(scene.q_home) + PERTURB, 1000,
                                         np.asarray(p.K1g, float), float(p.K2g), q_target=np.array(scene.q_home))
     dq, dtau = np.abs(q_ref - q_jax[:1000]).max(), np.abs(tau_ref - tau_jax[:1000]).max()
@@ -73,9 +78,9 @@ def test_reference_law_in_closed_loop_on_native_mujoco(scene, regulation):
 def isolation(scene, closed_loop):
     """Main-task disturbance by a 30 N m null-space torque, with and without τ_d."""
     d0 = hicjax.init_data(scene)
-    with_td = closed_loop(ctl.default_params(), d0, 30.0)
-    without_td = closed_loop(ctl.default_params()._replace(use_tau_d=jnp.float32(0.0)), d0, 30.0)
-    kinematic = closed_loop(ctl.default_params()._replace(kinematic_null=jnp.float32(1.0)), d0, 30.0)
+    with_td = closed_loop(default_params(scene), d0, 30.0)
+    without_td = closed_loop(default_params(scene)._replace(use_tau_d=jnp.float32(0.0)), d0, 30.0)
+    kinematic = closed_loop(default_params(scene)._replace(kinematic_null=jnp.float32(1.0)), d0, 30.0)
     return with_td, without_td, kinematic
 
 

@@ -1,4 +1,4 @@
-"""Two JAX processes on this machine (jax.distributed over localhost, one CPU device each): rollout.run_items
+"""Two JAX processes on this machine (jax.distributed over localhost, one CPU device each): batch.run_items
 shards a batch over both processes' devices, every process gets the whole result, equal to one process's.
 The rollout is a stand-in with the rollout function's signature (the plumbing is what is tested here;
 tests/test_sharding.py runs real rollouts sharded over two devices of one process)."""
@@ -18,7 +18,7 @@ import numpy as np
 
 pid, port, out = int(sys.argv[1]), sys.argv[2], sys.argv[3]
 jax.distributed.initialize(coordinator_address=f"localhost:{port}", num_processes=2, process_id=pid)
-from hicjax import rollout
+from hicjax import batch, scenario
 
 def fake(sp, sc, var, key):  # (params, scenario, variation, key) -> (carry, trajectory)
     x = sp * jnp.arange(5.0) + sc + var + jax.random.uniform(key)
@@ -27,8 +27,8 @@ def fake(sp, sc, var, key):  # (params, scenario, variation, key) -> (carry, tra
 n = 6
 sps, sc, var = np.arange(n, dtype=np.float32), np.ones(n, np.float32), np.full(n, 2.0, np.float32)
 keys = jax.vmap(jax.random.PRNGKey)(jnp.arange(n))
-b = rollout.Batch(scenarios=sc, variations=var, keys=keys)
-tr = rollout.run_items(fake, sps, b, strategy="vmap")
+b = scenario.Batch(scenarios=sc, variations=var, keys=keys)
+tr = batch.run_items(fake, sps, b, strategy="vmap")
 alone = jax.jit(jax.vmap(lambda *a: fake(*a)[1]))(sps, sc, var, keys)
 assert jax.process_count() == 2 and jax.device_count() == 2
 np.savez(out, x=tr["x"], s=tr["s"], x1=np.asarray(alone["x"]) if pid == 0 else tr["x"])

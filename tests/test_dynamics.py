@@ -120,12 +120,15 @@ def test_reference_law_matches_the_jax_law(x64):
 
     scene, decouple = x64
     ref = baselines.Reference(scene.mj, scene.ids.tcp_site)
-    law = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p))
+    from hicjax import config, plan
+
+    tau_max = jnp.asarray(scene.tau_max)
+    law = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p, tau_max=tau_max))
     # the rollouts' form under controller.damping: paper (Λ1^½ not computed at all)
-    law_paper = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p,
+    law_paper = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p, tau_max=tau_max,
                                                                         inertia_damping=False))
     r = np.random.default_rng(5)
-    p = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), ctl.default_params())
+    p = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), plan.study_params(config.Config(), scene).controller)
     for i, (q, qd) in enumerate(zip(*random_arm_states(scene, 4, seed=3))):
         p_i = p._replace(lambda_damping=jnp.float64(i % 2), kinematic_null=jnp.float64(i >= 2))
         dec = decouple(q, qd)
@@ -145,10 +148,8 @@ def test_reference_law_matches_the_jax_law(x64):
         if i % 2 == 0:
             np.testing.assert_allclose(law_paper(dec, jnp.asarray(qd), jnp.float64(q[0]), des, K1, K2, p_i).tau_cmd,
                                        tau_cmd, atol=1e-5)
-    from hicjax import config, rollout
-
-    assert not rollout.spec(config.load()).inertia_damping, "damping: paper compiles the form without Λ1^½"
-    assert rollout.spec(config.load(overrides={"controller.damping": "lambda"})).inertia_damping
+    assert not plan.rollout_spec(config.load(), scene).inertia_damping, "damping: paper compiles the form without Λ1^½"
+    assert plan.rollout_spec(config.load(overrides={"controller.damping": "lambda"}), scene).inertia_damping
 
 
 def _rot(w):

@@ -71,11 +71,12 @@ def test_stiffness_laws():
     np.testing.assert_allclose(K1, 750.0)
     assert float(K2) == 50.0
     K1p, _ = fa.stiffness(at_neck, K1g, K2g, paper_law=1.0)
-    np.testing.assert_allclose(K1p, 0.0), "the printed law is soft whenever the probe is at the neck"
+    np.testing.assert_allclose(K1p, 0.0, err_msg="the printed law is soft whenever the probe is at the neck")
     grasped = fa.Factors(a_h=1.0, a_p=1.0, a_f=0.0, a_n=1.0, a_b=1.0)
     K1, K2 = fa.stiffness(grasped, K1g, K2g, 0.0)
-    np.testing.assert_allclose(K1, 0.0) and np.testing.assert_allclose(K2, 0.0)
-    hard = fa.hard(fa.Factors(a_h=0.4, a_p=0.6, a_f=0.2, a_n=0.7, a_b=0.1), TH, 1.0)
+    np.testing.assert_allclose(K1, 0.0)
+    np.testing.assert_allclose(K2, 0.0)
+    hard = fa.scheduled(fa.Factors(a_h=0.4, a_p=0.6, a_f=0.2, a_n=0.7, a_b=0.1), TH, 1.0)
     assert tuple(float(x) for x in hard) == (0.0, 1.0, 0.0, 1.0, 0.0)
 
 
@@ -117,14 +118,18 @@ def test_min_jerk_boundaries_and_so3():
     T = 2.0
     at = lambda t: modes.min_jerk(p0, R0, p1, R1, jnp.float32(t), T)
     p, R, v, a = at(0.0)
-    np.testing.assert_allclose(p, p0, atol=1e-7) and np.testing.assert_allclose(R, R0, atol=1e-6)
-    np.testing.assert_allclose(v, 0.0, atol=1e-7) and np.testing.assert_allclose(a, 0.0, atol=1e-7)
+    np.testing.assert_allclose(p, p0, atol=1e-7)
+    np.testing.assert_allclose(R, R0, atol=1e-6)
+    np.testing.assert_allclose(v, 0.0, atol=1e-7)
+    np.testing.assert_allclose(a, 0.0, atol=1e-7)
     p, R, v, a = at(T)
-    np.testing.assert_allclose(p, p1, atol=1e-6) and np.testing.assert_allclose(R, R1, atol=1e-6)
-    np.testing.assert_allclose(v, 0.0, atol=1e-6) and np.testing.assert_allclose(a, 0.0, atol=1e-6)
+    np.testing.assert_allclose(p, p1, atol=1e-6)
+    np.testing.assert_allclose(R, R1, atol=1e-6)
+    np.testing.assert_allclose(v, 0.0, atol=1e-6)
+    np.testing.assert_allclose(a, 0.0, atol=1e-6)
     p, R, v, a = at(T / 2)
     np.testing.assert_allclose(p, (p0 + p1) / 2, atol=1e-6)
-    np.testing.assert_allclose(so3.log(R0.T @ R), 0.4 * axis, atol=1e-5), "half the rotation, same axis"
+    np.testing.assert_allclose(so3.log(R0.T @ R), 0.4 * axis, atol=1e-5, err_msg="half the rotation, same axis")
     np.testing.assert_allclose(v[:3], (p1 - p0) * 1.875 / T, atol=1e-6)  # peak speed 15/8 Δ/T
     # v and a are the time derivatives of p and of the orientation (ω = (Ṙ Rᵀ)^∨)
     h = 1e-3

@@ -20,9 +20,9 @@ import tempfile
 
 import pytest
 
+from hicjax.config import EVENTS
 from tests.conftest import child
 
-EVENTS = ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact")
 DURATION, SETTLE, TARGET = 1.0, 0.7, 11.0  # [s], [s], [N]
 
 
@@ -41,17 +41,16 @@ CHILD = r"""
 import json, sys, tempfile
 import jax, jax.numpy as jnp
 jax.config.update("jax_enable_x64", True)
-from hicjax import dynamics, factors, rollout, scenario, tune
-from hicjax.scene import load_scene
+from hicjax import batch, dynamics, factors, objective, tune
 spec, tuning, target, h = json.loads(sys.argv[1])
-tu = tune.Tune(spec)
-scene = load_scene()
-geo = scenario.geometry(scene)
-item = rollout.take(rollout.make_batch(tu.base_cfg, geo, 1, tu.seed), 0)
+tu = objective.Tune(spec)
+pl = tu.plan()
+scene, geo = pl.scene, pl.geometry
+item = batch.take(pl.batch(1, tu.seed), 0)
 z = tu.z0()
-grad_f, jvp = tune.gradient_fn(tu, "forward", "loop")
+grad_f, jvp = objective.gradient_fn(tu, "forward", "loop")
 v_f, _, g_f = grad_f(z, *item)
-v_r, _, g_r = tune.gradient_fn(tu, "reverse", "loop")[0](z, *item)
+v_r, _, g_r = objective.gradient_fn(tu, "reverse", "loop")[0](z, *item)
 zero = {"controller.K1g": jnp.float64(0.0)}
 at = lambda dz: float(jvp({"controller.K1g": z["controller.K1g"] + dz}, zero, *item)[0])
 fd = (at(h) - at(-h)) / (2 * h)
@@ -60,7 +59,7 @@ fp = factors.FactorParams(p=jnp.float64(cfg.factors.p), r_h=0.0, r_b=0.0, r_p=0.
                           f_0=jnp.float64(cfg.factors.f_0), tau_0=0.0)
 a_f = float(factors.a_f(jnp.float64(target), fp))
 s_star = target / ((1.0 - a_f) * cfg.controller.K1g[2] * (cfg.scenario.path_depth - target / geo.neck_k))
-tu2 = tune.Tune({**spec, **tuning})
+tu2 = objective.Tune({**spec, **tuning})
 res = tune.run(tu2, tempfile.mkdtemp(), log=lambda *_: None)
 json.dump({"dtype": str(z["controller.K1g"].dtype), "v_f": float(v_f), "v_r": float(v_r),
            "g_f": float(g_f["controller.K1g"]), "g_r": float(g_r["controller.K1g"]), "fd": fd,

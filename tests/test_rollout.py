@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import config, dynamics, experiment, metrics, modes, render, rollout, scenario, sensing
+from hicjax import batch, config, dynamics, experiment, metrics, modes, plan, render, rollout, sensing
 from hicjax.scene import mjx
 
 DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
@@ -19,7 +19,7 @@ DURATION = 6.0  # [s] every rollout of this module has this length, so one compi
 def scripted(**events):
     """A config with only the given events, at fixed times: name=(onset, duration, magnitude)."""
     over = {"scenario.duration": DURATION, "scenario.known_at": [0.3, 0.3], "scenario.randomize_model": False}
-    for name in scenario.EVENTS:
+    for name in config.EVENTS:
         if name in events:
             t0, dur, mag = events[name]
             over.update({f"scenario.{name}.prob": 1.0, f"scenario.{name}.onset": [t0, t0],
@@ -31,15 +31,13 @@ def scripted(**events):
 
 @pytest.fixture(scope="module")
 def sim(scene):
-    cfg = scripted()
-    rs = rollout.spec(cfg)
-    geo, ro = rollout.for_spec(scene, rs)
-    fn = rollout.jitted(ro, "loop")  # shared with experiment.run of the same spec below: one compile
+    rs = plan.make_plan(scripted(), scene).spec
 
     def run(cfg):
-        assert rollout.spec(cfg) == rs
-        b = rollout.make_batch(cfg, geo, 1, cfg.run.seed)
-        tr = fn(config.study_params(cfg), *rollout.take(b, 0))
+        pl = plan.make_plan(cfg, scene)
+        assert pl.spec == rs
+        fn = batch.jitted(pl.rollout, "loop")  # shared with experiment.run of the same spec below: one compile
+        tr = fn(pl.params, *batch.take(pl.batch(1), 0))
         return rollout.Trajectory(*(np.asarray(x) for x in tr))
 
     return run
@@ -111,8 +109,8 @@ def test_patient_lean_is_followed(sim):
     # measured: the probe rises 8 mm of the 15 mm (a_f softens K1 as the neck presses on)
     assert tr.p[sel, 2].mean() > tr.p[(tr.t > 2.5) & (tr.t < 2.9), 2].mean() + 0.005, "the probe rises with the neck"
     assert mode_at(tr, 3.0, 4.2) <= {modes.SCANNING, modes.RECOVERY}
-    # Open finding (session note): while the neck lifts, the contact force sags to ≈ 2 N although K1 stays
-    # at its full value; the cause is not yet known, so the force is not asserted here.
+    # Open finding: while the neck lifts, the contact force sags to ≈ 2 N although K1 stays at its full
+    # value; the cause is not yet known, so the force is not asserted here.
 
 
 def test_sway_is_followed_while_scanning(sim):
@@ -162,7 +160,7 @@ def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, qui
 
 
 def test_metrics_of_the_undisturbed_scan(quiet):
-    m = metrics.rollout_metrics(quiet, dt=rollout.DT, stride=10, target_force=10.0, scan_T=20.0)
+    m = metrics.rollout_metrics(quiet, dt=1e-3, stride=10, target_force=10.0, scan_T=20.0)
     assert not m["failed"] and m["failure"] == ""
     assert m["time_guiding"] == 0.0 and m["time_avoiding"] == 0.0 and m["link_force_peak"] == 0.0
     assert m["time_scanning"] > 4.0
@@ -190,10 +188,20 @@ def test_momentum_observer_converges_on_a_constant_push(scene):
     assert float(jnp.abs(r[20] - push[:7]).max()) > 0.5, "it converges over time, not at once"
 
 
-def test_randomized_batch_and_run_directory(tmp_path):
-    cfg = config.load(overrides={"run.rollouts": 4, "scenario.duration": DURATION, "run.seed": 3})
-    out = str(tmp_path / "run")
-    rows, summary = experiment.run(cfg, out)
+RUN = {"run.rollouts": 4, "scenario.duration": DURATION, "run.seed": 3}
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """A run directory of 4 randomized rollouts: (directory, rows, summary)."""
+    out = str(tmp_path_factory.mktemp("run") / "run")
+    rows, summary = experiment.run(config.load(overrides=RUN), out)
+    return out, rows, summary
+
+
+def test_randomized_batch_and_run_directory(tmp_path, run_dir):
+    out, rows, summary = run_dir
+    cfg = config.load(overrides=RUN)
     assert len(rows) == 4 and summary["failed"] == 0
     for r in rows:
         for k in ("scan_force_mean", "force_peak", "transitions", "passivity", "tau_rate_peak"):
@@ -218,22 +226,16 @@ def test_randomized_batch_and_run_directory(tmp_path):
         assert im.n_frames == 60
     with pytest.raises(ValueError, match="rollouts 0..3"):
         render.render(out, 4, gif, renderer=fake)
-    RUN_DIR.append(out)
 
 
-RUN_DIR = []  # the run directory above, for the real renderer
-
-
-def test_render_gif(tmp_path):
+def test_render_gif(tmp_path, run_dir):
     """`hicjax render` with MuJoCo's offscreen renderer (OSMesa on a CPU: .ci/run provides it), in a child
     process because the GL backend is fixed when mujoco is imported."""
     import subprocess
     import sys
 
-    if not RUN_DIR:
-        pytest.skip("needs the run directory of test_randomized_batch_and_run_directory")
     gif = str(tmp_path / "r0.gif")
-    p = subprocess.run([sys.executable, "-m", "hicjax.cli", "render", RUN_DIR[0], "--rollout", "0", "--fps", "2",
+    p = subprocess.run([sys.executable, "-m", "hicjax.cli", "render", run_dir[0], "--rollout", "0", "--fps", "2",
                         "--out", gif], capture_output=True, text=True, timeout=300)
     if p.returncode == 2 and "offscreen rendering failed" in p.stderr:
         pytest.skip(p.stderr.strip().splitlines()[-1])
@@ -248,7 +250,7 @@ def test_render_gif(tmp_path):
 def test_failed_rollout_is_flagged_not_raised(quiet):
     bad = quiet._replace(nonfinite=quiet.nonfinite.copy())
     bad.nonfinite[100:] = True
-    m = metrics.rollout_metrics(bad, dt=rollout.DT, stride=10, target_force=10.0, scan_T=20.0)
+    m = metrics.rollout_metrics(bad, dt=1e-3, stride=10, target_force=10.0, scan_T=20.0)
     assert m["failed"] and m["failure"].startswith("NaN/inf state at t = 1.0")
     assert np.isnan(m["scan_force_mean"])
 
@@ -286,8 +288,9 @@ def test_experiment1_start_matches_the_numpy_reference(scene, exp1):
     from hicjax import baselines
 
     cfg, tr = exp1
-    geo = scenario.geometry(scene)
-    sc = rollout.take(rollout.make_batch(cfg, geo, 1, cfg.run.seed), 0)[0]
+    pl = plan.make_plan(cfg, scene)
+    geo = pl.geometry
+    sc = batch.take(pl.batch(1), 0)[0]
     neck_p, neck_R = np.asarray(geo.patient_p, float), np.asarray(geo.patient_R, float)
     d0 = mujoco.MjData(scene.mj)
     d0.qpos[:] = np.asarray(hicjax.init_data(scene).qpos)

@@ -153,3 +153,21 @@ def test_import_is_quiet():
 
     out = subprocess.run([sys.executable, "-c", "import hicjax"], capture_output=True, text=True, check=True)
     assert "warp" not in (out.stdout + out.stderr).lower()
+
+
+def test_mjx_line_search_patch_is_still_needed(scene):
+    """scene.patch_mjx_line_search floors the line search's curvature: without it, the gradient of one MJX step
+    of the arm at rest under gravity compensation is NaN (mujoco-mjx 3.17); with it, finite.  When a new MJX
+    gives a finite gradient unpatched, this test fails: remove the patch (hicjax/scene.py)."""
+    from hicjax.scene import init_data, patch_mjx_line_search
+
+    d0 = init_data(scene)
+    g = dynamics.gravity(scene, d0.qpos[:7])
+    grad = lambda: jax.grad(lambda s: jnp.sum(mjx.step(scene.mx, d0.replace(ctrl=s * g)).qvel))(jnp.float32(1.0))
+    try:
+        patch_mjx_line_search(False)
+        unpatched = float(grad())
+    finally:
+        patch_mjx_line_search(True)
+    assert np.isfinite(float(grad())), "the patched line search gives a finite gradient"
+    assert not np.isfinite(unpatched), "MJX no longer needs the line-search patch: remove patch_mjx_line_search"

@@ -20,22 +20,20 @@ from tests.conftest import child
 CHILD = r"""
 import json, sys, time
 import jax, numpy as np
-from hicjax import config, rollout
-from hicjax.scene import load_scene
+from hicjax import batch, config, plan, rollout
 assert jax.device_count() == 2, jax.devices()
-cfg = config.load(overrides={"scenario.duration": 0.03, "run.stride": 10, "scenario.known_at": [0.0, 0.01]})
-scene = load_scene()
-geo, ro = rollout.for_spec(scene, rollout.spec(cfg))
-b = rollout.make_batch(cfg, geo, 4, 7)
-sps = rollout.broadcast_params(config.study_params(cfg, tuple(scene.mj.jnt_range[0])), 4)
-sharding = rollout.batch_sharding()
+pl = plan.make_plan(config.load(overrides={"scenario.duration": 0.03, "run.stride": 10, "scenario.known_at": [0.0, 0.01]}))
+ro = pl.rollout
+b = pl.batch(4, 7)
+sps = batch.broadcast_params(pl.params, 4)
+sharding = batch.batch_sharding()
 placed = sorted((d.id, idx[0].start, idx[0].stop) for d, idx in sharding.devices_indices_map((4,)).items())
 t0 = time.perf_counter()
 perm = np.array([2, 3, 0, 1])  # items 0, 1 move from device 0 to device 1 and back
 swapped = jax.tree_util.tree_map(lambda x: x[perm], (sps, b))
-a = rollout.run_items(ro, sps, b, strategy="vmap")
+a = batch.run_items(ro, sps, b, strategy="vmap")
 t1 = time.perf_counter()
-p = rollout.run_items(ro, swapped[0], swapped[1], strategy="vmap")
+p = batch.run_items(ro, swapped[0], swapped[1], strategy="vmap")
 print(f"compile and first run {t1 - t0:.1f} s, second run {time.perf_counter() - t1:.1f} s", file=sys.stderr)
 json.dump({"placed": placed, "fields": list(rollout.Trajectory._fields),
            "a": [np.asarray(x).tolist() for x in a],

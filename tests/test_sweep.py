@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from hicjax import cli, experiment, metrics, rollout, sweep
+from hicjax import cli, experiment, metrics, plan, sweep
+from hicjax.scene import load_scene
 from hicjax.config import ConfigError
 
 QUIET = {"scenario.duration": 6.0, "scenario.known_at": [0.3, 0.3], "scenario.randomize_model": False,
@@ -60,7 +61,7 @@ def test_axis_forms_and_grouping():
     np.testing.assert_allclose(sw.axes["factors.p"], [2.0, 4.0, 8.0])
     assert all(0.1 <= v <= 0.2 for v in sw.axes["factors.r_h"])
     assert len(sw.points) == 12 and sw.static_axes == ["scenario.duration"]
-    assert len({rollout.spec(c) for c in sw.configs}) == 2, "a static axis: one compile per value"
+    assert len({plan.rollout_spec(c, load_scene()) for c in sw.configs}) == 2, "a static axis: one compile per value"
     again = sweep.Sweep({"axes": {"factors": {"p": {"logspace": [2.0, 8.0, 3]}, "r_h": {"uniform": [0.1, 0.2], "n": 2}},
                                   "scenario.duration": [1.0, 2.0]}, "seed": 1})
     assert again.digest() == sw.digest(), "random draws are reproducible from the seed"
@@ -165,7 +166,7 @@ def test_variants_are_named_points_of_a_sweep():
     assert [c.modes.switching for c in sw.configs] == ["smooth", "hard", "smooth"]
     assert [c.controller.tau_d for c in sw.configs] == [True, True, False]
     assert sw.configs[0].scenario.duration == 6.0, "the spec's overrides apply to every variant"
-    assert len({rollout.spec(c) for c in sw.configs}) == 1, "traced fields only: one compile"
+    assert len({plan.rollout_spec(c, load_scene()) for c in sw.configs}) == 1, "traced fields only: one compile"
     with pytest.raises(ConfigError, match="either axes or variants"):
         sweep.Sweep({**spec, "axes": {"factors.f_0": [1.0]}})
     with pytest.raises(ConfigError, match=r"variants.hard: unknown config key 'modes.switch'.*modes.switching"):

@@ -1,7 +1,5 @@
-"""Tuning: spec errors, parameter transforms, resume and divergence of the optimizer loop.
-
-Not here yet (issue 7 stays open): the engines against float64 finite differences across a contact change
-and a tuning problem with a known optimum — see the session note for what was measured."""
+"""Tuning: spec errors, parameter transforms, resume and divergence of the optimizer loop (the engines
+against float64 finite differences and a problem with a known optimum are in test_gradients.py)."""
 
 import json
 import os
@@ -10,10 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hicjax import tune
-from hicjax.config import ConfigError
-
-EVENTS = ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach", "contact")
+from hicjax import objective, tune
+from hicjax.config import EVENTS, ConfigError
 
 
 def quiet(duration, **extra):
@@ -24,38 +20,38 @@ def quiet(duration, **extra):
 def test_spec_errors(tmp_path):
     base = {"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}}}
     with pytest.raises(ConfigError, match="did you mean params"):
-        tune.Tune({**base, "param": {}})
+        objective.Tune({**base, "param": {}})
     with pytest.raises(ConfigError, match="did you mean controller.K2g"):
-        tune.Tune({**base, "params": {"controller.K2": {"bounds": [1.0, 2.0]}}})
+        objective.Tune({**base, "params": {"controller.K2": {"bounds": [1.0, 2.0]}}})
     with pytest.raises(ConfigError, match="only continuous traced fields"):
-        tune.Tune({**base, "params": {"controller.damping": {"bounds": [0.0, 1.0]}}})
+        objective.Tune({**base, "params": {"controller.damping": {"bounds": [0.0, 1.0]}}})
     with pytest.raises(ConfigError, match="only continuous traced fields"):
-        tune.Tune({**base, "params": {"scenario.duration": {"bounds": [1.0, 2.0]}}})
+        objective.Tune({**base, "params": {"scenario.duration": {"bounds": [1.0, 2.0]}}})
     with pytest.raises(ConfigError, match="low < high"):
-        tune.Tune({**base, "params": {"controller.K2g": {"bounds": [100.0, 10.0]}}})
+        objective.Tune({**base, "params": {"controller.K2g": {"bounds": [100.0, 10.0]}}})
     with pytest.raises(ConfigError, match="strictly inside the bounds"):
-        tune.Tune({**base, "params": {"controller.K2g": {"bounds": [60.0, 100.0]}}})
+        objective.Tune({**base, "params": {"controller.K2g": {"bounds": [60.0, 100.0]}}})
     with pytest.raises(ConfigError, match="log scale needs low > 0"):
-        tune.Tune({**base, "params": {"factors.x_top": {"bounds": [-0.1, 0.2], "scale": "log"}}})
+        objective.Tune({**base, "params": {"factors.x_top": {"bounds": [-0.1, 0.2], "scale": "log"}}})
     with pytest.raises(ConfigError, match="did you mean force_err"):
-        tune.Tune({**base, "weights": {"force_error": 1.0}})
+        objective.Tune({**base, "weights": {"force_error": 1.0}})
     with pytest.raises(ConfigError, match="held-out"):
-        tune.Tune({**base, "seed": 3, "eval": {"seed": 3}})
+        objective.Tune({**base, "seed": 3, "eval": {"seed": 3}})
     with pytest.raises(ConfigError, match="steps: must be >= 1"):
-        tune.Tune({**base, "steps": 0})
+        objective.Tune({**base, "steps": 0})
     with pytest.raises(ConfigError, match="does not exist"):
-        tune.load(str(tmp_path / "none.yaml"))
+        objective.load(str(tmp_path / "none.yaml"))
     bad = tmp_path / "exp.yaml"
     bad.write_text("params: {controller.K2g: {bounds: [10.0, 100.0]}}\nweights: {null_disturbance: 1.0e5}\n")
     with pytest.raises(ConfigError, match=r"write 1.0e\+5"):  # YAML 1.1 reads 1.0e5 as a string
-        tune.load(str(bad))
+        objective.load(str(bad))
     here = os.path.dirname(os.path.abspath(__file__))
     for name in ("tune_gains.yaml", "tune_thresholds.yaml"):  # the shipped specs load
-        tune.load(os.path.join(here, "..", "sweeps", name))
+        objective.load(os.path.join(here, "..", "sweeps", name))
 
 
 def test_parameter_transforms_stay_in_bounds():
-    tu = tune.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]},
+    tu = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]},
                                                        "factors.p": {"bounds": [2.0, 12.0], "scale": "linear"},
                                                        "controller.K1g": {"bounds": [0.5, 2.0]}}})
     z0 = tu.z0()
@@ -74,7 +70,7 @@ def test_parameter_transforms_stay_in_bounds():
 
 def _fake_tune(tmp_path, name, steps=6):
     """A tuning run whose batch gradient is a quadratic bowl in z (the loop's logic, no simulation)."""
-    tu = tune.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}},
+    tu = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}},
                     "steps": steps, "batch": 1, "checkpoint_every": 1, "lr": 0.3})
     return tu, str(tmp_path / name)
 
@@ -104,7 +100,7 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     assert len(seen) == 3, "only the missing steps run"
     assert resumed["final_z"] == whole["final_z"], "resuming gives the uninterrupted result exactly"
     with pytest.raises(ConfigError, match="different tuning run"):
-        tune.run(tune.Tune({"overrides": quiet(1.0), "params": {"factors.p": {"bounds": [2.0, 12.0]}}}), out2,
+        tune.run(objective.Tune({"overrides": quiet(1.0), "params": {"factors.p": {"bounds": [2.0, 12.0]}}}), out2,
                  gradient=bowl, log=lambda *_: None)
 
 

@@ -1,0 +1,133 @@
+"""What the commands (run, sweep, tune, bench, report, render) share: reading YAML specs, resolving paths,
+suggesting close keys, digests, atomic writes, CSV tables and progress lines.  Nothing here is traced.
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import hashlib
+import io
+import json
+import os
+import sys
+import threading
+import time
+from typing import Iterable
+
+import yaml
+
+
+def suggest(key, valid: Iterable[str], n: int = 3) -> str:
+    """"did you mean a, b?" for the valid names close to ``key``, else the list of valid names."""
+    valid = list(valid)
+    close = difflib.get_close_matches(str(key), valid, n=n, cutoff=0.5)
+    return f"did you mean {', '.join(close)}?" if close else f"valid: {', '.join(valid)}"
+
+
+def read_yaml(path: str, what: str, error: type[Exception], where: str = "sweeps/"):
+    """The YAML document of a file (safe loading: a file can never run code); ``error`` says what is wrong."""
+    if not os.path.isfile(path):
+        raise error(f"{what} {path!r} does not exist ({where} has the shipped ones)")
+    with open(path) as fh:
+        try:
+            return yaml.safe_load(fh)
+        except yaml.YAMLError as e:
+            raise error(f"{what} {path!r} is not valid YAML: {e}") from None
+
+
+def resolve_path(path: str, spec_path: str | None, error: type[Exception]) -> str:
+    """A base config path as given, else relative to the spec's folder or its parent (the repository)."""
+    tried = [path]
+    if not os.path.isabs(path) and spec_path:
+        d = os.path.dirname(os.path.abspath(spec_path))
+        tried += [os.path.join(d, path), os.path.join(os.path.dirname(d), path)]
+    for p in tried:
+        if os.path.isfile(p):
+            return p
+    raise error(f"base config {path!r} does not exist (looked at {', '.join(tried)})")
+
+
+def digest(obj) -> str:
+    """A short content digest of a JSON-serializable object (identifies a spec on resume)."""
+    return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def is_writer() -> bool:
+    """Under ``jax.distributed`` every process holds the same results and only process 0 writes."""
+    import jax
+
+    return jax.process_index() == 0
+
+
+def atomic_write(path: str, text: str) -> None:
+    """Writes text to path through a temporary file and a rename (never a half-written file); only on
+    the writing process."""
+    if not is_writer():
+        return
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+def _cell(v):
+    return json.dumps(v) if isinstance(v, (list, dict)) else v
+
+
+def write_csv(path: str, rows: list[dict], fields: list[str]) -> None:
+    """rows as CSV (lists and dicts as JSON), written atomically."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields)
+    w.writeheader()
+    w.writerows([{k: _cell(r.get(k, "")) for k in fields} for r in rows])
+    atomic_write(path, buf.getvalue())
+
+
+def parse_cell(v: str):
+    """A CSV cell back to its value: JSON (numbers, lists, true/false), Python's True/False and nan."""
+    if v in ("True", "False"):
+        return v == "True"
+    try:
+        return json.loads(v)
+    except (json.JSONDecodeError, TypeError):
+        pass
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def read_csv(path: str) -> list[dict]:
+    """The rows of a CSV written by ``write_csv``, cells parsed (``parse_cell``)."""
+    with open(path, newline="") as fh:
+        return [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def progress_printer(label: str, stream=sys.stderr, unit: str = "rollouts"):
+    """A callback (done, total) that rewrites one progress line with the elapsed time and an ETA."""
+    t0 = time.perf_counter()
+
+    def show(done: int, total: int) -> None:
+        el = time.perf_counter() - t0
+        eta = el / done * (total - done) if done else float("nan")
+        stream.write(f"\r{label}: {done}/{total} {unit}, {el:6.1f} s elapsed, ETA {eta:6.1f} s")
+        if done == total:
+            stream.write("\n")
+        stream.flush()
+
+    return show
+
+
+class Counter:
+    """A thread-safe count of finished items that reports each new total to a progress callback."""
+
+    def __init__(self, total: int, progress=None, start: int = 0):
+        self.total, self.done, self.progress = total, start, progress
+        self._lock = threading.Lock()
+
+    def add(self, n: int = 1) -> None:
+        with self._lock:
+            self.done += n
+            if self.progress:
+                self.progress(self.done, self.total)

@@ -1,0 +1,220 @@
+"""The humans stage: the patient's neck and the doctor's hands move along a rollout's scenario, and the forces
+they exert on the robot.
+
+State: ``HumansState`` (where the doctor's grasp began).  Inputs per cycle: the scenario, the time, the arm's
+kinematics and joint velocity.  Outputs (``Humans``): the neck frame's origin, both hands, each hand's nearest
+link surface, the force on the probe (the patient's push and the doctor's grasp, below the F/T sensor, which
+measures them as the real one would), its wrench at the probe's centre of mass, the joint torque of the hands'
+contacts with the links, and the grasp and link force magnitudes.
+
+Patient (the neck frame's pose; x along the neck, z up):
+  push   the patient pushes the probe back along its axis: a force of `magnitude` N on the probe
+         (the F/T sensor feels it as a rise of ᴱf_z, as in the paper's experiment 1).
+  sway   lateral sway along y, `magnitude` m amplitude at 0.4 Hz.
+  lean   the patient lifts toward the probe: +z by `magnitude` m, slow ramps (40 % of the duration); the
+         scan path is in the neck frame, so the robot follows.
+  turn   the head turns away: the neck shifts sideways by `magnitude` m (contact is lost), then back.
+  sneeze a fast bump +z of `magnitude` m.
+Doctor (left hand grasps; right hand approaches or contacts the elbow, link 4):
+  grasp    the hand reaches the probe in 0.5 s, holds it through a spring-damper (300 N/m, 20 N s/m) and
+           leads it `magnitude` m sideways and back over the duration, then lets go and leaves.
+  approach the hand comes within `magnitude` m of the elbow's surface, stays, leaves.
+  contact  the hand presses `magnitude` m into the elbow's surface through its soft tissue (2000 N/m).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hicjax import dynamics
+from hicjax.linalg import safe_norm
+from hicjax.scenario import ELBOW, Event, Geometry, Scenario, lateral
+
+GRASP_K, GRASP_C = 300.0, 20.0  # hand–probe coupling [N/m], [N s/m]
+GRASP_OFFSET = 0.06  # [m] hand centre beside the TCP while holding it (hand radius + half the probe)
+GRASP_REACH = 0.5  # [s] to reach the probe or leave it
+TISSUE_K, TISSUE_C = 2000.0, 10.0  # the hand's soft tissue against a link [N/m], [N s/m]
+SWAY_HZ = 0.4
+
+
+class HumansState(NamedTuple):
+    """anchor: (3,) TCP position when the grasp began; grasped: () whether it has begun."""
+
+    anchor: jax.Array
+    grasped: jax.Array
+
+
+class HandLink(NamedTuple):
+    """A hand's nearest link: surface distance [m] (negative when penetrating), the link's chain index,
+    the point on its surface nearest the hand (3,), the unit normal from the link to the hand (3,)."""
+
+    dist: jax.Array
+    link: jax.Array
+    point: jax.Array
+    normal: jax.Array
+
+
+class Humans(NamedTuple):
+    """The humans' stage outputs of one cycle.
+
+    Attributes:
+      neck_p: (3,) neck frame origin [m].  hands: ((3,), (3,)) left and right hand centres [m].
+      hand_links: (HandLink, HandLink) of the two hands.
+      f_probe: (3,) force on the probe at the TCP [N].  xfrc: (6,) the same as a wrench at the probe's centre of
+        mass (MuJoCo's xfrc_applied).  tau_link: (7,) joint torque of the link contacts [N m].
+      f_grasp: () hand–probe coupling force [N].  f_link: () doctor–link contact force [N].
+    """
+
+    neck_p: jax.Array
+    hands: tuple
+    hand_links: tuple
+    f_probe: jax.Array
+    xfrc: jax.Array
+    tau_link: jax.Array
+    f_grasp: jax.Array
+    f_link: jax.Array
+
+
+def init() -> HumansState:
+    return HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False))
+
+
+def _smoothstep(x):
+    x = jnp.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def window(ev: Event, t, ramp):
+    """0 before, 1 inside [t0, t0 + dur] (smooth ramps of ``ramp`` s at each end), 0 after; 0 if off."""
+    w = _smoothstep((t - ev.t0) / ramp) * _smoothstep((ev.t0 + ev.dur - t) / ramp)
+    return jnp.where(ev.on, w, 0.0)
+
+
+def patient_offset(sc: Scenario, t) -> jax.Array:
+    """(3,) displacement of the neck frame, in the neck frame [m]."""
+    e = sc.events
+    sway = e["sway"].mag * jnp.sin(2 * np.pi * SWAY_HZ * (t - e["sway"].t0)) * window(e["sway"], t, 0.3)
+    lean = e["lean"].mag * window(e["lean"], t, 0.4 * e["lean"].dur)
+    turn = e["turn"].side * e["turn"].mag * window(e["turn"], t, 0.25)
+    sneeze = e["sneeze"].mag * window(e["sneeze"], t, 0.5 * e["sneeze"].dur)
+    return jnp.array([0.0, sway + turn, lean + sneeze])
+
+
+def _grasping_hand(sc: Scenario, geo: Geometry, t, tcp, state: HumansState):
+    """The left hand: (position (3,), grasp weight w_g () in [0, 1] scaling the coupling, grasp target (3,)
+    the TCP is pulled to, new state)."""
+    g = sc.events["grasp"]
+    park_l = jnp.asarray(geo.park[0])
+    t_rel = t - g.t0
+    hold_start = GRASP_REACH
+    hold = g.on & (t_rel >= hold_start) & (t_rel < hold_start + g.dur)
+    start_now = hold & ~state.grasped
+    anchor = jnp.where(start_now, tcp, state.anchor)
+    grasped = state.grasped | start_now
+    beside = jnp.asarray(geo.lateral) * GRASP_OFFSET
+    lead = sc.lead_dir * g.mag * jnp.sin(np.pi * jnp.clip((t_rel - hold_start) / g.dur, 0.0, 1.0))
+    target = anchor + lead
+    reach = _smoothstep(t_rel / GRASP_REACH)
+    leave = _smoothstep((t_rel - hold_start - g.dur) / GRASP_REACH)
+    hand_free = jnp.where(t_rel < hold_start, park_l + (tcp + beside - park_l) * reach,
+                          target + beside + (park_l - target - beside) * leave)
+    left = jnp.where(g.on & (t_rel >= 0), jnp.where(hold, target + beside, hand_free), park_l)
+    w_g = jnp.where(hold, _smoothstep((t_rel - hold_start) / 0.1), 0.0)  # 0.1 s grip build-up
+    return left, w_g, target, HumansState(anchor=anchor, grasped=grasped)
+
+
+def _arm_hand(sc: Scenario, geo: Geometry, t):
+    """The right hand (3,): it approaches the elbow or presses into it."""
+    a, c = sc.events["approach"], sc.events["contact"]
+    park_r = jnp.asarray(geo.park[1])
+    side = jnp.asarray(geo.lateral)
+    surface = geo.hand_radius + geo.elbow_radius
+    elbow = jnp.asarray(geo.elbow_p)
+    near = elbow + a.side * side * (surface + a.mag)
+    press = elbow + c.side * side * (surface - c.mag)
+    w_a, w_c = window(a, t, 0.4), window(c, t, 0.3)
+    return jnp.where(w_c > 0, park_r + (press - park_r) * w_c, park_r + (near - park_r) * w_a)
+
+
+def _segment_point(c, axis, half, x):
+    """Closest point to x (3,) on the segment c ± half·axis."""
+    s = jnp.clip((x - c) @ axis, -half, half)
+    return c + s * axis
+
+
+def link_capsules(geo: Geometry, kin: dynamics.Kinematics):
+    """World (centre (L, 3), axis (L, 3), half-length (L,), radius (L,)) of the link capsules."""
+    cs, ax = [], []
+    for k, c_loc, a_loc, _, _ in geo.link_geoms:
+        cs.append(kin.frames_p[k] + kin.frames_R[k] @ c_loc)
+        ax.append(kin.frames_R[k] @ a_loc)
+    half = np.array([g[3] for g in geo.link_geoms])
+    rad = np.array([g[4] for g in geo.link_geoms])
+    return jnp.stack(cs), jnp.stack(ax), half, rad
+
+
+def hand_link(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array) -> HandLink:
+    """The least surface distance from a hand sphere to the link capsules, and that link's nearest point."""
+    c, ax, half, rad = link_capsules(geo, kin)
+    pts = jax.vmap(_segment_point, in_axes=(0, 0, 0, None))(c, ax, half, hand)
+    vec = hand[None, :] - pts
+    dist = jnp.sqrt(jnp.sum(vec**2, axis=1) + 1e-12)
+    surf = dist - rad - geo.hand_radius
+    i = jnp.argmin(surf)
+    n = vec[i] / dist[i]
+    return HandLink(dist=surf[i], link=i, point=pts[i] + n * jnp.asarray(rad)[i], normal=n)
+
+
+def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links) -> tuple[jax.Array, jax.Array]:
+    """Each hand against its nearest link, its tissue a penalty spring-damper: (joint torque (7,) [N m],
+    the sum of the contact forces [N])."""
+    tau = jnp.zeros_like(qd)
+    f_link = jnp.zeros(())
+    for hl in hand_links:
+        Jc = dynamics.point_jacobian(kin, hl.point, hl.link)
+        pen = jnp.maximum(-hl.dist, 0.0)
+        f_mag = jnp.where(pen > 0, jnp.maximum(TISSUE_K * pen + TISSUE_C * ((Jc @ qd) @ hl.normal), 0.0), 0.0)
+        tau = tau - Jc.T @ (f_mag * hl.normal)
+        f_link = f_link + f_mag
+    return tau, f_link
+
+
+def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics, qd: jax.Array
+         ) -> tuple[HumansState, Humans]:
+    """The humans at time t [s] against the arm's current kinematics and joint velocity qd (7,)."""
+    neck_R = jnp.asarray(geo.patient_R, float)
+    neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ patient_offset(sc, t)
+    left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
+    hands = (left, _arm_hand(sc, geo, t))
+    hand_links = tuple(hand_link(geo, kin, h) for h in hands)
+    tau_link, f_link = _link_contacts(kin, qd, hand_links)
+    push = sc.events["push"]
+    f_push = push.mag * window(push, t, 0.15) * (-kin.R[:, 2])  # back along the probe axis
+    f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * (kin.J1[:3] @ qd))
+    f_probe = f_push + f_grasp
+    com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(geo.probe_com, float)
+    xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
+    return state, Humans(neck_p=neck_p, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
+                         tau_link=tau_link, f_grasp=safe_norm(f_grasp), f_link=f_link)
+
+
+def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
+    """The humans before anything happens: the neck at rest, both hands parked, no forces."""
+    hands = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
+    z3, z = jnp.zeros(3), jnp.zeros(())
+    return Humans(neck_p=jnp.asarray(geo.patient_p, float), hands=hands,
+                  hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, xfrc=jnp.zeros(6),
+                  tau_link=jnp.zeros(7), f_grasp=z, f_link=z)
+
+
+def avoid_side(kin: dynamics.Kinematics, hands) -> jax.Array:
+    """Sign of Δ that turns joint 1 away from the nearer hand: away from the side of the arm's vertical
+    plane the hand is on (a hand on the arm's right, −lateral, gives Δ > 0 as in the paper)."""
+    elbow = kin.frames_p[ELBOW]
+    d = jnp.stack([jnp.linalg.norm(h - elbow) for h in hands])
+    h = jnp.where(d[0] < d[1], hands[0], hands[1])
+    return jnp.where((h - elbow) @ lateral(elbow) > 0, -1.0, 1.0)

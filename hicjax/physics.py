@@ -1,0 +1,49 @@
+"""The physics stage: the simulated world (MJX) — the arm under the commanded torque, the neck's tissue,
+the mocap bodies of the patient and the doctor's hands — advanced by one ``mjx.step``.
+
+State: ``mjx.Data``.  Inputs per cycle: the torque (7,), the humans' poses and forces.  Output: the next
+``mjx.Data`` and the mocap positions applied (recorded for replays).  The simulated model is the nominal one
+with the rollout's ``ModelVariation`` applied (``simulated_model``); the controller keeps the nominal one.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hicjax.humans import Humans
+from hicjax.scenario import Geometry, ModelVariation
+from hicjax.scene import Scene, init_data, mjx
+
+
+def simulated_model(scene: Scene, var: ModelVariation):
+    """The simulated mjx.Model: the nominal one with the variation's fields scaled."""
+    mx, ids = scene.mx, scene.ids
+    neck_j = int(scene.mj.dof_jntid[ids.neck_dof])
+    arm = np.array(ids.arm_dof)
+    return mx.replace(
+        jnt_stiffness=mx.jnt_stiffness.at[neck_j].multiply(var.neck_stiffness),
+        body_mass=mx.body_mass.at[ids.probe_body].multiply(var.probe_mass),
+        body_inertia=mx.body_inertia.at[ids.probe_body].multiply(var.probe_mass),
+        dof_damping=mx.dof_damping.at[arm].multiply(var.joint_damping),
+    )
+
+
+def init(scene: Scene, geo: Geometry) -> mjx.Data:
+    """The arm at home, at rest, the patient at its place."""
+    d = init_data(scene)
+    return d.replace(mocap_pos=d.mocap_pos.at[scene.ids.patient_mocap].set(jnp.asarray(geo.patient_p, d.qpos.dtype)))
+
+
+def step(scene: Scene, geo: Geometry, mx_sim, d: mjx.Data, tau: jax.Array, hum: Humans) -> tuple[mjx.Data, jax.Array]:
+    """One simulator step with the torque τ (7,) [N m] and the humans' mocap poses and forces applied.
+    Returns (next data, the mocap positions applied (nmocap, 3))."""
+    ids = scene.ids
+    mocap_pos = d.mocap_pos.at[ids.patient_mocap].set(hum.neck_p)
+    mocap_pos = mocap_pos.at[ids.hand_mocap[0]].set(hum.hands[0]).at[ids.hand_mocap[1]].set(hum.hands[1])
+    mocap_quat = d.mocap_quat.at[ids.patient_mocap].set(jnp.asarray(geo.patient_quat, float))
+    d = d.replace(ctrl=tau, mocap_pos=mocap_pos, mocap_quat=mocap_quat,
+                  qfrc_applied=d.qfrc_applied.at[:7].set(hum.tau_link),
+                  xfrc_applied=d.xfrc_applied.at[ids.probe_body].set(hum.xfrc))
+    return mjx.step(mx_sim, d), mocap_pos

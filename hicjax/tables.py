@@ -1,0 +1,59 @@
+"""The tables the commands print and the report writes (plain text and Markdown)."""
+
+from __future__ import annotations
+
+
+def summary_table(summary: dict, names=("scan_force_mean", "scan_force_rms_err", "force_peak", "scan_tracking_err",
+                                        "scan_progress", "transitions", "null_disturbance", "link_force_peak",
+                                        "tau_rate_peak", "passivity")) -> str:
+    lines = [f"{'metric':24s} {'mean':>10s} {'min':>10s} {'max':>10s}   (n)"]
+    for k in names:
+        s = summary.get(k, {})
+        if not s.get("n"):
+            lines.append(f"{k:24s} {'-':>10s}")
+            continue
+        lines.append(f"{k:24s} {s['mean']:10.4g} {s['min']:10.4g} {s['max']:10.4g}   ({s['n']})")
+    lines.append(f"rollouts: {summary['rollouts']}, failed: {summary['failed']}, wall time {summary['wall_time_s']:.1f} s")
+    return "\n".join(lines)
+
+
+def best_table(summary: dict) -> str:
+    m = summary["objective"]["metric"]
+    lines = [f"best points by {m} ({summary['objective']['goal']}):"]
+    for r in summary["best"]:
+        vals = ", ".join(f"{k}={v}" for k, v in r.items() if k not in ("point", "failed") and not k.startswith(m))
+        lines.append(f"  point {r['point']:4d}  {m} = {r[m + '_mean']:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]"
+                     f"  {vals}{'  (failures: ' + str(r['failed']) + ')' if r['failed'] else ''}")
+    return "\n".join(lines)
+
+
+def evaluation_table(rows: list[dict]) -> str:
+    keys = [k for k in rows[0] if k not in ("candidate", "objective_mean", "objective_ci95", "nonfinite")]
+    head = "| candidate | objective (95 % CI) | " + " | ".join(keys) + " |"
+    lines = [head, "|" + "---|" * (2 + len(keys))]
+    for r in rows:
+        ci = r["objective_ci95"] or [float("nan")] * 2
+        lines.append(f"| {r['candidate']} | {r['objective_mean']:.4g} [{ci[0]:.4g}, {ci[1]:.4g}] | "
+                     + " | ".join(f"{r[k]:.4g}" for k in keys) + " |")
+    return "\n".join(lines)
+
+
+def bench_line(r: dict) -> str:
+    mem = f"{r['memory_bytes'] / 2**20:9.1f} MiB" if r.get("memory_bytes") else "        — MiB"
+    ratio = f"{r['ratio_to_bare']:6.3f}" if r.get("ratio_to_bare") else "     —"
+    return (f"{r['kind']:>10} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
+            f"ratio to bare {ratio}  compile {r['compile_s']:6.1f} s  {mem}")
+
+
+def bench_table(rows: list[dict]) -> str:
+    """A Markdown table of ``hicjax bench`` rows."""
+    out = ["| kind | strategy | batch | env-steps/s | ratio to bare | compile [s] | memory [MiB] |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "error" in r:
+            out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']} | failed: {r['error'][:60]} | | | |")
+            continue
+        mem = f"{r['memory_bytes'] / 2**20:.1f}" if r.get("memory_bytes") else "—"
+        ratio = f"{r['ratio_to_bare']:.3f}" if r.get("ratio_to_bare") else "—"
+        out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']:,} | {r['env_steps_per_s']:,.0f} | {ratio} | "
+                   f"{r['compile_s']:.1f} | {mem} |")
+    return "\n".join(out)

@@ -1,0 +1,95 @@
+"""Compiling a config (hicjax.plan), the windowed record (hicjax.record) and the shared helpers: what is static
+and what is traced comes from the config's metadata; a tuned key replaces exactly its leaf; each record field
+is aggregated as it declares; the progress counter counts every item once under threads."""
+
+import threading
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from typing import NamedTuple
+
+from hicjax import config, plan, record
+from hicjax.config import ConfigError
+from hicjax.helpers import Counter, suggest
+
+
+def test_every_continuous_traced_key_is_a_leaf_of_the_parameters(scene):
+    cfg = config.Config()
+    sp = plan.study_params(cfg, scene)
+    keys = [k for k, (v, f) in config.fields(cfg).items() if f.metadata["traced"] and not isinstance(v, (bool, str))]
+    assert len(keys) > 20
+    for k in keys:
+        section, name = plan.param_path(k)
+        np.testing.assert_allclose(getattr(getattr(sp, section), name), getattr(getattr(cfg, section), name),
+                                   rtol=1e-6, err_msg=k)
+    changed = plan.with_values(sp, {"factors.r_h": jnp.float32(0.3), "controller.K2g": jnp.float32(7.0)})
+    assert float(changed.factors.r_h) == pytest.approx(0.3) and float(changed.controller.K2g) == 7.0
+    same = jax.tree_util.tree_map(lambda a, b: bool(np.all(a == b)), changed._replace(factors=sp.factors,
+                                                                                      controller=sp.controller), sp)
+    assert all(jax.tree_util.tree_leaves(same)), "nothing else changes"
+    assert float(changed.factors.p) == float(sp.factors.p) and float(changed.controller.K2g) != float(sp.controller.K2g)
+    for bad in ("controller.damping", "scenario.duration", "modes.switching", "controller.K3"):
+        with pytest.raises(ConfigError):
+            plan.param_path(bad)
+
+
+def test_static_fields_are_declared_once_and_fix_the_spec(scene):
+    static = config.static_keys()
+    assert set(static) == {"scenario.duration", "run.stride", "sensing.camera_rate", "sensing.camera_latency",
+                           "sensing.tau_e", "scenario.force_limit", "controller.damping"}
+    base = plan.rollout_spec(config.Config(), scene)
+    changes = {"scenario.duration": 2.0, "run.stride": 20, "sensing.camera_rate": 15.0, "sensing.camera_latency": 0.01,
+               "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda"}
+    for key, value in changes.items():
+        assert plan.rollout_spec(config.load(overrides={key: value}), scene) != base, key
+    for key in ("controller.K2g", "factors.p", "scenario.push.prob", "run.seed"):  # not static
+        value = 0.5 if key == "scenario.push.prob" else 3
+        assert plan.rollout_spec(config.load(overrides={key: value}), scene) == base, key
+    assert base.dt == float(scene.mj.opt.timestep) and base.steps == 6000
+
+
+class Rec(NamedTuple):
+    last: record.Last
+    peak: record.Peak
+    count: record.Count
+    mean: record.Mean
+
+
+def test_record_windows_aggregate_as_declared():
+    """Cycle k records last = k, peak = (k·7) mod 5, count = 1 if k is odd, mean = k; 12 cycles in windows of 4."""
+    def cycle(c, k):
+        kf = k.astype(jnp.float32)
+        return c + 1, Rec(last=kf, peak=jnp.mod(kf * 7, 5), count=(k % 2).astype(jnp.int32), mean=kf)
+
+    final, rec = jax.jit(lambda: record.scan(cycle, jnp.int32(0), 12, 4, Rec))()
+    k = np.arange(12).reshape(3, 4)
+    assert int(final) == 12
+    np.testing.assert_array_equal(rec.last, k[:, -1])
+    np.testing.assert_array_equal(rec.peak, np.mod(k * 7, 5).max(axis=1))
+    np.testing.assert_array_equal(rec.count, [2, 2, 2])
+    np.testing.assert_allclose(rec.mean, k.mean(axis=1))
+    assert record.aggregation(Rec) == {"last": "last", "peak": "max", "count": "sum", "mean": "mean"}
+
+    class NoAgg(NamedTuple):
+        x: jax.Array
+
+    with pytest.raises(TypeError, match="declares no aggregation"):
+        record.aggregation(NoAgg)
+
+
+def test_counter_counts_every_item_once_under_threads():
+    seen = []
+    c = Counter(400, progress=lambda done, total: seen.append(done))
+    threads = [threading.Thread(target=lambda: [c.add() for _ in range(100)]) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert c.done == 400 and sorted(seen) == list(range(1, 401))
+
+
+def test_suggest_names_close_keys_or_lists_the_valid_ones():
+    assert suggest("controller.K2", ["controller.K1g", "controller.K2g"]) == "did you mean controller.K2g, controller.K1g?"
+    assert suggest("zzz", ["a", "b"]) == "valid: a, b"
