@@ -14,52 +14,10 @@ runs after a warm-up (the warm-up's extra time is the compile time, reported apa
 block_until_ready; its ratio to (a) of the same batch and strategy is printed.  Memory is the compiled
 program's (XLA memory analysis: arguments + outputs + temporaries, × the number of concurrent programs).
 
-Strategies (DESIGN §6): ``vmap`` one batched program (GPUs); ``loop`` one compiled unbatched program
+Strategies (docs/design.md, execution): ``vmap`` one batched program (GPUs); ``loop`` one compiled unbatched program
 dispatched per environment from a thread per core (CPUs); ``loop1`` the same from a single thread.
 
-Notes (CPU, 2 cores, jax 0.10.2, mujoco-mjx 3.17.0; measured in this project):
-* mjx.kinematics called on its own (outside mjx.step) took ~10 ms per call; our own serial-chain
-  kinematics of the arm (dynamics.kinematics) takes ~50 µs and matches native MuJoCo to 1e-15.
-* A lax.scan nested inside another lax.scan ran the closed loop ~30× slower per cycle (15 ms vs 0.5 ms);
-  the rollout is therefore one flat scan writing each cycle into its window's row of the Trajectory.
-* Passing a whole mjx.Model as a traced jit argument slowed the cycle ~3×; only the randomized fields
-  travel (scenario.ModelVariation), the rest of the model stays a compile-time constant.
-* jax.jacfwd over a rollout on the CPU ran 86 ms per cycle against 0.7 ms for the value (it vmaps the
-  tangents); the forward engine on the CPU is one jvp per parameter (hicjax.objective.gradient_fn).
-* The controller's derivatives (one call of decouple + torque, float32, in a scan of 200 calls, batch 1):
-  ∂M/∂q and ∂J1/∂q by a forward-mode Jacobian of the kinematics (7 vmapped tangents) cost 313 µs of the
-  law's 566 µs; in closed form (then dynamics.kinematics_and_derivatives) 64 µs, and J̄̇2 from Ż2 = −J1⁺J̇1Z2ᵀ
-  instead of a jvp through the determinants and solves: decouple 461 → 139 µs, the law 566 → 188 µs
-  (predicted ~3× from the op counts; measured 3.0×).  Closed loop 200 steps loop1: 1.2k → 2.7k env-steps/s.
-  What remains per cycle (~380 µs): mjx.step ~190 µs (stubbing it out), the law ~120–190 µs, the rest
-  (sensing, factors, modes, tank, interaction forces) small.
-* GPU (NVIDIA H200, jax 0.11.2, session 5), the controller alone at 32,768 × 200 steps: its seven 6×6
-  determinants (Z2), the LU solves and eigh(Λ1) were cuSOLVER/cuBLAS calls XLA cannot fuse (4 getrf,
-  6 trsm, 1 syevd per cycle).  Z2 by Laplace expansion and the solves by written-out Cholesky
-  (hicjax.linalg) removed the getrf/trsm: 10.5 → 11.5 M env-steps/s (predicted: the 10 calls' share,
-  unknown beforehand); skipping eigh(Λ1) where controller.damping = paper (static now): → 14.7 M
-  (predicted from the stubbed-out eigh, measured the same).  Closed loop at 8,192: 3.84 → 4.26 M.
-  XLA_FLAGS=--xla_gpu_triton_gemm_any=true: closed loop 4.26 → 4.37 M (+3 %), controller alone unchanged
-  (one cuBLAS gemm per cycle is left); not made a default.
-* Of the controller's 447 ms (GPU, above, without eigh) the kinematics and their closed-form derivatives
-  took 272 ms.  ∂M/∂q as T + Tᵀ with the angular part from the composite rotational inertias
-  Σ_{b ≥ m} I_b (no ∂I_b tensor; then dynamics.kinematics_and_derivatives): CPU 50 → 33 µs per call.
-* A 6 s rollout (6,000 cycles, 600 Trajectory rows in the scan's carry) runs at the 200-step rate on the GPU
-  (H200, 2,048 rollouts: 1.81 M env-steps/s both; 1.88 M returning ᴱf_z alone), so the flat scan is kept
-  on every backend.
-* GPU (NVIDIA H100 80GB HBM3, jax 0.11.2, session 6; A/B in one process, 200 cycles at 32,768): at this
-  batch every fused kernel of the law took ~4.5 µs (kinematics alone: 90 kernels, 82 ms per 200 cycles for
-  ~1k flops per environment), i.e. the cost was the number of kernels, not arithmetic.  Two changes:
-  (1) C and J̇1 from the Jacobians' rates along q̇ (dynamics.kinematics_and_rates: C_lin = Σ m Jvᵀ J̇v, the
-  angular part by (7, 7, 3) contractions) instead of the (8, 3, 7, 7) ∂Jv and (7, 7, 7) ∂M tensors:
-  decouple 287 → 211 ms, closed loop at 8,192 4.86 → 5.14 M (predicted: the tensors' share of the memory
-  traffic, ~30 %; measured 27 % on decouple).  CPU: no change (decouple ~50 µs either way).
-  (2) every small product as additions (hicjax.linalg.einsum/mm) so that XLA fuses it with its neighbours
-  (each batched dot or reduce had ended a kernel): kinematics 90 → 20 kernels, 82 → 40 ms; decouple 152 → 69
-  kernels, 212 → 160 ms; closed loop at 32,768 9.56 → 10.79 M env-steps/s, 0.49 → 0.55× bare.  On the CPU
-  the controller alone got slower (21.1k → 13.2k env-steps/s, loop1), the closed loop 0–7 % (bench runs in
-  two processes: 4.65k → 4.87k; in one process against jnp.einsum/matmul, 400 cycles: 5.0k/5.3k → 4.7k/4.9k):
-  mjx.step dominates there, so one form serves both backends.
+The measurements made with it, and what each change to the code gained, are in docs/performance.md.
 """
 
 from __future__ import annotations
@@ -173,6 +131,37 @@ def _tune_spec(pl) -> objective.Tune:
                       "weights": {"force_err": 1.0, "tracking_err": 100.0, "tau_rate": 1.0}})
 
 
+def _runner(kind: str, strategy: str, n: int, steps: int, pl, progs: dict, inputs: dict, tu) -> _Runner:
+    """The runner of one kind at batch n; the reference is NumPy (not jitted), as is the CPU forward engine."""
+    scene = pl.scene
+    if kind == "reference":
+        from hicjax import baselines
+
+        K1, K2 = np.asarray(pl.params.controller.K1g, float), float(pl.params.controller.K2g)
+        q0 = np.array(scene.q_home) + 0.1
+        return _Runner(lambda i: baselines.regulate(scene.mj, scene.ids.tcp_site, q0, steps, K1, K2,
+                                                    q_target=np.array(scene.q_home)), (np.arange(n),), strategy, jit=False)
+    if kind in ("grad_fwd", "grad_rev"):
+        grad, _ = objective.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",
+                                        "vmap" if strategy == "vmap" else "loop")
+        z = tu.z0()
+        # the forward engine on the CPU is a host loop over jvps: not one jittable function
+        return _Runner(lambda sc, var, k: grad(z, sc, var, k)[2], inputs["closed"], strategy, jit=strategy == "vmap")
+    return _Runner(progs[kind], inputs[kind], strategy)
+
+
+def _skip(kind: str, strategy: str, n: int, backend: str, grad_batches) -> str:
+    """Why a measurement is not made ("" when it is)."""
+    if kind == "reference" and (backend != "cpu" or strategy == "vmap"):
+        return "the NumPy reference runs on a CPU, one environment per core"
+    if kind in ("grad_fwd", "grad_rev") and n not in grad_batches:
+        return "not a gradient batch size"
+    if strategy == "vmap" and backend == "cpu" and n > 8 and kind != "controller":
+        return (f"skipping {kind} batch {n} vmap on the CPU (a vmapped mjx.step runs ~100x slower per environment "
+                "there; use --strategy loop)")
+    return ""
+
+
 def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KINDS, grad_batches=None,
           log=print) -> list[dict]:
     """Rows of measurements (dicts); see the module docstring."""
@@ -180,45 +169,23 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
     strategies = strategies or (["loop", "vmap"] if backend == "cpu" else ["vmap"])
     grad_batches = set(grad_batches if grad_batches is not None else batches)
     pl, progs = programs(steps)
-    scene = pl.scene
-    K1, K2 = np.asarray(pl.params.controller.K1g, float), float(pl.params.controller.K2g)
     tu = _tune_spec(pl) if {"grad_fwd", "grad_rev"} & set(kinds) else None
     rows = []
     device = str(jax.devices()[0]) + f" ×{jax.device_count()}"
     for n in batches:
         b = pl.batch(n, 0)
-        d0 = jax.vmap(lambda _: init_data(scene))(jnp.arange(n))
-        inputs = {"bare": (d0,), "controller": _sampled_states(scene, n, steps),
+        d0 = jax.vmap(lambda _: init_data(pl.scene))(jnp.arange(n))
+        inputs = {"bare": (d0,), "controller": _sampled_states(pl.scene, n, steps),
                   "closed": (b.scenarios, b.variations, b.keys)}
         for strategy in strategies:
             base = None
             for kind in kinds:
-                if kind == "reference":
-                    if backend != "cpu" or strategy == "vmap":
-                        continue
-                    from hicjax import baselines
-                    q0 = np.array(scene.q_home) + 0.1
-                    runner = _Runner(lambda i: baselines.regulate(scene.mj, scene.ids.tcp_site, q0, steps, K1, K2,
-                                                                  q_target=np.array(scene.q_home)),
-                                     (np.arange(n),), strategy, jit=False)
-                elif kind in ("grad_fwd", "grad_rev"):
-                    if n not in grad_batches:
-                        continue
-                    grad, jitted = objective.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",
-                                                    "vmap" if strategy == "vmap" else "loop")
-                    z = tu.z0()
-                    if strategy == "vmap":
-                        runner = _Runner(lambda sc, var, k: grad(z, sc, var, k)[2], (b.scenarios, b.variations, b.keys),
-                                         strategy)
-                    else:  # the forward engine on the CPU is a host loop over jvps: not one jittable function
-                        runner = _Runner(lambda sc, var, k: grad(z, sc, var, k)[2], (b.scenarios, b.variations, b.keys),
-                                         strategy, jit=False)
-                else:
-                    runner = _Runner(progs[kind], inputs[kind], strategy)
-                if strategy == "vmap" and backend == "cpu" and n > 8 and kind != "controller":
-                    log(f"skipping {kind} batch {n} vmap on the CPU (a vmapped mjx.step runs ~100x slower per "
-                        f"environment there; use --strategy loop)")
+                why = _skip(kind, strategy, n, backend, grad_batches)
+                if why:
+                    if why.startswith("skipping"):
+                        log(why)
                     continue
+                runner = _runner(kind, strategy, n, steps, pl, progs, inputs, tu)
                 try:
                     compile_s, t = _time(runner, repeat)
                     mem = runner.memory()

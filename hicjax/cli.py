@@ -145,6 +145,20 @@ def main(argv: list[str] | None = None) -> int:
         from hicjax import bench
 
         return bench.main(argv[1:])
+    args = _parser().parse_args(argv)
+    if args.distributed:
+        import jax
+
+        jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=args.num_processes,
+                                   process_id=args.process_id)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as e:
+        print(f"hicjax {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
     parser.add_argument("--distributed", action="store_true",
                         help="join a multi-process JAX run (jax.distributed.initialize; on Slurm or Open MPI "
@@ -190,17 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="docs", help="where results.md and the figures go (default: docs)")
     p.set_defaults(func=_cmd_report)
     sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
-    args = parser.parse_args(argv)
-    if args.distributed:
-        import jax
-
-        jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=args.num_processes,
-                                   process_id=args.process_id)
-    try:
-        return args.func(args)
-    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as e:
-        print(f"hicjax {args.command}: error: {e}", file=sys.stderr)
-        return 2
+    return parser
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ class ControllerParams(NamedTuple):
       lambda_damping: () 0 → the paper's d = 2√k (unit-mass "critical"), 1 → ζ-damping on the task
         inertia Λ (D = ζ (Λ^½ K^½ + K^½ Λ^½)); values between blend the two.
       use_tau_d: () 1 → the decoupling compensation τ_d is applied, 0 → left out (ablation).
-      cancel_external: () 1 → subtract the measured τ_e as the printed law does (DESIGN §2), 0 → not.
+      cancel_external: () 1 → subtract the measured τ_e as the printed law does (docs/design.md §3), 0 → not.
       friction_comp: () 1 → add B q̇ to cancel the joint damping, 0 → not.
       kinematic_null: () 0 → the dynamically consistent law, 1 → kinematic null-space projection with
         C q̇ compensation instead of τ_d (ablation; see the module docstring).

@@ -121,7 +121,7 @@ def stiffness(f: Factors, K1g: jax.Array, K2g: jax.Array, paper_law: jax.Array) 
 
     paper_law = 1: the printed K1 = (1−a_h)(1−a_f)(1−a_p) K1g, which is ≈ 0 whenever the probe is at the
     neck (a_p ≈ 1).  paper_law = 0 (default): K1 = (1−a_h)(1−a_f) K1g, matching experiment 1 where k_d1 is
-    at its full value while scanning and drops with a_h and a_f; a_p then only gates the modes (DESIGN §2).
+    at its full value while scanning and drops with a_h and a_f; a_p then only gates the modes (docs/design.md §3).
     K2 = (1−a_h)(1−a_n) K2g in both.
     """
     gate_p = 1.0 - paper_law * f.a_p

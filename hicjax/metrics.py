@@ -1,24 +1,6 @@
-"""Per-rollout metrics from a Trajectory (NumPy, on the host).
-
-Each metric, with w the recording windows (stride cycles of dt each, length Δ = stride·dt):
-  scan_force_mean       mean ᴱf_z over the windows in scanning mode [N]
-  scan_force_rms_err    RMS of ᴱf_z − target force over the scanning windows [N]
-  scan_force_peak       largest true ᴱf_z in any scanning window [N]
-  force_peak            largest true ᴱf_z overall [N]
-  time_over_force_limit time with the true ᴱf_z above the safety limit, all modes [s]
-  scan_progress         t_p / T at the end
-  scan_tracking_err     mean TCP position error ‖p − p_d‖ while scanning [m]
-  time_<mode>           time in each of the six modes [s]
-  transitions           number of mode changes (chattering shows here)
-  null_disturbance      largest ‖p − p_d‖ during avoiding or contacting, minus the median while scanning [m]
-  link_force_peak       largest doctor–link force [N]
-  guiding_effort        mean hand–probe coupling force while guiding [N]
-  tau_rate_peak         largest |τ̇| [N m/s]; tau_rate_over: time with |τ̇| > 1000 N m/s in its window [s]
-  transition_tau_jump   largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change [N m]
-  saturation_time       time with a saturated joint torque [s]
-  passivity             max_t [H(t) − H(0) − ∫ q̇ᵀτ_e] [J] (≤ 0 for a passive rollout)
-  failed, failure       a NaN/inf state or a joint beyond its limits, and which (first one)
-"""
+"""Per-rollout metrics from a Trajectory (NumPy, on the host): ``METRICS`` names each with its unit and
+definition (docs/metrics.md is written from it: ``python -m hicjax.metrics``).  Windows are the recording's,
+``stride`` cycles of dt each."""
 
 from __future__ import annotations
 
@@ -29,13 +11,56 @@ from hicjax.rollout import Trajectory
 
 TAU_RATE_LIMIT = 1000.0  # [N m/s], Franka's torque-rate limit per joint
 
-METRIC_NAMES = (
-    "scan_force_mean", "scan_force_rms_err", "scan_force_peak", "force_peak", "time_over_force_limit",
-    "scan_progress", "scan_tracking_err", *(f"time_{m}" for m in modes.MODE_NAMES), "transitions",
-    "null_disturbance", "link_force_peak", "guiding_effort", "tau_rate_peak", "tau_rate_over", "transition_tau_jump",
-    "saturation_time",
-    "passivity", "failed",
-)
+METRICS = {  # name: (unit, definition)
+    "scan_force_mean": ("N", "mean measured ᴱf_z over the windows in scanning mode"),
+    "scan_force_rms_err": ("N", "RMS of the measured ᴱf_z minus the target force over the scanning windows"),
+    "scan_force_peak": ("N", "largest true ᴱf_z in any scanning window"),
+    "force_peak": ("N", "largest true ᴱf_z (probe on the patient, along the probe axis) in any mode"),
+    "time_over_force_limit": ("s", "time with the true ᴱf_z above scenario.force_limit, all modes"),
+    "scan_progress": ("1", "task progress t_p / T at the end of the rollout"),
+    "scan_tracking_err": ("m", "mean TCP position error ‖p − p_d‖ while scanning"),
+    **{f"time_{m}": ("s", f"time in {m} mode") for m in modes.MODE_NAMES},
+    "transitions": ("1", "number of mode changes (chattering shows here)"),
+    "null_disturbance": ("m", "largest ‖p − p_d‖ during avoiding or contacting, minus the median while scanning; "
+                              "0 without such an event"),
+    "link_force_peak": ("N", "largest doctor–link contact force"),
+    "guiding_effort": ("N", "mean hand–probe coupling force while guiding; 0 without guiding"),
+    "tau_rate_peak": ("N m/s", "largest one-cycle torque change of any joint divided by dt, max_j |Δτ_j| / dt"),
+    "tau_rate_over": ("s", f"time in windows whose peak torque rate exceeds {TAU_RATE_LIMIT:g} N m/s"),
+    "transition_tau_jump": ("N m", "largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change"),
+    "saturation_time": ("s", "time with a joint torque at its limit"),
+    "passivity": ("J", "max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], ≤ 0 for a passive rollout (docs/design.md §5)"),
+    "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the other metrics are then "
+                       "blank (NaN), except the mode times and transitions"),
+}
+METRIC_NAMES = tuple(METRICS)
+
+
+def unit(name: str) -> str:
+    """The unit of a metric, or of a sweep table column ``<metric>_mean`` / ``_lo`` / ``_hi``."""
+    base = name.rsplit("_", 1)[0] if name.rsplit("_", 1)[-1] in ("mean", "lo", "hi") and name not in METRICS else name
+    return METRICS[base][0] if base in METRICS else ""
+
+
+def reference_markdown() -> str:
+    """docs/metrics.md: every metric with its unit and definition, and the columns of the files."""
+    rows = "\n".join(f"| `{k}` | {u} | {d} |" for k, (u, d) in METRICS.items())
+    return """# Metrics
+
+Written by `python -m hicjax.metrics` from `hicjax/metrics.py`; one value per rollout.  "True ᴱf_z" is the
+simulator's probe force without sensor noise or filtering; "measured" is what the controller sees.
+
+| metric | unit | definition |
+|---|---|---|
+{rows}
+| `failure` | text | what failed first and when (empty when nothing failed) |
+
+Files: `metrics.csv` (hicjax run) and `rollouts.csv` (hicjax sweep) have one row per rollout: `rollout`,
+`seed`, the sweep's axis values (sweeps: `point`), then the metrics above.  `points.csv` (hicjax sweep) has
+one row per point: its axis values, `rollouts`, `failed`, and for every metric `<metric>_mean`, `<metric>_lo`
+and `<metric>_hi` (mean and Student-t 95 % interval over the rollouts that did not fail), in the metric's
+unit.  `summary.json` holds n, mean, std, min, max and the interval of every metric.
+""".replace("{rows}", rows)
 
 
 def _masked(fn, x, mask, empty=np.nan):
@@ -129,3 +154,7 @@ def summarize(rows: list[dict]) -> dict:
         if k != "failed":
             out[k] = stats([r[k] for r in ok])
     return out
+
+
+if __name__ == "__main__":
+    print(reference_markdown(), end="")

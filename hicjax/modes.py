@@ -8,7 +8,7 @@ Modes (paper Tab. "Mode Design"):
   AVOIDING   as scanning, and x2d += a_b Δ per cycle away from the doctor; back when the doctor leaves.
   CONTACTING as scanning (the null-space stiffness drops through a_n).
 
-Interpretations beyond the paper's text (DESIGN §2 has the first two):
+Interpretations beyond the paper's text (docs/design.md §4):
   * t_p advances by dt in every mode that runs the main task (scanning, avoiding, contacting); the listing's
     ``t_p += dt`` after ``break`` never runs.
   * ‖x̃‖ in the mode test is the TCP position error to x_d(t_p) [m] (position and rotation have no common

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import re
 import time
 from typing import Callable
 
@@ -46,8 +47,9 @@ from hicjax.helpers import digest, read_yaml, resolve_path, suggest
 from hicjax.rollout import Trajectory
 from hicjax.scenario import Batch
 
-TERMS = ("force_err", "peak_force", "tracking_err", "progress", "null_disturbance", "link_force",
-         "guiding_effort", "tau_rate")
+TERM_UNITS = {"force_err": "N²", "peak_force": "N", "tracking_err": "m", "progress": "1", "null_disturbance": "m²",
+              "link_force": "N", "guiding_effort": "N", "tau_rate": "1"}  # the terms of objective_terms
+TERMS = tuple(TERM_UNITS)
 SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle", "engine", "window", "steps", "batch",
              "lr", "clip", "checkpoint_every", "seed", "eval")
 
@@ -236,6 +238,15 @@ class Tune:
         """The base config with the tuned values (validated, plain floats)."""
         vals = {k: float(v) for k, v in self.values(z).items()}
         return config_mod.apply_overrides(copy.deepcopy(self.base_cfg), _field_values(self.params, vals))
+
+    def column_units(self) -> dict:
+        """{column: unit} of the evaluation table: the terms, and each parameter (a vector field is a scale)."""
+        flat = config_mod.fields(self.base_cfg)
+        units = {f"term_{k}": u for k, u in TERM_UNITS.items()}
+        for p in self.params:
+            doc = flat[p.key][1].metadata.get("doc", "")
+            units[p.key] = "scale" if isinstance(p.base, list) else (re.findall(r"\[([^\]]*)\]", doc) or [""])[0]
+        return units
 
     def plan(self, **spec_changes) -> plan.Plan:
         return plan.make_plan(self.base_cfg, **spec_changes)

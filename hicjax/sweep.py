@@ -135,6 +135,29 @@ def _int(spec, key, default, *, minimum):
     return v
 
 
+def _objective(obj) -> dict:
+    if not isinstance(obj, dict) or set(obj) - {"metric", "goal"} or "metric" not in obj:
+        raise SweepError(f"objective: expected {{metric: NAME, goal: min|max}}, got {obj!r}")
+    if obj["metric"] not in metrics.METRIC_NAMES:
+        raise SweepError(f"objective.metric {obj['metric']!r} is not a metric; "
+                         f"{suggest(obj['metric'], metrics.METRIC_NAMES)}")
+    if obj.get("goal", "min") not in ("min", "max"):
+        raise SweepError(f"objective.goal: {obj['goal']!r} is not one of ['min', 'max']")
+    return {"metric": obj["metric"], "goal": obj.get("goal", "min")}
+
+
+def _combine(axes: dict[str, list], combine: str) -> list[dict]:
+    """The points of the axes: their Cartesian product (grid), or their values side by side (zip)."""
+    if combine == "zip":
+        lens = {k: len(v) for k, v in axes.items()}
+        if len(set(lens.values())) != 1:
+            raise SweepError(f"combine: zip needs axes of equal length, got {lens}")
+        combos = list(zip(*axes.values()))
+    else:
+        combos = list(itertools.product(*axes.values()))
+    return [dict(zip(axes, c)) for c in combos]
+
+
 class Sweep:
     """A resolved spec: the base config, the points (dicts of axis values), their configs and the run
     settings.  ``resolved`` is the plain dict written to spec.yaml (it identifies the sweep on resume)."""
@@ -160,16 +183,7 @@ class Sweep:
         combine = spec.get("combine", "grid")
         if combine not in ("grid", "zip"):
             raise SweepError(f"combine: {combine!r} is not one of ['grid', 'zip']")
-        obj = spec.get("objective", {"metric": "scan_force_rms_err", "goal": "min"})
-        if not isinstance(obj, dict) or set(obj) - {"metric", "goal"} or "metric" not in obj:
-            raise SweepError(f"objective: expected {{metric: NAME, goal: min|max}}, got {obj!r}")
-        if obj["metric"] not in metrics.METRIC_NAMES:
-            raise SweepError(f"objective.metric {obj['metric']!r} is not a metric; "
-                             f"{suggest(obj['metric'], metrics.METRIC_NAMES)}")
-        if obj.get("goal", "min") not in ("min", "max"):
-            raise SweepError(f"objective.goal: {obj['goal']!r} is not one of ['min', 'max']")
-        self.objective = {"metric": obj["metric"], "goal": obj.get("goal", "min")}
-
+        self.objective = _objective(spec.get("objective", {"metric": "scan_force_rms_err", "goal": "min"}))
         axes, variants = spec.get("axes"), spec.get("variants")
         valid = config_mod.valid_keys()
         if variants is not None:
@@ -182,14 +196,7 @@ class Sweep:
                 raise SweepError("axes: a sweep needs at least one axis (a mapping of config keys to values), "
                                  "or variants")
             self.axes = self._axes(axes, valid, np.random.default_rng(self.seed))
-            if combine == "zip":
-                lens = {k: len(v) for k, v in self.axes.items()}
-                if len(set(lens.values())) != 1:
-                    raise SweepError(f"combine: zip needs axes of equal length, got {lens}")
-                combos = list(zip(*self.axes.values()))
-            else:
-                combos = list(itertools.product(*self.axes.values()))
-            self.points = [dict(zip(self.axes, c)) for c in combos]
+            self.points = _combine(self.axes, combine)
             self.overrides = self.points
         self.configs = []
         for i, (pt, ov) in enumerate(zip(self.points, self.overrides)):

@@ -1,25 +1,32 @@
-"""The tables the commands print and the report writes (plain text and Markdown)."""
+"""The tables the commands print and the report writes (plain text and Markdown), every number with its unit."""
 
 from __future__ import annotations
 
+from hicjax.metrics import METRICS, unit
 
-def summary_table(summary: dict, names=("scan_force_mean", "scan_force_rms_err", "force_peak", "scan_tracking_err",
-                                        "scan_progress", "transitions", "null_disturbance", "link_force_peak",
-                                        "tau_rate_peak", "passivity")) -> str:
-    lines = [f"{'metric':24s} {'mean':>10s} {'min':>10s} {'max':>10s}   (n)"]
+SUMMARY = ("scan_force_mean", "scan_force_rms_err", "force_peak", "scan_tracking_err", "scan_progress", "transitions",
+           "null_disturbance", "link_force_peak", "tau_rate_peak", "passivity")
+
+
+def summary_table(summary: dict, names=SUMMARY) -> str:
+    """The run summary: mean, min and max of each metric over the rollouts that did not fail."""
+    labels = {k: f"{k} [{METRICS[k][0]}]" for k in names}
+    w = max(len(x) for x in labels.values())
+    lines = [f"{'metric [unit]':{w}s} {'mean':>10s} {'min':>10s} {'max':>10s}   (n)"]
     for k in names:
         s = summary.get(k, {})
         if not s.get("n"):
-            lines.append(f"{k:24s} {'-':>10s}")
+            lines.append(f"{labels[k]:{w}s} {'-':>10s}")
             continue
-        lines.append(f"{k:24s} {s['mean']:10.4g} {s['min']:10.4g} {s['max']:10.4g}   ({s['n']})")
+        lines.append(f"{labels[k]:{w}s} {s['mean']:10.4g} {s['min']:10.4g} {s['max']:10.4g}   ({s['n']})")
     lines.append(f"rollouts: {summary['rollouts']}, failed: {summary['failed']}, wall time {summary['wall_time_s']:.1f} s")
     return "\n".join(lines)
 
 
 def best_table(summary: dict) -> str:
+    """The sweep's best points by its objective, with the objective's 95 % interval."""
     m = summary["objective"]["metric"]
-    lines = [f"best points by {m} ({summary['objective']['goal']}):"]
+    lines = [f"best points by {m} [{unit(m)}] ({summary['objective']['goal']}):"]
     for r in summary["best"]:
         vals = ", ".join(f"{k}={v}" for k, v in r.items() if k not in ("point", "failed") and not k.startswith(m))
         lines.append(f"  point {r['point']:4d}  {m} = {r[m + '_mean']:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]"
@@ -27,9 +34,12 @@ def best_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def evaluation_table(rows: list[dict]) -> str:
+def evaluation_table(rows: list[dict], units: dict | None = None) -> str:
+    """The held-out comparison of hicjax tune; ``units``: {column: unit} (term_* columns, parameters)."""
+    units = units or {}
     keys = [k for k in rows[0] if k not in ("candidate", "objective_mean", "objective_ci95", "nonfinite")]
-    head = "| candidate | objective (95 % CI) | " + " | ".join(keys) + " |"
+    head = ("| candidate | objective (95 % CI) | "
+            + " | ".join(f"{k} [{units[k]}]" if units.get(k) else k for k in keys) + " |")
     lines = [head, "|" + "---|" * (2 + len(keys))]
     for r in rows:
         ci = r["objective_ci95"] or [float("nan")] * 2
@@ -47,7 +57,8 @@ def bench_line(r: dict) -> str:
 
 def bench_table(rows: list[dict]) -> str:
     """A Markdown table of ``hicjax bench`` rows."""
-    out = ["| kind | strategy | batch | env-steps/s | ratio to bare | compile [s] | memory [MiB] |", "|---|---|---|---|---|---|---|"]
+    out = ["| kind | strategy | batch | env-steps/s | ratio to bare | compile [s] | memory [MiB] |",
+           "|---|---|---|---|---|---|---|"]
     for r in rows:
         if "error" in r:
             out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']} | failed: {r['error'][:60]} | | | |")

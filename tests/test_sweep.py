@@ -13,6 +13,7 @@ import yaml
 from hicjax import cli, experiment, metrics, plan, sweep
 from hicjax.scene import load_scene
 from hicjax.config import ConfigError
+from hicjax.helpers import read_csv
 
 QUIET = {"scenario.duration": 6.0, "scenario.known_at": [0.3, 0.3], "scenario.randomize_model": False,
          **{f"scenario.{e}.prob": 0.0 for e in ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach",
@@ -95,10 +96,7 @@ def grid(tmp_path_factory):
         sweep.run(sw, out, progress=stop, log=lambda *_: None)
     first = len(os.listdir(os.path.join(out, "chunks")))
     summary = sweep.run(sw, out, log=lambda *_: None)
-    with open(os.path.join(out, "rollouts.csv"), newline="") as fh:
-        rows = [{k: sweep._parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
-    with open(os.path.join(out, "points.csv"), newline="") as fh:
-        points = [{k: sweep._parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    rows, points = read_csv(os.path.join(out, "rollouts.csv")), read_csv(os.path.join(out, "points.csv"))
     return sw, out, first, summary, rows, points
 
 

@@ -22,7 +22,7 @@
   <!-- [K] 1 kHz.  [H] Newton solver: the arm has 7 DOFs and at most a few active contacts, for which one
        Newton step on MuJoCo's convex problem is nearly exact (tests/test_scene.py compares against native
        MuJoCo).  iterations=1 also keeps the step free of while_loops, which reverse-mode autodiff through
-       mjx.step needs (DESIGN 4).  Pyramidal cones keep the friction rows linear. -->
+       mjx.step needs (docs/design.md §7).  Pyramidal cones keep the friction rows linear. -->
   <option timestep="0.001" integrator="implicitfast" solver="Newton" iterations="1" ls_iterations="4"
           cone="pyramidal" gravity="0 0 -9.81">
     <flag warmstart="disable" eulerdamp="disable"/>
@@ -119,7 +119,7 @@
       <geom name="torso" type="box" pos="-0.30 0 -0.02" size="0.22 0.17 0.09" rgba="0.4 0.6 0.5 1"/>
       <!-- [H] soft tissue as a spring: the neck (capsule r = 5.5 cm) rides on a slide joint along the neck
            frame's z with stiffness 1000 N/m, so a quasi-static 10 N push indents it by about 10 mm
-           (soft-tissue indentation of the neck under an ultrasound probe is of this order; DESIGN 3 asks
+           (soft-tissue indentation of the neck under an ultrasound probe is of this order; the design asks
            5-15 mm at 10 N, tests/test_scene.py measures it).  The moving tissue mass is 0.05 kg (damping
            10 N s/m, ζ ≈ 0.7; its weight is compensated, gravcomp, so it rests at its reference): with the
            earlier 0.5 kg behind a stiff contact the probe hammered the tissue mass — 60-80 N impact peaks at
