@@ -98,11 +98,13 @@ def _sampled_states(scene, n: int, steps: int, seed: int = 0):
     return jnp.asarray(q, float), jnp.asarray(r.uniform(-1.0, 1.0, (n, steps, 7)), float)
 
 
-def programs(steps: int):
-    """The single-environment functions of (a)–(d) and what builds their inputs for a batch size."""
+def programs(steps: int, overrides: dict | None = None):
+    """The plan of the default config (with ``overrides``) at this horizon, and the single-environment
+    functions of (a)–(c)."""
     scene = load_scene()
     dt = float(scene.mj.opt.timestep)
-    pl = make_plan(config.load(overrides={"scenario.duration": steps * dt, "run.stride": 10}), scene)
+    pl = make_plan(config.load(overrides={**(overrides or {}), "scenario.duration": steps * dt, "run.stride": 10}),
+                   scene)
     sp, params, tau_max = pl.params, pl.params.controller, jnp.asarray(scene.tau_max)
     kin0 = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
     des = ctl.Desired(p=kin0.p, R=kin0.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.asarray(scene.q_home[0]))
@@ -124,9 +126,10 @@ def programs(steps: int):
     return pl, {"bare": bare, "controller": controller, "closed": closed}
 
 
-def _tune_spec(pl) -> objective.Tune:
+def _tune_spec(pl, overrides: dict | None = None) -> objective.Tune:
     """A tuning objective over the default scenario mix for the gradient rows, of the plan's horizon."""
-    return objective.Tune({"overrides": {"scenario.duration": pl.cfg.scenario.duration, "run.stride": 10},
+    over = {**(overrides or {}), "scenario.duration": pl.cfg.scenario.duration, "run.stride": 10}
+    return objective.Tune({"overrides": over,
                       "params": {"controller.K1g": {"bounds": [0.25, 4.0]}, "controller.K2g": {"bounds": [5.0, 500.0]}},
                       "weights": {"force_err": 1.0, "tracking_err": 100.0, "tau_rate": 1.0}})
 
@@ -163,13 +166,14 @@ def _skip(kind: str, strategy: str, n: int, backend: str, grad_batches) -> str:
 
 
 def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KINDS, grad_batches=None,
-          log=print) -> list[dict]:
-    """Rows of measurements (dicts); see the module docstring."""
+          log=print, overrides: dict | None = None) -> list[dict]:
+    """Rows of measurements (dicts); see the module docstring.  ``overrides``: config keys of the measured
+    rollouts (the default config otherwise)."""
     backend = jax.default_backend()
     strategies = strategies or (["loop", "vmap"] if backend == "cpu" else ["vmap"])
     grad_batches = set(grad_batches if grad_batches is not None else batches)
-    pl, progs = programs(steps)
-    tu = _tune_spec(pl) if {"grad_fwd", "grad_rev"} & set(kinds) else None
+    pl, progs = programs(steps, overrides)
+    tu = _tune_spec(pl, overrides) if {"grad_fwd", "grad_rev"} & set(kinds) else None
     rows = []
     device = str(jax.devices()[0]) + f" ×{jax.device_count()}"
     for n in batches:
@@ -209,6 +213,8 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="hicjax bench", description=__doc__.split("\n")[0])
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                   help="config overrides of the measured rollouts, e.g. modes.switching=hard")
     p.add_argument("--batch", type=int, nargs="+", default=None,
                    help="batch sizes (default: 1 2 on a CPU, 1024 8192 32768 on a GPU)")
     p.add_argument("--steps", type=int, default=200, help="simulated steps per environment (1 ms each)")
@@ -227,7 +233,13 @@ def main(argv=None) -> int:
     grad_batches = a.grad_batch if a.grad_batch is not None else sorted(batches)[:2]
     print(f"hicjax bench on {jax.devices()[0]} (×{jax.device_count()}), jax {jax.__version__}, {a.steps} steps",
           flush=True)
-    rows = bench(batches, a.steps, a.repeat, a.strategy, a.kind, grad_batches, log=lambda s: print(s, flush=True))
+    try:
+        overrides = config.parse_overrides(a.overrides)
+        config.load(overrides=overrides)  # validated before anything is compiled
+    except config.ConfigError as e:
+        p.error(str(e))
+    rows = bench(batches, a.steps, a.repeat, a.strategy, a.kind, grad_batches, log=lambda s: print(s, flush=True),
+                 overrides=overrides)
     print(tables.bench_table(rows))
     if a.json:
         with open(a.json, "w") as fh:

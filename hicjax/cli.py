@@ -1,4 +1,7 @@
-"""The ``hicjax`` command line."""
+"""The ``hicjax`` command line: run, sweep, tune, bench, render, view, report, scene.
+
+Config keys can be overridden after the config (run) or the spec (sweep, tune, bench) as KEY=VALUE, each value
+read as YAML and validated like a key of a YAML file: ``hicjax run controller.K2g=80 modes.switching=hard``."""
 
 from __future__ import annotations
 
@@ -27,22 +30,48 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
+def _out(args, command: str, name: str) -> str:
+    """--out, or the default directory: runs/NAME-TIMESTAMP (made unique) for a run; runs/COMMAND-NAME for a
+    sweep or a tuning run, which rerunning the same command resumes."""
     import datetime
 
+    from hicjax.helpers import unique_path
+
+    if args.out:
+        return args.out
+    if command == "run":
+        return unique_path(os.path.join("runs", f"{name}-{datetime.datetime.now():%Y%m%d-%H%M%S}"))
+    return os.path.join("runs", f"{command}-{name}")
+
+
+def _split_config(items: list[str]) -> tuple[str | None, dict]:
+    """`hicjax run [CONFIG] [KEY=VALUE ...]`: the config file (the first item, if it has no '=') and the
+    overrides."""
+    from hicjax import config
+
+    path = items[0] if items and "=" not in items[0] else None
+    return path, config.parse_overrides(items[1:] if path else items)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
     from hicjax import config, experiment, tables
     from hicjax.helpers import progress_printer
 
-    overrides = {}
+    path, overrides = _split_config(args.items)
     if args.rollouts is not None:
         overrides["run.rollouts"] = args.rollouts
     if args.seed is not None:
         overrides["run.seed"] = args.seed
-    cfg = config.load(args.config, overrides)
-    name = os.path.splitext(os.path.basename(args.config))[0] if args.config else "default"
-    out = args.out or os.path.join("runs", f"{name}-{datetime.datetime.now():%Y%m%d-%H%M%S}")
+    cfg = config.load(path, overrides)
+    name = os.path.splitext(os.path.basename(path))[0] if path else "default"
+    out = _out(args, "run", name)
     figure = "experiment2" if name == "experiment2" else "experiment1"
-    rows, summary = experiment.run(cfg, out, progress=progress_printer(f"hicjax run {name}"), figure=figure)
+    note = f"hicjax run {path or '(embedded default)'}" + "".join(f" {k}={v!r}" for k, v in overrides.items())
+    rows, summary = experiment.run(cfg, out, progress=progress_printer(f"hicjax run {name}"), figure=figure,
+                                   force=args.force, note=note)
+    if args.json:
+        print(json.dumps({"run_directory": out, **summary}, indent=2))
+        return 0
     print(tables.summary_table(summary))
     for r in rows:
         if r["failed"]:
@@ -52,34 +81,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from hicjax import sweep, tables
+    from hicjax import config, sweep, tables
     from hicjax.helpers import progress_printer
 
-    sw = sweep.load(args.spec, chunk=args.chunk, rollouts=args.rollouts)
+    sw = sweep.load(args.spec, chunk=args.chunk, rollouts=args.rollouts,
+                    overrides=config.parse_overrides(args.overrides))
     name = os.path.splitext(os.path.basename(args.spec))[0]
-    out = args.out or os.path.join("runs", f"sweep-{name}")
+    out = _out(args, "sweep", name)
+    log = (lambda m: print(m, file=sys.stderr)) if args.json else print
     try:
-        summary = sweep.run(sw, out, progress=progress_printer(f"hicjax sweep {name}"),
-                            strategy=args.strategy)
+        summary = sweep.run(sw, out, progress=progress_printer(f"hicjax sweep {name}"), strategy=args.strategy,
+                            force=args.force, log=log)
     except KeyboardInterrupt:
         print(f"\ninterrupted: the finished chunks are kept in {out}; rerun the same command to resume",
               file=sys.stderr)
         return 130
+    if args.json:
+        print(json.dumps({"sweep_directory": out, **summary}, indent=2))
+        return 0
     print(tables.best_table(summary))
     per = f", {summary['s_per_item']:.3f} s per rollout" if summary["s_per_item"] else ""
     print(f"{summary['computed_now']} rollouts computed in {summary['wall_time_s']:.1f} s{per}")
-    print(f"sweep directory: {out} (points.csv, rollouts.csv, best.yaml, sweep.png)")
+    print(f"sweep directory: {out} (points.csv, rollouts.csv, best.yaml, sweep.png; columns: docs/metrics.md)")
     return 0
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from hicjax import objective, plots, tables, tune
+    from hicjax import config, objective, plots, tables, tune
+    from hicjax.helpers import atomic_write
 
-    tu = objective.load(args.spec)
+    tu = objective.load(args.spec, overrides=config.parse_overrides(args.overrides))
     name = os.path.splitext(os.path.basename(args.spec))[0]
-    out = args.out or os.path.join("runs", f"tune-{name}")
+    out = _out(args, "tune", name)
     try:
-        res = tune.run(tu, out)
+        res = tune.run(tu, out, force=args.force)
     except KeyboardInterrupt:
         print(f"\ninterrupted: rerun the same command to resume from the last checkpoint in {out}", file=sys.stderr)
         return 130
@@ -88,11 +123,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
           if res["best"] else f"tuning {res['status']}: no finite gradient at all")
     if res["best"] and not args.no_eval:
         rows = tune.evaluate(tu, res["best"]["z"])
-        table = tables.evaluation_table(rows)
-        with open(os.path.join(out, "evaluation.md"), "w") as fh:
-            fh.write(f"Held-out evaluation ({tu.eval_rollouts} rollouts, seed {tu.eval_seed}):\n\n{table}\n")
-        with open(os.path.join(out, "evaluation.json"), "w") as fh:
-            json.dump(rows, fh, indent=1)
+        units = tu.column_units()
+        table = tables.evaluation_table(rows, units)
+        atomic_write(os.path.join(out, "evaluation.md"),
+                     f"Held-out evaluation ({tu.eval_rollouts} rollouts, seed {tu.eval_seed}):\n\n{table}\n")
+        atomic_write(os.path.join(out, "evaluation.json"), json.dumps({"rows": rows, "units": units}, indent=1))
         plots.tuning_figure(res["history"], rows, os.path.join(out, "evaluation.png"))
         print(table)
     print(f"tuning directory: {out} (best.yaml: a config for hicjax run / sweep)")
@@ -107,6 +142,14 @@ def _cmd_render(args: argparse.Namespace) -> int:
     n = render.render(args.run_dir, args.rollout, out, fps=args.fps, width=args.width, height=args.height,
                       progress=progress_printer("hicjax render", unit="frames"))
     print(f"{n} frames ({n / args.fps:.1f} s at {args.fps:g} fps) written to {out}")
+    return 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from hicjax import view
+
+    n = view.view(args.run_dir, args.rollout, speed=args.speed)
+    print(f"{n} recorded windows shown")
     return 0
 
 
@@ -129,6 +172,27 @@ except Exception as e:
 from hicjax.cli import main
 sys.exit(main())
 """
+
+
+def versions() -> str:
+    """hicjax, jax, mujoco and mujoco-mjx versions and the JAX devices, one line."""
+    import importlib.metadata
+
+    import jax
+    import mujoco
+
+    devices = ", ".join(str(d) for d in jax.devices())
+    return (f"hicjax {importlib.metadata.version('hicjax')} (jax {jax.__version__}, mujoco {mujoco.__version__}, "
+            f"mujoco-mjx {importlib.metadata.version('mujoco-mjx')}; devices: {devices})")
+
+
+class _Version(argparse.Action):
+    def __init__(self, option_strings, dest, **kw):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(versions())
+        parser.exit()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -160,6 +224,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
+    parser.add_argument("--version", action=_Version, help="print the versions of hicjax, JAX, MuJoCo, MJX and the "
+                                                          "JAX devices, and exit")
     parser.add_argument("--distributed", action="store_true",
                         help="join a multi-process JAX run (jax.distributed.initialize; on Slurm or Open MPI "
                              "the cluster is detected, else give the three options below); batches are "
@@ -173,14 +239,21 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_cmd_scene)
     p = sub.add_parser("run", help="run a batch of randomized closed-loop rollouts and write a run directory")
-    p.add_argument("config", nargs="?", default=None, help="a YAML config (default: the embedded default)")
+    p.add_argument("items", nargs="*", metavar="[CONFIG] [KEY=VALUE ...]",
+                   help="a YAML config (default: the embedded default), then overrides of its keys, e.g. "
+                        "controller.K2g=80 modes.switching=hard 'controller.K1g=[1500,1500,1500,100,100,100]'")
     p.add_argument("--rollouts", type=int, default=None, help="number of rollouts (overrides run.rollouts)")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides run.seed)")
-    p.add_argument("--out", default=None, help="run directory (default: runs/NAME-TIMESTAMP)")
+    p.add_argument("--out", default=None, help="run directory (default: runs/NAME-TIMESTAMP); must be new or empty")
+    p.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing its run files")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout (and nothing else)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("sweep", help="run a parameter sweep from a YAML spec (resumes an interrupted one)")
     p.add_argument("spec", help="a sweep spec, e.g. sweeps/quick.yaml")
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
     p.add_argument("--out", default=None, help="sweep directory (default: runs/sweep-NAME; rerun to resume)")
+    p.add_argument("--force", action="store_true", help="replace the results of another sweep in a non-empty --out")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout (logs go to stderr)")
     p.add_argument("--chunk", type=int, default=None, help="rollouts per compiled call and per file written")
     p.add_argument("--rollouts", type=int, default=None, help="rollouts per point instead of the spec's")
     p.add_argument("--strategy", choices=("auto", "vmap", "loop"), default=None,
@@ -188,7 +261,9 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser("tune", help="tune traced parameters by gradients (optax); resumes from its checkpoint")
     p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune_gains.yaml")
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
     p.add_argument("--out", default=None, help="tuning directory (default: runs/tune-NAME; rerun to resume)")
+    p.add_argument("--force", action="store_true", help="replace the results of another run in a non-empty --out")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("render", help="a GIF of one rollout of a run directory (mode and force overlaid)")
@@ -199,6 +274,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=240)
     p.set_defaults(func=_cmd_render)
+    p = sub.add_parser("view", help="replay a recorded rollout in MuJoCo's interactive viewer (needs a display)")
+    p.add_argument("run_dir", help="a run directory written by hicjax run")
+    p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed, × real time (default 1)")
+    p.set_defaults(func=_cmd_view)
     p = sub.add_parser("report", help="the README's tables and figures from study, tune, run and bench results")
     p.add_argument("dirs", nargs="+", help="sweep (variants), tuning or run directories, or bench JSON files")
     p.add_argument("--out", default="docs", help="where results.md and the figures go (default: docs)")

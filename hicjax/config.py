@@ -292,6 +292,22 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"scenario.known_at: low {sc.known_at[0]} is above high {sc.known_at[1]}")
 
 
+def parse_overrides(items: list[str]) -> dict:
+    """Command-line overrides ``key=value`` → {key: value}, each value read as YAML (``2``, ``1.5e+3``,
+    ``true``, ``hard``, ``[1500, 1500, 1500, 100, 100, 100]``); the keys are validated when applied, exactly
+    like a YAML file's."""
+    out = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise ConfigError(f"expected an override KEY=VALUE (e.g. controller.K2g=80), got {item!r}")
+        try:
+            out[key.strip()] = yaml.safe_load(text) if text.strip() else ""
+        except yaml.YAMLError as e:
+            raise ConfigError(f"override {item!r}: the value is not valid YAML: {e}") from None
+    return out
+
+
 def load(path: str | None = None, overrides: dict | None = None) -> Config:
     """The default config, overridden by a YAML file (safe loading) and then by ``overrides``."""
     cfg = Config()

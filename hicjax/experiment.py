@@ -1,8 +1,9 @@
 """`hicjax run`: a batch of randomized closed-loop rollouts → a run directory.
 
-The directory holds config.yaml (the resolved config), metrics.csv (one row per rollout), summary.json
-(statistics over the rollouts), rollout0.png (the paper-style figure of the first rollout) and
-histograms.png.  An existing run directory is never overwritten.
+The directory holds config.yaml (the resolved config), metrics.csv (one row per rollout; docs/metrics.md),
+summary.json (statistics over the rollouts), trajectories.npz (the recorded windows, for render and view),
+rollout0.png (the paper-style figure of the first rollout) and histograms.png.  A non-empty directory is
+never written into unless ``force``.
 """
 
 from __future__ import annotations
@@ -17,25 +18,24 @@ import yaml
 from hicjax import config as config_mod
 from hicjax import metrics, plots
 from hicjax.batch import run_batch
-from hicjax.helpers import atomic_write, is_writer, write_csv
+from hicjax.helpers import atomic_write, claim_dir, is_writer, write_csv
 from hicjax.plan import make_plan
 from hicjax.rollout import Trajectory
 
-
-def prepare_out_dir(out: str) -> None:
-    if os.path.exists(os.path.join(out, "summary.json")):
-        raise FileExistsError(f"{out!r} already holds a finished run; choose another --out (runs are never "
-                              "overwritten)")
-    os.makedirs(out, exist_ok=True)
+OUTPUTS = ("config.yaml", "metrics.csv", "summary.json", "trajectories.npz", "rollout0.png", "histograms.png")
 
 
-def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "experiment1") -> tuple[list[dict], dict]:
-    """Runs cfg.run.rollouts rollouts and writes the run directory ``out``.  Returns (rows, summary).
+def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "experiment1", force: bool = False,
+        note: str = "") -> tuple[list[dict], dict]:
+    """Runs cfg.run.rollouts rollouts and writes the run directory ``out`` (refused when it is not empty, unless
+    ``force``).  ``note``: a comment for config.yaml (how the config was made).  Returns (rows, summary).
     Under ``jax.distributed`` every process computes its share and gets all rows; process 0 writes."""
     writer = is_writer()
     if writer:
-        prepare_out_dir(out)
-    atomic_write(os.path.join(out, "config.yaml"), yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
+        claim_dir(out, force=force, outputs=OUTPUTS)
+    atomic_write(os.path.join(out, "config.yaml"),
+                 "".join(f"# {line}\n" for line in note.splitlines())
+                 + yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
     plan = make_plan(cfg)
     t0 = time.perf_counter()
     traj = run_batch(plan.rollout, plan.params, plan.batch(), strategy=cfg.run.strategy, progress=progress)

@@ -10,6 +10,7 @@ import hashlib
 import io
 import json
 import os
+import shutil
 import sys
 import threading
 import time
@@ -69,6 +70,42 @@ def atomic_write(path: str, text: str) -> None:
     with open(tmp, "w") as fh:
         fh.write(text)
     os.replace(tmp, path)
+
+
+def unique_path(path: str) -> str:
+    """``path``, or ``path-2``, ``path-3``, … : the first that does not exist."""
+    n, out = 2, path
+    while os.path.exists(out):
+        out, n = f"{path}-{n}", n + 1
+    return out
+
+
+def claim_dir(out: str, *, force: bool, digest_: str | None = None, outputs: tuple = ()) -> bool:
+    """Makes ``out`` the output directory of a command.  An absent or empty directory is created; a directory
+    whose spec.yaml carries ``digest_`` is this command's own and is resumed (returns True); anything else is
+    refused, unless ``force``: then the files a command writes (``outputs``, and spec.yaml) are removed first.
+    Returns whether the directory is resumed."""
+    if os.path.isdir(out) and os.listdir(out):
+        spec = os.path.join(out, "spec.yaml")
+        if digest_ is not None and os.path.isfile(spec):
+            with open(spec) as fh:
+                old = (yaml.safe_load(fh) or {}).get("digest")
+            if old == digest_:
+                return True
+        if not force:
+            what = ", ".join(sorted(os.listdir(out))[:5])
+            raise FileExistsError(
+                f"--out {out!r} is not empty (it holds {what}{', …' if len(os.listdir(out)) > 5 else ''})"
+                + (" and is not this command's own directory to resume" if digest_ is not None else "")
+                + "; choose another --out, or add --force to replace its results")
+        for name in (*outputs, "spec.yaml"):
+            path = os.path.join(out, name)
+            if os.path.isdir(path):
+                shutil.rmtree(path)
+            elif os.path.exists(path):
+                os.remove(path)
+    os.makedirs(out, exist_ok=True)
+    return False
 
 
 def _cell(v):

@@ -252,8 +252,13 @@ class Tune:
         return plan.make_plan(self.base_cfg, **spec_changes)
 
 
-def load(path: str) -> Tune:
-    return Tune(read_yaml(path, "tuning spec", TuneError), path)
+def load(path: str, overrides: dict | None = None) -> Tune:
+    """The spec at ``path``; ``overrides`` (dotted config keys, e.g. from the command line) apply to the base
+    config after the spec's own."""
+    spec = read_yaml(path, "tuning spec", TuneError)
+    if overrides and isinstance(spec, dict):
+        spec = {**spec, "overrides": {**config_mod.dotted(spec.get("overrides") or {}), **overrides}}
+    return Tune(spec, path)
 
 
 # --------------------------------------------------------------------------------------------- engines

@@ -87,12 +87,13 @@ def _section_study(d: str, out: str, name: str) -> str:
 
 def _section_tune(d: str, out: str, name: str) -> str:
     with open(os.path.join(d, "evaluation.json")) as fh:
-        rows = json.load(fh)
+        ev = json.load(fh)
+    rows, units = (ev["rows"], ev.get("units")) if isinstance(ev, dict) else (ev, None)
     with open(os.path.join(d, "result.json")) as fh:
         history = json.load(fh)["history"]
     fig = f"{name}.png"
     plots.tuning_figure(history, rows, os.path.join(out, fig))
-    return f"### Tuning (`{d}`)\n\n{tables.evaluation_table(rows)}\n\n![{name}]({fig})\n"
+    return f"### Tuning (`{d}`)\n\n{tables.evaluation_table(rows, units)}\n\n![{name}]({fig})\n"
 
 
 def _section_run(d: str, out: str, name: str) -> str:

@@ -43,7 +43,8 @@ from hicjax import config as config_mod
 from hicjax import metrics, scenario
 from hicjax.batch import jitted, resolve_strategy, run_items, take
 from hicjax.config import ConfigError
-from hicjax.helpers import atomic_write, digest, is_writer, parse_cell, read_yaml, resolve_path, suggest, write_csv
+from hicjax.helpers import (atomic_write, claim_dir, digest, is_writer, parse_cell, read_yaml, resolve_path, suggest,
+                            write_csv)
 from hicjax.plan import make_plan
 from hicjax.rollout import Trajectory
 from hicjax.scene import init_data
@@ -252,11 +253,15 @@ class Sweep:
         return digest(self.resolved)
 
 
-def load(path: str, chunk: int | None = None, rollouts: int | None = None) -> Sweep:
-    """The spec at ``path``; ``rollouts`` replaces its rollouts per point (e.g. fewer on a CPU)."""
+def load(path: str, chunk: int | None = None, rollouts: int | None = None, overrides: dict | None = None) -> Sweep:
+    """The spec at ``path``; ``rollouts`` replaces its rollouts per point (e.g. fewer on a CPU); ``overrides``
+    (dotted config keys, e.g. from the command line) apply to the base config after the spec's own."""
     spec = read_yaml(path, "sweep spec", SweepError)
-    if rollouts is not None and isinstance(spec, dict):
-        spec = {**spec, "rollouts": rollouts}
+    if isinstance(spec, dict):
+        if rollouts is not None:
+            spec = {**spec, "rollouts": rollouts}
+        if overrides:
+            spec = {**spec, "overrides": {**config_mod.dotted(spec.get("overrides") or {}), **overrides}}
     return Sweep(spec, path, chunk)
 
 
@@ -300,18 +305,16 @@ def _read_chunks(out: str) -> dict:
     return rows
 
 
-def prepare(sw: Sweep, out: str) -> dict:
-    """Creates ``out`` or checks that it holds this very sweep (then it resumes); returns the finished rows."""
-    spec_path = os.path.join(out, "spec.yaml")
-    if os.path.exists(spec_path):
-        with open(spec_path) as fh:
-            old = yaml.safe_load(fh) or {}
-        if old.get("digest") != sw.digest():
-            raise SweepError(f"{out!r} holds a different sweep (spec digest {old.get('digest')} vs {sw.digest()}); "
-                             "choose another --out, or rerun the spec it was made with to resume it")
+OUTPUTS = ("chunks", "rollouts.csv", "points.csv", "best.yaml", "sweep.png", "summary.json")
+
+
+def prepare(sw: Sweep, out: str, force: bool = False) -> dict:
+    """Creates ``out``, or resumes it when it holds this very sweep; returns the finished rows.  A non-empty
+    directory of anything else is refused unless ``force`` (which replaces its sweep results)."""
+    if claim_dir(out, force=force, digest_=sw.digest(), outputs=OUTPUTS):
         return _read_chunks(out)
     os.makedirs(os.path.join(out, "chunks"), exist_ok=True)
-    atomic_write(spec_path, yaml.safe_dump({"digest": sw.digest(), **sw.resolved}, sort_keys=False))
+    atomic_write(os.path.join(out, "spec.yaml"), yaml.safe_dump({"digest": sw.digest(), **sw.resolved}, sort_keys=False))
     return {}
 
 
@@ -358,10 +361,10 @@ def _run_chunk(sw: Sweep, plan, part: list, inputs: _Inputs, strategy: str, chun
     return rows
 
 
-def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=print) -> dict:
+def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=print, force: bool = False) -> dict:
     """Runs the missing items of the sweep into ``out`` and writes the tables and plots.  Returns the
     summary dict (also summary.json)."""
-    done = prepare(sw, out)
+    done = prepare(sw, out, force)
     strategy = resolve_strategy(strategy or sw.base_cfg.run.strategy)
     plans = [make_plan(cfg) for cfg in sw.configs]
     groups: dict = {}

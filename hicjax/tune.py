@@ -20,8 +20,8 @@ import yaml
 from hicjax import config as config_mod
 from hicjax import metrics, plan
 from hicjax.batch import resolve_strategy
-from hicjax.helpers import atomic_write, write_csv
-from hicjax.objective import Tune, TuneError, gradient_fn, over_batch, value_fn
+from hicjax.helpers import atomic_write, claim_dir, write_csv
+from hicjax.objective import Tune, gradient_fn, over_batch, value_fn
 
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
 
@@ -45,9 +45,6 @@ class _State:
     def resume(self, log) -> None:
         with open(self.path) as fh:
             ck = json.load(fh)
-        if ck["digest"] != self.tu.digest():
-            raise TuneError(f"{os.path.dirname(self.path)!r} holds a different tuning run (digest {ck['digest']} "
-                            f"vs {self.tu.digest()}); choose another --out")
         self.z = {k: plan.as_float(v) for k, v in ck["z"].items()}
         leaves, treedef = jax.tree_util.tree_flatten(self.opt_state)
         self.opt_state = jax.tree_util.tree_unflatten(treedef, [jnp.asarray(x, dtype=l.dtype) for x, l in
@@ -95,17 +92,22 @@ def _write_result(tu: Tune, out: str, st: _State, status: str, wall: float) -> d
     return result
 
 
-def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=None) -> dict:
-    """The tuning loop; resumes from ``out``/checkpoint.json when it holds this spec's run.  Returns the
-    result dict (also result.json): status ("done" or "diverged"), the best parameters, the history.
+OUTPUTS = ("checkpoint.json", "history.csv", "best.yaml", "result.json", "evaluation.md", "evaluation.json",
+           "evaluation.png")
+
+
+def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=None, force: bool = False) -> dict:
+    """The tuning loop; resumes from ``out``/checkpoint.json when ``out`` holds this spec's run (a non-empty
+    directory of anything else is refused unless ``force``).  Returns the result dict (also result.json):
+    status ("done" or "diverged"), the best parameters, the history.
     ``gradient`` replaces the batch gradient (z, batch) -> (value, terms, grad, n_bad) (tests)."""
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
-    os.makedirs(out, exist_ok=True)
+    resumed = claim_dir(out, force=force, digest_=tu.digest(), outputs=OUTPUTS)
     opt = _optimizer(tu)
     st = _State(tu, opt, os.path.join(out, "checkpoint.json"))
-    if os.path.exists(st.path):
+    if resumed and os.path.exists(st.path):
         st.resume(log)
-    else:
+    elif not resumed:
         atomic_write(os.path.join(out, "spec.yaml"), yaml.safe_dump({"digest": tu.digest(), **tu.resolved},
                                                                     sort_keys=False))
     pl = tu.plan()

@@ -93,3 +93,18 @@ def test_counter_counts_every_item_once_under_threads():
 def test_suggest_names_close_keys_or_lists_the_valid_ones():
     assert suggest("controller.K2", ["controller.K1g", "controller.K2g"]) == "did you mean controller.K2g, controller.K1g?"
     assert suggest("zzz", ["a", "b"]) == "valid: a, b"
+
+
+def test_metrics_reference_and_tables_carry_units():
+    import os
+
+    from hicjax import metrics, tables
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    with open(os.path.join(here, "..", "docs", "metrics.md")) as fh:
+        assert fh.read() == metrics.reference_markdown(), "docs/metrics.md is stale: python -m hicjax.metrics"
+    s = {"n": 2, "mean": 1.0, "min": 0.5, "max": 1.5}
+    text = tables.summary_table({**{k: s for k in tables.SUMMARY}, "rollouts": 2, "failed": 0, "wall_time_s": 1.0})
+    for label in ("force_peak [N]", "scan_tracking_err [m]", "tau_rate_peak [N m/s]", "passivity [J]"):
+        assert label in text
+    assert metrics.unit("scan_force_rms_err_hi") == "N" and metrics.unit("transitions") == "1"

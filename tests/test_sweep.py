@@ -107,7 +107,7 @@ def test_resume_loses_nothing_and_repeats_nothing(grid):
     assert sorted((r["point"], r["rollout"]) for r in rows) == [(i, r) for i in range(4) for r in range(2)]
     again = sweep.run(sw, out, log=lambda *_: None)
     assert again["computed_now"] == 0, "a finished sweep recomputes nothing"
-    with pytest.raises(ConfigError, match="holds a different sweep"):
+    with pytest.raises(FileExistsError, match="not this command's own directory"):
         sweep.run(sweep.Sweep({**GRID, "seed": 6}), out, log=lambda *_: None)
     for f in ("spec.yaml", "rollouts.csv", "points.csv", "best.yaml", "sweep.png", "summary.json"):
         assert os.path.getsize(os.path.join(out, f)) > 0

@@ -99,7 +99,7 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     resumed = tune.run(tu2, out2, gradient=lambda z, b: (seen.append(1), bowl(z, b))[1], log=lambda *_: None)
     assert len(seen) == 3, "only the missing steps run"
     assert resumed["final_z"] == whole["final_z"], "resuming gives the uninterrupted result exactly"
-    with pytest.raises(ConfigError, match="different tuning run"):
+    with pytest.raises(FileExistsError, match="not this command's own directory"):
         tune.run(objective.Tune({"overrides": quiet(1.0), "params": {"factors.p": {"bounds": [2.0, 12.0]}}}), out2,
                  gradient=bowl, log=lambda *_: None)
 

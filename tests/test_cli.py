@@ -1,0 +1,130 @@
+"""The command line: KEY=VALUE overrides (typed as YAML, validated like YAML keys), output directories that are
+never silently overwritten, --json summaries, --version, and the viewer's replay loop (headless).  The runs
+have the default 6 s spec, which test_rollout.py and test_sweep.py share: one compile in the session."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+from hicjax import cli, config, view
+from hicjax.config import ConfigError
+from hicjax.helpers import claim_dir
+
+
+def test_overrides_are_typed_as_yaml_and_validated_like_yaml_keys():
+    over = config.parse_overrides(["controller.K2g=80", "modes.switching=hard", "controller.tau_d=false",
+                                   "controller.K1g=[1500,1500,1500,100,100,100]", "scenario.known_at=[0.3, 0.4]"])
+    assert over == {"controller.K2g": 80, "modes.switching": "hard", "controller.tau_d": False,
+                    "controller.K1g": [1500, 1500, 1500, 100, 100, 100], "scenario.known_at": [0.3, 0.4]}
+    cfg = config.load(overrides=over)
+    assert cfg.controller.K2g == 80.0 and isinstance(cfg.controller.K2g, float) and cfg.modes.switching == "hard"
+    assert cfg.controller.tau_d is False and cfg.controller.K1g[3] == 100.0
+    path, over = cli._split_config(["configs/experiment1.yaml", "run.seed=4"])
+    assert path == "configs/experiment1.yaml" and over == {"run.seed": 4}
+    assert cli._split_config(["run.seed=4"]) == (None, {"run.seed": 4})
+    with pytest.raises(ConfigError, match="did you mean controller.K2g"):
+        config.load(overrides=config.parse_overrides(["controller.K2=3"]))
+    with pytest.raises(ConfigError, match="expected a number"):
+        config.load(overrides=config.parse_overrides(["factors.f_0=high"]))
+    with pytest.raises(ConfigError, match=r"write 1.0e\+5"):
+        config.load(overrides=config.parse_overrides(["controller.K2g=1.0e5"]))
+    with pytest.raises(ConfigError, match="is not one of"):
+        config.load(overrides=config.parse_overrides(["modes.switching=soft"]))
+    with pytest.raises(ConfigError, match="expected an override KEY=VALUE"):
+        config.parse_overrides(["controller.K2g"])
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        config.parse_overrides(["controller.K1g=[1, 2"])
+
+
+def test_a_bad_override_stops_every_command_before_it_computes(capsys):
+    assert cli.main(["run", "controller.K2=3"]) == 2
+    assert "did you mean controller.K2g" in capsys.readouterr().err
+    assert cli.main(["sweep", "sweeps/quick.yaml", "factors.p=six"]) == 2
+    assert "factors.p: expected a number" in capsys.readouterr().err
+    assert cli.main(["tune", "sweeps/tune_gains.yaml", "tank.T_min=-1"]) == 2
+    assert "tank.T_min: must be > 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["bench", "controller.K2="])
+    assert "controller.K2g" in capsys.readouterr().err
+
+
+def test_a_non_empty_out_is_refused_unless_forced(tmp_path, capsys):
+    out = tmp_path / "old"
+    out.mkdir()
+    (out / "metrics.csv").write_text("the earlier run's metrics")
+    (out / "notes.txt").write_text("mine")
+    assert cli.main(["run", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "is not empty" in err and "--force" in err
+    assert (out / "metrics.csv").read_text() == "the earlier run's metrics", "nothing was written"
+    # --force removes the command's own files only
+    assert claim_dir(str(out), force=True, outputs=("metrics.csv",)) is False
+    assert not (out / "metrics.csv").exists() and (out / "notes.txt").read_text() == "mine"
+    # a sweep or tuning directory of the same spec is resumed, of another spec refused
+    (out / "spec.yaml").write_text(yaml.safe_dump({"digest": "abc"}))
+    assert claim_dir(str(out), force=False, digest_="abc") is True
+    with pytest.raises(FileExistsError, match="not this command's own directory"):
+        claim_dir(str(out), force=False, digest_="xyz")
+    assert claim_dir(str(tmp_path / "new"), force=False) is False and (tmp_path / "new").is_dir()
+
+
+def test_run_with_overrides_prints_json_and_records_them(tmp_path, capsys):
+    out = str(tmp_path / "run")
+    assert cli.main(["run", "controller.K2g=80", "run.rollouts=1", "--seed", "5", "--out", out, "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["run_directory"] == out and printed["rollouts"] == 1 and printed["failed"] == 0
+    assert np.isfinite(printed["scan_force_mean"]["mean"])
+    text = open(os.path.join(out, "config.yaml")).read()
+    assert text.startswith("# hicjax run (embedded default) controller.K2g=80 run.rollouts=1 run.seed=5")
+    resolved = yaml.safe_load(text)
+    assert resolved["controller"]["K2g"] == 80.0 and resolved["run"]["seed"] == 5
+    assert cli.main(["run", "run.rollouts=1", "--out", out]) == 2, "the finished run is not written over"
+
+
+def test_sweep_prints_json(tmp_path, capsys):
+    spec = tmp_path / "s.yaml"
+    spec.write_text(yaml.safe_dump({"axes": {"factors.f_0": [10.0, 14.0]}, "rollouts": 1}))
+    out = str(tmp_path / "sweep")
+    assert cli.main(["sweep", str(spec), "scenario.push.prob=0.0", "--out", out, "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["sweep_directory"] == out and printed["points"] == 2 and printed["items"] == 2
+    with open(os.path.join(out, "spec.yaml")) as fh:
+        assert yaml.safe_load(fh)["base_config"]["scenario"]["push"]["prob"] == 0.0, "the override reached the base"
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--version"])
+    assert e.value.code == 0
+    line = capsys.readouterr().out
+    for what in ("hicjax 0.1.0", "jax ", "mujoco ", "mujoco-mjx ", "devices: "):
+        assert what in line, line
+
+
+def test_viewer_replay_paces_and_captions_every_window():
+    t = np.arange(5) * 0.01
+    rec = {"t": t, "mode": np.array([0, 0, 2, 2, 1]), "f_z": np.linspace(0, 10, 5),
+           "qpos": np.arange(5)[:, None] * np.ones((5, 8)), "mocap_pos": np.zeros((5, 3, 3))}
+    now, slept, shown = [0.0], [], []
+    sleep = lambda s: (slept.append(s), now.__setitem__(0, now[0] + s))
+    show = lambda qpos, mocap, text: shown.append((float(qpos[0]), text)) or True
+    assert view.replay(rec, show, speed=0.5, sleep=sleep, clock=lambda: now[0], loops=2) == 10
+    assert [q for q, _ in shown] == [0, 1, 2, 3, 4] * 2
+    assert "recovery" in shown[2][1] and "Ef_z =  10.0 N" in shown[4][1] and "t =  0.04 s" in shown[4][1]
+    assert sum(slept) == pytest.approx(2 * 0.04 / 0.5), "one pass of 0.04 s simulated takes 0.08 s at half speed"
+    stop = lambda qpos, mocap, text: float(qpos[0]) < 2
+    assert view.replay(rec, stop, sleep=lambda s: None, clock=lambda: 0.0) == 2, "closing the window ends it"
+
+
+def test_view_without_a_display_points_to_render(tmp_path, monkeypatch, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    np.savez(run / "trajectories.npz", t=np.zeros((1, 2)), mode=np.zeros((1, 2), int), f_z=np.zeros((1, 2)),
+             qpos=np.zeros((1, 2, 8)), mocap_pos=np.zeros((1, 2, 3, 3)))
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert cli.main(["view", str(run)]) == 2
+    assert f"hicjax render {run} --rollout 0" in capsys.readouterr().err
