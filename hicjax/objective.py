@@ -32,7 +32,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import re
-import time
 from typing import Callable
 
 import jax
@@ -347,27 +346,3 @@ def over_batch(fn, z, batch: Batch, strategy: str):
         return jax.tree_util.tree_map(np.asarray, out)
     outs = [jax.tree_util.tree_map(np.asarray, fn(z, *take(batch, i))) for i in range(n)]
     return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *outs)
-
-
-def gradient_cost(tu: Tune, engine: str, batch: Batch, strategy: str = "loop") -> dict:
-    """Wall time [s] of one gradient of one rollout (median of 3 after a warm-up) and the memory [bytes] of the
-    compiled program (XLA's memory analysis: temporaries + arguments + outputs), with its compile time."""
-    grad, jitted = gradient_fn(tu, engine, strategy)
-    z = tu.z0()
-    item = take(batch, 0)
-    args = (z, {n: plan.as_float(1.0) for n in z}, *item) if jitted is not grad else (z, *item)
-    t0 = time.perf_counter()
-    compiled = jitted.lower(*args).compile()
-    t_compile = time.perf_counter() - t0
-    jax.block_until_ready(grad(z, *item))
-    walls = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        jax.block_until_ready(grad(z, *item))
-        walls.append(time.perf_counter() - t0)
-    ma = compiled.memory_analysis()
-    mem = (ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes) if ma is not None else None
-    return {"engine": engine, "cycles": tu.plan().spec.steps, "params": len(z), "compile_s": t_compile,
-            "s_per_gradient": float(np.median(walls)), "memory_bytes": mem, "device": str(jax.devices()[0])}
-
-

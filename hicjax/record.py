@@ -6,7 +6,7 @@ sum: counts of events) and ``Mean`` (the window's mean).  ``scan`` runs a cycle 
 and returns the final carry and one record per window, shapes (T, ...) with T = cycles / stride.
 
 The buffers of the whole record live in the scan's carry and each cycle writes its window's row: nested
-scans (an inner one per window) ran ~20× slower per cycle on the CPU backend (measured), and unrolling the
+scans (an inner one per window) ran ~30× slower per cycle on the CPU backend (docs/performance.md), and unrolling the
 inner one compiled for minutes.
 """
 

@@ -1,22 +1,12 @@
 """Randomized scenarios: which interactions happen, when and how strongly, the scan path, the model
-variation and the sensor-noise keys of every rollout (sampling only; ``humans`` moves the people).
+variation and the sensor-noise keys of every rollout (sampling only; ``humans`` says what each interaction
+does and moves the people).
 
-Each interaction type occurs at most once per rollout, with probability ``prob`` from the config; onset,
-duration and magnitude are drawn uniformly from the config's ranges (distributions stated below).
-
-Patient (the neck frame's pose; x along the neck, z up):
-  push   the patient pushes the probe back along its axis: a force of `magnitude` N on the probe
-         (the F/T sensor feels it as a rise of ᴱf_z, as in the paper's experiment 1).
-  sway   lateral sway along y, `magnitude` m amplitude at 0.4 Hz.
-  lean   the patient lifts toward the probe: +z by `magnitude` m, slow ramps (40 % of the duration); the
-         scan path is in the neck frame, so the robot follows.
-  turn   the head turns away: the neck shifts sideways by `magnitude` m (contact is lost), then back.
-  sneeze a fast bump +z of `magnitude` m.
-Doctor (left hand grasps; right hand approaches or contacts the elbow, link 4):
-  grasp    the hand reaches the probe in 0.5 s, holds it through a spring-damper (300 N/m, 20 N s/m) and
-           leads it `magnitude` m sideways and back over the duration, then lets go and leaves.
-  approach the hand comes within `magnitude` m of the elbow's surface, stays, leaves.
-  contact  the hand presses `magnitude` m into the elbow's surface through its soft tissue (2000 N/m).
+Each interaction type (``config.EVENTS``: the patient's push, sway, lean, turn and sneeze, the doctor's grasp,
+approach and contact) occurs at most once per rollout, with probability ``prob`` from the config; its onset,
+duration and magnitude are drawn uniformly from the config's [low, high] ranges, and a side ±1 with equal
+probability.  The scan path becomes known at a time drawn uniformly from ``scenario.known_at``; the doctor
+leads a grasped probe along a horizontal direction drawn uniformly in angle.
 """
 
 from __future__ import annotations

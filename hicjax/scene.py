@@ -1,4 +1,4 @@
-"""The MuJoCo scene: loading, named ids, the initial state and model randomization.
+"""The MuJoCo scene: loading, named ids and the initial state (randomization: scenario.py, physics.py).
 
 The scene is our own MJCF (``assets/scene.xml``): a Franka Panda with torque motors, a wrist F/T sensor and
 an ultrasound probe, a patient whose neck is a spring-mounted capsule on a mocap body, and the doctor's two

@@ -49,6 +49,19 @@ def test_against_native_mujoco(x64):
         np.testing.assert_allclose(dec.C @ qd, dv.qfrc_bias[:7] - d0.qfrc_bias[:7], atol=TOL)
 
 
+def test_public_functions_agree_with_native_mujoco(x64):
+    """The library's single-quantity functions: mass_matrix, task_jacobian, gravity, coriolis_matrix."""
+    scene, _ = x64
+    for q, qd in zip(*random_arm_states(scene, 2, seed=4)):
+        d0, M, J1 = _native(scene, q)
+        dv, _, _ = _native(scene, q, qd)
+        np.testing.assert_allclose(dynamics.mass_matrix(scene, jnp.asarray(q)), M, atol=TOL)
+        np.testing.assert_allclose(dynamics.task_jacobian(scene, jnp.asarray(q)), J1, atol=TOL)
+        np.testing.assert_allclose(dynamics.gravity(scene, jnp.asarray(q)), d0.qfrc_bias[:7], atol=TOL)
+        C = dynamics.coriolis_matrix(scene, jnp.asarray(q), jnp.asarray(qd))
+        np.testing.assert_allclose(C @ qd, dv.qfrc_bias[:7] - d0.qfrc_bias[:7], atol=TOL)
+
+
 def test_coriolis_and_jdot_against_finite_differences(x64):
     scene, decouple = x64
     h = 1e-6
