@@ -266,6 +266,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace the results of another run in a non-empty --out")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
     p.set_defaults(func=_cmd_tune)
+    _tool_commands(sub)
+    return parser
+
+
+def _tool_commands(sub) -> None:
+    """The subcommands that look at results: render, view, report, bench."""
     p = sub.add_parser("render", help="a GIF of one rollout of a run directory (mode and force overlaid)")
     p.add_argument("run_dir", help="a run directory written by hicjax run")
     p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
@@ -284,7 +290,6 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="docs", help="where results.md and the figures go (default: docs)")
     p.set_defaults(func=_cmd_report)
     sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
-    return parser
 
 
 if __name__ == "__main__":

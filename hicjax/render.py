@@ -13,36 +13,17 @@ import os
 
 import numpy as np
 
-from hicjax import modes
+from hicjax.replay import caption, load_rollout
 
 
 def default_backend() -> str:
     return "egl" if os.path.exists("/dev/nvidia0") else "osmesa"
 
 
-def load_rollout(run_dir: str, rollout: int) -> dict:
-    """The recorded fields of rollout ``rollout`` of a run directory: t, mode, f_z, qpos, mocap_pos."""
-    path = os.path.join(run_dir, "trajectories.npz")
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"{path!r} does not exist: give a run directory written by `hicjax run`")
-    z = np.load(path)
-    missing = [k for k in ("t", "mode", "f_z", "qpos", "mocap_pos") if k not in z]
-    if missing:
-        raise ValueError(f"{path!r} has no {missing}: it was written by an older hicjax; rerun `hicjax run`")
-    n = z["t"].shape[0]
-    if not 0 <= rollout < n:
-        raise ValueError(f"--rollout {rollout}: the run has rollouts 0..{n - 1}")
-    return {k: z[k][rollout] for k in ("t", "mode", "f_z", "qpos", "mocap_pos")}
-
-
 def frame_rows(t: np.ndarray, fps: float) -> np.ndarray:
     """Indices of the recorded rows nearest to frame times 0, 1/fps, 2/fps, … within the recording."""
     times = np.arange(t[0], t[-1] + 1e-9, 1.0 / fps)
     return np.unique(np.clip(np.searchsorted(t, times), 0, len(t) - 1))
-
-
-def caption(t: float, mode: int, f_z: float) -> str:
-    return f"t = {t:5.2f} s   {modes.MODE_NAMES[int(mode)]:<10s}   Ef_z = {f_z:5.1f} N"
 
 
 def overlay(image: np.ndarray, text: str):

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from hicjax.render import caption, load_rollout
+from hicjax.replay import caption, load_rollout
 
 
 class NoDisplayError(RuntimeError):

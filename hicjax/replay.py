@@ -1,0 +1,29 @@
+"""A recorded rollout read back from a run directory (``trajectories.npz``), for ``hicjax render`` and
+``hicjax view``: nothing is simulated again."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from hicjax import modes
+
+
+def load_rollout(run_dir: str, rollout: int) -> dict:
+    """The recorded fields of rollout ``rollout`` of a run directory: t, mode, f_z, qpos, mocap_pos."""
+    path = os.path.join(run_dir, "trajectories.npz")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{path!r} does not exist: give a run directory written by `hicjax run`")
+    z = np.load(path)
+    missing = [k for k in ("t", "mode", "f_z", "qpos", "mocap_pos") if k not in z]
+    if missing:
+        raise ValueError(f"{path!r} has no {missing}: it was written by an older hicjax; rerun `hicjax run`")
+    n = z["t"].shape[0]
+    if not 0 <= rollout < n:
+        raise ValueError(f"--rollout {rollout}: the run has rollouts 0..{n - 1}")
+    return {k: z[k][rollout] for k in ("t", "mode", "f_z", "qpos", "mocap_pos")}
+
+
+def caption(t: float, mode: int, f_z: float) -> str:
+    return f"t = {t:5.2f} s   {modes.MODE_NAMES[int(mode)]:<10s}   Ef_z = {f_z:5.1f} N"
