@@ -45,6 +45,10 @@ class ControllerCfg:
     tau_d: bool = _field(True, traced=True, doc="apply the decoupling compensation tau_d")
     cancel_external: bool = _field(False, traced=True, doc="subtract the measured tau_e (printed law)")
     friction_comp: bool = _field(True, traced=True, doc="cancel the joint viscous damping")
+    stiffness_filter: float = _field(0.03, traced=True, doc="time constant of the filter from the stiffness "
+                                                          "schedules to the applied stiffness [s]; 0: none")
+    velocity_filter: float = _field(0.01, traced=True, doc="time constant of the low-pass filter of the joint "
+                                                         "velocity the damping acts on [s]; 0: none")
     null_space: str = _field("dynamic", choices=("dynamic", "kinematic"), traced=True,
                              doc="dynamic: the decoupled law; kinematic: the projector I - J1^T J1^T+ with "
                                  "C qd compensation instead of tau_d (ablation)")
@@ -76,10 +80,30 @@ class ThresholdsCfg:
 class ModesCfg:
     delta: float = _field(0.0008, positive=True, traced=True, doc="avoiding step of x2d [rad/cycle]")
     T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk duration [s]")
+    handover_time: float = _field(0.1, traced=True, doc="blend of the desired values from the old mode's to the new "
+                                                        "mode's after a change [s]; 0: switch at once (the paper)")
     stiffness_law: str = _field("default", choices=("default", "paper"), traced=True,
                                 doc="default: a_p gates modes only; paper: K1 also scaled by (1-a_p)")
     switching: str = _field("smooth", choices=("smooth", "hard"), traced=True,
                             doc="smooth factors or steps at the thresholds (baseline)")
+
+
+@dataclasses.dataclass
+class RobotCfg:
+    """What the real robot allows (Franka Control Interface documentation, "Robot and interface
+    specifications" / "limits for Panda"; libfranka rate_limiting.h; franka_ros franka_control_node.yaml)."""
+
+    rate_limit: bool = _field(True, traced=True, doc="limit the commanded torque's rate per cycle as libfranka's "
+                                                    "limitRate does (off: the law's command goes to the motors)")
+    tau_rate_max: float = _field(999.999, positive=True, traced=True,
+                                 doc="torque-rate limit [N m/s] (libfranka kMaxTorqueRate = 1000 - 1e-3)")
+    dq_max: list = _field([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61], positive=True,
+                          doc="joint velocity limits [rad/s], reported as excursions")
+    reflex_tau: list = _field([20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0], positive=True,
+                              doc="collision-reflex thresholds on the estimated external joint torque [N m] "
+                                  "(franka_ros defaults), reported, not failures")
+    reflex_force: float = _field(20.0, positive=True, doc="collision-reflex threshold on the estimated external "
+                                                          "Cartesian force [N] (franka_ros default), reported")
 
 
 @dataclasses.dataclass
@@ -160,6 +184,7 @@ class Config:
     thresholds: ThresholdsCfg = dataclasses.field(default_factory=ThresholdsCfg)
     modes: ModesCfg = dataclasses.field(default_factory=ModesCfg)
     tank: TankCfg = dataclasses.field(default_factory=TankCfg)
+    robot: RobotCfg = dataclasses.field(default_factory=RobotCfg)
     sensing: SensingCfg = dataclasses.field(default_factory=SensingCfg)
     scenario: ScenarioCfg = dataclasses.field(default_factory=ScenarioCfg)
     run: RunCfg = dataclasses.field(default_factory=RunCfg)
@@ -273,6 +298,12 @@ def validate(cfg: Config) -> None:
     t = cfg.tank
     if not t.T_min < t.T0 <= t.T_max:
         raise ConfigError(f"tank: need T_min < T0 <= T_max, got {t.T_min}, {t.T0}, {t.T_max}")
+    if cfg.controller.stiffness_filter < 0:
+        raise ConfigError(f"controller.stiffness_filter must be >= 0 (0: none), got {cfg.controller.stiffness_filter}")
+    if cfg.controller.velocity_filter < 0:
+        raise ConfigError(f"controller.velocity_filter must be >= 0 (0: none), got {cfg.controller.velocity_filter}")
+    if cfg.modes.handover_time < 0:
+        raise ConfigError(f"modes.handover_time must be >= 0 (0: switch at once), got {cfg.modes.handover_time}")
     s = cfg.sensing
     if not 0.0 <= s.camera_latency < 1.0 / s.camera_rate:
         raise ConfigError(f"sensing.camera_latency must lie in [0, 1/camera_rate = {1 / s.camera_rate:.4f}) s, "

@@ -41,6 +41,10 @@ class ControllerParams(NamedTuple):
       friction_comp: () 1 → add B q̇ to cancel the joint damping, 0 → not.
       kinematic_null: () 0 → the dynamically consistent law, 1 → kinematic null-space projection with
         C q̇ compensation instead of τ_d (ablation; see the module docstring).
+      stiffness_filter: () time constant [s] of the first-order filter between the stiffness schedules and the
+        applied stiffness (``factors.filtered``); 0: none.
+      velocity_filter: () time constant [s] of the first-order filter of the joint velocity the damping acts on
+        (``sensing``); 0: none.
     """
 
     K1g: jax.Array
@@ -51,6 +55,8 @@ class ControllerParams(NamedTuple):
     cancel_external: jax.Array
     friction_comp: jax.Array
     kinematic_null: jax.Array
+    stiffness_filter: jax.Array
+    velocity_filter: jax.Array
 
 
 class Desired(NamedTuple):
@@ -124,7 +130,8 @@ def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerPara
 
 def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.Array, K2: jax.Array,
            params: ControllerParams, *, tau_max: jax.Array, tau_e: jax.Array | None = None,
-           x1_err: jax.Array | None = None, inertia_damping: bool = True) -> TorqueInfo:
+           x1_err: jax.Array | None = None, qd_damping: jax.Array | None = None,
+           inertia_damping: bool = True) -> TorqueInfo:
     """The control torque at one state.
 
     Args:
@@ -134,6 +141,8 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
       params: controller parameters.  tau_max: (7,) the joints' torque limits [N m] (``Scene.tau_max``).
       tau_e: (7,) measured external torque, used only when ``params.cancel_external`` is nonzero.
       x1_err: (6,) x̃1 when the caller has it already (``pose_error``), else computed here.
+      qd_damping: (7,) the joint velocity the damping terms and the friction compensation act on (a low-pass
+        filtered q̇, so that an impact's velocity jump does not step the command); q̇ when None.
       inertia_damping: static; see ``damping``.
     """
     mm = linalg.mm
@@ -141,20 +150,21 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     D1, D2 = damping(K1, K2, dec, params, inertia_damping)
     if x1_err is None:
         x1_err = pose_error(dec.kin.p, dec.kin.R, des.p, des.R)
-    x1_dot = mm(J1, qd)
+    qd_damping = qd if qd_damping is None else qd_damping
+    x1_dot = mm(J1, qd_damping)
     Lam1, mu11, mu12, mu21 = dec.Lam[:6, :6], dec.mu[:6, :6], dec.mu[:6, 6:], dec.mu[6:, :6]
     v1, v2 = dec.v[:6], dec.v[6:]
     F1 = mm(Lam1, des.a) + mm(mu11, des.v) - K1 * x1_err - mm(D1, x1_dot - des.v)
     tau1 = mm(F1, J1)
     x2_err = q1 - des.q1
-    x2_dot = qd[0]
+    x2_dot = qd_damping[0]
     Z2J2T = dec.Z2[0, 0]  # Z2 J2ᵀ with J2 = e1ᵀ
     w = params.kinematic_null
     projector = (1 - w) * dec.Jbar2[0] + w * dec.Z2[0]  # J̄2ᵀ, or Z2ᵀ for the kinematic projector Z2ᵀZ2
     tau2 = projector * Z2J2T * (-K2 * x2_err - D2 * x2_dot)
     tau_d = ((1 - w) * params.use_tau_d * (mm(mu12[:, 0] * v2[0], J1) + dec.Jbar2[0] * mm(mu21[0], v1))
              + w * mm(dec.C, qd))
-    tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd + tau_d + tau1 + tau2
+    tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd_damping + tau_d + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e
     tau = jnp.clip(tau_cmd, -tau_max, tau_max)

@@ -245,6 +245,15 @@ def null_space_basis(J1: jax.Array) -> jax.Array:
     return (z / jnp.linalg.norm(z))[None, :]
 
 
+SINGULAR_W = 5e-3  # ‖z‖ = Π σ_i(J1) below which the decoupling is damped (sampled states: ≥ 0.026, home 0.074)
+SINGULAR_DAMPING = 1e-2  # λ² added to J1 M⁻¹ J1ᵀ at a singularity (its eigenvalues are ~0.1–100 elsewhere)
+
+
+def singularity_gate(w: jax.Array) -> jax.Array:
+    """(1 − w/w0)² for w = ‖z‖ < w0 = SINGULAR_W, else 0: zero (exactly) away from singularities, C¹ at w0."""
+    return jnp.where(w < SINGULAR_W, (1.0 - w / SINGULAR_W) ** 2, 0.0)
+
+
 class Decoupled(NamedTuple):
     """Decoupled task quantities of one state (Ott 2015; paper §III-B).
 
@@ -281,17 +290,26 @@ def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     (polynomial) derivative of the cofactors along J̇1 — equal to −J1⁺ J̇1 Z2ᵀ, as J1 Z2ᵀ = 0 and |Z2| = 1 —
     and J̄2 = Z2 M / s with s = Z2 M Z2ᵀ gives J̄̇2 = (Ż2 M + Z2 Ṁ − J̄2 ṡ)/s, ṡ = 2 Ż2 M Z2ᵀ + Z2 Ṁ Z2ᵀ.
     The solves with M and Λ1⁻¹ = J1 M⁻¹ J1ᵀ (both positive definite) go through ``linalg.cholesky``.
+
+    Singularity robustness: ‖z‖ = Π σ_i(J1) → 0 where J1 loses rank, and Ott's decoupling is undefined there
+    (Λ1 and Ż2 blow up; in float32 the Cholesky of J1 M⁻¹ J1ᵀ fails).  Below ‖z‖ = SINGULAR_W a smooth gate
+    g (``singularity_gate``) adds g·SINGULAR_DAMPING to J1 M⁻¹ J1ᵀ (a damped inverse) and normalizes Z2 by
+    √(‖z‖² + (g·SINGULAR_W)²), so that Z2 and its rate stay bounded (the null-space terms fade there).  At
+    ‖z‖ ≥ SINGULAR_W, g = 0 and every quantity is exactly the undamped one (tests/test_dynamics.py).
     """
     mm = linalg.mm
     kin, C, J1dot = kinematics_and_rates(scene, q, qd)
     M, J1 = kin.M, kin.J1
     Mdot = C + C.T
     z, zdot = jax.jvp(linalg.cofactors, (J1,), (J1dot,))  # z ∝ Z2, and its rate along q̇
-    z_norm = jnp.sqrt(mm(z, z))
-    Z2 = z / z_norm  # (7,) = null_space_basis(J1)
-    Z2dot = (zdot - Z2 * mm(Z2, zdot)) / z_norm
+    zz = mm(z, z)
+    gate = jax.lax.stop_gradient(singularity_gate(jnp.sqrt(zz)))  # no gradient: √ at z = 0 has none
+    z_norm = jnp.sqrt(zz + (gate * SINGULAR_W) ** 2)
+    Z2 = z / z_norm  # (7,) = null_space_basis(J1) away from singularities
+    Z2dot = (zdot - Z2 * mm(Z2, zdot)) / z_norm  # d/dt z/√(z·z + ε²) for a constant ε
     MinvJ1T = linalg.cho_solve(linalg.cholesky(M), J1.T)  # M⁻¹ J1ᵀ (7, 6)
-    Z1 = linalg.cho_solve(linalg.cholesky(mm(J1, MinvJ1T)), MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
+    A = mm(J1, MinvJ1T) + gate * SINGULAR_DAMPING * jnp.eye(6, dtype=M.dtype)  # Λ1⁻¹, damped near singularities
+    Z1 = linalg.cho_solve(linalg.cholesky(A), MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
     MZ2, MdotZ2 = mm(M, Z2), mm(Mdot, Z2)  # (M, Ṁ symmetric: Z2 M = (M Z2)ᵀ)
     s = mm(Z2, MZ2)
     Jbar2 = MZ2 / s

@@ -40,8 +40,7 @@ def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "exper
     t0 = time.perf_counter()
     traj = run_batch(plan.rollout, plan.params, plan.batch(), strategy=cfg.run.strategy, progress=progress)
     wall = time.perf_counter() - t0
-    rows = metrics.batch_metrics(traj, dt=plan.spec.dt, stride=plan.spec.stride,
-                                 target_force=cfg.scenario.target_force, scan_T=cfg.scenario.scan_T)
+    rows = metrics.batch_metrics(traj, cfg, plan.spec.dt)
     for i, r in enumerate(rows):
         r["rollout"] = i
         r["seed"] = cfg.run.seed

@@ -128,3 +128,12 @@ def stiffness(f: Factors, K1g: jax.Array, K2g: jax.Array, paper_law: jax.Array) 
     K1 = (1.0 - f.a_h) * (1.0 - f.a_f) * gate_p * K1g
     K2 = (1.0 - f.a_h) * (1.0 - f.a_n) * K2g
     return K1, K2
+
+
+def filtered(K_target: jax.Array, K: jax.Array, tau: jax.Array, dt: float) -> jax.Array:
+    """One step of a first-order filter from the applied stiffness K toward the schedule's K_target, time
+    constant tau [s] (0: K_target itself).  The schedules follow the camera's distances, which arrive in steps
+    at its frame rate; unfiltered, such a step moves K1 x̃ in one cycle (franka_ros's impedance example filters
+    its stiffness the same way)."""
+    alpha = dt / (jnp.maximum(tau, 0.0) + dt)
+    return jnp.where(tau > 0, K + alpha * (K_target - K), K_target)

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from hicjax import modes, tank
+from hicjax.config import Config
+from hicjax.robot import TAU_RATE_STOP
 from hicjax.rollout import Trajectory
-
-TAU_RATE_LIMIT = 1000.0  # [N m/s], Franka's torque-rate limit per joint
 
 METRICS = {  # name: (unit, definition)
     "scan_force_mean": ("N", "mean measured ᴱf_z over the windows in scanning mode"),
@@ -26,14 +26,33 @@ METRICS = {  # name: (unit, definition)
     "link_force_peak": ("N", "largest doctor–link contact force"),
     "guiding_effort": ("N", "mean hand–probe coupling force while guiding; 0 without guiding"),
     "tau_rate_peak": ("N m/s", "largest one-cycle torque change of any joint divided by dt, max_j |Δτ_j| / dt"),
-    "tau_rate_over": ("s", f"time in windows whose peak torque rate exceeds {TAU_RATE_LIMIT:g} N m/s"),
+    "tau_rate_over": ("s", f"time in windows whose peak torque rate (sent) exceeds {TAU_RATE_STOP:g} N m/s"),
+    "raw_rate_peak": ("N m/s", "largest rate of the law's own (raw) command of any joint, |Δτ_raw| / dt, before "
+                               "the robot interface's rate limiter"),
+    "would_stop": ("bool", f"the raw command's rate exceeded {TAU_RATE_STOP:g} N m/s on some joint in some cycle: "
+                           "a real Panda without the rate limiter would have stopped (controller_torque_"
+                           "discontinuity)"),
+    "would_stop_cycles": ("1", "cycles in which the raw command's rate exceeded the limit"),
+    "would_stop_time": ("s", "the time of the first such cycle's window (NaN when none)"),
+    "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in that window (NaN when none)"),
+    "dq_ratio_peak": ("1", "largest |q̇_j| / robot.dq_max_j (> 1: a joint-velocity limit excursion)"),
+    "dq_over_time": ("s", "time in windows with some |q̇_j| above robot.dq_max_j"),
+    "q_excursion": ("rad", "largest excursion of a joint beyond its range (0 when inside)"),
+    "reflex_tau_ratio_peak": ("1", "largest |τ̂_e,j| / robot.reflex_tau_j of the estimated external joint torque "
+                                   "(> 1: franka_ros's collision reflex would trigger; reported, not a failure)"),
+    "reflex_tau_time": ("s", "time in windows with some |τ̂_e,j| above robot.reflex_tau_j"),
+    "reflex_force_peak": ("N", "largest estimated external Cartesian force ‖F̂‖ at the TCP (from τ̂_e)"),
+    "reflex_force_time": ("s", "time in windows with ‖F̂‖ above robot.reflex_force"),
     "transition_tau_jump": ("N m", "largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change"),
     "saturation_time": ("s", "time with a joint torque at its limit"),
     "passivity": ("J", "max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], ≤ 0 for a passive rollout (docs/design.md §5)"),
-    "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the other metrics are then "
-                       "blank (NaN), except the mode times and transitions"),
+    "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
+                       "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }
 METRIC_NAMES = tuple(METRICS)
+EVENTS = ("raw_rate_peak", "would_stop", "would_stop_cycles", "would_stop_time", "would_stop_joint", "dq_ratio_peak",
+          "dq_over_time", "q_excursion", "reflex_tau_ratio_peak", "reflex_tau_time", "reflex_force_peak",
+          "reflex_force_time", "transitions", *(f"time_{m}" for m in modes.MODE_NAMES))  # kept when a rollout fails
 
 
 def unit(name: str) -> str:
@@ -67,8 +86,31 @@ def _masked(fn, x, mask, empty=np.nan):
     return float(fn(x[mask])) if np.any(mask) else empty
 
 
-def rollout_metrics(tr: Trajectory, *, dt: float, stride: int, target_force: float, scan_T: float) -> dict:
-    """Metrics of one rollout (Trajectory fields of shape (T, ...))."""
+def _robot_events(tr: Trajectory, cfg: Config, win: float) -> dict:
+    """The robot-interface metrics: the raw command's rate, joint limits, collision-reflex thresholds."""
+    raw = np.asarray(tr.raw_rate_peak)  # (T, 7)
+    stops = np.asarray(tr.would_stop_cycles) > 0
+    first = int(np.argmax(stops)) if np.any(stops) else None
+    dq = np.asarray(tr.dq_peak) / np.asarray(cfg.robot.dq_max)
+    tau_e = np.asarray(tr.tau_e_peak) / np.asarray(cfg.robot.reflex_tau)
+    f_ext = np.asarray(tr.f_ext_peak)
+    return {
+        "raw_rate_peak": float(np.max(raw)), "would_stop": bool(np.any(stops)),
+        "would_stop_cycles": int(np.sum(tr.would_stop_cycles)),
+        "would_stop_time": float(tr.t[first]) if first is not None else float("nan"),
+        "would_stop_joint": int(np.argmax(raw[first])) + 1 if first is not None else float("nan"),
+        "dq_ratio_peak": float(np.max(dq)), "dq_over_time": float(np.sum(np.any(dq > 1.0, axis=1)) * win),
+        "q_excursion": float(np.max(tr.q_excursion_peak)),
+        "reflex_tau_ratio_peak": float(np.max(tau_e)),
+        "reflex_tau_time": float(np.sum(np.any(tau_e > 1.0, axis=1)) * win),
+        "reflex_force_peak": float(np.max(f_ext)),
+        "reflex_force_time": float(np.sum(f_ext > cfg.robot.reflex_force) * win),
+    }
+
+
+def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
+    """Metrics of one rollout (Trajectory fields of shape (T, ...)) of config ``cfg`` at control period dt [s]."""
+    stride, target_force, scan_T = cfg.run.stride, cfg.scenario.target_force, cfg.scenario.scan_T
     win = dt * stride
     mode = np.asarray(tr.mode)
     scan = mode == modes.SCANNING
@@ -93,10 +135,11 @@ def rollout_metrics(tr: Trajectory, *, dt: float, stride: int, target_force: flo
     out["guiding_effort"] = _masked(np.mean, np.asarray(tr.grasp_force), mode == modes.GUIDING, empty=0.0)
     rate = np.asarray(tr.tau_rate_peak)
     out["tau_rate_peak"] = float(np.max(rate))
-    out["tau_rate_over"] = float(np.sum(rate > TAU_RATE_LIMIT) * win)
+    out["tau_rate_over"] = float(np.sum(rate > TAU_RATE_STOP) * win)
     out["transition_tau_jump"] = float(np.max(tr.tau_jump_peak))
     out["saturation_time"] = float(np.sum(tr.sat_cycles) * dt)
     out["passivity"] = float(tank.passivity_measure(np.asarray(tr.H), np.asarray(tr.E_port)))
+    out.update(_robot_events(tr, cfg, win))
     nonfinite, limit = np.asarray(tr.nonfinite), np.asarray(tr.limit)
     bad = nonfinite | limit
     out["failed"] = bool(np.any(bad))
@@ -105,17 +148,17 @@ def rollout_metrics(tr: Trajectory, *, dt: float, stride: int, target_force: flo
         out["failure"] = f"{'NaN/inf state' if nonfinite[i] else 'joint limit'} at t = {float(tr.t[i]):.3f} s"
     else:
         out["failure"] = ""
-    if out["failed"]:  # metrics of a diverged rollout are meaningless: keep the flag, blank the numbers
+    if out["failed"]:  # quality metrics of a diverged rollout are meaningless: blank them, keep the events
         for k in METRIC_NAMES:
-            if k != "failed" and not k.startswith("time_") and k != "transitions":
+            if k not in ("failed", *EVENTS):
                 out[k] = float("nan")
     return out
 
 
-def batch_metrics(traj: Trajectory, **kw) -> list[dict]:
+def batch_metrics(traj: Trajectory, cfg: Config, dt: float) -> list[dict]:
     """Metrics of every rollout of a batch (Trajectory fields of shape (B, T, ...))."""
     n = np.asarray(traj.t).shape[0]
-    return [rollout_metrics(Trajectory(*(np.asarray(x)[i] for x in traj)), **kw) for i in range(n)]
+    return [rollout_metrics(Trajectory(*(np.asarray(x)[i] for x in traj)), cfg, dt) for i in range(n)]
 
 
 # Student-t 97.5 % quantiles for 1..30 degrees of freedom (standard tables)

@@ -52,12 +52,15 @@ class ScanPath(NamedTuple):
 
 
 class ModeParams(NamedTuple):
-    """Traced parameters of the modes.  delta [rad/cycle], T_rec [s], q1_min/q1_max [rad] (avoiding limits)."""
+    """Traced parameters of the modes.  delta [rad/cycle], T_rec [s], q1_min/q1_max [rad] (avoiding limits),
+    handover_time [s]: desired values blend from the old mode's to the new mode's over this time after a mode
+    change (0: they switch at once, as the paper's Algorithm 1 does)."""
 
     delta: jax.Array
     T_rec: jax.Array
     q1_min: jax.Array
     q1_max: jax.Array
+    handover_time: jax.Array
 
 
 class ModeState(NamedTuple):
@@ -68,6 +71,8 @@ class ModeState(NamedTuple):
       hold_p (3,), hold_R (3, 3), hold_q1 (): waiting pose (world).
       rec_t: () time in recovery [s].  rec_p0 (3,), rec_R0 (3, 3): recovery start pose (neck frame).
       x2d_rec: () recovery's q1 set-point.  x2d_offset: () avoiding offset [rad].
+      ho_t: () time since the last mode change [s].  ho_p (3,), ho_R (3, 3), ho_q1 (): the desired values
+      handed over at that change.  last_p (3,), last_R (3, 3), last_q1 (): the desired values of the last cycle.
     """
 
     mode: jax.Array
@@ -81,6 +86,13 @@ class ModeState(NamedTuple):
     rec_R0: jax.Array
     x2d_rec: jax.Array
     x2d_offset: jax.Array
+    ho_t: jax.Array
+    ho_p: jax.Array
+    ho_R: jax.Array
+    ho_q1: jax.Array
+    last_p: jax.Array
+    last_R: jax.Array
+    last_q1: jax.Array
 
 
 def init_state(p: jax.Array, R: jax.Array, q1: jax.Array) -> ModeState:
@@ -88,7 +100,7 @@ def init_state(p: jax.Array, R: jax.Array, q1: jax.Array) -> ModeState:
     z = jnp.zeros((), p.dtype)
     return ModeState(mode=jnp.int32(WAITING), t_p=z, cycle=jnp.int32(0), hold_p=p, hold_R=R, hold_q1=q1,
                      rec_t=z, rec_p0=jnp.zeros(3, p.dtype), rec_R0=jnp.eye(3, dtype=p.dtype), x2d_rec=q1,
-                     x2d_offset=z)
+                     x2d_offset=z, ho_t=z, ho_p=p, ho_R=R, ho_q1=q1, last_p=p, last_R=R, last_q1=q1)
 
 
 def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array, recovering=False) -> jax.Array:
@@ -132,6 +144,45 @@ def min_jerk(p0, R0, p1, R1, t, T):
     return p0 + dp * s, R0 @ so3.exp(s * phi), v, a
 
 
+def _smooth(tau):
+    """The min-jerk profile s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on [0, 1]."""
+    tau = jnp.clip(tau, 0.0, 1.0)
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+
+
+def handover(state: ModeState, entered: jax.Array, des: Desired, T_h: jax.Array, dt: float
+             ) -> tuple[ModeState, Desired]:
+    """Blends the desired pose and q1 from those handed over at the last mode change to the current mode's
+    ``des`` over T_h [s] along a min-jerk profile, so the spring forces K x̃ do not jump at a change.  The blend
+    moves the springs' rest points; it is not a motion to track, so the twist and acceleration fed forward are
+    the new mode's, faded in with the same profile.  T_h ≤ 0: ``des`` unchanged (the paper's switch)."""
+    ho_t = jnp.where(entered, 0.0, state.ho_t + dt)
+    ho_p = jnp.where(entered, state.last_p, state.ho_p)
+    ho_R = jnp.where(entered, state.last_R, state.ho_R)
+    ho_q1 = jnp.where(entered, state.last_q1, state.ho_q1)
+    T = jnp.where(T_h > 0, T_h, 1.0)
+    s = _smooth(ho_t / T)
+    blend = Desired(p=ho_p + s * (des.p - ho_p), R=ho_R @ so3.exp(s * so3.log(ho_R.T @ des.R)), v=s * des.v,
+                    a=s * des.a, q1=ho_q1 + s * (des.q1 - ho_q1))
+    out = jax.tree_util.tree_map(lambda b, d: jnp.where(T_h > 0, b, d), blend, des)
+    return state._replace(ho_t=ho_t, ho_p=ho_p, ho_R=ho_R, ho_q1=ho_q1, last_p=out.p, last_R=out.R,
+                          last_q1=out.q1), out
+
+
+def _x2d(state: ModeState, mode, cycle, f: Factors, mp: ModeParams, path: ScanPath, q1, side):
+    """(recovery's q1 set-point, avoiding's offset of x2d).  Recovery takes x2d ← q1 on entry and every 100
+    cycles (the paper); with a handover time it follows q1 continuously instead, on the same time scale (a step
+    of K2 (q1 − x2d) every 100 ms would step the torque).  Avoiding moves the offset by a_b Δ per cycle away
+    from the doctor, inside the joint limits; outside avoiding it returns by at most |Δ| per cycle."""
+    periodic = (cycle % X2D_UPDATE_CYCLES == 0) & ((cycle == 0) | (mp.handover_time <= 0))
+    follow = jnp.where(mp.handover_time > 0, state.x2d_rec + (q1 - state.x2d_rec) / X2D_UPDATE_CYCLES, state.x2d_rec)
+    x2d_rec = jnp.where(mode == RECOVERY, jnp.where(periodic, q1, follow), state.x2d_rec)
+    off = state.x2d_offset
+    off_avoid = jnp.clip(off + f.a_b * mp.delta * side, mp.q1_min - path.q1, mp.q1_max - path.q1)
+    off_back = off - jnp.clip(off, -jnp.abs(mp.delta), jnp.abs(mp.delta))
+    return x2d_rec, jnp.where(mode == AVOIDING, off_avoid, off_back)
+
+
 def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,
          neck_p, neck_R, t, side, dt) -> tuple[ModeState, Desired]:
     """One control cycle of Algorithm 1.
@@ -161,14 +212,7 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     rec_t = jnp.where(start_rec, 0.0, state.rec_t + dt)
     rec_p0 = jnp.where(start_rec, neck_R.T @ (p - neck_p), state.rec_p0)
     rec_R0 = jnp.where(start_rec, neck_R.T @ R, state.rec_R0)
-    x2d_rec = jnp.where((mode == RECOVERY) & (cycle % X2D_UPDATE_CYCLES == 0), q1, state.x2d_rec)
-
-    avoid = mode == AVOIDING
-    off = state.x2d_offset
-    q1_ref = path.q1
-    off_avoid = jnp.clip(off + f.a_b * mp.delta * side, mp.q1_min - q1_ref, mp.q1_max - q1_ref)
-    off_back = off - jnp.clip(off, -jnp.abs(mp.delta), jnp.abs(mp.delta))
-    x2d_offset = jnp.where(avoid, off_avoid, off_back)
+    x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side)
 
     main_task = (mode == SCANNING) | (mode == AVOIDING) | (mode == CONTACTING)
     t_p = jnp.where(main_task, jnp.minimum(state.t_p + dt, path.T), state.t_p)
@@ -176,7 +220,7 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     # desired values of each mode
     rp, rR, rv, ra = min_jerk(rec_p0, rec_R0, target_n, target_R_n, rec_t, mp.T_rec)
     zero6 = jnp.zeros(6, p.dtype)
-    task = (to_world(target_n), neck_R @ target_R_n, zero6, zero6, q1_ref + x2d_offset)
+    task = (to_world(target_n), neck_R @ target_R_n, zero6, zero6, path.q1 + x2d_offset)
     options = {
         WAITING: (hold_p, hold_R, zero6, zero6, hold_q1),
         SCANNING: task,
@@ -188,6 +232,6 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     }
     pick = lambda *xs: jax.lax.select_n(mode, *xs)
     des = Desired(*[pick(*[options[m][k] for m in range(6)]) for k in range(5)])
-    new = ModeState(mode=mode, t_p=t_p, cycle=cycle, hold_p=hold_p, hold_R=hold_R, hold_q1=hold_q1, rec_t=rec_t,
-                    rec_p0=rec_p0, rec_R0=rec_R0, x2d_rec=x2d_rec, x2d_offset=x2d_offset)
-    return new, des
+    new = state._replace(mode=mode, t_p=t_p, cycle=cycle, hold_p=hold_p, hold_R=hold_R, hold_q1=hold_q1,
+                         rec_t=rec_t, rec_p0=rec_p0, rec_R0=rec_R0, x2d_rec=x2d_rec, x2d_offset=x2d_offset)
+    return handover(new, entered, des, mp.handover_time, dt)

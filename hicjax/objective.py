@@ -39,10 +39,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax import config as config_mod
-from hicjax import metrics, modes, plan, scenario
+from hicjax import modes, plan, scenario
 from hicjax.batch import take
 from hicjax.config import ConfigError
 from hicjax.helpers import digest, read_yaml, resolve_path, suggest
+from hicjax.robot import TAU_RATE_STOP
 from hicjax.rollout import Trajectory
 from hicjax.scenario import Batch
 
@@ -73,7 +74,8 @@ def objective_terms(tr: Trajectory, *, target_force, force_limit, scan_T, settle
       null_disturbance  mean ‖p − p_d‖² while avoiding or contacting [m²]
       link_force        soft-max of the doctor–link force [N]
       guiding_effort    mean hand–probe coupling force while guiding [N]
-      tau_rate          mean softplus((|τ̇|peak − 1000)/100) over the windows (torque rate over Franka's limit)
+      tau_rate          mean softplus((|τ̇_raw|peak − 1000)/100) over the windows (the law's torque rate over the
+                        rate at which Franka's control stops the robot)
     The masks (which mode a window is in) carry no gradient; the values inside them do.  Windows before
     ``settle`` [s] are left out of the scanning terms (the first approach to the neck is a transient)."""
     mode = tr.mode
@@ -89,7 +91,7 @@ def objective_terms(tr: Trajectory, *, target_force, force_limit, scan_T, settle
         "null_disturbance": mean_in(err ** 2, null),
         "link_force": _soft_max(tr.link_force_peak, 1.0),
         "guiding_effort": mean_in(tr.grasp_force, mode == modes.GUIDING),
-        "tau_rate": jnp.mean(jax.nn.softplus((tr.tau_rate_peak - metrics.TAU_RATE_LIMIT) / 100.0)),
+        "tau_rate": jnp.mean(jax.nn.softplus((jnp.max(tr.raw_rate_peak, axis=-1) - TAU_RATE_STOP) / 100.0)),
     }
 
 

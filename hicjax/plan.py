@@ -20,6 +20,7 @@ from hicjax.config import Config, ConfigError
 from hicjax.controller import ControllerParams
 from hicjax.factors import FactorParams, Thresholds
 from hicjax.modes import ModeParams
+from hicjax.robot import RobotParams
 from hicjax.rollout import RolloutSpec, StudyParams, make_rollout
 from hicjax.scenario import Batch, Geometry, geometry, sample_batch
 from hicjax.scene import Scene, load_scene
@@ -43,13 +44,15 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
         controller=ControllerParams(K1g=f(c.K1g), K2g=f(c.K2g), zeta=f(c.zeta),
                                     lambda_damping=f(c.damping == "lambda"), use_tau_d=f(c.tau_d),
                                     cancel_external=f(c.cancel_external), friction_comp=f(c.friction_comp),
-                                    kinematic_null=f(c.null_space == "kinematic")),
+                                    kinematic_null=f(c.null_space == "kinematic"),
+                                    stiffness_filter=f(c.stiffness_filter), velocity_filter=f(c.velocity_filter)),
         factors=FactorParams(**{k: f(getattr(fa, k)) for k in FactorParams._fields}),
         thresholds=Thresholds(**{k: f(getattr(th, k)) for k in Thresholds._fields}),
         modes=ModeParams(delta=f(mo.delta), T_rec=f(mo.T_rec), q1_min=f(q1_lo + AVOID_MARGIN),
-                         q1_max=f(q1_hi - AVOID_MARGIN)),
+                         q1_max=f(q1_hi - AVOID_MARGIN), handover_time=f(mo.handover_time)),
         tank=TankParams(**{k: f(getattr(ta, k)) for k in TankParams._fields}),
         sensing=SensingParams(**{k: f(getattr(se, k)) for k in SensingParams._fields}),
+        robot=RobotParams(rate_limit=f(cfg.robot.rate_limit), tau_rate_max=f(cfg.robot.tau_rate_max)),
         paper_law=f(mo.stiffness_law == "paper"), hard_switch=f(mo.switching == "hard"),
     )
 

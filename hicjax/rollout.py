@@ -1,9 +1,9 @@
 """The closed loop: one control cycle as a pipeline of stages and a rollout of all cycles.
 
-    humans → sensing → factors → modes → tank → controller → physics → (observer) → record
+    humans → sensing → factors → modes → tank → controller → robot interface → physics → (observer) → record
 
 Each stage is a module with its own state and ``step`` (``humans``, ``sensing``, ``factors`` (stateless),
-``modes``, ``tank``, ``controller`` (stateless), ``physics``); ``cycle`` calls them in that order and
+``modes``, ``tank``, ``controller`` (stateless), ``robot``, ``physics``); ``cycle`` calls them in that order and
 ``initial`` is their ``init``s.  ``record.scan`` runs the cycles and folds each cycle's ``Trajectory`` record
 into windows of ``stride`` cycles.
 
@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from hicjax import controller as ctl
-from hicjax import dynamics, factors, humans, modes, physics, record, sensing, tank
+from hicjax import dynamics, factors, humans, linalg, modes, physics, record, robot, sensing, tank
 from hicjax.record import Count, Last, Mean, Peak
 from hicjax.scenario import Geometry, ModelVariation, Scenario
 from hicjax.scene import Scene, mjx
@@ -53,6 +53,7 @@ class StudyParams(NamedTuple):
     modes: modes.ModeParams
     tank: tank.TankParams
     sensing: sensing.SensingParams
+    robot: robot.RobotParams
     paper_law: jax.Array  # () 1: the printed stiffness law (modes.stiffness_law)
     hard_switch: jax.Array  # () 1: thresholded factors in the stiffness schedule (modes.switching)
 
@@ -63,7 +64,7 @@ class Carry(NamedTuple):
     sensing: sensing.SensingState
     mode: modes.ModeState
     tank: tank.TankState
-    tau_prev: jax.Array  # (7,) last applied torque [N m]
+    robot: robot.RobotState
     p_diss: jax.Array  # () damping power of the last cycle [W]
     E_port: jax.Array  # () ∫ q̇ᵀ τ_e dt so far [J]
 
@@ -97,26 +98,43 @@ class Trajectory(NamedTuple):
     over_limit_cycles: Count  # (T,) cycles with f_contact above the force limit
     sat_cycles: Count  # (T,) cycles with a saturated joint torque
     transitions: Count  # (T,) mode changes in the window
+    raw_rate_peak: Peak  # (T, 7) max |τ_raw(k) − τ_raw(k−1)| / dt of the law's own command, per joint [N m/s]
+    would_stop_cycles: Count  # (T,) cycles whose raw command rate exceeds robot.TAU_RATE_STOP on some joint
+    dq_peak: Peak  # (T, 7) max |q̇| per joint [rad/s]
+    q_excursion_peak: Peak  # (T,) largest excursion of a joint beyond its range [rad]
+    tau_e_peak: Peak  # (T, 7) max |τ̂_e| per joint, the estimate the controller sees [N m]
+    f_ext_peak: Peak  # (T,) max ‖F̂‖ of the external force estimated at the TCP from τ̂_e [N]
     nonfinite: Peak  # (T,) bool: NaN/inf in the state
     limit: Peak  # (T,) bool: a joint beyond its range by > 0.01 rad
     qpos: Last  # (T, nq) simulator positions (arm, neck tissue) before the window's last step
     mocap_pos: Last  # (T, nmocap, 3) patient base and the two hands, as applied (for hicjax render)
 
 
-def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, y: sensing.Sensed, hum: humans.Humans,
-            kin, q_lo, q_hi, H, mocap_pos) -> Trajectory:
+def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
+    """‖F̂‖ [N]: the force part of the wrench at the TCP that explains τ_e (7,) best, (J1 J1ᵀ + 10⁻⁶ I)⁻¹ J1 τ_e
+    (as the robot estimates its Cartesian external wrench from the joint torques)."""
+    L = linalg.cholesky(linalg.mm(J1, J1.T) + 1e-6 * jnp.eye(6, dtype=J1.dtype))
+    return linalg.safe_norm(linalg.cho_solve(L, linalg.mm(J1, tau_e[:, None]))[:3, 0])
+
+
+def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: robot.Sent, y: sensing.Sensed,
+            hum: humans.Humans, kin, qd, q_lo, q_hi, H, mocap_pos) -> Trajectory:
     """The cycle's record (before windowing)."""
     q = c.d.qpos[:7]
-    tau_jump = jnp.max(jnp.abs(info.tau - c.tau_prev))  # [N m] in one cycle
+    tau_jump = jnp.max(jnp.abs(sent.tau - c.robot.tau))  # [N m] in one cycle
     changed = (new.mode.mode != c.mode.mode) & (k > 0)
+    raw_rate = jnp.where(k > 0, sent.raw_rate, 0.0)
     return Trajectory(
         t=t, mode=new.mode.mode, a=jnp.stack(list(fa)), K1=new.tank.K1, K2=new.tank.K2, x1_err=info.x1_err,
         x2_err=info.x2_err, p=kin.p, p_d=des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=new.mode.t_p,
-        tank=new.tank.energy, H=H, E_port=new.E_port, tau=info.tau, q1=q[0], f_z_peak=y.f_z_true,
+        tank=new.tank.energy, H=H, E_port=new.E_port, tau=sent.tau, q1=q[0], f_z_peak=y.f_z_true,
         tau_rate_peak=jnp.where(k > 0, tau_jump / rs.dt, 0.0), tau_jump_peak=jnp.where(changed, tau_jump, 0.0),
         link_force_peak=hum.f_link, grasp_force=hum.f_grasp,
         over_limit_cycles=(y.f_z_true > rs.force_limit).astype(jnp.int32),
-        sat_cycles=(info.saturation > 0).astype(jnp.int32), transitions=changed.astype(jnp.int32),
+        sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=changed.astype(jnp.int32),
+        raw_rate_peak=raw_rate, would_stop_cycles=jnp.any(raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
+        dq_peak=jnp.abs(qd), q_excursion_peak=jnp.max(jnp.maximum(jnp.maximum(q_lo - q, q - q_hi), 0.0)),
+        tau_e_peak=jnp.abs(y.tau_e), f_ext_peak=_external_force(kin.J1, y.tau_e),
         nonfinite=~(jnp.all(jnp.isfinite(new.d.qpos)) & jnp.all(jnp.isfinite(new.d.qvel))),
         limit=jnp.any((q < q_lo - 0.01) | (q > q_hi + 0.01)), qpos=c.d.qpos, mocap_pos=mocap_pos)
 
@@ -137,27 +155,30 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         dec = dynamics.decouple(scene, q, qd)
         kin = dec.kin
         hs, hum = humans.step(c.humans, sc, geo, t, kin, qd)
-        ss, y = sensing.step(c.sensing, sp.sensing, scene, c.d, kin, hum, neck_R, k, t, key, dt=dt,
+        ss, y = sensing.step(c.sensing, sp.sensing, scene, c.d, kin, hum, neck_R, k, t, key,
+                             qd_tau=sp.controller.velocity_filter, dt=dt,
                              ideal_tau_e=rs.ideal_tau_e, camera_period=rs.camera_period,
                              camera_latency=rs.camera_latency)
         fa = factors.factors(y.d_h, y.d_b, y.d_p, y.f_E[2], y.tau_e, kin.J1, y.F_1e, sp.factors)
         K1_t, K2_t = factors.stiffness(factors.scheduled(fa, sp.thresholds, sp.hard_switch), sp.controller.K1g,
                                        sp.controller.K2g, sp.paper_law)
+        K1_t = factors.filtered(K1_t, c.tank.K1, sp.controller.stiffness_filter, dt)
+        K2_t = factors.filtered(K2_t, c.tank.K2, sp.controller.stiffness_filter, dt)
         ms, des = modes.step(c.mode, fa, sp.thresholds, sp.modes, sc.path, p=kin.p, R=kin.R, q1=q[0],
                              neck_p=hum.neck_p, neck_R=neck_R, t=t, side=humans.avoid_side(kin, hum.hands), dt=dt)
         x1_err = ctl.pose_error(kin.p, kin.R, des.p, des.R)
         ts, _ = tank.step(c.tank, sp.tank, K1_t, K2_t, x1_err, q[0] - des.q1, c.p_diss, dt)
         info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_max=tau_max, tau_e=y.tau_e,
-                          x1_err=x1_err, inertia_damping=rs.inertia_damping)
-        d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, info.tau, hum)
-        ss = sensing.observe(ss, dec, qd, info.tau, sp.sensing.observer_gain, dt)
+                          x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping)
+        rb, sent = robot.step(c.robot, info.tau_cmd, sp.robot, tau_max, dt)
+        d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, sent.tau, hum)
+        ss = sensing.observe(ss, dec, qd, sent.tau, sp.sensing.observer_gain, dt)
 
-        v_rel = kin.J1 @ qd - des.v
-        p_diss = v_rel @ info.D1 @ v_rel + info.D2 * qd[0] ** 2
+        p_diss = (kin.J1 @ qd - des.v) @ info.D1 @ (kin.J1 @ y.qd_f - des.v) + info.D2 * qd[0] * y.qd_f[0]
         H = tank.storage(qd, kin.M, ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled)
-        new = Carry(d=d, humans=hs, sensing=ss, mode=ms, tank=ts, tau_prev=info.tau, p_diss=p_diss,
+        new = Carry(d=d, humans=hs, sensing=ss, mode=ms, tank=ts, robot=rb, p_diss=p_diss,
                     E_port=c.E_port + dt * (qd @ y.tau_e_true))
-        return new, _record(rs, k, t, c, new, fa, des, info, y, hum, kin, q_lo, q_hi, H, mocap_pos)
+        return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, kin, qd, q_lo, q_hi, H, mocap_pos)
 
     def initial(sp: StudyParams) -> Carry:
         d = physics.init(scene, geo)
@@ -170,8 +191,8 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
                              jnp.zeros(6), sp.factors)
         K1, K2 = factors.stiffness(fa, sp.controller.K1g, sp.controller.K2g, sp.paper_law)
         return Carry(d=d, humans=humans.init(), sensing=sensing.init(dec, qd, hum, neck_R),
-                     mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2), tau_prev=kin.g,
-                     p_diss=jnp.zeros(()), E_port=jnp.zeros(()))
+                     mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2),
+                     robot=robot.init(kin.g), p_diss=jnp.zeros(()), E_port=jnp.zeros(()))
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
         mx_sim = physics.simulated_model(scene, var)

@@ -108,9 +108,11 @@ def camera_step(cam: CameraState, true_values: jax.Array, k: jax.Array, t: jax.A
 
 
 class SensingState(NamedTuple):
-    """ft: (3,) filtered F/T force f_E [N]; obs: the momentum observer; cam: the camera's delay line."""
+    """ft: (3,) filtered F/T force f_E [N]; qd: (7,) low-pass filtered joint velocity [rad/s]; obs: the momentum
+    observer; cam: the camera's delay line."""
 
     ft: jax.Array
+    qd: jax.Array
     obs: ObserverState
     cam: CameraState
 
@@ -123,6 +125,7 @@ class Sensed(NamedTuple):
       f_z_true: () the unfiltered, noise-free ᴱf_z [N].
       tau_e: (7,) external torque the controller sees (observer or ideal) [N m].  tau_e_true: (7,) the simulator's.
       d_h, d_b: () camera distances hand–probe and hand–arm [m].  d_p: (3,) probe in the neck frame [m].
+      qd_f: (7,) the low-pass filtered joint velocity [rad/s] (``controller.velocity_filter``).
     """
 
     f_E: jax.Array
@@ -133,6 +136,7 @@ class Sensed(NamedTuple):
     d_h: jax.Array
     d_b: jax.Array
     d_p: jax.Array
+    qd_f: jax.Array
 
 
 def camera_truth(kin: Kinematics, hum: Humans, neck_R: jax.Array) -> jax.Array:
@@ -144,14 +148,16 @@ def camera_truth(kin: Kinematics, hum: Humans, neck_R: jax.Array) -> jax.Array:
 
 
 def init(dec: Decoupled, qd: jax.Array, hum: Humans, neck_R: jax.Array) -> SensingState:
-    return SensingState(ft=jnp.zeros(3), obs=observer_init(dec, qd), cam=camera_init(camera_truth(dec.kin, hum, neck_R)))
+    return SensingState(ft=jnp.zeros(3), qd=qd, obs=observer_init(dec, qd),
+                        cam=camera_init(camera_truth(dec.kin, hum, neck_R)))
 
 
 def step(state: SensingState, sp: SensingParams, scene: Scene, d, kin: Kinematics, hum: Humans, neck_R: jax.Array,
-         k: jax.Array, t: jax.Array, key: jax.Array, *, dt: float, ideal_tau_e: bool, camera_period: int,
-         camera_latency: float) -> tuple[SensingState, Sensed]:
+         k: jax.Array, t: jax.Array, key: jax.Array, *, qd_tau: jax.Array, dt: float, ideal_tau_e: bool,
+         camera_period: int, camera_latency: float) -> tuple[SensingState, Sensed]:
     """Cycle k at time t [s]: the F/T reading and the simulator's forces are those of the step just taken.
-    ``key``: the rollout's sensor-noise key; ``ideal_tau_e`` (static): τ_e from the simulator, not the observer."""
+    ``key``: the rollout's sensor-noise key; ``qd_tau``: () the velocity filter's time constant [s];
+    ``ideal_tau_e`` (static): τ_e from the simulator, not the observer."""
     ids = scene.ids
     k_ft, k_cam = jax.random.split(jax.random.fold_in(key, k))
     f_E, F_1e = ft_wrench(scene, d.sensordata, kin.R, scene.probe_mass, jnp.asarray(scene.mj.opt.gravity, float))
@@ -164,9 +170,11 @@ def step(state: SensingState, sp: SensingParams, scene: Scene, d, kin: Kinematic
     tau_e = tau_e_true if ideal_tau_e else state.obs.r
     cam = camera_step(state.cam, camera_truth(kin, hum, neck_R), k, t, k_cam, sp.camera_noise, camera_period,
                       camera_latency)
+    qd = d.qvel[:7]
+    qd_f = jnp.where(qd_tau > 0, state.qd + dt / (jnp.maximum(qd_tau, 0.0) + dt) * (qd - state.qd), qd)
     out = Sensed(f_E=f_E, F_1e=F_1e, f_z_true=f_z_true, tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0],
-                 d_b=cam.held[1], d_p=cam.held[2:])
-    return state._replace(ft=f_E, cam=cam), out
+                 d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
+    return state._replace(ft=f_E, qd=qd_f, cam=cam), out
 
 
 def observe(state: SensingState, dec: Decoupled, qd: jax.Array, tau: jax.Array, gain: jax.Array, dt: float

@@ -354,9 +354,7 @@ def _run_chunk(sw: Sweep, plan, part: list, inputs: _Inputs, strategy: str, chun
                      strategy=strategy, progress=progress, pad_to=chunk)
     rows = []
     for j, (i, r) in enumerate(part):
-        cfg = sw.configs[i]
-        m = metrics.rollout_metrics(Trajectory(*(x[j] for x in traj)), dt=plan.spec.dt, stride=plan.spec.stride,
-                                    target_force=cfg.scenario.target_force, scan_T=cfg.scenario.scan_T)
+        m = metrics.rollout_metrics(Trajectory(*(x[j] for x in traj)), sw.configs[i], plan.spec.dt)
         rows.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
     return rows
 

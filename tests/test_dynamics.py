@@ -202,3 +202,44 @@ def test_linalg_forms_match_lapack(x64):
     assert "dot_general" not in jaxpr and "reduce_sum" not in jaxpr, "mm must stay elementwise (fusible)"
     with pytest.raises(ValueError, match="does not match shape"):
         linalg.einsum("ij,jk->ik", jnp.zeros((2, 3)), jnp.zeros(3))
+
+
+def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene):
+    """float32: the elbow stretched (q4 → the value where σ_min(J1) is least, from home) — the damped decoupling
+    and the law stay finite and bounded all the way; at states with ‖z‖ = Π σ_i(J1) ≥ SINGULAR_W (home and
+    random states: ≥ 0.026) the gate is exactly 0 and the decoupling is bitwise the undamped one."""
+    from hicjax import config, linalg, plan
+    from hicjax import controller as ctl
+
+    params = plan.study_params(config.Config(), scene).controller
+    kin0 = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
+    des = ctl.Desired(p=kin0.p, R=kin0.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.float32(0.0))
+
+    def law(q, qd):
+        dec = dynamics.decouple(scene, q, qd)
+        w = jnp.linalg.norm(linalg.cofactors(dec.kin.J1))
+        info = ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params, tau_max=jnp.asarray(scene.tau_max))
+        return w, dec, info.tau_cmd
+
+    law = jax.jit(jax.vmap(law))
+    qs = np.tile(np.array(scene.q_home, np.float32), (121, 1))
+    qs[:, 3] = np.linspace(-1.2, -0.3, 121)  # through the elbow's singular stretch (least σ_min near −0.45)
+    qd = np.random.default_rng(0).uniform(-0.5, 0.5, qs.shape).astype(np.float32)
+    w, dec, tau = law(jnp.asarray(qs), jnp.asarray(qd))
+    assert float(jnp.min(w)) < 0.2 * dynamics.SINGULAR_W, "the sweep reaches well into the damped region"
+    for name, x in (("tau", tau), ("Lam", dec.Lam), ("mu", dec.mu), ("Z2", dec.Z2)):
+        assert bool(jnp.all(jnp.isfinite(x))), name
+    assert float(jnp.max(jnp.abs(tau))) < 500.0, "bounded torque (the raw law, before saturation)"
+    # away from singularities: the undamped decoupling (gate 0)
+    q, qdr = random_arm_states(scene, 8, seed=9)
+    w_far, dec_far, _ = law(jnp.asarray(q, jnp.float32), jnp.asarray(qdr, jnp.float32))
+    assert float(jnp.min(w_far)) > dynamics.SINGULAR_W
+    assert float(dynamics.singularity_gate(jnp.float32(dynamics.SINGULAR_W))) == 0.0
+
+    def undamped_Z1(q):
+        kin = dynamics.kinematics(scene, q)
+        MinvJ1T = linalg.cho_solve(linalg.cholesky(kin.M), kin.J1.T)
+        return linalg.cho_solve(linalg.cholesky(linalg.mm(kin.J1, MinvJ1T)), MinvJ1T.T)
+
+    np.testing.assert_allclose(dec_far.Z1, jax.jit(jax.vmap(undamped_Z1))(jnp.asarray(q, jnp.float32)), rtol=1e-5,
+                               atol=1e-6)

@@ -145,7 +145,7 @@ def test_mode_step_desired_values():
     path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
                           T=jnp.float32(8.0), known_at=jnp.float32(1.0), q1=jnp.float32(0.0))
     mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
-                          q1_max=jnp.float32(2.8))
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0))  # the paper's switch
     p, R = jnp.array([0.5, -0.04, 0.25]), path.R
     neck_p, neck_R = jnp.zeros(3), jnp.eye(3)
     st = modes.init_state(p, R, jnp.float32(0.1))
@@ -207,3 +207,25 @@ def test_tank_never_negative_and_throttles_a_stiffness_jump():
     assert float(measure_on) < 0.01, "with the tank on the rollout stays passive"
     assert float(E_on.min()) >= 0.0 and float(E_on.min()) >= 0.01 - 1e-6
     assert float(K_on[250]) < 0.5 * float(K_off[250]), "the stiffness rise was throttled"
+
+
+def test_rate_limiter_against_a_hand_computed_sequence():
+    """libfranka's limitRate: each cycle the sent torque moves at most τ̇_max dt toward the command; then the
+    torque limits.  τ̇_max = 1000 N m/s, dt = 1 ms: at most 1 N m per cycle."""
+    from hicjax import robot
+
+    tau_max = jnp.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+    raw = [0.0, 0.5, 3.0, 3.0, -1.0, 13.5]  # on joint 5 (limit 12 N m)
+    sent_expected = [0.0, 0.5, 1.5, 2.5, 1.5, 2.5]
+    rate_expected = [0.0, 500.0, 2500.0, 0.0, 4000.0, 14500.0]
+    on = robot.RobotParams(rate_limit=jnp.float32(1.0), tau_rate_max=jnp.float32(1000.0))
+    off = on._replace(rate_limit=jnp.float32(0.0))
+    st_on = st_off = robot.init(jnp.zeros(7))
+    for r, s_exp, rate_exp in zip(raw, sent_expected, rate_expected):
+        cmd = jnp.zeros(7).at[4].set(r)
+        st_on, sent = robot.step(st_on, cmd, on, tau_max, 1e-3)
+        assert float(sent.tau[4]) == pytest.approx(s_exp, abs=1e-5)
+        assert float(sent.raw_rate[4]) == pytest.approx(rate_exp, rel=1e-5, abs=1e-3)
+        st_off, sent_off = robot.step(st_off, cmd, off, tau_max, 1e-3)
+        assert float(sent_off.tau[4]) == pytest.approx(min(r, 12.0), abs=1e-6), "off: the command, saturated"
+    assert float(sent_off.saturation) == pytest.approx(1.5, abs=1e-5)

@@ -135,16 +135,38 @@ def _with(cfg, **over):
     return config.apply_overrides(cfg, {k.replace("__", "."): v for k, v in over.items()})
 
 
+# the paper's literal law on a robot without the interface's rate limiter: set-points switch at mode changes, the
+# stiffness follows the factors (and the camera's steps) at once, the damping acts on the unfiltered velocity
+LITERAL = {"modes.handover_time": 0.0, "controller.stiffness_filter": 0.0, "controller.velocity_filter": 0.0,
+           "robot.rate_limit": False}
+
+
 def test_hard_switching_jumps_where_the_smooth_law_does_not(sim):
     """The doctor's hand approaches the arm, then pushes a link (avoiding ⇄ contacting, 10 transitions after
-    2 s): with thresholded factors the stiffness switches in one cycle.  Measured after 2 s: largest torque
-    step at a transition 2.75 N m (hard) against 0.33 N m (smooth), peak |τ̇| 8830 against 1047 N m/s."""
+    2 s): with thresholded factors the stiffness switches in one cycle.  Both as the paper's literal law
+    (LITERAL); measured after 2 s: largest torque step at a transition 2.75 N m (hard) against 0.33 N m
+    (smooth), peak raw |τ̇| 8830 against 1047 N m/s."""
     events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 0.02)}
-    smooth, hard = sim(scripted(**events)), sim(_with(scripted(**events), modes__switching="hard"))
+    smooth = sim(config.apply_overrides(scripted(**events), LITERAL))
+    hard = sim(config.apply_overrides(scripted(**events), {**LITERAL, "modes.switching": "hard"}))
     late = smooth.t > 2.0
     assert smooth.transitions[late].sum() >= 4 and hard.transitions[late].sum() >= 4
     assert hard.tau_jump_peak[late].max() > 3 * smooth.tau_jump_peak[late].max()
-    assert hard.tau_rate_peak[late].max() > 3 * smooth.tau_rate_peak[late].max()
+    assert hard.raw_rate_peak[late].max() > 3 * smooth.raw_rate_peak[late].max()
+
+
+@pytest.mark.parametrize("events", [{"push": (3.0, 0.5, 12.0)}, {"grasp": (3.0, 1.5, 0.06)}], ids=["push", "grasp"])
+def test_mode_changes_respect_the_torque_rate_limit_with_the_handover(sim, events):
+    """A push that ends scanning, a grasp that begins and ends guiding: the law's own (raw) command stays under
+    Franka's 1000 N m/s with the default handover of set-points, stiffness and velocity filtering, and exceeds
+    it as the paper's literal law.  Measured after 2 s: push 202 against 8730 N m/s, grasp 247 against 17091."""
+    default = sim(scripted(**events))
+    literal = sim(config.apply_overrides(scripted(**events), LITERAL))
+    late = default.t > 2.0
+    assert default.transitions[late].sum() >= 2, "the event changes the mode"
+    assert default.raw_rate_peak[late].max() < 1000.0 and default.would_stop_cycles.sum() == 0
+    assert literal.raw_rate_peak[late].max() > 1000.0 and literal.would_stop_cycles.sum() > 0
+    assert default.tau_rate_peak.max() < 1000.0, "the torque sent (rate-limited) never exceeds the limit"
 
 
 def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, quiet):
@@ -160,7 +182,7 @@ def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, qui
 
 
 def test_metrics_of_the_undisturbed_scan(quiet):
-    m = metrics.rollout_metrics(quiet, dt=1e-3, stride=10, target_force=10.0, scan_T=20.0)
+    m = metrics.rollout_metrics(quiet, scripted(), 1e-3)
     assert not m["failed"] and m["failure"] == ""
     assert m["time_guiding"] == 0.0 and m["time_avoiding"] == 0.0 and m["link_force_peak"] == 0.0
     assert m["time_scanning"] > 4.0
@@ -250,7 +272,7 @@ def test_render_gif(tmp_path, run_dir):
 def test_failed_rollout_is_flagged_not_raised(quiet):
     bad = quiet._replace(nonfinite=quiet.nonfinite.copy())
     bad.nonfinite[100:] = True
-    m = metrics.rollout_metrics(bad, dt=1e-3, stride=10, target_force=10.0, scan_T=20.0)
+    m = metrics.rollout_metrics(bad, scripted(), 1e-3)
     assert m["failed"] and m["failure"].startswith("NaN/inf state at t = 1.0")
     assert np.isnan(m["scan_force_mean"])
 
