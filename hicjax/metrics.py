@@ -11,6 +11,11 @@ from hicjax.config import Config
 from hicjax.robot import TAU_RATE_STOP
 from hicjax.rollout import Trajectory
 
+# ISO/TS 15066:2016, Annex A, Table A.2: maximum permissible quasi-static contact forces by body region
+# (transient contact may reach twice these): neck 150 N (the patient under the probe), hands and fingers 140 N
+# (the doctor's hand against a link).
+ISO_TS_15066_N = {"neck": 150.0, "hand": 140.0}
+
 METRICS = {  # name: (unit, definition)
     "scan_force_mean": ("N", "mean measured ᴱf_z over the windows in scanning mode"),
     "scan_force_rms_err": ("N", "RMS of the measured ᴱf_z minus the target force over the scanning windows"),
@@ -43,6 +48,10 @@ METRICS = {  # name: (unit, definition)
     "reflex_tau_time": ("s", "time in windows with some |τ̂_e,j| above robot.reflex_tau_j"),
     "reflex_force_peak": ("N", "largest estimated external Cartesian force ‖F̂‖ at the TCP (from τ̂_e)"),
     "reflex_force_time": ("s", "time in windows with ‖F̂‖ above robot.reflex_force"),
+    "iso_neck_margin": ("N", f"ISO/TS 15066 quasi-static limit of the neck ({ISO_TS_15066_N['neck']:g} N) minus the "
+                             "largest true probe force on it (force_peak)"),
+    "iso_hand_margin": ("N", f"ISO/TS 15066 quasi-static limit of the hand ({ISO_TS_15066_N['hand']:g} N) minus the "
+                             "largest doctor–link contact force (link_force_peak)"),
     "transition_tau_jump": ("N m", "largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change"),
     "saturation_time": ("s", "time with a joint torque at its limit"),
     "passivity": ("J", "max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], ≤ 0 for a passive rollout (docs/design.md §5)"),
@@ -140,6 +149,8 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
     out["saturation_time"] = float(np.sum(tr.sat_cycles) * dt)
     out["passivity"] = float(tank.passivity_measure(np.asarray(tr.H), np.asarray(tr.E_port)))
     out.update(_robot_events(tr, cfg, win))
+    out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["force_peak"]
+    out["iso_hand_margin"] = ISO_TS_15066_N["hand"] - out["link_force_peak"]
     nonfinite, limit = np.asarray(tr.nonfinite), np.asarray(tr.limit)
     bad = nonfinite | limit
     out["failed"] = bool(np.any(bad))

@@ -1,10 +1,15 @@
 # The study (README "Results"): the controller against its baselines and ablations on the default scenario
 # mix (every interaction type at random, randomized models), one point per variant, on common random numbers
-# (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 7168 (one H100: 72 s).
+# (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 8192.
+# The default runs as a real Panda allows (libfranka's torque-rate limiter on), with the set-point handover,
+# the stiffness filter and the damping-velocity filter; "literal" is the paper's law switching set-points and
+# stiffness at once, unfiltered, on a robot without the limiter (its raw command is what would stop the robot).
 base: configs/default.yaml
 variants:
   default: {}
-  hard_switching: {modes.switching: hard}            # prior work: thresholded factors, stiffness switched in one cycle
+  literal: {modes.handover_time: 0.0, controller.stiffness_filter: 0.0, controller.velocity_filter: 0.0,
+            robot.rate_limit: false}
+  hard_switching: {modes.switching: hard, modes.handover_time: 0.0, controller.stiffness_filter: 0.0}  # prior work: thresholded factors, stiffness switched in one cycle
   no_tau_d: {controller.tau_d: false}                # no dynamic decoupling compensation
   kinematic_null: {controller.null_space: kinematic} # projector I - J1^T J1^T+ and C qd, as common impedance controllers
   paper_stiffness: {modes.stiffness_law: paper}      # the printed K1 = (1-a_h)(1-a_f)(1-a_p) K1g

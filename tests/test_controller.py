@@ -10,6 +10,7 @@ import hicjax
 from hicjax import controller as ctl
 from hicjax import baselines, config, dynamics, plan
 from hicjax.scene import mjx
+from tests.conftest import random_arm_states
 
 PERTURB = np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])  # [rad] start offset from home
 
@@ -107,3 +108,43 @@ def test_kinematic_null_space_projection_disturbs_the_main_task(isolation):
     print(f"peak TCP disturbance: decoupled {float(ep_on.max()) * 1e3:.3f} mm, kinematic {float(ep_kin.max()) * 1e3:.3f} mm")
     assert float(jnp.abs(q_kin[-1, 0] - q_kin[0, 0])) > 0.1, "joint 1 still moves"
     assert float(ep_kin.max()) > 5 * float(ep_on.max())
+
+
+def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene):
+    """float32: the elbow stretched (q4 → the value where σ_min(J1) is least, from home) — the damped decoupling
+    and the law stay finite and bounded all the way; at states with ‖z‖ = Π σ_i(J1) ≥ SINGULAR_W (home and
+    random states: ≥ 0.026) the gate is exactly 0 and the decoupling is bitwise the undamped one."""
+    from hicjax import linalg
+
+    params = plan.study_params(config.Config(), scene).controller
+
+    def law(q, qd):
+        dec = dynamics.decouple(scene, q, qd)
+        w = jnp.linalg.norm(linalg.cofactors(dec.kin.J1))
+        des = ctl.Desired(p=dec.kin.p, R=dec.kin.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=q[0])  # no spring force
+        info = ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params, tau_max=jnp.asarray(scene.tau_max))
+        return w, dec, info.tau_cmd
+
+    law = jax.jit(jax.vmap(law))
+    qs = np.tile(np.array(scene.q_home, np.float32), (121, 1))
+    qs[:, 3] = np.linspace(-1.2, -0.3, 121)  # through the elbow's singular stretch (least σ_min near −0.45)
+    qd = np.random.default_rng(0).uniform(-0.5, 0.5, qs.shape).astype(np.float32)
+    w, dec, tau = law(jnp.asarray(qs), jnp.asarray(qd))
+    assert float(jnp.min(w)) < 0.2 * dynamics.SINGULAR_W, "the sweep reaches well into the damped region"
+    for name, x in (("tau", tau), ("Lam", dec.Lam), ("mu", dec.mu), ("Z2", dec.Z2)):
+        assert bool(jnp.all(jnp.isfinite(x))), name
+    assert tau.dtype == jnp.float32
+    assert float(jnp.max(jnp.abs(tau))) < 150.0, "bounded torque (gravity, damping, decoupling; before saturation)"
+    # away from singularities: the undamped decoupling (gate 0)
+    q, qdr = random_arm_states(scene, 8, seed=9)
+    w_far, dec_far, _ = law(jnp.asarray(q, jnp.float32), jnp.asarray(qdr, jnp.float32))
+    assert float(jnp.min(w_far)) > dynamics.SINGULAR_W
+    assert float(dynamics.singularity_gate(jnp.float32(dynamics.SINGULAR_W))) == 0.0
+
+    def undamped_Z1(q):
+        kin = dynamics.kinematics(scene, q)
+        MinvJ1T = linalg.cho_solve(linalg.cholesky(kin.M), kin.J1.T)
+        return linalg.cho_solve(linalg.cholesky(linalg.mm(kin.J1, MinvJ1T)), MinvJ1T.T)
+
+    np.testing.assert_allclose(dec_far.Z1, jax.jit(jax.vmap(undamped_Z1))(jnp.asarray(q, jnp.float32)), rtol=1e-4,
+                               atol=5e-5)  # float32 rounding (M from two kinematics functions)

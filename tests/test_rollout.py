@@ -290,17 +290,29 @@ def test_config_errors():
         config.load(overrides={"modes.stiffness_law": "literal"})
 
 
+EXP1 = os.path.join(os.path.dirname(__file__), "..", "configs", "experiment1.yaml")
+
+
 @pytest.fixture(scope="module")
 def exp1(tmp_path_factory):
     """configs/experiment1.yaml as `hicjax run` does it: (config, Trajectory of its one rollout)."""
-    cfg = config.load(os.path.join(os.path.dirname(__file__), "..", "configs", "experiment1.yaml"))
+    cfg = config.load(EXP1)
     out = tmp_path_factory.mktemp("exp1") / "run"
     experiment.run(cfg, str(out))
     z = np.load(out / "trajectories.npz")
     return cfg, rollout.Trajectory(*(z[k][0] for k in rollout.Trajectory._fields))
 
 
-def test_experiment1_start_matches_the_numpy_reference(scene, exp1):
+@pytest.fixture(scope="module")
+def exp1_literal(scene):
+    """Experiment 1 with the paper's literal law (LITERAL), as the NumPy reference implements it (same compile)."""
+    cfg = config.load(EXP1, LITERAL)
+    pl = plan.make_plan(cfg, scene)
+    tr = batch.jitted(pl.rollout, "loop")(pl.params, *batch.take(pl.batch(1), 0))
+    return cfg, rollout.Trajectory(*(np.asarray(x) for x in tr))
+
+
+def test_experiment1_start_matches_the_numpy_reference(scene, exp1_literal):
     """The first 1.1 s of experiment 1 (waiting, then recovery's min-jerk toward the neck, before the
     probe touches it) with hicjax.baselines' float64 NumPy law and its own waiting/min-jerk on native
     MuJoCo, from the same start and scan path: the JAX/MJX trajectory (float32, with sensor noise in the
@@ -309,7 +321,7 @@ def test_experiment1_start_matches_the_numpy_reference(scene, exp1):
 
     from hicjax import baselines
 
-    cfg, tr = exp1
+    cfg, tr = exp1_literal
     pl = plan.make_plan(cfg, scene)
     geo = pl.geometry
     sc = batch.take(pl.batch(1), 0)[0]
