@@ -54,7 +54,7 @@ METRICS = {  # name: (unit, definition)
                              "largest doctor–link contact force (link_force_peak)"),
     "transition_tau_jump": ("N m", "largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change"),
     "saturation_time": ("s", "time with a joint torque at its limit"),
-    "passivity": ("J", "max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], ≤ 0 for a passive rollout (docs/design.md §5)"),
+    "passivity": ("J", "max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], ≤ 0 for a passive rollout (docs/design.md §6)"),
     "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
                        "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }

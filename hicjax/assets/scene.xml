@@ -22,7 +22,7 @@
   <!-- [K] 1 kHz.  [H] Newton solver: the arm has 7 DOFs and at most a few active contacts, for which one
        Newton step on MuJoCo's convex problem is nearly exact (tests/test_scene.py compares against native
        MuJoCo).  iterations=1 also keeps the step free of while_loops, which reverse-mode autodiff through
-       mjx.step needs (docs/design.md §7).  Pyramidal cones keep the friction rows linear. -->
+       mjx.step needs (docs/design.md §8).  Pyramidal cones keep the friction rows linear. -->
   <option timestep="0.001" integrator="implicitfast" solver="Newton" iterations="1" ls_iterations="4"
           cone="pyramidal" gravity="0 0 -9.81">
     <flag warmstart="disable" eulerdamp="disable"/>
