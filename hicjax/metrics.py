@@ -15,6 +15,7 @@ from hicjax.rollout import Trajectory
 # (transient contact may reach twice these): neck 150 N (the patient under the probe), hands and fingers 140 N
 # (the doctor's hand against a link).
 ISO_TS_15066_N = {"neck": 150.0, "hand": 140.0}
+PASSIVITY_TOL = 0.01  # [J] the integrator's own error expected on a constant-gain, fixed-set-point rollout
 
 METRICS = {  # name: (unit, definition)
     "scan_force_mean": ("N", "mean measured ᴱf_z over the windows in scanning mode"),
@@ -55,6 +56,8 @@ METRICS = {  # name: (unit, definition)
     "transition_tau_jump": ("N m", "largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change"),
     "saturation_time": ("s", "time with a joint torque at its limit"),
     "passivity": ("J", "max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], ≤ 0 for a passive rollout (docs/design.md §6)"),
+    "passive": ("bool", f"passivity ≤ {PASSIVITY_TOL:g} J (the integrator's error expected on a constant-gain, "
+                        "fixed-set-point rollout)"),
     "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
                        "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }
@@ -149,6 +152,7 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
     out["saturation_time"] = float(np.sum(tr.sat_cycles) * dt)
     out["passivity"] = float(tank.passivity_measure(np.asarray(tr.H), np.asarray(tr.E_port)))
     out.update(_robot_events(tr, cfg, win))
+    out["passive"] = bool(out["passivity"] <= PASSIVITY_TOL)
     out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["force_peak"]
     out["iso_hand_margin"] = ISO_TS_15066_N["hand"] - out["link_force_peak"]
     nonfinite, limit = np.asarray(tr.nonfinite), np.asarray(tr.limit)

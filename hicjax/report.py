@@ -26,11 +26,16 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
     ("scan_force_rms_err", "RMS ᴱf_z error scanning", 1.0, "N"),
     ("time_over_force_limit", "time over 20 N", 1.0, "s"),
     ("transition_tau_jump", "τ step at a mode change", 1.0, "N m"),
-    ("tau_rate_peak", "peak abs τ̇", 1e-3, "kN m/s"),
+    ("tau_rate_peak", "peak abs τ̇ sent", 1e-3, "kN m/s"),
     ("null_disturbance", "main-task disturbance (null-space events)", 1e3, "mm"),
     ("link_force_peak", "doctor–link peak force", 1.0, "N"),
     ("guiding_effort", "guiding effort", 1.0, "N"),
     ("passivity", "passivity measure", 1.0, "J"),
+    ("passive", "passivity ≤ 10 mJ", 100.0, "% of rollouts"),
+    ("raw_rate_peak", "peak raw τ̇ of the law", 1e-3, "kN m/s"),
+    ("would_stop", "would stop the real robot", 100.0, "% of rollouts"),
+    ("iso_neck_margin", "ISO/TS 15066 margin, neck", 1.0, "N"),
+    ("iso_hand_margin", "ISO/TS 15066 margin, hand", 1.0, "N"),
     ("scan_progress", "scan completion", 100.0, "%"),
 )
 
