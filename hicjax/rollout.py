@@ -139,6 +139,23 @@ def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: ro
         limit=jnp.any((q < q_lo - 0.01) | (q > q_hi + 0.01)), qpos=c.d.qpos, mocap_pos=mocap_pos)
 
 
+def initial(scene: Scene, geo: Geometry, sp: StudyParams) -> Carry:
+    """The stages' initial states: the arm at home at rest, the humans parked, waiting at the current pose."""
+    d = physics.init(scene, geo)
+    q, qd = d.qpos[:7], d.qvel[:7]
+    dec = dynamics.decouple(scene, q, qd)
+    kin = dec.kin
+    hum = humans.parked(geo, kin)
+    neck_R = jnp.asarray(geo.patient_R, float)
+    truth = sensing.camera_truth(kin, hum, neck_R)
+    fa = factors.factors(truth[0], truth[1], truth[2:], jnp.asarray(0.0, float), jnp.zeros(7), kin.J1,
+                         jnp.zeros(6), sp.factors)
+    K1, K2 = factors.stiffness(fa, sp.controller.K1g, sp.controller.K2g, sp.paper_law)
+    return Carry(d=d, humans=humans.init(), sensing=sensing.init(dec, qd, hum, neck_R),
+                 mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2),
+                 robot=robot.init(kin.g), p_diss=jnp.zeros(()), E_port=jnp.zeros(()))
+
+
 def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
     """A pure function (params, scenario, variation, key) -> (Carry, Trajectory) for one rollout.
 
@@ -180,23 +197,9 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
                     E_port=c.E_port + dt * (qd @ y.tau_e_true))
         return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, kin, qd, q_lo, q_hi, H, mocap_pos)
 
-    def initial(sp: StudyParams) -> Carry:
-        d = physics.init(scene, geo)
-        q, qd = d.qpos[:7], d.qvel[:7]
-        dec = dynamics.decouple(scene, q, qd)
-        kin = dec.kin
-        hum = humans.parked(geo, kin)
-        truth = sensing.camera_truth(kin, hum, neck_R)
-        fa = factors.factors(truth[0], truth[1], truth[2:], jnp.asarray(0.0, float), jnp.zeros(7), kin.J1,
-                             jnp.zeros(6), sp.factors)
-        K1, K2 = factors.stiffness(fa, sp.controller.K1g, sp.controller.K2g, sp.paper_law)
-        return Carry(d=d, humans=humans.init(), sensing=sensing.init(dec, qd, hum, neck_R),
-                     mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2),
-                     robot=robot.init(kin.g), p_diss=jnp.zeros(()), E_port=jnp.zeros(()))
-
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
         mx_sim = physics.simulated_model(scene, var)
-        return record.scan(lambda c, k: cycle(c, sp, sc, mx_sim, key, k), initial(sp), rs.steps, rs.stride,
+        return record.scan(lambda c, k: cycle(c, sp, sc, mx_sim, key, k), initial(scene, geo, sp), rs.steps, rs.stride,
                            Trajectory, remat=rs.remat, grad_window=rs.grad_window)
 
     return rollout
