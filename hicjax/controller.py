@@ -1,5 +1,9 @@
 """The unified interaction controller's torque law (paper §IV-A, eqs. controller, τ_d, τ1, τ2).
 
+The controller stage: no state.  Inputs per cycle: the decoupled dynamics (``dynamics.decouple``), q̇ (and its
+filtered value for the damping), the desired values, the applied stiffness, τ_e.  Output: ``TorqueInfo``, the
+raw command and its terms (the robot interface then limits it).
+
     τ = g + B q̇ + τ_d + τ1 + τ2 [− τ_e]
     τ_d = J̄1ᵀ μ12 v2 + J̄2ᵀ μ21 v1                       (no power: τ_dᵀ q̇ = 0)
     τ1  = J̄1ᵀ (Λ1 ẍ1d + μ11 ẋ1d − K1 x̃1 − D1 (ẋ1 − ẋ1d))  (tracking; ẋ1d = ẍ1d = 0 gives regulation)

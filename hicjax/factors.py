@@ -1,5 +1,9 @@
 """Human-intention weighting factors and the stiffness schedules (paper §IV-B).
 
+The factors stage: no state.  Inputs per cycle: the sensed distances d_h, d_b, d_p, the force ᴱf_z, τ_e and
+the F/T wrench.  Outputs: the five factors (``factors``) and, through ``scheduled``, ``stiffness`` and
+``filtered``, the stiffness targets K1 (6,), K2 () the tank then applies.
+
 Every function is smooth and differentiable in its inputs, in every threshold and in the exponent p of the
 basic function, including at s = 0 and for very large s.
 """

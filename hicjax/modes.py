@@ -1,5 +1,9 @@
 """Algorithm 1: mode selection, the desired values of each mode, min-jerk recovery and task progress t_p.
 
+The modes stage: state ``ModeState``.  Inputs per cycle: the factors, the TCP pose and q1, the neck frame, the
+time, the side away from the doctor.  Outputs: the mode (in the state) and the desired values ``Desired``,
+blended over ``handover_time`` after a mode change (``handover``).
+
 Modes (paper Tab. "Mode Design"):
   WAITING    no trajectory yet: hold the pose at the moment of entering.
   SCANNING   follow the scanning trajectory x_d(t_p); t_p advances.

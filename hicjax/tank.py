@@ -1,5 +1,8 @@
 """Energy tank for the time-varying stiffness (in the spirit of Michel et al. 2022) and the passivity measure.
 
+The tank stage: state ``TankState`` (energy, the stiffness applied).  Inputs per cycle: the stiffness targets,
+the errors x̃1, x̃2, the damping power of the last cycle.  Outputs: the new state (the stiffness the law uses).
+
 Raising a stiffness K at a nonzero error x̃ stores ½ x̃ᵀ ΔK x̃ in the virtual spring without any power
 entering through the ports: that energy is not passive.  The tank pays for it, and takes back what a
 stiffness decrease releases from the spring (without that refund, schedules that fluctuate with sensor
