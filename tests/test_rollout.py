@@ -277,6 +277,35 @@ def test_failed_rollout_is_flagged_not_raised(quiet):
     assert np.isnan(m["scan_force_mean"])
 
 
+def test_robot_interface_metrics_on_a_constructed_record(quiet):
+    """would_stop, its time and joint, joint-velocity and reflex excursions, ISO margins: values planted in the
+    quiet scan's record (windows of 10 ms) come out as constructed; a failed rollout keeps its events."""
+    raw = np.zeros_like(quiet.raw_rate_peak)
+    raw[250, 3], raw[251, 5] = 1500.0, 1200.0  # windows at 2.50 s and 2.51 s, joints 4 and 6
+    stops = np.zeros_like(quiet.would_stop_cycles)
+    stops[250], stops[251] = 2, 1
+    dq = np.zeros_like(quiet.dq_peak)
+    dq[10:13, 5] = 3.0  # joint 6 at 3 rad/s (limit 2.61) for 3 windows
+    tau_e = np.zeros_like(quiet.tau_e_peak)
+    tau_e[40, 6] = 18.0  # joint 7 at 1.5× its 12 N m reflex threshold
+    tr = quiet._replace(raw_rate_peak=raw, would_stop_cycles=stops, dq_peak=dq, tau_e_peak=tau_e,
+                        f_ext_peak=np.where(np.arange(len(quiet.t)) < 5, 25.0, 0.0),
+                        link_force_peak=np.where(np.arange(len(quiet.t)) == 7, 150.0, 0.0))
+    m = metrics.rollout_metrics(tr, scripted(), 1e-3)
+    assert m["would_stop"] and m["would_stop_cycles"] == 3 and m["raw_rate_peak"] == 1500.0
+    assert m["would_stop_time"] == pytest.approx(float(quiet.t[250])) and m["would_stop_joint"] == 4
+    assert m["dq_ratio_peak"] == pytest.approx(3.0 / 2.61) and m["dq_over_time"] == pytest.approx(0.03)
+    assert m["reflex_tau_ratio_peak"] == pytest.approx(1.5) and m["reflex_tau_time"] == pytest.approx(0.01)
+    assert m["reflex_force_peak"] == 25.0 and m["reflex_force_time"] == pytest.approx(0.05)
+    assert m["iso_hand_margin"] == pytest.approx(-10.0), "150 N on a hand: 10 N over ISO/TS 15066's 140 N"
+    quiet_m = metrics.rollout_metrics(quiet, scripted(), 1e-3)
+    assert not quiet_m["would_stop"] and np.isnan(quiet_m["would_stop_time"]) and quiet_m["dq_over_time"] == 0.0
+    failed = tr._replace(limit=np.where(np.arange(len(quiet.t)) > 300, True, False))
+    mf = metrics.rollout_metrics(failed, scripted(), 1e-3)
+    assert mf["failed"] and mf["would_stop"] and mf["would_stop_joint"] == 4, "events are kept when a rollout fails"
+    assert np.isnan(mf["scan_force_mean"])
+
+
 def test_config_errors():
     with pytest.raises(config.ConfigError, match="did you mean controller.K2g"):
         config.load(overrides={"controller.K2": 3.0})
