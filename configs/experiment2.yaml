@@ -7,7 +7,7 @@ scenario:
   known_at: [0.3, 0.3]
   randomize_model: false
   approach: {prob: 1.0, onset: [3.0, 3.0], duration: [2.0, 2.0], magnitude: [0.02, 0.02]}
-  contact:  {prob: 1.0, onset: [7.0, 7.0], duration: [1.5, 1.5], magnitude: [0.02, 0.02]}
+  contact:  {prob: 1.0, onset: [7.0, 7.0], duration: [1.5, 1.5], magnitude: [20.0, 20.0]}  # [N]
   push:     {prob: 0.0}
   sway:     {prob: 0.0}
   lean:     {prob: 0.0}

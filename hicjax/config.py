@@ -163,7 +163,7 @@ class ScenarioCfg:
     sneeze: EventCfg = _event(0.2, [1.5, 4.5], [0.15, 0.3], [0.01, 0.02])  # fast bump [m]
     grasp: EventCfg = _event(0.25, [1.5, 3.5], [1.0, 2.0], [0.03, 0.08])  # doctor leads the probe [m]
     approach: EventCfg = _event(0.3, [1.0, 4.0], [0.8, 1.5], [0.02, 0.05])  # hand-link gap [m]
-    contact: EventCfg = _event(0.3, [1.0, 4.5], [0.5, 1.0], [0.01, 0.03])  # push depth into a link [m]
+    contact: EventCfg = _event(0.3, [1.0, 4.5], [0.5, 1.0], [10.0, 40.0])  # the doctor's push on the elbow [N]
     randomize_model: bool = _field(True, doc="neck stiffness, probe mass, joint damping")
 
 

@@ -18,8 +18,11 @@ Patient (the neck frame's pose; x along the neck, z up):
 Doctor (left hand grasps; right hand approaches or contacts the elbow, link 4):
   grasp    the hand reaches the probe in 0.5 s, holds it through a spring-damper (300 N/m, 20 N s/m) and
            leads it `magnitude` m sideways and back over the duration, then lets go and leaves.
-  approach the hand comes within `magnitude` m of the elbow's surface, stays, leaves.
-  contact  the hand presses `magnitude` m into the elbow's surface through its soft tissue (2000 N/m).
+  approach the hand comes within `magnitude` m of the elbow's surface (where the elbow was at home), stays,
+           leaves: the arm may avoid it.
+  contact  the hand follows the elbow and pushes on it with a force of `magnitude` N along the arm's side
+           (force-controlled, as a person presses: ramps of 0.3 s), then leaves.  Any other touch of a hand and
+           a link is the hand's soft tissue, a penalty spring-damper (2000 N/m, 10 N s/m).
 """
 
 from __future__ import annotations
@@ -30,8 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import dynamics
-from hicjax.linalg import safe_norm
+from hicjax import dynamics, linalg
 from hicjax.scenario import ELBOW, Event, Geometry, Scenario, lateral
 
 GRASP_K, GRASP_C = 300.0, 20.0  # hand–probe coupling [N/m], [N s/m]
@@ -127,17 +129,20 @@ def _grasping_hand(sc: Scenario, geo: Geometry, t, tcp, state: HumansState):
     return left, w_g, target, HumansState(anchor=anchor, grasped=grasped)
 
 
-def _arm_hand(sc: Scenario, geo: Geometry, t):
-    """The right hand (3,): it approaches the elbow or presses into it."""
+def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
+    """The right hand: (position (3,), the force it pushes the elbow with (3,) [N], the point it acts at (3,)).
+    It approaches the elbow's home position, or follows the elbow and pushes it along the arm's side."""
     a, c = sc.events["approach"], sc.events["contact"]
     park_r = jnp.asarray(geo.park[1])
-    side = jnp.asarray(geo.lateral)
     surface = geo.hand_radius + geo.elbow_radius
-    elbow = jnp.asarray(geo.elbow_p)
-    near = elbow + a.side * side * (surface + a.mag)
-    press = elbow + c.side * side * (surface - c.mag)
+    home = jnp.asarray(geo.elbow_p)
+    near = home + a.side * jnp.asarray(geo.lateral) * (surface + a.mag)
+    _, c_loc, _, _, _ = geo.link_geoms[ELBOW]
+    elbow = kin.frames_p[ELBOW] + kin.frames_R[ELBOW] @ c_loc  # the link4 capsule's centre now
+    out = c.side * lateral(elbow)  # from the elbow toward the hand
     w_a, w_c = window(a, t, 0.4), window(c, t, 0.3)
-    return jnp.where(w_c > 0, park_r + (press - park_r) * w_c, park_r + (near - park_r) * w_a)
+    hand = jnp.where(w_c > 0, park_r + (elbow + out * surface - park_r) * w_c, park_r + (near - park_r) * w_a)
+    return hand, -out * (c.mag * w_c), elbow + out * geo.elbow_radius
 
 
 def _segment_point(c, axis, half, x):
@@ -169,11 +174,12 @@ def hand_link(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array) -> HandL
     return HandLink(dist=surf[i], link=i, point=pts[i] + n * jnp.asarray(rad)[i], normal=n)
 
 
-def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links) -> tuple[jax.Array, jax.Array]:
-    """Each hand against its nearest link, its tissue a penalty spring-damper: (joint torque (7,) [N m],
-    the sum of the contact forces [N])."""
-    tau = jnp.zeros_like(qd)
-    f_link = jnp.zeros(())
+def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: jax.Array, push_at: jax.Array
+                   ) -> tuple[jax.Array, jax.Array]:
+    """The doctor's push ``push`` (3,) [N] on the elbow at ``push_at`` (3,), and each hand against its nearest link
+    with its tissue a penalty spring-damper: (joint torque (7,) [N m], the sum of the contact forces [N])."""
+    tau = dynamics.point_jacobian(kin, push_at, ELBOW).T @ push  # the push acts on the link
+    f_link = linalg.safe_norm(push)
     for hl in hand_links:
         Jc = dynamics.point_jacobian(kin, hl.point, hl.link)
         pen = jnp.maximum(-hl.dist, 0.0)
@@ -189,9 +195,10 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     neck_R = jnp.asarray(geo.patient_R, float)
     neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ patient_offset(sc, t)
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
-    hands = (left, _arm_hand(sc, geo, t))
+    right, push, push_at = _arm_hand(sc, geo, t, kin)
+    hands = (left, right)
     hand_links = tuple(hand_link(geo, kin, h) for h in hands)
-    tau_link, f_link = _link_contacts(kin, qd, hand_links)
+    tau_link, f_link = _link_contacts(kin, qd, hand_links, push, push_at)
     push = sc.events["push"]
     f_push = push.mag * window(push, t, 0.15) * (-kin.R[:, 2])  # back along the probe axis
     f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * (kin.J1[:3] @ qd))
@@ -199,7 +206,7 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(geo.probe_com, float)
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
     return state, Humans(neck_p=neck_p, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
-                         tau_link=tau_link, f_grasp=safe_norm(f_grasp), f_link=f_link)
+                         tau_link=tau_link, f_grasp=linalg.safe_norm(f_grasp), f_link=f_link)
 
 
 def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:

@@ -74,7 +74,7 @@ def test_grasp_drives_guiding(sim):
 
 
 def test_approach_drives_avoiding_and_contact_drives_contacting(sim):
-    tr = sim(scripted(approach=(2.5, 1.5, 0.02), contact=(4.5, 1.0, 0.02)))
+    tr = sim(scripted(approach=(2.5, 1.5, 0.02), contact=(4.5, 1.0, 20.0)))
     assert modes.AVOIDING in mode_at(tr, 2.6, 4.0)
     assert modes.CONTACTING in mode_at(tr, 4.6, 5.5)
     base = (tr.t > 2.0) & (tr.t < 2.4)
@@ -146,7 +146,7 @@ def test_hard_switching_jumps_where_the_smooth_law_does_not(sim):
     2 s): with thresholded factors the stiffness switches in one cycle.  Both as the paper's literal law
     (LITERAL); measured after 2 s: largest torque step at a transition 2.75 N m (hard) against 0.33 N m
     (smooth), peak raw |τ̇| 8830 against 1047 N m/s."""
-    events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 0.02)}
+    events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 20.0)}
     smooth = sim(config.apply_overrides(scripted(**events), LITERAL))
     hard = sim(config.apply_overrides(scripted(**events), {**LITERAL, "modes.switching": "hard"}))
     late = smooth.t > 2.0
