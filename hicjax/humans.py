@@ -22,7 +22,8 @@ Doctor (left hand grasps; right hand approaches or contacts the elbow, link 4):
            leaves: the arm may avoid it.
   contact  the hand follows the elbow and pushes on it with a force of `magnitude` N along the arm's side
            (force-controlled, as a person presses: ramps of 0.3 s), then leaves.  Any other touch of a hand and
-           a link is the hand's soft tissue, a penalty spring-damper (2000 N/m, 10 N s/m).
+           a link is a penalty spring-damper: the hand's tissue (2000 N/m, 10 N s/m) in series with the doctor's
+           arm holding it (300 N/m), so a hand the arm runs into yields as a person's would.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ GRASP_K, GRASP_C = 300.0, 20.0  # hand–probe coupling [N/m], [N s/m]
 GRASP_OFFSET = 0.06  # [m] hand centre beside the TCP while holding it (hand radius + half the probe)
 GRASP_REACH = 0.5  # [s] to reach the probe or leave it
 TISSUE_K, TISSUE_C = 2000.0, 10.0  # the hand's soft tissue against a link [N/m], [N s/m]
+ARM_K = 300.0  # [N/m] the doctor's arm holding the hand in place (human hand endpoint stiffness is a few hundred N/m)
+CONTACT_K = 1.0 / (1.0 / TISSUE_K + 1.0 / ARM_K)  # [N/m] tissue and arm in series: an unintended touch yields
 SWAY_HZ = 0.4
 
 
@@ -130,8 +133,9 @@ def _grasping_hand(sc: Scenario, geo: Geometry, t, tcp, state: HumansState):
 
 
 def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
-    """The right hand: (position (3,), the force it pushes the elbow with (3,) [N], the point it acts at (3,)).
-    It approaches the elbow's home position, or follows the elbow and pushes it along the arm's side."""
+    """The right hand: (position (3,), the force it pushes the elbow with (3,) [N], the point it acts at (3,),
+    whether it is pushing ()).  It approaches the elbow's home position, or follows the elbow and pushes it
+    along the arm's side."""
     a, c = sc.events["approach"], sc.events["contact"]
     park_r = jnp.asarray(geo.park[1])
     surface = geo.hand_radius + geo.elbow_radius
@@ -142,7 +146,7 @@ def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
     out = c.side * lateral(elbow)  # from the elbow toward the hand
     w_a, w_c = window(a, t, 0.4), window(c, t, 0.3)
     hand = jnp.where(w_c > 0, park_r + (elbow + out * surface - park_r) * w_c, park_r + (near - park_r) * w_a)
-    return hand, -out * (c.mag * w_c), elbow + out * geo.elbow_radius
+    return hand, -out * (c.mag * w_c), elbow + out * geo.elbow_radius, w_c > 0
 
 
 def _segment_point(c, axis, half, x):
@@ -174,16 +178,17 @@ def hand_link(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array) -> HandL
     return HandLink(dist=surf[i], link=i, point=pts[i] + n * jnp.asarray(rad)[i], normal=n)
 
 
-def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: jax.Array, push_at: jax.Array
-                   ) -> tuple[jax.Array, jax.Array]:
-    """The doctor's push ``push`` (3,) [N] on the elbow at ``push_at`` (3,), and each hand against its nearest link
-    with its tissue a penalty spring-damper: (joint torque (7,) [N m], the sum of the contact forces [N])."""
+def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: jax.Array, push_at: jax.Array,
+                   touching) -> tuple[jax.Array, jax.Array]:
+    """The doctor's push ``push`` (3,) [N] on the elbow at ``push_at`` (3,), and each hand whose ``touching`` flag
+    is set against its nearest link, its tissue a penalty spring-damper: (joint torque (7,) [N m], the sum of
+    the contact forces [N]).  A pushing hand exerts its push only (its path to the elbow is not a contact)."""
     tau = dynamics.point_jacobian(kin, push_at, ELBOW).T @ push  # the push acts on the link
     f_link = linalg.safe_norm(push)
-    for hl in hand_links:
+    for hl, on in zip(hand_links, touching):
         Jc = dynamics.point_jacobian(kin, hl.point, hl.link)
         pen = jnp.maximum(-hl.dist, 0.0)
-        f_mag = jnp.where(pen > 0, jnp.maximum(TISSUE_K * pen + TISSUE_C * ((Jc @ qd) @ hl.normal), 0.0), 0.0)
+        f_mag = jnp.where(on & (pen > 0), jnp.maximum(CONTACT_K * pen + TISSUE_C * ((Jc @ qd) @ hl.normal), 0.0), 0.0)
         tau = tau - Jc.T @ (f_mag * hl.normal)
         f_link = f_link + f_mag
     return tau, f_link
@@ -195,10 +200,10 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     neck_R = jnp.asarray(geo.patient_R, float)
     neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ patient_offset(sc, t)
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
-    right, push, push_at = _arm_hand(sc, geo, t, kin)
+    right, push, push_at, pushing = _arm_hand(sc, geo, t, kin)
     hands = (left, right)
     hand_links = tuple(hand_link(geo, kin, h) for h in hands)
-    tau_link, f_link = _link_contacts(kin, qd, hand_links, push, push_at)
+    tau_link, f_link = _link_contacts(kin, qd, hand_links, push, push_at, (jnp.bool_(True), ~pushing))
     push = sc.events["push"]
     f_push = push.mag * window(push, t, 0.15) * (-kin.R[:, 2])  # back along the probe axis
     f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * (kin.J1[:3] @ qd))
