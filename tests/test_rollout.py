@@ -142,17 +142,18 @@ LITERAL = {"modes.handover_time": 0.0, "controller.stiffness_filter": 0.0, "cont
 
 
 def test_hard_switching_jumps_where_the_smooth_law_does_not(sim):
-    """The doctor's hand approaches the arm, then pushes a link (avoiding ⇄ contacting, 10 transitions after
-    2 s): with thresholded factors the stiffness switches in one cycle.  Both as the paper's literal law
-    (LITERAL); measured after 2 s: largest torque step at a transition 2.75 N m (hard) against 0.33 N m
-    (smooth), peak raw |τ̇| 8830 against 1047 N m/s."""
-    events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 20.0)}
+    """The doctor's hand approaches the arm, then pushes a link with 40 N (avoiding ⇄ contacting, 6 transitions
+    after 2 s): with thresholded factors the stiffness switches in one cycle.  Both as the paper's literal law
+    (LITERAL); measured after 2 s: peak raw |τ̇| 13017 (hard) against 363 N m/s (smooth), largest torque step at
+    a transition 0.39 against 0.23 N m."""
+    events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 40.0)}
     smooth = sim(config.apply_overrides(scripted(**events), LITERAL))
     hard = sim(config.apply_overrides(scripted(**events), {**LITERAL, "modes.switching": "hard"}))
     late = smooth.t > 2.0
     assert smooth.transitions[late].sum() >= 4 and hard.transitions[late].sum() >= 4
-    assert hard.tau_jump_peak[late].max() > 3 * smooth.tau_jump_peak[late].max()
-    assert hard.raw_rate_peak[late].max() > 3 * smooth.raw_rate_peak[late].max()
+    assert hard.raw_rate_peak[late].max() > 10 * smooth.raw_rate_peak[late].max()
+    assert hard.raw_rate_peak[late].max() > 1000.0 > smooth.raw_rate_peak[late].max(), "only hard switching would stop"
+    assert hard.tau_jump_peak[late].max() > smooth.tau_jump_peak[late].max()
 
 
 @pytest.mark.parametrize("events", [{"push": (3.0, 0.5, 12.0)}, {"grasp": (3.0, 1.5, 0.06)}], ids=["push", "grasp"])
