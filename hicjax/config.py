@@ -113,6 +113,7 @@ class TankCfg:
     T_max: float = _field(10.0, positive=True, traced=True, doc="upper bound [J]")
     T_min: float = _field(0.1, positive=True, traced=True, doc="floor [J]")
     sigma: float = _field(0.5, unit_interval=True, traced=True, doc="refill fraction of damping power")
+    band: float = _field(1.0, positive=True, traced=True, doc="energy above T_min over which the injections fade out [J]")
 
 
 @dataclasses.dataclass

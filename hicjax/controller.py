@@ -85,9 +85,13 @@ class TorqueInfo(NamedTuple):
     Attributes:
       tau_cmd: (7,) torque before saturation.  tau: (7,) applied (saturated) torque [N m].
       saturation: () largest |τ_cmd| − τ_max over the joints, 0 when no joint saturates [N m].
-      tau_d, tau1, tau2: (7,) the three terms; under ``kinematic_null`` tau_d holds the full Coriolis
-        compensation C q̇ that replaces the decoupling terms.  x1_err: (6,) x̃1.  x2_err: () x̃2.
+      tau_d, tau1, tau2: (7,) the three terms, tau1 without its feed-forward part (in tau_ff); under
+        ``kinematic_null`` tau_d holds the full Coriolis compensation C q̇ that replaces the decoupling terms.  x1_err: (6,) x̃1.  x2_err: () x̃2.
       D1: (6, 6), D2: () the damping used.
+      tau_ff: (7,) the feed-forward part of τ_cmd: τ_d (or C q̇) and J1ᵀ(Λ1 ẍ1d + μ11 ẋ1d + D1 ẋ1d).
+      tau_cp: (7,) J2ᵀ f2 − τ2, the torque that would turn the strictly projected null-space torque into the
+        passive, unprojected J2ᵀ f2 (f2 = −K2 x̃2 − D2 q̇1); not part of τ_cmd (``gated``).
+      tau_damp: (7,) the damping torques J1ᵀ(−D1 ẋ1,f) − e1 D2 q̇1,f of the passive reference (tank.py).
     """
 
     tau_cmd: jax.Array
@@ -100,6 +104,9 @@ class TorqueInfo(NamedTuple):
     x2_err: jax.Array
     D1: jax.Array
     D2: jax.Array
+    tau_ff: jax.Array
+    tau_cp: jax.Array
+    tau_damp: jax.Array
 
 
 def pose_error(p: jax.Array, R: jax.Array, p_d: jax.Array, R_d: jax.Array) -> jax.Array:
@@ -158,20 +165,37 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     x1_dot = mm(J1, qd_damping)
     Lam1, mu11, mu12, mu21 = dec.Lam[:6, :6], dec.mu[:6, :6], dec.mu[:6, 6:], dec.mu[6:, :6]
     v1, v2 = dec.v[:6], dec.v[6:]
-    F1 = mm(Lam1, des.a) + mm(mu11, des.v) - K1 * x1_err - mm(D1, x1_dot - des.v)
-    tau1 = mm(F1, J1)
+    F1_ff = mm(Lam1, des.a) + mm(mu11, des.v) + mm(D1, des.v)
+    tau1 = mm(-K1 * x1_err - mm(D1, x1_dot), J1)
     x2_err = q1 - des.q1
     x2_dot = qd_damping[0]
     Z2J2T = dec.Z2[0, 0]  # Z2 J2ᵀ with J2 = e1ᵀ
     w = params.kinematic_null
     projector = (1 - w) * dec.Jbar2[0] + w * dec.Z2[0]  # J̄2ᵀ, or Z2ᵀ for the kinematic projector Z2ᵀZ2
-    tau2 = projector * Z2J2T * (-K2 * x2_err - D2 * x2_dot)
+    f2 = -K2 * x2_err - D2 * x2_dot
+    tau2 = projector * Z2J2T * f2
     tau_d = ((1 - w) * params.use_tau_d * (mm(mu12[:, 0] * v2[0], J1) + dec.Jbar2[0] * mm(mu21[0], v1))
              + w * mm(dec.C, qd))
-    tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd_damping + tau_d + tau1 + tau2
+    tau_ff = tau_d + mm(F1_ff, J1)
+    tau_cp = jnp.zeros_like(tau2).at[0].set(f2) - tau2
+    tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd_damping + tau_ff + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e
     tau = jnp.clip(tau_cmd, -tau_max, tau_max)
     saturation = jnp.max(jnp.maximum(jnp.abs(tau_cmd) - tau_max, 0.0))
+    tau_damp = (mm(-mm(D1, x1_dot), J1)).at[0].add(-D2 * x2_dot)
     return TorqueInfo(tau_cmd=tau_cmd, tau=tau, saturation=saturation, tau_d=tau_d, tau1=tau1, tau2=tau2,
-                      x1_err=x1_err, x2_err=x2_err, D1=D1, D2=D2)
+                      x1_err=x1_err, x2_err=x2_err, D1=D1, D2=D2, tau_ff=tau_ff, tau_cp=tau_cp,
+                      tau_damp=tau_damp)
+
+
+def gated(info: TorqueInfo, g: jax.Array) -> jax.Array:
+    """τ_cmd (7,) with the feed-forward scaled by the tank's γ_c = g and the hierarchy relaxed by 1 − g:
+    τ_cmd − (1 − g) τ_ff + (1 − g) τ_cp; τ_cmd itself at g = 1 (``tank.inject_gate``)."""
+    return jnp.where(g >= 1.0, info.tau_cmd, info.tau_cmd + (1.0 - g) * (info.tau_cp - info.tau_ff))
+
+
+def passive_reference(info: TorqueInfo) -> jax.Array:
+    """τ_cmd (7,) without the feed-forward and with the hierarchy's coupling compensated, τ_cmd − τ_ff + τ_cp:
+    the law whose power the springs and the damping account for (tank.py)."""
+    return info.tau_cmd - info.tau_ff + info.tau_cp

@@ -268,6 +268,7 @@ class Decoupled(NamedTuple):
       mu: (7, 7) = (J̄⁻ᵀ C − Λ J̄̇) J̄⁻¹.
       C: (7, 7) Christoffel Coriolis matrix.
       v: (7,) = J̄ q̇ = [v1 (6); v2 (1)].
+      M_chol: (7, 7) lower Cholesky factor of M (``linalg.cho_solve`` gives M⁻¹ x).
     """
 
     kin: Kinematics
@@ -281,6 +282,7 @@ class Decoupled(NamedTuple):
     mu: jax.Array
     C: jax.Array
     v: jax.Array
+    M_chol: jax.Array
 
 
 def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
@@ -307,7 +309,8 @@ def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     z_norm = jnp.sqrt(zz + (gate * SINGULAR_W) ** 2)
     Z2 = z / z_norm  # (7,) = null_space_basis(J1) away from singularities
     Z2dot = (zdot - Z2 * mm(Z2, zdot)) / z_norm  # d/dt z/√(z·z + ε²) for a constant ε
-    MinvJ1T = linalg.cho_solve(linalg.cholesky(M), J1.T)  # M⁻¹ J1ᵀ (7, 6)
+    M_chol = linalg.cholesky(M)
+    MinvJ1T = linalg.cho_solve(M_chol, J1.T)  # M⁻¹ J1ᵀ (7, 6)
     A = mm(J1, MinvJ1T) + gate * SINGULAR_DAMPING * jnp.eye(6, dtype=M.dtype)  # Λ1⁻¹, damped near singularities
     Z1 = linalg.cho_solve(linalg.cholesky(A), MinvJ1T.T)  # Λ1 J1 M⁻¹ (M symmetric)
     MZ2, MdotZ2 = mm(M, Z2), mm(Mdot, Z2)  # (M, Ṁ symmetric: Z2 M = (M Z2)ᵀ)
@@ -321,4 +324,4 @@ def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     Lam = mm(mm(Jbar_inv.T, M), Jbar_inv)
     mu = mm(mm(Jbar_inv.T, C) - mm(Lam, Jbar_dot), Jbar_inv)
     return Decoupled(kin=kin, Z2=Z2[None, :], Z1=Z1, Jbar2=Jbar2[None, :], Jbar=Jbar, Jbar_inv=Jbar_inv,
-                     Jbar_dot=Jbar_dot, Lam=Lam, mu=mu, C=C, v=mm(Jbar, qd))
+                     Jbar_dot=Jbar_dot, Lam=Lam, mu=mu, C=C, v=mm(Jbar, qd), M_chol=M_chol)

@@ -55,7 +55,12 @@ METRICS = {  # name: (unit, definition)
                              "largest doctor–link contact force (link_force_peak)"),
     "transition_tau_jump": ("N m", "largest one-cycle torque change max_j |τ_j(k) − τ_j(k−1)| at a mode change"),
     "saturation_time": ("s", "time with a joint torque at its limit"),
-    "passivity": ("J", "max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], ≤ 0 for a passive rollout (docs/design.md §6)"),
+    "passivity": ("J", "controller port: max_t [V_c(t) − V_c(0) + ∫ q̇ᵀτ_c dt], V_c = springs + tank, τ_c the "
+                       "law's torque beyond its model compensation; ≤ 0 for a passive controller (docs/design.md §6)"),
+    "passivity_loop": ("J", "closed loop: max_t [H(t) − H(0) − ∫ q̇ᵀτ_e dt], H = ½ q̇ᵀMq̇ + V_c with the law's "
+                            "nominal model, so model mismatch shows (docs/design.md §6)"),
+    "tank_min": ("J", "lowest tank energy; the gates keep it at tank.T_min or above (up to the robot interface's "
+                      "changes of the command, which the tank pays ungated)"),
     "passive": ("bool", f"passivity ≤ {PASSIVITY_TOL:g} J (the integrator's error expected on a constant-gain, "
                         "fixed-set-point rollout)"),
     "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
@@ -150,7 +155,9 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
     out["tau_rate_over"] = float(np.sum(rate > TAU_RATE_STOP) * win)
     out["transition_tau_jump"] = float(np.max(tr.tau_jump_peak))
     out["saturation_time"] = float(np.sum(tr.sat_cycles) * dt)
-    out["passivity"] = float(tank.passivity_measure(np.asarray(tr.H), np.asarray(tr.E_port)))
+    out["passivity"] = float(tank.passivity_measure(np.asarray(tr.V_c), -np.asarray(tr.W_c)))
+    out["passivity_loop"] = float(tank.passivity_measure(np.asarray(tr.H), np.asarray(tr.E_port)))
+    out["tank_min"] = float(np.min(tr.tank))
     out.update(_robot_events(tr, cfg, win))
     out["passive"] = bool(out["passivity"] <= PASSIVITY_TOL)
     out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["force_peak"]

@@ -65,8 +65,8 @@ class Carry(NamedTuple):
     mode: modes.ModeState
     tank: tank.TankState
     robot: robot.RobotState
-    p_diss: jax.Array  # () damping power of the last cycle [W]
     E_port: jax.Array  # () ∫ q̇ᵀ τ_e dt so far [J]
+    W_c: jax.Array  # () work the law has delivered to the arm so far, Σ Δqᵀ τ_c [J] (tank.py)
 
 
 class Trajectory(NamedTuple):
@@ -86,8 +86,10 @@ class Trajectory(NamedTuple):
     f_contact: Last  # (T,) true probe–neck normal force proxy: ᴱf_z without noise [N]
     t_p: Last  # (T,) task progress [s]
     tank: Last  # (T,) tank energy [J]
-    H: Last  # (T,) storage [J]
+    H: Last  # (T,) closed-loop storage ½ q̇ᵀMq̇ + V_c [J]
     E_port: Last  # (T,) energy supplied through the ports [J]
+    V_c: Last  # (T,) the controller's storage: springs (+ tank when on) [J]
+    W_c: Last  # (T,) work the law has delivered to the arm before this cycle [J]
     tau: Last  # (T, 7)
     q1: Last  # (T,)
     f_z_peak: Peak  # (T,) max ᴱf_z (true) in the window
@@ -118,7 +120,7 @@ def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
 
 
 def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: robot.Sent, y: sensing.Sensed,
-            hum: humans.Humans, kin, qd, q_lo, q_hi, H, mocap_pos) -> Trajectory:
+            hum: humans.Humans, kin, qd, q_lo, q_hi, V_c, H, mocap_pos) -> Trajectory:
     """The cycle's record (before windowing)."""
     q = c.d.qpos[:7]
     tau_jump = jnp.max(jnp.abs(sent.tau - c.robot.tau))  # [N m] in one cycle
@@ -127,7 +129,7 @@ def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: ro
     return Trajectory(
         t=t, mode=new.mode.mode, a=jnp.stack(list(fa)), K1=new.tank.K1, K2=new.tank.K2, x1_err=info.x1_err,
         x2_err=info.x2_err, p=kin.p, p_d=des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=new.mode.t_p,
-        tank=new.tank.energy, H=H, E_port=new.E_port, tau=sent.tau, q1=q[0], f_z_peak=y.f_z_true,
+        tank=new.tank.energy, H=H, E_port=new.E_port, V_c=V_c, W_c=c.W_c, tau=sent.tau, q1=q[0], f_z_peak=y.f_z_true,
         tau_rate_peak=jnp.where(k > 0, tau_jump / rs.dt, 0.0), tau_jump_peak=jnp.where(changed, tau_jump, 0.0),
         link_force_peak=hum.f_link, grasp_force=hum.f_grasp,
         over_limit_cycles=(y.f_z_true > rs.force_limit).astype(jnp.int32),
@@ -152,8 +154,8 @@ def initial(scene: Scene, geo: Geometry, sp: StudyParams) -> Carry:
                          jnp.zeros(6), sp.factors)
     K1, K2 = factors.stiffness(fa, sp.controller.K1g, sp.controller.K2g, sp.paper_law)
     return Carry(d=d, humans=humans.init(), sensing=sensing.init(dec, qd, hum, neck_R),
-                 mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2),
-                 robot=robot.init(kin.g), p_diss=jnp.zeros(()), E_port=jnp.zeros(()))
+                 mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2, kin.p, kin.R, q[0]),
+                 robot=robot.init(kin.g), E_port=jnp.zeros(()), W_c=jnp.zeros(()))
 
 
 def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
@@ -183,19 +185,22 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         K2_t = factors.filtered(K2_t, c.tank.K2, sp.controller.stiffness_filter, dt)
         ms, des = modes.step(c.mode, fa, sp.thresholds, sp.modes, sc.path, p=kin.p, R=kin.R, q1=q[0],
                              neck_p=hum.neck_p, neck_R=neck_R, t=t, side=humans.avoid_side(kin, hum.hands), dt=dt)
-        x1_err = ctl.pose_error(kin.p, kin.R, des.p, des.R)
-        ts, _ = tank.step(c.tank, sp.tank, K1_t, K2_t, x1_err, q[0] - des.q1, c.p_diss, dt)
+        ts, des, x1_err = tank.schedule(c.tank, sp.tank, K1_t, K2_t, des, kin.p, kin.R, q[0])
         info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_max=tau_max, tau_e=y.tau_e,
                           x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping)
-        rb, sent = robot.step(c.robot, info.tau_cmd, sp.robot, tau_max, dt)
+        g_c = tank.inject_gate(ts, sp.tank, tank.injection_bound(dec, qd, info, y.tau_e, dt))
+        rb, sent = robot.step(c.robot, ctl.gated(info, g_c), sp.robot, tau_max, dt)
         d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, sent.tau, hum)
         ss = sensing.observe(ss, dec, qd, sent.tau, sp.sensing.observer_gain, dt)
 
-        p_diss = (kin.J1 @ qd - des.v) @ info.D1 @ (kin.J1 @ y.qd_f - des.v) + info.D2 * qd[0] * y.qd_f[0]
-        H = tank.storage(qd, kin.M, ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled)
-        new = Carry(d=d, humans=hs, sensing=ss, mode=ms, tank=ts, robot=rb, p_diss=p_diss,
-                    E_port=c.E_port + dt * (qd @ y.tau_e_true))
-        return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, kin, qd, q_lo, q_hi, H, mocap_pos)
+        V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled)
+        H = 0.5 * qd @ kin.M @ qd + V_c
+        dq = d.qpos[:7] - q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
+        ts = tank.settle(ts, sp.tank, dq @ (sent.tau - ctl.passive_reference(info)), -dq @ info.tau_damp)
+        tau_c = sent.tau - kin.g - sp.controller.friction_comp * kin.B * y.qd_f  # the law beyond its model terms
+        new = Carry(d=d, humans=hs, sensing=ss, mode=ms, tank=ts, robot=rb,
+                    E_port=c.E_port + dt * (qd @ y.tau_e_true), W_c=c.W_c + dq @ tau_c)
+        return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, kin, qd, q_lo, q_hi, V_c, H, mocap_pos)
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
         mx_sim = physics.simulated_model(scene, var)

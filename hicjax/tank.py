@@ -1,19 +1,41 @@
-"""Energy tank for the time-varying stiffness (in the spirit of Michel et al. 2022) and the passivity measure.
+"""Energy tank that makes the controller passive (after Ferraguti et al. 2015, Dietrich et al. 2017, Michel
+et al. 2022), and the passivity measures.
 
-The tank stage: state ``TankState`` (energy, the stiffness applied).  Inputs per cycle: the stiffness targets,
-the errors x̃1, x̃2, the damping power of the last cycle.  Outputs: the new state (the stiffness the law uses).
+The tank stage: state ``TankState`` (the tank's energy T and the stiffness and set-points as applied).  Each
+cycle it is called twice: ``schedule`` before the law (it applies the stiffness schedules and the modes'
+desired values) and ``inject`` after it (it pays for the law's non-passive torques).  docs/design.md §6 derives
+the accounting; in short, with the controller's storage
 
-Raising a stiffness K at a nonzero error x̃ stores ½ x̃ᵀ ΔK x̃ in the virtual spring without any power
-entering through the ports: that energy is not passive.  The tank pays for it, and takes back what a
-stiffness decrease releases from the spring (without that refund, schedules that fluctuate with sensor
-noise drain the tank: measured, 0.3-0.5 J/s while scanning).  It is also refilled by a fraction σ of the
-power the controller's damping dissipates, is bounded above by T_max, and never goes below T_min: when it
-cannot pay for a stiffness rise, the rise is scaled down (frozen at the floor).  Decreases are always
-allowed.
+    V_c = ½ x̃1ᵀ K1 x̃1 + ½ K2 x̃2² + T                                                   [J]
 
-Independently of the tank, the passivity of a rollout is measured with the storage
-H = ½ q̇ᵀ M q̇ + ½ x̃1ᵀ K1 x̃1 + ½ K2 x̃2² (+ tank energy when the tank is on) and the port power q̇ᵀ τ_e:
-    passivity measure = max_t [H(t) − H(0) − ∫₀ᵗ q̇ᵀ τ_e dt]   (≤ 0 for a passive rollout; in J).
+and the power the law delivers to the arm on top of its model compensation, P_c = q̇ᵀ τ_c
+(τ_c = τ − g − B q̇_f), the law is passive when V̇_c ≤ −P_c.  Every way it can inject energy is paid from T:
+
+  * ``schedule``: moving a set-point or raising a stiffness changes the springs' energy at a fixed state by
+    ΔV = V(K_new, x_d,new) − V(K_old, x_d,old), evaluated exactly at the current (q, K, x_d).  Stiffness
+    decreases are always applied (softening is the safe direction and returns energy to T); when T cannot pay
+    for the rest, the set-point moves and stiffness rises are scaled by γ_s ∈ [0, 1] (they lag).
+  * ``inject_gate`` and ``settle``: the feed-forward torques (τ_d and the tracking terms Λ1 ẍ1d + μ11 ẋ1d + D1 ẋ1d) and the
+    hierarchy's coupling: the strictly projected null-space torque τ2 delivers f2 (q̇1 − J2 Z1ᵀ v1), not the
+    f2 q̇1 that its spring V2 accounts for (f2 = −K2 x̃2 − D2 q̇1).  Their work is paid from T; when T is low the feed-forward is scaled by γ_c and the coupling torque
+    τ_cp = J2ᵀ f2 − τ2 is added with weight 1 − γ_c (the hierarchy is relaxed toward the unprojected, passive
+    J2ᵀ f2).  γ_c is chosen from a bound on the step's injected work (``inject_gate``); after the step, ``settle`` books the work actually
+    done, Δqᵀ (τ_sent − τ_passive) over the step's joint displacement Δq, where τ_passive is the law with the
+    feed-forward left out and the coupling compensated: the gated injection and whatever the robot interface's
+    rate limiter and saturation changed.
+  * The damping's work −Δqᵀ τ_damp ≥ 0 is dissipated; a fraction σ of it refills T, capped at T_max.
+
+Both gates are γ = s(E_a / band) φ(E_a / D) for a demand D > 0 [J] and available energy E_a = T − T_min, with
+φ(r) = r − r²/4 for r < 2, else 1 (C¹, φ(r) ≤ r) and a smooth fade s over the band above the floor: the tank
+pays γ D ≤ E_a, so T never goes below T_min, and γ = 1 (the law unchanged) whenever the tank is above the band
+and holds at least twice the cycle's demand.  ``enabled`` = 0 keeps
+the books (T may then go below T_min, to negative values) without gating.
+
+Passivity measures of a rollout (``passivity_measure``, both ≤ 0 for a passive rollout, in J):
+  controller port:  max_t [V_c(t) − V_c(0) + ∫₀ᵗ q̇ᵀ τ_c dt]  (the work ∫ q̇ᵀτ_c dt summed exactly per step, as
+                    Δqᵀ τ_c of the piecewise-constant torque; T counted only when the tank is on);
+  closed loop:      max_t [H(t) − H(0) − ∫₀ᵗ q̇ᵀ τ_e dt], H = ½ q̇ᵀ M q̇ + V_c, with the controller's nominal
+                    model (so model mismatch — the probe's mass, the joint damping the law compensates — shows).
 """
 
 from __future__ import annotations
@@ -23,14 +45,19 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from hicjax import linalg, so3
+from hicjax.controller import Desired, TorqueInfo, passive_reference, pose_error
+from hicjax.dynamics import Decoupled
+
 
 class TankParams(NamedTuple):
     """Traced tank parameters.
 
     Attributes:
-      enabled: () 1 → stiffness rises are limited by the tank, 0 → not (the tank is still book-kept).
+      enabled: () 1 → the gates act, 0 → the tank is only book-kept.
       T0: () initial energy [J].  T_max: () upper bound [J].  T_min: () floor [J].
-      sigma: () fraction of the dissipated power that refills the tank.
+      sigma: () fraction of the damping's dissipated power that refills the tank.
+      band: () energy above T_min over which the gates fade the injections out [J].
     """
 
     enabled: jax.Array
@@ -38,52 +65,110 @@ class TankParams(NamedTuple):
     T_max: jax.Array
     T_min: jax.Array
     sigma: jax.Array
+    band: jax.Array
 
 
 class TankState(NamedTuple):
-    """energy: () [J]; K1: (6,), K2: () the stiffness actually applied (may lag the schedule)."""
+    """energy: () [J].  K1: (6,), K2: () the stiffness applied.  p_d: (3,), R_d: (3, 3), q1_d: () the
+    set-points applied [m, -, rad] (they lag the schedules and modes only while the tank is low)."""
 
     energy: jax.Array
     K1: jax.Array
     K2: jax.Array
+    p_d: jax.Array
+    R_d: jax.Array
+    q1_d: jax.Array
 
 
-def init(tp: TankParams, K1: jax.Array, K2: jax.Array) -> TankState:
-    return TankState(energy=jnp.asarray(tp.T0, K1.dtype), K1=K1, K2=K2)
+def init(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, R_d: jax.Array, q1_d: jax.Array
+         ) -> TankState:
+    return TankState(energy=jnp.asarray(tp.T0, K1.dtype), K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d)
 
 
-def step(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.Array, x1_err: jax.Array,
-         x2_err: jax.Array, p_diss: jax.Array, dt: float) -> tuple[TankState, jax.Array]:
-    """Applies the stiffness schedule through the tank.
+def spring_energy(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array) -> jax.Array:
+    """½ x̃1ᵀ K1 x̃1 + ½ K2 x̃2² [J] for diagonal K1 (6,) (isotropic in rotation, so ½ k ‖θ‖² is the potential
+    of the torque −k θ for θ = rotvec(R R_dᵀ)) and K2 ()."""
+    return 0.5 * jnp.sum(K1 * x1_err**2) + 0.5 * K2 * x2_err**2
+
+
+def gate(available: jax.Array, demand: jax.Array, band: jax.Array) -> jax.Array:
+    """γ ∈ [0, 1] with γ·demand ≤ available [J]: s(available / band) · φ(available / demand), with the fade
+    s(u) = 3u² − 2u³ on [0, 1] (1 above) and φ(r) = r − r²/4 below r = 2, else 1; 1 for demand ≤ 0 (energy
+    returned to the tank is always accepted).  φ alone would keep the tank above its floor but switch the
+    injection off within a few cycles when a large demand meets a low tank (a 3 N m step of the coupling torque
+    in one cycle, measured); the fade over the band spreads that over the time the tank takes to cross it."""
+    a = jnp.maximum(available, 0.0)
+    r = a / jnp.where(demand > 0, demand, 1.0)
+    u = jnp.clip(a / band, 0.0, 1.0)
+    return jnp.where(demand > 0, u**2 * (3.0 - 2.0 * u) * jnp.where(r < 2.0, r - 0.25 * r**2, 1.0), 1.0)
+
+
+def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.Array, des: Desired,
+             p: jax.Array, R: jax.Array, q1: jax.Array) -> tuple[TankState, Desired, jax.Array]:
+    """Applies the stiffness schedules and the modes' set-points through the tank.
 
     Args:
-      K1_target (6,), K2_target (): the schedule's stiffness this cycle.  x1_err (6,), x2_err (): errors.
-      p_diss: () power dissipated by the controller's damping [W] (≥ 0).  dt: cycle [s].
+      K1_target (6,), K2_target (): the schedules' stiffness.  des: the modes' desired values.
+      p (3,), R (3, 3), q1 (): the current TCP pose and joint-1 angle.
     Returns:
-      (new state, net energy the stiffness change put into the springs this cycle [J], after throttling).
+      (new state, the desired values applied, x̃1 (6,) to the applied set-point).
     """
+    V_old = spring_energy(state.K1, pose_error(p, R, state.p_d, state.R_d), state.K2, q1 - state.q1_d)
     dK1, dK2 = K1_target - state.K1, K2_target - state.K2
-    rise1, rise2 = jnp.maximum(dK1, 0.0), jnp.maximum(dK2, 0.0)
-    demand = 0.5 * (jnp.sum(rise1 * x1_err**2) + rise2 * x2_err**2)  # [J]
-    available = jnp.maximum(state.energy - tp.T_min, 0.0)
-    # fraction of the rise the tank can pay for (1 when there is no demand)
-    alpha_tank = jnp.where(demand > available, available / jnp.where(demand > 0, demand, 1.0), 1.0)
-    alpha = 1.0 - tp.enabled * (1.0 - alpha_tank)
-    K1 = state.K1 + jnp.minimum(dK1, 0.0) + alpha * rise1
-    K2 = state.K2 + jnp.minimum(dK2, 0.0) + alpha * rise2
-    released = 0.5 * (jnp.sum(jnp.minimum(dK1, 0.0) * x1_err**2) + jnp.minimum(dK2, 0.0) * x2_err**2)  # ≤ 0
-    injected = alpha * demand + released
-    energy = jnp.minimum(state.energy - injected + tp.sigma * jnp.maximum(p_diss, 0.0) * dt, tp.T_max)
-    return TankState(energy=energy, K1=K1, K2=K2), injected
+    demand = spring_energy(K1_target, pose_error(p, R, des.p, des.R), K2_target, q1 - des.q1) - V_old
+    g = 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
+    K1 = state.K1 + jnp.minimum(dK1, 0.0) + g * jnp.maximum(dK1, 0.0)
+    K2 = state.K2 + jnp.minimum(dK2, 0.0) + g * jnp.maximum(dK2, 0.0)
+    full = g >= 1.0
+    p_d = jnp.where(full, des.p, state.p_d + g * (des.p - state.p_d))
+    R_d = jnp.where(full, des.R, so3.exp(g * so3.log(des.R @ state.R_d.T)) @ state.R_d)
+    q1_d = jnp.where(full, des.q1, state.q1_d + g * (des.q1 - state.q1_d))
+    x1_err = pose_error(p, R, p_d, R_d)
+    paid = spring_energy(K1, x1_err, K2, q1 - q1_d) - V_old  # [J], exact at this state
+    new = TankState(energy=state.energy - paid, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d)
+    return new, des._replace(p=p_d, R=R_d, q1=q1_d), x1_err
 
 
-def storage(qd: jax.Array, M: jax.Array, K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array,
-            tank_energy: jax.Array, tank_on: jax.Array) -> jax.Array:
-    """H [J]: kinetic energy, the two virtual springs and (when on) the tank."""
-    return 0.5 * qd @ M @ qd + 0.5 * jnp.sum(K1 * x1_err**2) + 0.5 * K2 * x2_err**2 + tank_on * tank_energy
+def injection_bound(dec: Decoupled, qd: jax.Array, info: TorqueInfo, tau_e: jax.Array, dt: float) -> jax.Array:
+    """A bound [J] on the work the injection torque τ_inj = τ_ff − τ_cp does over the coming step, per unit γ.
+
+    The work is γ Δqᵀ τ_inj, and the step's Δq depends on the torque itself (semi-implicit Euler: Δq = dt q̇⁺,
+    q̇⁺ = q̇ + dt q̈).  With the nominal prediction q̇_p = q̇ + dt M⁻¹(τ_passive − g − C q̇ − B q̇ + τ̂_e) of the
+    velocity without the injection,
+        W(γ) = γ dt q̇_pᵀ τ_inj + γ² dt² τ_injᵀ M⁻¹ τ_inj ≤ γ · dt (q̇_pᵀ τ_inj + dt τ_injᵀ M⁻¹ τ_inj).
+    (A gate on dt q̇ᵀ τ_inj alone lets every velocity reversal through at γ = 1 and drains the tank below its
+    floor: tests/test_factors_modes_tank.py.)
+
+    Args:
+      dec: the decoupled dynamics of this cycle.  qd: (7,) joint velocity.  info: the law's terms.
+      tau_e: (7,) the external torque estimate.  dt: control period [s].
+    """
+    kin = dec.kin
+    tau_inj = info.tau_ff - info.tau_cp
+    qdd = linalg.cho_solve(dec.M_chol, passive_reference(info) - kin.g - linalg.mm(dec.C, qd) - kin.B * qd + tau_e)
+    return dt * (linalg.mm(qd + dt * qdd, tau_inj) + dt * linalg.mm(tau_inj, linalg.cho_solve(dec.M_chol, tau_inj)))
 
 
-def passivity_measure(H: jax.Array, E_port: jax.Array) -> jax.Array:
-    """max_t [H(t) − H(0) − (E_port(t) − E_port(0))] [J] from samples (T,) of the storage H and of the
-    energy supplied through the ports so far, E_port(t) = ∫₀ᵗ q̇ᵀτ_e dt (integrated every cycle)."""
-    return jnp.max(H - H[0] - (E_port - E_port[0]))
+def inject_gate(state: TankState, tp: TankParams, demand: jax.Array) -> jax.Array:
+    """γ_c ∈ [0, 1], the weight of the feed-forward and strict-coupling torques (``controller.gated``), for the
+    step's injection bound ``demand`` [J] (``injection_bound``)."""
+    return 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
+
+
+def settle(state: TankState, tp: TankParams, W_inj: jax.Array, W_diss: jax.Array) -> TankState:
+    """Books the step just taken: the work W_inj [J] the sent torque did beyond the passive reference law (the
+    gated injection and whatever the robot interface changed), and a fraction σ of the work W_diss [J] the
+    damping dissipated; capped at T_max."""
+    return state._replace(energy=jnp.minimum(state.energy - W_inj + tp.sigma * jnp.maximum(W_diss, 0.0), tp.T_max))
+
+
+def storage(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array, tank_energy: jax.Array,
+            tank_on: jax.Array) -> jax.Array:
+    """V_c [J]: the two virtual springs and (when on) the tank."""
+    return spring_energy(K1, x1_err, K2, x2_err) + tank_on * tank_energy
+
+
+def passivity_measure(H: jax.Array, E_in: jax.Array) -> jax.Array:
+    """max_t [H(t) − H(0) − (E_in(t) − E_in(0))] [J] from samples (T,) of a storage H and of the energy E_in
+    supplied to it so far through its port."""
+    return jnp.max(H - H[0] - (E_in - E_in[0]))

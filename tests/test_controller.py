@@ -31,7 +31,8 @@ def default_params(scene):
 @pytest.fixture(scope="module")
 def closed_loop(scene):
     """Rollout of the law regulating to the home pose; a pure null-space torque J̄2ᵀ f2 of ``tau_null`` [N m]
-    acts on the arm from t = 0.5 s.  A jitted f(params, d0, tau_null) -> per-step (|p̃|, |θ̃|, x̃2, q (7,), τ (7,))."""
+    acts on the arm from t = 0.5 s.  A jitted f(params, d0, tau_null) -> per-step (|p̃|, |θ̃|, x̃2, q (7,), τ (7,),
+    the springs' energy V [J], the work Δqᵀτ_c the law beyond its model terms did over the step [J])."""
     des = hold_home(scene)
 
     def step(carry, k):
@@ -43,7 +44,9 @@ def closed_loop(scene):
         d = d.replace(ctrl=info.tau, qfrc_applied=d.qfrc_applied.at[:7].set(dec.Jbar2[0] * f2))
         d = mjx.step(scene.mx, d)
         e = info.x1_err
-        return (d, params, tau_null), (jnp.linalg.norm(e[:3]), jnp.linalg.norm(e[3:]), info.x2_err, q, info.tau)
+        V = 0.5 * jnp.sum(params.K1g * e**2) + 0.5 * params.K2g * info.x2_err**2
+        W = (d.qpos[:7] - q) @ (info.tau - dec.kin.g - params.friction_comp * dec.kin.B * qd)
+        return (d, params, tau_null), (jnp.linalg.norm(e[:3]), jnp.linalg.norm(e[3:]), info.x2_err, q, info.tau, V, W)
 
     return jax.jit(lambda params, d0, tau_null: jax.lax.scan(step, (d0, params, jnp.asarray(tau_null, float)),
                                                              jnp.arange(STEPS))[1])
@@ -56,16 +59,29 @@ def regulation(scene, closed_loop):
 
 def test_converges_to_a_fixed_pose(regulation):
     """From a perturbed start: < 1 mm and < 0.01 rad within 3 s at the default gains, q1 at its set-point."""
-    ep, er, e2, _, _ = regulation
+    ep, er, e2, _, _, _, _ = regulation
     assert float(ep[0]) > 0.05 and float(er[0]) > 0.1, "the start should be well off the target"
     assert float(ep[-1]) < 1e-3 and float(er[-1]) < 0.01
     assert abs(float(e2[-1])) < 0.01
 
 
+def test_constant_gain_regulation_is_passive_at_the_controller_port(regulation):
+    """The passivity floor: regulation to a fixed pose at constant gains from the perturbed start (3 s; the
+    springs release 30 J).  The controller-port measure max_t [V(t) − V(0) + Σ Δqᵀτ_c] (tank.py) has no
+    source of injection here but the zero-order hold of the springs, which the damping outweighs: measured
+    0 (the maximum is at t = 0)."""
+    V, W = (np.asarray(x, float) for x in regulation[5:])
+    W_before = np.concatenate([[0.0], np.cumsum(W)[:-1]])
+    measure = np.max(V - V[0] + W_before)
+    print(f"spring energy at the start {V[0]:.2f} J, controller-port measure {measure:.2e} J")
+    assert V[0] > 1.0 and V[-1] < 1e-3 * V[0], "the springs release their energy"
+    assert measure < 1e-4
+
+
 def test_reference_law_in_closed_loop_on_native_mujoco(scene, regulation):
     """The float64 NumPy law on native MuJoCo (hicjax.baselines) from the same start: the joint trajectory
     of the JAX law on MJX (float32) follows it to 2e-3 rad over the first second, the torques to 0.5 N m."""
-    _, _, _, q_jax, tau_jax = (np.asarray(x) for x in regulation)
+    _, _, _, q_jax, tau_jax, _, _ = (np.asarray(x) for x in regulation)
     p = default_params(scene)
     q_ref, tau_ref = baselines.regulate(scene.mj, scene.ids.tcp_site, np.array(scene.q_home) + PERTURB, 1000,
                                         np.asarray(p.K1g, float), float(p.K2g), q_target=np.array(scene.q_home))
@@ -86,7 +102,7 @@ def isolation(scene, closed_loop):
 
 
 def test_null_space_torque_moves_q1_not_the_tcp(isolation):
-    (ep, er, _, q, _), _, _ = isolation
+    (ep, er, _, q, _, _, _), _, _ = isolation
     q1 = q[:, 0]
     assert float(jnp.abs(q1[-1] - q1[0])) > 0.1, "the null-space torque should move joint 1"
     # measured (CPU, float32): 0.010 mm and 0.034 mrad at peak while q1 swings 0.86 rad
@@ -94,7 +110,7 @@ def test_null_space_torque_moves_q1_not_the_tcp(isolation):
 
 
 def test_tau_d_reduces_main_task_disturbance(isolation):
-    (ep_on, _, _, _, _), (ep_off, _, _, _, _), _ = isolation
+    (ep_on, *_), (ep_off, *_), _ = isolation
     print(f"peak TCP disturbance: with tau_d {float(ep_on.max()) * 1e3:.3f} mm, without {float(ep_off.max()) * 1e3:.3f} mm")
     # measured: 0.010 mm with τ_d, 0.310 mm without
     assert float(ep_off.max()) > 5 * float(ep_on.max())
@@ -104,7 +120,7 @@ def test_kinematic_null_space_projection_disturbs_the_main_task(isolation):
     """The ablation in the style of common impedance controllers (kinematic projector, C q̇ instead of τ_d):
     as the external null-space torque swings joint 1 away, the law's own restoring torque Z2ᵀZ2 J2ᵀ f2 is not
     dynamically consistent (Z1 Z2ᵀ ≠ 0) and pushes the TCP off (measured: 72 mm against 0.010 mm)."""
-    (ep_on, _, _, q_on, _), _, (ep_kin, _, _, q_kin, _) = isolation
+    (ep_on, _, _, q_on, *_), _, (ep_kin, _, _, q_kin, *_) = isolation
     print(f"peak TCP disturbance: decoupled {float(ep_on.max()) * 1e3:.3f} mm, kinematic {float(ep_kin.max()) * 1e3:.3f} mm")
     assert float(jnp.abs(q_kin[-1, 0] - q_kin[0, 0])) > 0.1, "joint 1 still moves"
     assert float(ep_kin.max()) > 5 * float(ep_on.max())

@@ -176,37 +176,90 @@ def test_mode_step_desired_values():
     np.testing.assert_allclose(des.v, 0.0, atol=1e-6)
 
 
-def test_tank_never_negative_and_throttles_a_stiffness_jump():
-    """A unit mass on a variable spring, K jumping 10 → 1000 N/m at an error of 5 cm."""
+def _point_mass(tp, K_of_k, pd_of_k, steps=1000, dt=1e-3, ff=0.0, x0=0.05):
+    """A 1 kg point mass on the tank-scheduled spring K (N/m, all three axes) toward a set-point p_d (3,), with
+    damping D = 2√10 and a feed-forward force ff [N] along x gated by the tank; semi-implicit Euler
+    as MuJoCo's.  Returns the controller-port measure max_t [V_c − V_c(0) + Σ Δxᵀ F], the tank energy (steps,)
+    and the applied K (steps,)."""
+    from hicjax.controller import Desired
 
-    def simulate(enabled):
-        tp = tank.TankParams(enabled=jnp.float32(enabled), T0=jnp.float32(0.05), T_max=jnp.float32(1.0),
-                             T_min=jnp.float32(0.01), sigma=jnp.float32(1.0))
-        D = 2.0 * jnp.sqrt(10.0)
+    D, R = 2.0 * jnp.sqrt(10.0), jnp.eye(3)
 
-        def step(c, k):
-            x, v, ts = c
-            K_target = jnp.where(k < 200, 10.0, 1000.0)
-            ts, _ = tank.step(ts, tp, jnp.full(6, K_target), jnp.float32(0.0), jnp.zeros(6).at[0].set(x),
-                              jnp.float32(0.0), D * v**2, 1e-3)
-            K = ts.K1[0]
-            H = 0.5 * v**2 + 0.5 * K * x**2 + tp.enabled * ts.energy
-            v = v + 1e-3 * (-K * x - D * v)
-            x = x + 1e-3 * v
-            return (x, v, ts), (H, ts.energy, K)
+    def step(c, k):
+        x, v, ts, W = c
+        des = Desired(p=pd_of_k(k), R=R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.float32(0.0))
+        K = K_of_k(k)
+        ts, des, e = tank.schedule(ts, tp, jnp.full(6, K).at[3:].set(0.0), jnp.float32(0.0), des, x, R,
+                                   jnp.float32(0.0))
+        F_ff = jnp.zeros(3).at[0].set(ff)
+        F_rest = -ts.K1[:3] * e[:3] - D * v
+        g = tank.inject_gate(ts, tp, dt * ((v + dt * F_rest) @ F_ff + dt * F_ff @ F_ff))  # tank.injection_bound, M = 1
+        Vc = tank.storage(ts.K1, e, ts.K2, jnp.float32(0.0), ts.energy, tp.enabled)
+        F = -ts.K1[:3] * e[:3] - D * v + g * F_ff
+        v_new = v + dt * F
+        x_new = x + dt * v_new
+        dx = x_new - x
+        E = ts.energy
+        ts = tank.settle(ts, tp, dx @ (g * F_ff), dx @ (D * v))
+        return (x_new, v_new, ts, W + dx @ F), (Vc, W, E, ts.K1[0])
 
-        ts0 = tank.init(tp, jnp.full(6, 10.0), jnp.float32(0.0))
-        _, (H, E, K) = jax.lax.scan(step, (jnp.float32(0.05), jnp.float32(0.0), ts0), jnp.arange(1000))
-        return tank.passivity_measure(H, jnp.zeros_like(H)), E, K
+    x0 = jnp.array([x0, 0.0, 0.0])
+    ts0 = tank.init(tp, jnp.full(6, K_of_k(0)).at[3:].set(0.0), jnp.float32(0.0), jnp.zeros(3), R, jnp.float32(0.0))
+    _, (Vc, W, E, K) = jax.lax.scan(step, (x0, jnp.zeros(3), ts0, jnp.float32(0.0)), jnp.arange(steps))
+    return tank.passivity_measure(Vc, -W), E, K
 
-    measure_off, E_off, K_off = simulate(0.0)
-    measure_on, E_on, K_on = simulate(1.0)
-    # x has decayed to ≈ 4.3 cm when K jumps at 0.2 s: the jump injects ½ ΔK x̃² ≈ 0.9 J
+
+def _tank(enabled, T0=0.05):
+    return tank.TankParams(enabled=jnp.float32(enabled), T0=jnp.float32(T0), T_max=jnp.float32(10.0),
+                           T_min=jnp.float32(0.01), sigma=jnp.float32(0.5), band=jnp.float32(0.02))
+
+
+def test_tank_pays_for_a_stiffness_jump_and_throttles_it():
+    """K jumps 10 → 1000 N/m at 0.2 s, where x has decayed to ≈ 4.3 cm: the jump injects ½ ΔK x̃² ≈ 0.9 J."""
+    K_of_k = lambda k: jnp.where(k < 200, 10.0, 1000.0)
+    pd = lambda k: jnp.zeros(3)
+    measure_off, _, K_off = _point_mass(_tank(0.0), K_of_k, pd)
+    measure_on, E_on, K_on = _point_mass(_tank(1.0), K_of_k, pd)
     assert float(measure_off) > 0.8, float(measure_off)
-    # with the tank on H is conserved up to the explicit integrator's error (measured 0.002 J)
-    assert float(measure_on) < 0.01, "with the tank on the rollout stays passive"
-    assert float(E_on.min()) >= 0.0 and float(E_on.min()) >= 0.01 - 1e-6
+    assert float(measure_on) < 1e-3, "with the tank on the controller stays passive"
+    assert float(E_on.min()) >= 0.01 - 1e-6, "the tank never goes below its floor"
     assert float(K_on[250]) < 0.5 * float(K_off[250]), "the stiffness rise was throttled"
+
+
+def test_tank_pays_for_a_set_point_jump():
+    """The set-point jumps 10 cm at 0.2 s on a 500 N/m spring, the mass at rest on it (2.5 J): a full tank (9 J) pays it
+    and the law is
+    unchanged; a nearly empty one (0.05 J) lets the set-point follow only as its energy allows; without the
+    tank the jump shows in the measure."""
+    K_of_k = lambda k: jnp.float32(500.0)
+    pd = lambda k: jnp.where(k < 200, jnp.zeros(3), jnp.array([0.1, 0.0, 0.0]))
+    measure_off, E_off, _ = _point_mass(_tank(0.0), K_of_k, pd, x0=0.0)
+    measure_full, E_full, _ = _point_mass(_tank(1.0, T0=9.0), K_of_k, pd, x0=0.0)
+    measure_low, E_low, _ = _point_mass(_tank(1.0), K_of_k, pd, x0=0.0)
+    assert float(measure_off) > 2.0, float(measure_off)
+    assert float(measure_full) < 1e-3 and float(measure_low) < 1e-3
+    assert float(E_full[199] - E_full[200]) == pytest.approx(0.5 * 500 * 0.1**2, rel=1e-4), \
+        "the full tank pays ½K((x − p_d,new)² − (x − p_d,old)²) at x = 0"
+    assert float(E_low.min()) >= 0.01 - 1e-6
+    np.testing.assert_allclose(E_off - 0.05, E_full - 9.0, atol=1e-5, err_msg="a full tank keeps the disabled one's books")
+
+
+def test_tank_gate_and_feed_forward_injection():
+    """φ(r) ≤ r, φ = 1 from r = 2, continuous; a 20 N feed-forward force on a moving mass drains a 0.05 J tank to
+    its floor, not below, and is then scaled down; with ample energy the force acts in full."""
+    r = jnp.linspace(0.0, 4.0, 401)
+    g = tank.gate(r, jnp.ones_like(r), jnp.float32(1.0))
+    assert bool(jnp.all(g <= r + 1e-7)) and bool(jnp.all(g[r >= 2.0] == 1.0)) and float(g[0]) == 0.0
+    assert float(jnp.max(jnp.abs(jnp.diff(g)))) < 0.02, "continuous"
+    assert bool(jnp.all(jnp.diff(g) >= 0)), "monotone in the available energy"
+    g_band = tank.gate(r, jnp.full_like(r, 1e-3), jnp.float32(1.0))  # a small demand: only the band's fade acts
+    np.testing.assert_allclose(g_band, jnp.where(r < 1, 3 * r**2 - 2 * r**3, 1.0), atol=1e-6)
+    assert float(tank.gate(jnp.float32(0.0), jnp.float32(-1.0), jnp.float32(1.0))) == 1.0, "returns are accepted"
+    pd = lambda k: jnp.array([0.3, 0.0, 0.0])  # a far set-point keeps the mass moving along +x
+    measure_low, E_low, _ = _point_mass(_tank(1.0), lambda k: jnp.float32(50.0), pd, ff=20.0)
+    measure_off, _, _ = _point_mass(_tank(0.0), lambda k: jnp.float32(50.0), pd, ff=20.0)
+    assert float(measure_low) < 1e-3 and float(E_low.min()) >= 0.01 - 1e-6
+    assert float(measure_off) > 1.0, float(measure_off)
 
 
 def test_rate_limiter_against_a_hand_computed_sequence():

@@ -170,6 +170,23 @@ def test_mode_changes_respect_the_torque_rate_limit_with_the_handover(sim, event
     assert default.tau_rate_peak.max() < 1000.0, "the torque sent (rate-limited) never exceeds the limit"
 
 
+def test_tank_pays_for_the_literal_laws_set_point_switches(sim):
+    """A push ends scanning and recovery starts; under the literal law the set-points switch at once.  The
+    controller-port passivity measure (tank.py) stays within the integrator's error with the tank on — full,
+    or nearly empty so that its gates act — and shows the injected energy with the tank off."""
+    from hicjax import tank
+
+    cfg = lambda: config.apply_overrides(scripted(push=(3.0, 0.5, 12.0), grasp=(4.5, 1.0, 0.06)), LITERAL)
+    runs = {name: sim(config.apply_overrides(cfg(), over)) for name, over in {
+        "on": {}, "off": {"tank.enabled": False}, "low": {"tank.T0": 0.15, "tank.T_min": 0.1}}.items()}
+    measure = {k: float(tank.passivity_measure(tr.V_c, -tr.W_c)) for k, tr in runs.items()}
+    print("controller-port passivity measure [J]:", measure, "lowest tank [J]:", float(runs["low"].tank.min()))
+    assert measure["off"] > 0.05
+    assert measure["on"] <= metrics.PASSIVITY_TOL and measure["low"] <= metrics.PASSIVITY_TOL
+    assert float(runs["low"].tank.min()) >= 0.1 - 1e-3, "the gates keep the tank at its floor"
+    assert runs["low"].transitions.sum() >= 2
+
+
 def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, quiet):
     """The paper's printed law K1 = (1−a_h)(1−a_f)(1−a_p)K1g goes soft wherever a_p ≈ 1, i.e. on the neck, and
     the scan loses its force; cancelling the measured τ_e (the printed law's −τ_e) removes the neck's reaction
