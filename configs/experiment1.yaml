@@ -6,6 +6,8 @@ run:
 scenario:
   duration: 16.0
   known_at: [0.3, 0.3]
+  scan_T: 20.0        # the paper's slow scan (5 mm/s)
+  scan_length: 0.10
   randomize_model: false
   lean:     {prob: 1.0, onset: [3.0, 3.0], duration: [1.2, 1.2], magnitude: [0.015, 0.015]}
   push:     {prob: 1.0, onset: [5.0, 5.0], duration: [0.5, 0.5], magnitude: [12.0, 12.0]}

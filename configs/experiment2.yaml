@@ -5,6 +5,8 @@ run:
 scenario:
   duration: 11.0
   known_at: [0.3, 0.3]
+  scan_T: 20.0        # the paper's slow scan (5 mm/s)
+  scan_length: 0.10
   randomize_model: false
   approach: {prob: 1.0, onset: [3.0, 3.0], duration: [2.0, 2.0], magnitude: [0.02, 0.02]}
   contact:  {prob: 1.0, onset: [7.0, 7.0], duration: [1.5, 1.5], magnitude: [20.0, 20.0]}  # [N]

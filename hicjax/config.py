@@ -78,12 +78,17 @@ class ThresholdsCfg:
 
 @dataclasses.dataclass
 class ModesCfg:
-    delta: float = _field(0.0008, positive=True, traced=True, doc="avoiding step of x2d [rad/cycle]")
+    delta: float = _field(0.0008, traced=True, doc="avoiding step of x2d [rad/cycle]; 0: no avoiding motion")
     T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk duration [s]")
     handover_time: float = _field(0.1, traced=True, doc="blend of the desired values from the old mode's to the new "
                                                         "mode's after a change [s]; 0: switch at once (the paper)")
-    stiffness_law: str = _field("default", choices=("default", "paper"), traced=True,
-                                doc="default: a_p gates modes only; paper: K1 also scaled by (1-a_p)")
+    stiffness_law: str = _field("default", choices=("default", "paper", "per_mode"), traced=True,
+                                doc="default: a_p gates modes only; paper: K1 also scaled by (1-a_p); per_mode: "
+                                    "fixed impedances switched with the mode (prior work's baseline, factors.mode_stiffness)")
+    an_compliance: bool = _field(True, traced=True, doc="K2 drops with a_n (contacting); false: K2 = (1-a_h) K2g")
+    condition: str = _field("c_precedence", choices=("c_precedence", "or_grouped"), traced=True,
+                            doc="Algorithm 1's task test: c_precedence reads (‖x̃‖<ε && a_p>a_pt || a_f>a_ft) as C does, "
+                                "(A∧B)∨C; or_grouped: A∧(B∨C) (docs/design.md §4)")
     switching: str = _field("smooth", choices=("smooth", "hard"), traced=True,
                             doc="smooth factors or steps at the thresholds (baseline)")
 
@@ -147,11 +152,12 @@ def _event(prob, onset, duration, magnitude):
 
 @dataclasses.dataclass
 class ScenarioCfg:
-    duration: float = _field(6.0, positive=True, doc="rollout length [s]",
+    duration: float = _field(12.0, positive=True, doc="rollout length [s]: long enough for the scan to complete "
+                             "after the start-up (≈ 2 s) with a few seconds of interruptions",
                              static="it fixes the number of control cycles")
     known_at: list = _field([0.2, 0.5], doc="time the scan path becomes known [s], range")
-    scan_T: float = _field(20.0, positive=True, doc="task time T of the scan path [s]")
-    scan_length: float = _field(0.10, positive=True, doc="length of the scan path along the neck [m]")
+    scan_T: float = _field(8.0, positive=True, doc="task time T of the scan path [s]")
+    scan_length: float = _field(0.06, positive=True, doc="length of the scan path along the neck [m] (7.5 mm/s)")
     target_force: float = _field(10.0, positive=True, doc="pre-load force the path is designed for [N]")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
@@ -303,6 +309,8 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"controller.stiffness_filter must be >= 0 (0: none), got {cfg.controller.stiffness_filter}")
     if cfg.controller.velocity_filter < 0:
         raise ConfigError(f"controller.velocity_filter must be >= 0 (0: none), got {cfg.controller.velocity_filter}")
+    if cfg.modes.delta < 0:
+        raise ConfigError(f"modes.delta must be >= 0 (0: no avoiding motion), got {cfg.modes.delta}")
     if cfg.modes.handover_time < 0:
         raise ConfigError(f"modes.handover_time must be >= 0 (0: switch at once), got {cfg.modes.handover_time}")
     s = cfg.sensing

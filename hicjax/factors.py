@@ -120,18 +120,42 @@ def scheduled(f: Factors, th: Thresholds, hard_switch: jax.Array) -> Factors:
                    a_n=mix(f.a_n, th.a_nt), a_b=mix(f.a_b, th.a_bt))
 
 
-def stiffness(f: Factors, K1g: jax.Array, K2g: jax.Array, paper_law: jax.Array) -> tuple[jax.Array, jax.Array]:
+def stiffness(f: Factors, K1g: jax.Array, K2g: jax.Array, paper_law: jax.Array, an_compliance: jax.Array = 1.0
+              ) -> tuple[jax.Array, jax.Array]:
     """Stiffness schedules K1 (6,), K2 ().
 
     paper_law = 1: the printed K1 = (1−a_h)(1−a_f)(1−a_p) K1g, which is ≈ 0 whenever the probe is at the
     neck (a_p ≈ 1).  paper_law = 0 (default): K1 = (1−a_h)(1−a_f) K1g, matching experiment 1 where k_d1 is
     at its full value while scanning and drops with a_h and a_f; a_p then only gates the modes (docs/design.md §3).
-    K2 = (1−a_h)(1−a_n) K2g in both.
+    K2 = (1−a_h)(1−a_n) K2g in both; an_compliance = 0 leaves the a_n drop out (an ablation).
     """
     gate_p = 1.0 - paper_law * f.a_p
     K1 = (1.0 - f.a_h) * (1.0 - f.a_f) * gate_p * K1g
-    K2 = (1.0 - f.a_h) * (1.0 - f.a_n) * K2g
+    K2 = (1.0 - f.a_h) * (1.0 - an_compliance * f.a_n) * K2g
     return K1, K2
+
+
+class PerMode(NamedTuple):
+    """Fixed impedances per mode (the prior-work baseline: one separately tuned impedance controller per mode,
+    switched with the mode).  weight: () 1 → used instead of the factor schedules.  K1_scale: (6 modes, 6),
+    K2_scale: (6 modes,) multiples of K1g, K2g (``mode_table``)."""
+
+    weight: jax.Array
+    K1_scale: jax.Array
+    K2_scale: jax.Array
+
+
+def mode_table(K1z_scan: float) -> tuple[list, list]:
+    """(K1 scales (6, 6), K2 scales (6,)) per mode, in modes.MODE_NAMES order: waiting and recovery stiff;
+    scanning, avoiding and contacting stiff with the probe axis at K1z_scan (the scale the factor schedule
+    settles at on the target force, so both laws scan alike); guiding free; contacting's null space free."""
+    stiff, scan = [1.0] * 6, [1.0, 1.0, K1z_scan, 1.0, 1.0, 1.0]
+    return [stiff, scan, stiff, [0.0] * 6, scan, scan], [1.0, 1.0, 1.0, 0.0, 1.0, 0.0]
+
+
+def mode_stiffness(mode: jax.Array, pm: PerMode, K1g: jax.Array, K2g: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """K1 (6,), K2 () of the per-mode impedance for the mode (int32)."""
+    return pm.K1_scale[mode] * K1g, pm.K2_scale[mode] * K2g
 
 
 def filtered(K_target: jax.Array, K: jax.Array, tau: jax.Array, dt: float) -> jax.Array:

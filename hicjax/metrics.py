@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from hicjax import modes, tank
+from hicjax.statistics import mean_interval
 from hicjax.config import Config
 from hicjax.robot import TAU_RATE_STOP
 from hicjax.rollout import Trajectory
@@ -15,6 +16,7 @@ from hicjax.rollout import Trajectory
 # (transient contact may reach twice these): neck 150 N (the patient under the probe), hands and fingers 140 N
 # (the doctor's hand against a link).
 ISO_TS_15066_N = {"neck": 150.0, "hand": 140.0}
+CONFOUND_S = 0.5  # [s] windows this close to guiding are not null-space events (the hand reaching for the probe)
 PASSIVITY_TOL = 0.01  # [J] the integrator's own error expected on a constant-gain, fixed-set-point rollout
 
 METRICS = {  # name: (unit, definition)
@@ -24,13 +26,19 @@ METRICS = {  # name: (unit, definition)
     "force_peak": ("N", "largest true ᴱf_z (probe on the patient, along the probe axis) in any mode"),
     "time_over_force_limit": ("s", "time with the true ᴱf_z above scenario.force_limit, all modes"),
     "scan_progress": ("1", "task progress t_p / T at the end of the rollout"),
+    "scan_complete": ("bool", "the scan reached its end, t_p = T"),
+    "time_to_complete": ("s", "time at which t_p reached T; NaN when the scan did not complete"),
     "scan_tracking_err": ("m", "mean TCP position error ‖p − p_d‖ while scanning"),
     **{f"time_{m}": ("s", f"time in {m} mode") for m in modes.MODE_NAMES},
     "transitions": ("1", "number of mode changes (chattering shows here)"),
-    "null_disturbance": ("m", "largest ‖p − p_d‖ during avoiding or contacting, minus the median while scanning; "
-                              "0 without such an event"),
+    "null_leakage": ("m", "null-space leakage into the main task: the largest TCP error beyond the compliant yield to "
+                          "the external wrench's main-task part (trajectory field leak) in avoiding or contacting "
+                          f"windows farther than {CONFOUND_S:g} s from guiding and without a hand on the probe, minus "
+                          "its median while scanning; NaN without such a window (an event metric)"),
+    "avoid_clearance": ("m", "least true distance of the doctor's hands to the arm while avoiding; NaN without avoiding"),
+    "contact_force": ("N", "largest doctor–link contact force while contacting; NaN without contacting"),
     "link_force_peak": ("N", "largest doctor–link contact force"),
-    "guiding_effort": ("N", "mean hand–probe coupling force while guiding; 0 without guiding"),
+    "guiding_effort": ("N", "mean hand–probe coupling force while guiding; NaN without guiding"),
     "tau_rate_peak": ("N m/s", "largest one-cycle torque change of any joint divided by dt, max_j |Δτ_j| / dt"),
     "tau_rate_over": ("s", f"time in windows whose peak torque rate (sent) exceeds {TAU_RATE_STOP:g} N m/s"),
     "raw_rate_peak": ("N m/s", "largest rate of the law's own (raw) command of any joint, |Δτ_raw| / dt, before "
@@ -103,6 +111,22 @@ def _masked(fn, x, mask, empty=np.nan):
     return float(fn(x[mask])) if np.any(mask) else empty
 
 
+def null_leakage(mode: np.ndarray, leak: np.ndarray, grasp_force: np.ndarray, win: float) -> float:
+    """The ``null_leakage`` metric from the windows' modes (T,), leak (T,) [m] and hand–probe force (T,) [N] at
+    window length win [s]: null-space events are avoiding and contacting windows, except those within CONFOUND_S
+    of a guiding window (a hand reaching for or leaving the probe passes the arm) and those with a hand on the
+    probe; the baseline is the median leak while scanning (0 without scanning)."""
+    guiding = mode == modes.GUIDING
+    reach = int(np.ceil(CONFOUND_S / win))
+    c = np.concatenate([[0], np.cumsum(guiding)])
+    i = np.arange(mode.size)
+    near_guiding = c[np.minimum(i + reach + 1, mode.size)] - c[np.maximum(i - reach, 0)] > 0
+    event = ((mode == modes.AVOIDING) | (mode == modes.CONTACTING)) & ~near_guiding & (grasp_force <= 0.0)
+    if not np.any(event):
+        return float("nan")
+    return float(np.max(leak[event]) - _masked(np.median, leak, mode == modes.SCANNING, empty=0.0))
+
+
 def _robot_events(tr: Trajectory, cfg: Config, win: float) -> dict:
     """The robot-interface metrics: the raw command's rate, joint limits, collision-reflex thresholds."""
     raw = np.asarray(tr.raw_rate_peak)  # (T, 7)
@@ -140,16 +164,19 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
         "force_peak": float(np.max(tr.f_z_peak)),
         "time_over_force_limit": float(np.sum(tr.over_limit_cycles) * dt),
         "scan_progress": float(tr.t_p[-1] / scan_T),
+        "scan_complete": bool(tr.t_p[-1] >= scan_T - 0.5 * dt),
+        "time_to_complete": float(tr.t[np.argmax(tr.t_p >= scan_T - 0.5 * dt)]) if tr.t_p[-1] >= scan_T - 0.5 * dt
+        else float("nan"),
         "scan_tracking_err": _masked(np.mean, err, scan),
     }
     for i, name in enumerate(modes.MODE_NAMES):
         out[f"time_{name}"] = float(np.sum(mode == i) * win)
     out["transitions"] = int(np.sum(tr.transitions))
-    null = (mode == modes.AVOIDING) | (mode == modes.CONTACTING)
-    base = _masked(np.median, err, scan, empty=0.0)
-    out["null_disturbance"] = _masked(np.max, err, null, empty=0.0) - base if np.any(null) else 0.0
+    out["null_leakage"] = null_leakage(mode, np.asarray(tr.leak), np.asarray(tr.grasp_force), win)
+    out["avoid_clearance"] = _masked(np.min, np.asarray(tr.clearance), mode == modes.AVOIDING)
+    out["contact_force"] = _masked(np.max, np.asarray(tr.link_force_peak), mode == modes.CONTACTING)
     out["link_force_peak"] = float(np.max(tr.link_force_peak))
-    out["guiding_effort"] = _masked(np.mean, np.asarray(tr.grasp_force), mode == modes.GUIDING, empty=0.0)
+    out["guiding_effort"] = _masked(np.mean, np.asarray(tr.grasp_force), mode == modes.GUIDING)
     rate = np.asarray(tr.tau_rate_peak)
     out["tau_rate_peak"] = float(np.max(rate))
     out["tau_rate_over"] = float(np.sum(rate > TAU_RATE_STOP) * win)
@@ -183,41 +210,14 @@ def batch_metrics(traj: Trajectory, cfg: Config, dt: float) -> list[dict]:
     return [rollout_metrics(Trajectory(*(np.asarray(x)[i] for x in traj)), cfg, dt) for i in range(n)]
 
 
-# Student-t 97.5 % quantiles for 1..30 degrees of freedom (standard tables)
-_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-         2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
-
-
-def t975(df: int) -> float:
-    """The 97.5 % quantile of Student's t with df degrees of freedom (table to 30, then the first
-    Cornish-Fisher correction of the normal quantile, within 1e-3)."""
-    if df <= len(_T975):
-        return _T975[df - 1]
-    z = 1.959964
-    return z + (z ** 3 + z) / (4 * df)
-
-
-def stats(x) -> dict:
-    """n, mean, std, min, max and the 95 % confidence interval of the mean (Student t) of the finite
-    values of x; {"n": 0} when there are none."""
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return {"n": 0}
-    sd = float(x.std(ddof=1)) if x.size > 1 else 0.0
-    half = t975(x.size - 1) * sd / np.sqrt(x.size) if x.size > 1 else float("nan")
-    return {"n": int(x.size), "mean": float(x.mean()), "std": sd, "min": float(x.min()), "max": float(x.max()),
-            "ci95": [float(x.mean() - half), float(x.mean() + half)]}
-
-
 def summarize(rows: list[dict]) -> dict:
-    """``stats`` of each metric over the rollouts that did not fail; NaNs (e.g. no scanning at all) are
-    left out per metric."""
+    """``statistics.mean_interval`` of each metric over the rollouts that did not fail; NaNs (an event metric
+    without its event, e.g. no scanning at all) are left out per metric."""
     ok = [r for r in rows if not r["failed"]]
     out = {"rollouts": len(rows), "failed": len(rows) - len(ok)}
     for k in METRIC_NAMES:
         if k != "failed":
-            out[k] = stats([r[k] for r in ok])
+            out[k] = mean_interval([r[k] for r in ok])
     return out
 
 

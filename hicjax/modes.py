@@ -58,13 +58,15 @@ class ScanPath(NamedTuple):
 class ModeParams(NamedTuple):
     """Traced parameters of the modes.  delta [rad/cycle], T_rec [s], q1_min/q1_max [rad] (avoiding limits),
     handover_time [s]: desired values blend from the old mode's to the new mode's over this time after a mode
-    change (0: they switch at once, as the paper's Algorithm 1 does)."""
+    change (0: they switch at once, as the paper's Algorithm 1 does).  or_grouped: () 1 → the task test reads
+    A∧(B∨C), 0 → (A∧B)∨C (``select``)."""
 
     delta: jax.Array
     T_rec: jax.Array
     q1_min: jax.Array
     q1_max: jax.Array
     handover_time: jax.Array
+    or_grouped: jax.Array
 
 
 class ModeState(NamedTuple):
@@ -107,13 +109,18 @@ def init_state(p: jax.Array, R: jax.Array, q1: jax.Array) -> ModeState:
                      x2d_offset=z, ho_t=z, ho_p=p, ho_R=R, ho_q1=q1, last_p=p, last_R=R, last_q1=q1)
 
 
-def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array, recovering=False) -> jax.Array:
+def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array, recovering=False, or_grouped=0.0
+           ) -> jax.Array:
     """Algorithm 1's mode (int32) from the factors, the position error ‖x̃‖ [m] to x_d(t_p) and whether a
-    trajectory is known.  Precedence: guiding, waiting, then (near and on track, or in contact) contacting,
-    avoiding, scanning, else recovery.  ``recovering``: a recovery whose min-jerk has not ended yet, which
-    the task modes do not interrupt (their desired pose x_d(t_p) would jump ahead of the min-jerk's: up to
-    ε = 2 cm, a 30 N, 9 N m step at the default stiffness, measured)."""
-    on_task = (((err < th.eps) & (f.a_p > th.a_pt)) | (f.a_f > th.a_ft)) & ~jnp.asarray(recovering)
+    trajectory is known.  Precedence: guiding, waiting, then the task test, contacting, avoiding, scanning,
+    else recovery.  The listing's task test ``(‖x̃‖<ε)&&(a_p>a_pt)||(a_f>a_ft)`` = A && B || C reads
+    (A∧B)∨C with C's operator precedence (or_grouped = 0: on track near the neck, or pressing), A∧(B∨C)
+    grouped (or_grouped = 1: on track, and near the neck or pressing).  ``recovering``: a recovery whose
+    min-jerk has not ended yet, which the task modes do not interrupt (their desired pose x_d(t_p) would jump
+    ahead of the min-jerk's: up to ε = 2 cm, a 30 N, 9 N m step at the default stiffness, measured)."""
+    A, B, C = err < th.eps, f.a_p > th.a_pt, f.a_f > th.a_ft
+    test = jnp.where(jnp.asarray(or_grouped) > 0.5, A & (B | C), (A & B) | C)
+    on_task = test & ~jnp.asarray(recovering)
     near = f.a_b > th.a_bt
     task_mode = jnp.where(near & (f.a_n > th.a_nt), CONTACTING, jnp.where(near, AVOIDING, SCANNING))
     mode = jnp.where(on_task, task_mode, RECOVERY)
@@ -204,7 +211,7 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     target_R_n = path.R
     err = jnp.linalg.norm(p - to_world(target_n))
     recovering = (state.mode == RECOVERY) & (state.rec_t + dt < mp.T_rec)
-    mode = select(f, th, err, t >= path.known_at, recovering)
+    mode = select(f, th, err, t >= path.known_at, recovering, mp.or_grouped)
     entered = mode != state.mode
 
     hold_p = jnp.where(entered & (mode == WAITING), p, state.hold_p)

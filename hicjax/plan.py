@@ -18,7 +18,8 @@ import jax.numpy as jnp
 from hicjax import config as config_mod
 from hicjax.config import Config, ConfigError
 from hicjax.controller import ControllerParams
-from hicjax.factors import FactorParams, Thresholds
+from hicjax.factors import FactorParams, PerMode, Thresholds, mode_table
+from hicjax.scenario import scan_stiffness_scale
 from hicjax.modes import ModeParams
 from hicjax.robot import RobotParams
 from hicjax.rollout import RolloutSpec, StudyParams, make_rollout
@@ -49,11 +50,14 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
         factors=FactorParams(**{k: f(getattr(fa, k)) for k in FactorParams._fields}),
         thresholds=Thresholds(**{k: f(getattr(th, k)) for k in Thresholds._fields}),
         modes=ModeParams(delta=f(mo.delta), T_rec=f(mo.T_rec), q1_min=f(q1_lo + AVOID_MARGIN),
-                         q1_max=f(q1_hi - AVOID_MARGIN), handover_time=f(mo.handover_time)),
+                         q1_max=f(q1_hi - AVOID_MARGIN), handover_time=f(mo.handover_time),
+                         or_grouped=f(mo.condition == "or_grouped")),
         tank=TankParams(**{k: f(getattr(ta, k)) for k in TankParams._fields}),
         sensing=SensingParams(**{k: f(getattr(se, k)) for k in SensingParams._fields}),
         robot=RobotParams(rate_limit=f(cfg.robot.rate_limit), tau_rate_max=f(cfg.robot.tau_rate_max)),
         paper_law=f(mo.stiffness_law == "paper"), hard_switch=f(mo.switching == "hard"),
+        an_compliance=f(mo.an_compliance),
+        per_mode=PerMode(f(mo.stiffness_law == "per_mode"), *(f(x) for x in mode_table(scan_stiffness_scale(cfg)))),
     )
 
 

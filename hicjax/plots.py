@@ -50,7 +50,7 @@ def rollout_figure(tr, path: str, kind: str = "experiment1", title: str = "") ->
 
 
 def histograms(rows: list[dict], path: str, names=("scan_force_mean", "force_peak", "scan_tracking_err",
-                                                    "transitions", "null_disturbance", "tau_rate_peak",
+                                                    "transitions", "null_leakage", "tau_rate_peak",
                                                     "link_force_peak", "passivity")) -> None:
     """Histograms of key metrics over a batch (rows from metrics.batch_metrics)."""
     fig, axes = plt.subplots(2, (len(names) + 1) // 2, figsize=(11, 4.5))

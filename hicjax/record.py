@@ -1,8 +1,8 @@
 """Recording: a rollout's per-cycle records folded into windows of ``stride`` cycles inside one ``lax.scan``.
 
 A record type is a NamedTuple whose fields declare their window aggregation in their annotation:
-``Last`` (the value at the window's last cycle), ``Peak`` (the window's maximum), ``Count`` (the window's
-sum: counts of events) and ``Mean`` (the window's mean).  ``scan`` runs a cycle function over all cycles
+``Last`` (the value at the window's last cycle), ``Peak`` (the window's maximum), ``Least`` (its minimum),
+``Count`` (the window's sum: counts of events) and ``Mean`` (the window's mean).  ``scan`` runs a cycle function over all cycles
 and returns the final carry and one record per window, shapes (T, ...) with T = cycles / stride.
 
 The buffers of the whole record live in the scan's carry and each cycle writes its window's row: nested
@@ -21,17 +21,18 @@ import jax.numpy as jnp
 Last = Annotated[jax.Array, "last"]
 Peak = Annotated[jax.Array, "max"]
 Count = Annotated[jax.Array, "sum"]
+Least = Annotated[jax.Array, "min"]
 Mean = Annotated[jax.Array, "mean"]
 
 
 def aggregation(record_type: type) -> dict[str, str]:
-    """{field: "last" | "max" | "sum" | "mean"} of a record type."""
+    """{field: "last" | "max" | "min" | "sum" | "mean"} of a record type."""
     hints = typing.get_type_hints(record_type, include_extras=True)
     out = {}
     for name in record_type._fields:
         meta = getattr(hints[name], "__metadata__", ())
         if not meta:
-            raise TypeError(f"{record_type.__name__}.{name} declares no aggregation (Last, Peak, Count or Mean)")
+            raise TypeError(f"{record_type.__name__}.{name} declares no aggregation (Last, Peak, Least, Count or Mean)")
         out[name] = meta[0]
     return out
 
@@ -39,6 +40,8 @@ def aggregation(record_type: type) -> dict[str, str]:
 def _fold(how: str, acc, x, first):
     if how == "max":
         return jnp.where(first, x, jnp.maximum(acc, x))
+    if how == "min":
+        return jnp.where(first, x, jnp.minimum(acc, x))
     if how in ("sum", "mean"):  # a mean is summed here and divided by the stride at the end
         return jnp.where(first, x, acc + x)
     return x

@@ -27,7 +27,9 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
     ("time_over_force_limit", "time over 20 N", 1.0, "s"),
     ("transition_tau_jump", "τ step at a mode change", 1.0, "N m"),
     ("tau_rate_peak", "peak abs τ̇ sent", 1e-3, "kN m/s"),
-    ("null_disturbance", "main-task disturbance (null-space events)", 1e3, "mm"),
+    ("null_leakage", "null-space leakage (events only)", 1e3, "mm"),
+    ("avoid_clearance", "clearance while avoiding", 1e3, "mm"),
+    ("contact_force", "doctor–link force while contacting", 1.0, "N"),
     ("link_force_peak", "doctor–link peak force", 1.0, "N"),
     ("guiding_effort", "guiding effort", 1.0, "N"),
     ("passivity", "passivity measure, controller port", 1.0, "J"),
@@ -38,7 +40,8 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
     ("would_stop", "would stop the real robot", 100.0, "% of rollouts"),
     ("iso_neck_margin", "ISO/TS 15066 margin, neck", 1.0, "N"),
     ("iso_hand_margin", "ISO/TS 15066 margin, hand", 1.0, "N"),
-    ("scan_progress", "scan completion", 100.0, "%"),
+    ("scan_complete", "scan completed", 100.0, "% of rollouts"),
+    ("time_to_complete", "time to complete the scan", 1.0, "s"),
 )
 
 
@@ -56,7 +59,7 @@ def study_table(points: list[dict], rollouts: int) -> str:
 
 
 def study_figure(points: list[dict], path: str,
-                 names=("force_peak", "transition_tau_jump", "null_disturbance", "scan_force_rms_err")) -> None:
+                 names=("force_peak", "transition_tau_jump", "null_leakage", "scan_force_rms_err")) -> None:
     plt = plots.plt
     spec = {m: (lab, scale, u) for m, lab, scale, u in STUDY_METRICS}
     fig, axs = plt.subplots(1, len(names), figsize=(3.0 * len(names), 3.0))

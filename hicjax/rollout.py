@@ -22,7 +22,7 @@ import jax.numpy as jnp
 
 from hicjax import controller as ctl
 from hicjax import dynamics, factors, humans, linalg, modes, physics, record, robot, sensing, tank
-from hicjax.record import Count, Last, Mean, Peak
+from hicjax.record import Count, Last, Least, Mean, Peak
 from hicjax.scenario import Geometry, ModelVariation, Scenario
 from hicjax.scene import Scene, mjx
 
@@ -56,6 +56,8 @@ class StudyParams(NamedTuple):
     robot: robot.RobotParams
     paper_law: jax.Array  # () 1: the printed stiffness law (modes.stiffness_law)
     hard_switch: jax.Array  # () 1: thresholded factors in the stiffness schedule (modes.switching)
+    an_compliance: jax.Array  # () 1: K2 drops with a_n (modes.an_compliance)
+    per_mode: factors.PerMode  # fixed impedances per mode (modes.stiffness_law = per_mode)
 
 
 class Carry(NamedTuple):
@@ -96,6 +98,9 @@ class Trajectory(NamedTuple):
     tau_rate_peak: Peak  # (T,) max |τ̇| [N m/s]
     tau_jump_peak: Peak  # (T,) max |τ_k − τ_k−1| over the cycles with a mode change [N m]
     link_force_peak: Peak  # (T,) max doctor–link force [N]
+    clearance: Least  # (T,) least true distance of the doctor's hands to the arm's links [m]
+    leak: Peak  # (T,) ‖p̃ − F1,pos / K1,pos‖: the TCP error beyond the main task's compliant yield to the true
+    #             external wrench's main-task part F1 = Z1 τ_e (its static displacement) [m]
     grasp_force: Mean  # (T,) hand–probe coupling force [N]
     over_limit_cycles: Count  # (T,) cycles with f_contact above the force limit
     sat_cycles: Count  # (T,) cycles with a saturated joint torque
@@ -120,9 +125,12 @@ def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
 
 
 def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: robot.Sent, y: sensing.Sensed,
-            hum: humans.Humans, kin, qd, q_lo, q_hi, V_c, H, mocap_pos) -> Trajectory:
+            hum: humans.Humans, dec, qd, q_lo, q_hi, V_c, H, mocap_pos) -> Trajectory:
     """The cycle's record (before windowing)."""
+    kin = dec.kin
     q = c.d.qpos[:7]
+    F1 = linalg.mm(dec.Z1, y.tau_e_true)  # the true external wrench's main-task part [N, N m]
+    leak = linalg.safe_norm(info.x1_err[:3] - F1[:3] / jnp.maximum(new.tank.K1[:3], 1.0))
     tau_jump = jnp.max(jnp.abs(sent.tau - c.robot.tau))  # [N m] in one cycle
     changed = (new.mode.mode != c.mode.mode) & (k > 0)
     raw_rate = jnp.where(k > 0, sent.raw_rate, 0.0)
@@ -131,7 +139,8 @@ def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: ro
         x2_err=info.x2_err, p=kin.p, p_d=des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=new.mode.t_p,
         tank=new.tank.energy, H=H, E_port=new.E_port, V_c=V_c, W_c=c.W_c, tau=sent.tau, q1=q[0], f_z_peak=y.f_z_true,
         tau_rate_peak=jnp.where(k > 0, tau_jump / rs.dt, 0.0), tau_jump_peak=jnp.where(changed, tau_jump, 0.0),
-        link_force_peak=hum.f_link, grasp_force=hum.f_grasp,
+        link_force_peak=hum.f_link, clearance=jnp.min(jnp.stack([hl.dist for hl in hum.hand_links])), leak=leak,
+        grasp_force=hum.f_grasp,
         over_limit_cycles=(y.f_z_true > rs.force_limit).astype(jnp.int32),
         sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=changed.astype(jnp.int32),
         raw_rate_peak=raw_rate, would_stop_cycles=jnp.any(raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
@@ -179,12 +188,14 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
                              ideal_tau_e=rs.ideal_tau_e, camera_period=rs.camera_period,
                              camera_latency=rs.camera_latency)
         fa = factors.factors(y.d_h, y.d_b, y.d_p, y.f_E[2], y.tau_e, kin.J1, y.F_1e, sp.factors)
-        K1_t, K2_t = factors.stiffness(factors.scheduled(fa, sp.thresholds, sp.hard_switch), sp.controller.K1g,
-                                       sp.controller.K2g, sp.paper_law)
-        K1_t = factors.filtered(K1_t, c.tank.K1, sp.controller.stiffness_filter, dt)
-        K2_t = factors.filtered(K2_t, c.tank.K2, sp.controller.stiffness_filter, dt)
         ms, des = modes.step(c.mode, fa, sp.thresholds, sp.modes, sc.path, p=kin.p, R=kin.R, q1=q[0],
                              neck_p=hum.neck_p, neck_R=neck_R, t=t, side=humans.avoid_side(kin, hum.hands), dt=dt)
+        K1_t, K2_t = factors.stiffness(factors.scheduled(fa, sp.thresholds, sp.hard_switch), sp.controller.K1g,
+                                       sp.controller.K2g, sp.paper_law, sp.an_compliance)
+        K1_m, K2_m = factors.mode_stiffness(ms.mode, sp.per_mode, sp.controller.K1g, sp.controller.K2g)
+        w = sp.per_mode.weight
+        K1_t = factors.filtered((1 - w) * K1_t + w * K1_m, c.tank.K1, sp.controller.stiffness_filter, dt)
+        K2_t = factors.filtered((1 - w) * K2_t + w * K2_m, c.tank.K2, sp.controller.stiffness_filter, dt)
         ts, des, x1_err = tank.schedule(c.tank, sp.tank, K1_t, K2_t, des, kin.p, kin.R, q[0])
         info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_max=tau_max, tau_e=y.tau_e,
                           x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping)
@@ -200,7 +211,7 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         tau_c = sent.tau - kin.g - sp.controller.friction_comp * kin.B * y.qd_f  # the law beyond its model terms
         new = Carry(d=d, humans=hs, sensing=ss, mode=ms, tank=ts, robot=rb,
                     E_port=c.E_port + dt * (qd @ y.tau_e_true), W_c=c.W_c + dq @ tau_c)
-        return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, kin, qd, q_lo, q_hi, V_c, H, mocap_pos)
+        return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, dec, qd, q_lo, q_hi, V_c, H, mocap_pos)
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
         mx_sim = physics.simulated_model(scene, var)

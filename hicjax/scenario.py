@@ -90,6 +90,15 @@ def geometry(scene: Scene) -> Geometry:
         R_scan_n=R.T @ np.asarray(kin.R), link_geoms=tuple(links))
 
 
+def scan_stiffness_scale(cfg: Config) -> float:
+    """1 − a_f(f_target): the factor the default stiffness law scales K1z by when the probe presses with the
+    target force."""
+    fp = cfg.factors
+    af = float(factors.a_f(jnp.asarray(cfg.scenario.target_force, float), factors.FactorParams(
+        p=jnp.asarray(fp.p, float), r_h=0.0, r_b=0.0, r_p=0.0, x_top=0.0, x_bottom=0.0, f_0=jnp.asarray(fp.f_0, float), tau_0=0.0)))
+    return 1.0 - af
+
+
 def preload_depth(cfg: Config, neck_k: float) -> float:
     """Depth [m] of the scan path below the neck surface such that the default stiffness law settles at the
     target force: f = (1 − a_f(f)) K1z (δ − f/k_neck)  ⇒  δ = f/k_neck + f / ((1 − a_f(f)) K1z); or
@@ -97,10 +106,7 @@ def preload_depth(cfg: Config, neck_k: float) -> float:
     if cfg.scenario.path_depth > 0:
         return cfg.scenario.path_depth
     f = cfg.scenario.target_force
-    fp = cfg.factors
-    af = float(factors.a_f(jnp.asarray(f, float), factors.FactorParams(
-        p=jnp.asarray(fp.p, float), r_h=0.0, r_b=0.0, r_p=0.0, x_top=0.0, x_bottom=0.0, f_0=jnp.asarray(fp.f_0, float), tau_0=0.0)))
-    return f / neck_k + f / ((1.0 - af) * cfg.controller.K1g[2])
+    return f / neck_k + f / (scan_stiffness_scale(cfg) * cfg.controller.K1g[2])
 
 
 def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:

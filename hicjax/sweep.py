@@ -47,6 +47,7 @@ from hicjax.helpers import (atomic_write, claim_dir, digest, is_writer, parse_ce
                             write_csv)
 from hicjax.plan import make_plan
 from hicjax.rollout import Trajectory
+from hicjax.statistics import mean_interval, paired
 from hicjax.scene import init_data
 
 SPEC_KEYS = ("base", "overrides", "axes", "variants", "combine", "rollouts", "seed", "objective", "chunk")
@@ -305,7 +306,7 @@ def _read_chunks(out: str) -> dict:
     return rows
 
 
-OUTPUTS = ("chunks", "rollouts.csv", "points.csv", "best.yaml", "sweep.png", "summary.json")
+OUTPUTS = ("chunks", "rollouts.csv", "points.csv", "paired.csv", "best.yaml", "sweep.png", "summary.json")
 
 
 def prepare(sw: Sweep, out: str, force: bool = False) -> dict:
@@ -406,7 +407,8 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
 # ------------------------------------------------------------------------------------------------ output
 
 def point_table(sw: Sweep, rows: list[dict]) -> list[dict]:
-    """One row per point: its axis values, rollouts, failures and, per metric, mean and 95 % interval."""
+    """One row per point: its axis values, rollouts, failures and, per metric, the rollouts with a value, their
+    mean and its 95 % interval."""
     out = []
     for i, pt in enumerate(sw.points):
         mine = [r for r in rows if r["point"] == i]
@@ -415,10 +417,35 @@ def point_table(sw: Sweep, rows: list[dict]) -> list[dict]:
         for m in metrics.METRIC_NAMES:
             if m == "failed":
                 continue
-            s = metrics.stats([r[m] for r in ok])
+            s = mean_interval([r[m] for r in ok])
+            row[f"{m}_n"] = s["n"]
             row[f"{m}_mean"] = s.get("mean", float("nan"))
             row[f"{m}_lo"], row[f"{m}_hi"] = s.get("ci95", [float("nan")] * 2)
         out.append(row)
+    return out
+
+
+def paired_table(sw: Sweep, rows: list[dict]) -> list[dict]:
+    """Every point against point 0 (the first variant, by convention the default), per metric, on common random
+    numbers: rollout r of each point saw the same scenario.  One row per (point, metric): pairs, the mean
+    difference point − point 0, its paired 95 % interval, d_z and p (``statistics.paired``); failed rollouts'
+    quality metrics are NaN, so their scenarios drop out of both sides, and ``failed`` is compared over all."""
+    by_point = {}
+    for r in rows:
+        by_point.setdefault(r["point"], {})[r["rollout"]] = r
+    base = by_point.get(0, {})
+    out = []
+    for i in range(1, len(sw.points)):
+        mine = by_point.get(i, {})
+        common = sorted(set(base) & set(mine))
+        for m in metrics.METRIC_NAMES:
+            x = [float(base[k][m]) for k in common]
+            y = [float(mine[k][m]) for k in common]
+            p = paired(x, y)
+            out.append({"point": i, **sw.points[i], "metric": m, "pairs": p["n"], "diff_mean": p.get("mean", float("nan")),
+                        "diff_lo": p.get("ci95", [float("nan")] * 2)[0], "diff_hi": p.get("ci95", [float("nan")] * 2)[1],
+                        "d_z": p.get("d_z", float("nan")), "p": p.get("p", float("nan")),
+                        "excludes_zero": p.get("excludes_zero", False)})
     return out
 
 
@@ -445,6 +472,9 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
     write_csv(os.path.join(out, "rollouts.csv"), rows, fields)
     table = point_table(sw, rows)
     write_csv(os.path.join(out, "points.csv"), table, list(table[0]))
+    if len(sw.points) > 1:
+        pairs = paired_table(sw, rows)
+        write_csv(os.path.join(out, "paired.csv"), pairs, list(pairs[0]))
     best = ranked(sw, table)
     b = best[0]
     cfg = copy.deepcopy(sw.base_cfg)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from hicjax.metrics import METRICS, unit
 
 SUMMARY = ("scan_force_mean", "scan_force_rms_err", "force_peak", "scan_tracking_err", "scan_progress", "transitions",
-           "null_disturbance", "link_force_peak", "tau_rate_peak", "passivity")
+           "null_leakage", "link_force_peak", "tau_rate_peak", "passivity")
 
 
 def summary_table(summary: dict, names=SUMMARY) -> str:

@@ -18,10 +18,11 @@ import optax
 import yaml
 
 from hicjax import config as config_mod
-from hicjax import metrics, plan
+from hicjax import plan
 from hicjax.batch import resolve_strategy
 from hicjax.helpers import atomic_write, claim_dir, write_csv
 from hicjax.objective import Tune, gradient_fn, over_batch, value_fn
+from hicjax.statistics import mean_interval
 
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
 
@@ -184,7 +185,7 @@ def evaluate(tu: Tune, tuned_z: dict, *, strategy: str | None = None, log=print)
     rows = []
     for name, z in cands.items():
         v, terms = over_batch(f, z, held, strategy)
-        s = metrics.stats(v)
+        s = mean_interval(v)
         rows.append({"candidate": name, "objective_mean": s.get("mean"), "objective_ci95": s.get("ci95"),
                      "nonfinite": int(np.sum(~np.isfinite(v))), **{f"term_{k}": float(np.nanmean(x)) for k, x in terms.items()},
                      **{k: float(x) for k, x in tu.values(z).items()}})

@@ -110,6 +110,38 @@ def test_mode_truth_table():
         assert during == (want if want in (S.GUIDING, S.WAITING) else S.RECOVERY), (f, e, h)
 
 
+def test_both_readings_of_the_task_test_on_a_truth_table():
+    """A = ‖x̃‖ < ε, B = a_p > a_pt, C = a_f > a_ft, with a trajectory, no hand: the task test decides scanning
+    against recovery.  (A∧B)∨C (C's precedence, the default) and A∧(B∨C) differ exactly when the probe presses
+    off track (¬A∧C): on task in the first reading, recovery in the second."""
+    import itertools
+
+    for A, B, C in itertools.product([False, True], repeat=3):
+        f = _f(a_p=1.0 if B else 0.1, a_f=0.9 if C else 0.0)
+        err = jnp.float32(0.01 if A else 0.5)
+        c_prec = int(modes.select(f, TH, err, jnp.bool_(True)))
+        grouped = int(modes.select(f, TH, err, jnp.bool_(True), or_grouped=1.0))
+        assert (c_prec == modes.SCANNING) == ((A and B) or C), (A, B, C)
+        assert (grouped == modes.SCANNING) == (A and (B or C)), (A, B, C)
+        assert {c_prec, grouped} <= {modes.SCANNING, modes.RECOVERY}
+        assert (c_prec != grouped) == ((not A) and C), "they differ only when pressing off track"
+
+
+def test_per_mode_impedance_and_the_a_n_ablation():
+    """The prior-work baseline's fixed impedance per mode, and K2 without the a_n drop."""
+    K1g, K2g = jnp.array([1500.0] * 3 + [100.0] * 3), jnp.float32(50.0)
+    pm = fa.PerMode(jnp.float32(1.0), *(jnp.asarray(x, jnp.float32) for x in fa.mode_table(0.75)))
+    K1, K2 = fa.mode_stiffness(jnp.int32(modes.GUIDING), pm, K1g, K2g)
+    assert float(jnp.max(K1)) == 0.0 and float(K2) == 0.0, "guiding: free"
+    K1, K2 = fa.mode_stiffness(jnp.int32(modes.SCANNING), pm, K1g, K2g)
+    np.testing.assert_allclose(K1, [1500, 1500, 1125, 100, 100, 100])
+    assert float(K2) == 50.0
+    assert float(fa.mode_stiffness(jnp.int32(modes.CONTACTING), pm, K1g, K2g)[1]) == 0.0, "contacting: null space free"
+    f = _f(a_n=0.8)
+    assert float(fa.stiffness(f, K1g, K2g, 0.0)[1]) == pytest.approx(10.0)
+    assert float(fa.stiffness(f, K1g, K2g, 0.0, an_compliance=0.0)[1]) == pytest.approx(50.0)
+
+
 def test_min_jerk_boundaries_and_so3():
     p0, p1 = jnp.array([0.0, 0.0, 0.3]), jnp.array([0.1, -0.2, 0.25])
     R0 = so3.exp(jnp.array([0.1, 0.2, -0.3]))

@@ -1,0 +1,58 @@
+"""Statistics of rollout metrics (scipy.stats): the interval of a mean, paired comparisons of variants run on
+common random numbers, and event metrics that exist only in the rollouts where their event happened.
+
+Conventions: a metric value is NaN where it does not exist (a failed rollout's quality metrics; an event
+metric of a rollout without the event) and is left out; a paired comparison uses the rollouts where both
+variants have a value, so one variant's failure removes that scenario from the other's side too, and failures
+themselves are compared as the paired 0/1 metric ``failed`` over all rollouts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats as st
+
+
+def _t_half(sd: float, n: int) -> float:
+    return float(st.t.ppf(0.975, n - 1) * sd / np.sqrt(n)) if n > 1 else float("nan")
+
+
+def mean_interval(x) -> dict:
+    """n, mean, std, min, max and the Student-t 95 % interval of the mean over the finite values of x;
+    {"n": 0} when there are none."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"n": 0}
+    sd = float(x.std(ddof=1)) if x.size > 1 else 0.0
+    half = _t_half(sd, x.size)
+    return {"n": int(x.size), "mean": float(x.mean()), "std": sd, "min": float(x.min()), "max": float(x.max()),
+            "ci95": [float(x.mean() - half), float(x.mean() + half)]}
+
+
+def paired(base, other) -> dict:
+    """The paired difference other − base over the items where both are finite: n, mean, its Student-t 95 %
+    interval (the paired t-test's), the effect size d_z = mean / sd of the differences, the two-sided p value,
+    and whether the interval excludes zero.  {"n": k} with k < 2 when there are too few pairs."""
+    a, b = np.asarray(base, dtype=float), np.asarray(other, dtype=float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    d = b[ok] - a[ok]
+    if d.size < 2:
+        return {"n": int(d.size)}
+    sd = float(d.std(ddof=1))
+    mean = float(d.mean())
+    if sd == 0.0:  # identical up to a constant shift: the interval is the point
+        return {"n": int(d.size), "mean": mean, "ci95": [mean, mean], "d_z": float("inf") * np.sign(mean) if mean else 0.0,
+                "p": 0.0 if mean else 1.0, "excludes_zero": bool(mean != 0.0)}
+    half = _t_half(sd, d.size)
+    p = float(st.ttest_rel(b[ok], a[ok]).pvalue)
+    lo, hi = mean - half, mean + half
+    return {"n": int(d.size), "mean": mean, "ci95": [lo, hi], "d_z": mean / sd, "p": p,
+            "excludes_zero": bool(lo > 0.0 or hi < 0.0)}
+
+
+def event_summary(x, rollouts: int) -> dict:
+    """An event metric over ``rollouts`` rollouts that did not fail: the fraction with the event (a finite
+    value) and the conditional mean with its interval."""
+    s = mean_interval(x)
+    return {"fraction": s["n"] / rollouts if rollouts else float("nan"), **s}

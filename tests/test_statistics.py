@@ -1,0 +1,56 @@
+"""Paired comparisons and intervals (hicjax.statistics) against hand-computed examples, and the study's
+metrics that isolate what they claim (null-space leakage) on constructed records."""
+
+import numpy as np
+import pytest
+
+from hicjax import metrics, modes, statistics
+
+
+def test_paired_interval_against_a_hand_computed_example():
+    """Differences d = 1, 2, 3, 4: mean 2.5, s = 1.29099, t(0.975, 3) = 3.18245, half-width 2.05426."""
+    base = np.array([10.0, 11.0, 9.0, 12.0, np.nan])
+    other = base + np.array([1.0, 2.0, 3.0, 4.0, 5.0])
+    p = statistics.paired(base, other)
+    assert p["n"] == 4, "the pair with a missing value drops out of both sides"
+    assert p["mean"] == pytest.approx(2.5)
+    assert p["ci95"][0] == pytest.approx(2.5 - 2.05426, abs=1e-4) and p["ci95"][1] == pytest.approx(4.55426, abs=1e-4)
+    assert p["d_z"] == pytest.approx(2.5 / 1.290994, rel=1e-5)
+    assert p["excludes_zero"] and 0.0 < p["p"] < 0.05
+    same = statistics.paired(base, base + 0.0)
+    assert same["mean"] == 0.0 and not same["excludes_zero"]
+    # unpaired, the same numbers could not tell: the between-scenario spread swamps the shift
+    unpaired = statistics.mean_interval(other[:4])["ci95"][0] - statistics.mean_interval(base[:4])["ci95"][1]
+    assert unpaired < 0
+
+
+def test_mean_interval_and_event_summary():
+    s = statistics.mean_interval([1.0, 2.0, 3.0, np.nan])
+    assert s["n"] == 3 and s["mean"] == 2.0
+    assert s["ci95"][1] - 2.0 == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-5)  # t(0.975, 2) s/√n
+    e = statistics.event_summary([np.nan, 0.2, np.nan, 0.4], rollouts=4)
+    assert e["fraction"] == 0.5 and e["mean"] == pytest.approx(0.3)
+
+
+def _modes(*spans, n=100):
+    m = np.full(n, modes.SCANNING)
+    for mode, a, b in spans:
+        m[a:b] = mode
+    return m
+
+
+def test_null_leakage_on_constructed_events():
+    """win = 10 ms.  A contacting event with a known extra displacement of 3 mm over a 1 mm scanning baseline
+    scores 2 mm; an avoiding episode right after guiding (the hand leaving the probe) scores NaN (no event);
+    a hand on the probe is excluded; no event at all is NaN."""
+    win = 0.01
+    leak = np.full(100, 1e-3)
+    leak[40:60] = 3e-3
+    m = _modes((modes.CONTACTING, 40, 60))
+    assert metrics.null_leakage(m, leak, np.zeros(100), win) == pytest.approx(2e-3)
+    m = _modes((modes.GUIDING, 10, 40), (modes.AVOIDING, 40, 44))
+    assert np.isnan(metrics.null_leakage(m, leak, np.zeros(100), win)), "the guiding exit is not a null-space event"
+    grasp = np.zeros(100)
+    grasp[40:60] = 5.0
+    assert np.isnan(metrics.null_leakage(_modes((modes.CONTACTING, 40, 60)), leak, grasp, win))
+    assert np.isnan(metrics.null_leakage(_modes(), leak, np.zeros(100), win))
