@@ -182,6 +182,9 @@ class RunCfg:
                          static="it fixes the Trajectory's length")
     strategy: str = _field("auto", choices=("auto", "vmap", "loop"),
                            doc="batch execution: vmap (GPU), a loop of jitted rollouts (CPU), auto by backend")
+    solver_iterations: int = _field(1, positive=True, static="it changes the simulated model",
+                                    doc="MuJoCo's constraint-solver iterations (1: reverse-mode gradients work; "
+                                        "more: a converged contact solve for forward runs, docs/design.md §7)")
 
 
 @dataclasses.dataclass

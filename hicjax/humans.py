@@ -67,7 +67,9 @@ class Humans(NamedTuple):
     """The humans' stage outputs of one cycle.
 
     Attributes:
-      neck_p: (3,) neck frame origin [m].  hands: ((3,), (3,)) left and right hand centres [m].
+      neck_p: (3,) neck frame origin [m].  neck_v: (3,) its displacement's rate in the neck frame [m/s] (the
+        patient's motion, which ``physics.step`` drives the neck's joints with).
+      hands: ((3,), (3,)) left and right hand centres [m].
       hand_links: (HandLink, HandLink) of the two hands.
       f_probe: (3,) force on the probe at the TCP [N].  xfrc: (6,) the same as a wrench at the probe's centre of
         mass (MuJoCo's xfrc_applied).  tau_link: (7,) joint torque of the link contacts [N m].
@@ -75,6 +77,7 @@ class Humans(NamedTuple):
     """
 
     neck_p: jax.Array
+    neck_v: jax.Array
     hands: tuple
     hand_links: tuple
     f_probe: jax.Array
@@ -198,7 +201,8 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
          ) -> tuple[HumansState, Humans]:
     """The humans at time t [s] against the arm's current kinematics and joint velocity qd (7,)."""
     neck_R = jnp.asarray(geo.patient_R, float)
-    neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ patient_offset(sc, t)
+    offset, neck_v = jax.jvp(lambda s: patient_offset(sc, s), (t,), (jnp.ones_like(t),))
+    neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ offset
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
     right, push, push_at, pushing = _arm_hand(sc, geo, t, kin)
     hands = (left, right)
@@ -210,7 +214,7 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     f_probe = f_push + f_grasp
     com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(geo.probe_com, float)
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
-    return state, Humans(neck_p=neck_p, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
+    return state, Humans(neck_p=neck_p, neck_v=neck_v, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
                          tau_link=tau_link, f_grasp=linalg.safe_norm(f_grasp), f_link=f_link)
 
 
@@ -218,7 +222,7 @@ def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
     """The humans before anything happens: the neck at rest, both hands parked, no forces."""
     hands = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
     z3, z = jnp.zeros(3), jnp.zeros(())
-    return Humans(neck_p=jnp.asarray(geo.patient_p, float), hands=hands,
+    return Humans(neck_p=jnp.asarray(geo.patient_p, float), neck_v=z3, hands=hands,
                   hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, xfrc=jnp.zeros(6),
                   tau_link=jnp.zeros(7), f_grasp=z, f_link=z)
 

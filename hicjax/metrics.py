@@ -35,8 +35,12 @@ METRICS = {  # name: (unit, definition)
                           "the external wrench's main-task part (trajectory field leak) in avoiding or contacting "
                           f"windows farther than {CONFOUND_S:g} s from guiding and without a hand on the probe, minus "
                           "its median while scanning; NaN without such a window (an event metric)"),
+    "null_force_change": ("N", "largest |true ᴱf_z − its median while scanning| in the null-space event windows of "
+                               "null_leakage; NaN without such a window"),
     "avoid_clearance": ("m", "least true distance of the doctor's hands to the arm while avoiding; NaN without avoiding"),
     "contact_force": ("N", "largest doctor–link contact force while contacting; NaN without contacting"),
+    "contact_yield": ("rad", "largest |q1 − x2d| while contacting (how far the null space yields to the touch); "
+                             "NaN without contacting"),
     "link_force_peak": ("N", "largest doctor–link contact force"),
     "guiding_effort": ("N", "mean hand–probe coupling force while guiding; NaN without guiding"),
     "tau_rate_peak": ("N m/s", "largest one-cycle torque change of any joint divided by dt, max_j |Δτ_j| / dt"),
@@ -111,17 +115,22 @@ def _masked(fn, x, mask, empty=np.nan):
     return float(fn(x[mask])) if np.any(mask) else empty
 
 
-def null_leakage(mode: np.ndarray, leak: np.ndarray, grasp_force: np.ndarray, win: float) -> float:
-    """The ``null_leakage`` metric from the windows' modes (T,), leak (T,) [m] and hand–probe force (T,) [N] at
-    window length win [s]: null-space events are avoiding and contacting windows, except those within CONFOUND_S
-    of a guiding window (a hand reaching for or leaving the probe passes the arm) and those with a hand on the
-    probe; the baseline is the median leak while scanning (0 without scanning)."""
+def null_events(mode: np.ndarray, grasp_force: np.ndarray, win: float) -> np.ndarray:
+    """(T,) bool: the windows that are null-space events — avoiding and contacting, except those within
+    CONFOUND_S of a guiding window (a hand reaching for or leaving the probe passes the arm) and those with a
+    hand on the probe — from the windows' modes (T,) and hand–probe force (T,) [N] at window length win [s]."""
     guiding = mode == modes.GUIDING
     reach = int(np.ceil(CONFOUND_S / win))
     c = np.concatenate([[0], np.cumsum(guiding)])
     i = np.arange(mode.size)
     near_guiding = c[np.minimum(i + reach + 1, mode.size)] - c[np.maximum(i - reach, 0)] > 0
-    event = ((mode == modes.AVOIDING) | (mode == modes.CONTACTING)) & ~near_guiding & (grasp_force <= 0.0)
+    return ((mode == modes.AVOIDING) | (mode == modes.CONTACTING)) & ~near_guiding & (grasp_force <= 0.0)
+
+
+def null_leakage(mode: np.ndarray, leak: np.ndarray, grasp_force: np.ndarray, win: float) -> float:
+    """The ``null_leakage`` metric [m]: the largest leak (T,) in the null-space events (``null_events``) minus
+    its median while scanning (0 without scanning); NaN without an event."""
+    event = null_events(mode, grasp_force, win)
     if not np.any(event):
         return float("nan")
     return float(np.max(leak[event]) - _masked(np.median, leak, mode == modes.SCANNING, empty=0.0))
@@ -173,8 +182,13 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
         out[f"time_{name}"] = float(np.sum(mode == i) * win)
     out["transitions"] = int(np.sum(tr.transitions))
     out["null_leakage"] = null_leakage(mode, np.asarray(tr.leak), np.asarray(tr.grasp_force), win)
+    event = null_events(mode, np.asarray(tr.grasp_force), win)
+    f_true = np.asarray(tr.f_contact)
+    out["null_force_change"] = (float(np.max(np.abs(f_true[event] - _masked(np.median, f_true, scan, empty=0.0))))
+                                if np.any(event) else float("nan"))
     out["avoid_clearance"] = _masked(np.min, np.asarray(tr.clearance), mode == modes.AVOIDING)
     out["contact_force"] = _masked(np.max, np.asarray(tr.link_force_peak), mode == modes.CONTACTING)
+    out["contact_yield"] = _masked(np.max, np.abs(np.asarray(tr.x2_err)), mode == modes.CONTACTING)
     out["link_force_peak"] = float(np.max(tr.link_force_peak))
     out["guiding_effort"] = _masked(np.mean, np.asarray(tr.grasp_force), mode == modes.GUIDING)
     rate = np.asarray(tr.tau_rate_peak)

@@ -120,7 +120,11 @@ class Plan:
 def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
     """The plan of ``cfg`` on ``scene`` (the packaged one by default); ``spec_changes`` replace RolloutSpec
     fields the config does not set (``remat``, ``grad_window`` for reverse-mode gradients)."""
-    scene = scene or load_scene()
+    iterations = cfg.run.solver_iterations
+    scene = scene or load_scene(solver_iterations=None if iterations == 1 else iterations)
+    if int(scene.mj.opt.iterations) != iterations:
+        raise ConfigError(f"run.solver_iterations is {iterations} but the scene given solves with "
+                          f"{int(scene.mj.opt.iterations)}: load it with load_scene(solver_iterations={iterations})")
     rs = dataclasses.replace(rollout_spec(cfg, scene), **spec_changes)
     key = (id(scene), rs)
     if key not in _ROLLOUTS:

@@ -30,9 +30,12 @@ def rollout_figure(tr, path: str, kind: str = "experiment1", title: str = "") ->
     if kind == "experiment1":
         rows = [("$a_h$", a[:, 0]), ("$a_p$", a[:, 1]), ("$a_f$", a[:, 2]), ("$k_{d1}$ [N/m]", np.asarray(tr.K1)[:, 0]),
                 (r"$\|\tilde x_1\|$ [m]", err), ("$x_{1d}$ [m]", np.asarray(tr.p_d)), ("$^Ef_z$ [N]", np.asarray(tr.f_z))]
-    else:
+    else:  # the paper's experiment-2 rows, with q1 against x2d and the hands' clearance to the arm
+        q1 = np.asarray(tr.q1)
         rows = [(r"$\|\tilde x_1\|$ [m]", err), ("$^Ef_z$ [N]", np.asarray(tr.f_z)), ("$k_{d2}$ [N m/rad]", np.asarray(tr.K2)),
-                ("$a_n$", a[:, 3]), ("$a_b$", a[:, 4])]
+                ("$a_n$", a[:, 3]), ("$a_b$", a[:, 4]),
+                ("$q_1$, $x_{2d}$ [rad]", np.stack([q1, q1 - np.asarray(tr.x2_err)], axis=1)),
+                ("clearance [m]", np.minimum(np.asarray(tr.clearance), 0.5))]
     fig, axes = plt.subplots(len(rows), 1, figsize=(7, 1.25 * len(rows) + 0.8), sharex=True)
     for ax, (label, y) in zip(axes, rows):
         _mode_bands(ax, t, mode)

@@ -29,7 +29,9 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
     ("tau_rate_peak", "peak abs τ̇ sent", 1e-3, "kN m/s"),
     ("null_leakage", "null-space leakage (events only)", 1e3, "mm"),
     ("avoid_clearance", "clearance while avoiding", 1e3, "mm"),
+    ("null_force_change", "ᴱf_z change in null-space events", 1.0, "N"),
     ("contact_force", "doctor–link force while contacting", 1.0, "N"),
+    ("contact_yield", "null-space yield while contacting", 1.0, "rad"),
     ("link_force_peak", "doctor–link peak force", 1.0, "N"),
     ("guiding_effort", "guiding effort", 1.0, "N"),
     ("passivity", "passivity measure, controller port", 1.0, "J"),
@@ -45,16 +47,46 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
 )
 
 
-def study_table(points: list[dict], rollouts: int) -> str:
-    head = "| variant | " + " | ".join(f"{lab} [{u}]" for _, lab, _, u in STUDY_METRICS) + " | failed |"
-    out = [head, "|---" * (len(STUDY_METRICS) + 2) + "|"]
+# metrics that exist only where their event happened: shown with the number of rollouts that had it
+EVENT_METRICS = ("null_leakage", "null_force_change", "avoid_clearance", "contact_force", "contact_yield",
+                 "guiding_effort", "time_to_complete")
+
+
+def study_table(points: list[dict], rollouts: int, metrics_=STUDY_METRICS) -> str:
+    """Per variant and metric: mean ± half the 95 % interval; event metrics add (rollouts with the event)."""
+    head = "| variant | " + " | ".join(f"{lab} [{u}]" for _, lab, _, u in metrics_) + " | failed |"
+    out = [head, "|---" * (len(metrics_) + 2) + "|"]
     for p in points:
         cells = []
-        for m, _, scale, _ in STUDY_METRICS:
+        for m, _, scale, _ in metrics_:
             mean, lo, hi = (float(p[f"{m}_{s}"]) * scale for s in ("mean", "lo", "hi"))
-            cells.append("—" if not np.isfinite(mean) else
-                         f"{mean:.3g} ± {(hi - lo) / 2:.2g}" if np.isfinite(hi) else f"{mean:.3g}")
+            cell = ("—" if not np.isfinite(mean) else
+                    f"{mean:.3g} ± {(hi - lo) / 2:.2g}" if np.isfinite(hi) else f"{mean:.3g}")
+            if m in EVENT_METRICS and f"{m}_n" in p:
+                cell += f" ({int(p[f'{m}_n'])})"
+            cells.append(cell)
         out.append(f"| {p['variant']} | " + " | ".join(cells) + f" | {int(p['failed'])}/{rollouts} |")
+    return "\n".join(out)
+
+
+def paired_table(pairs: list[dict], metrics_=STUDY_METRICS) -> str:
+    """Per variant and metric: the paired difference to the first variant, mean [95 % interval] and d_z; bold
+    where the interval excludes zero, "≈" (no detectable difference) where it does not."""
+    variants = list(dict.fromkeys(r["variant"] for r in pairs))
+    by = {(r["variant"], r["metric"]): r for r in pairs}
+    head = "| variant − default | " + " | ".join(f"{lab} [{u}]" for _, lab, _, u in metrics_) + " |"
+    out = [head, "|---" * (len(metrics_) + 1) + "|"]
+    for v in variants:
+        cells = []
+        for m, _, scale, _ in metrics_:
+            r = by.get((v, m))
+            if r is None or not np.isfinite(float(r["diff_mean"])):
+                cells.append("—")
+                continue
+            d, lo, hi = (float(r[k]) * scale for k in ("diff_mean", "diff_lo", "diff_hi"))
+            text = f"{d:+.3g} [{lo:+.2g}, {hi:+.2g}] d={float(r['d_z']):.2g} n={int(r['pairs'])}"
+            cells.append(f"**{text}**" if str(r["excludes_zero"]) == "True" else f"≈ {text}")
+        out.append(f"| {v} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
@@ -91,8 +123,14 @@ def _section_study(d: str, out: str, name: str) -> str:
     where = f"{summary['items']} rollouts ({spec['rollouts']} per variant, seed {spec['seed']}, " \
             f"{spec['base_config']['scenario']['duration']:g} s each), {summary['devices']} device(s), " \
             f"strategy {summary['strategy']}"
-    return (f"### Study: {name} (`{d}`)\n\n{where}; mean ± half the 95 % interval over the rollouts.\n\n"
+    text = (f"### Study: {name} (`{d}`)\n\n{where}; mean ± half the 95 % interval over the rollouts that did not "
+            f"fail (event metrics: over the rollouts with the event, their number in brackets).\n\n"
             f"{study_table(points, spec['rollouts'])}\n\n![{name}]({fig})\n")
+    if os.path.isfile(os.path.join(d, "paired.csv")):
+        text += (f"\nPaired differences to `{points[0]['variant']}` on the same scenarios (mean [95 % interval], "
+                 f"paired t; d = d_z effect size; n = pairs; bold: the interval excludes zero):\n\n"
+                 f"{paired_table(read_csv(os.path.join(d, 'paired.csv')))}\n")
+    return text
 
 
 def _section_tune(d: str, out: str, name: str) -> str:

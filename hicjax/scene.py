@@ -1,7 +1,7 @@
 """The MuJoCo scene: loading, named ids and the initial state (randomization: scenario.py, physics.py).
 
 The scene is our own MJCF (``assets/scene.xml``): a Franka Panda with torque motors, a wrist F/T sensor and
-an ultrasound probe, a patient whose neck is a spring-mounted capsule on a mocap body, and the doctor's two
+an ultrasound probe, a patient (a mocap body) whose neck is a spring-mounted capsule driven with it, and the doctor's two
 hands as mocap spheres.  ``Scene`` holds the native ``MjModel`` (for reference code and rendering), the
 ``mjx.Model`` (for everything traced) and the integer ids the rest of hicjax needs, as static values.
 """
@@ -59,6 +59,8 @@ class SceneIds:
     arm_dof: tuple[int, ...]  # dof addresses of joint1..joint7
     neck_qpos: int  # qpos address of the neck's slide joint
     neck_dof: int
+    patient_qpos: tuple[int, int, int]  # qpos addresses of the neck's driven joints (patient motion, neck frame)
+    patient_dof: tuple[int, int, int]
     tcp_site: int  # probe tip (TCP), the main-task frame {E}
     ft_site: int  # wrist F/T sensor frame, at the flange
     neck_site: int  # neck frame (patient body frame)
@@ -113,6 +115,7 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
     J, B, G, S = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_SITE
     joints = [obj(J, f"joint{i}") for i in range(1, 8)]
     neck_j = obj(J, "neck_z")
+    drive = [obj(J, f"patient_{a}") for a in "xyz"]
     hands = tuple(obj(B, n) for n in ("hand_left", "hand_right"))
     sens = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)}
     patient = obj(B, "patient")
@@ -121,6 +124,8 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
         arm_dof=tuple(int(m.jnt_dofadr[j]) for j in joints),
         neck_qpos=int(m.jnt_qposadr[neck_j]),
         neck_dof=int(m.jnt_dofadr[neck_j]),
+        patient_qpos=tuple(int(m.jnt_qposadr[j]) for j in drive),
+        patient_dof=tuple(int(m.jnt_dofadr[j]) for j in drive),
         tcp_site=obj(S, "tcp"),
         ft_site=obj(S, "ft_site"),
         neck_site=obj(S, "neck_frame"),
@@ -139,24 +144,24 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
     )
 
 
-_PACKAGED: dict = {}  # the packaged scene, loaded once per process and float width
+_PACKAGED: dict = {}  # the packaged scene, loaded once per process, float width and solver iterations
 
 
 def load_scene(path: str | None = None, *, solver_iterations: int | None = None) -> Scene:
-    """Loads the MJCF scene and builds its ``mjx.Model``.  The packaged scene with its own options is
-    loaded once per process and shared (so rollouts made from it share their compiles).
+    """Loads the MJCF scene and builds its ``mjx.Model``.  The packaged scene is loaded once per process and
+    solver setting and shared (so rollouts made from it share their compiles).
 
     Args:
       path: an MJCF file; the packaged ``assets/scene.xml`` when None.
       solver_iterations: override of ``opt.iterations`` (the XML has 1; more gives a converged contact
         solve but a while_loop that reverse-mode autodiff cannot go through).
     """
-    if path is None and solver_iterations is None:
-        x64 = bool(jax.config.jax_enable_x64)
-        if x64 not in _PACKAGED:
-            _PACKAGED[x64] = _load(scene_path(), None)
-        return _PACKAGED[x64]
-    return _load(path or scene_path(), solver_iterations)
+    if path is None:
+        key = (bool(jax.config.jax_enable_x64), solver_iterations)
+        if key not in _PACKAGED:
+            _PACKAGED[key] = _load(scene_path(), solver_iterations)
+        return _PACKAGED[key]
+    return _load(path, solver_iterations)
 
 
 def _load(path: str, solver_iterations: int | None) -> Scene:

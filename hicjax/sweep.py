@@ -368,7 +368,7 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
     plans = [make_plan(cfg) for cfg in sw.configs]
     groups: dict = {}
     for i, plan in enumerate(plans):
-        groups.setdefault(plan.spec, []).append(i)
+        groups.setdefault(id(plan.rollout), []).append(i)  # one rollout function per (scene, RolloutSpec)
     if len(groups) > 1:
         log(f"static axes {sw.static_axes}: {len(groups)} groups of points, one compile each")
     todo = [(i, r) for i in range(len(sw.points)) for r in range(sw.rollouts) if (i, r) not in done]

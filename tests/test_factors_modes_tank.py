@@ -177,7 +177,7 @@ def test_mode_step_desired_values():
     path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
                           T=jnp.float32(8.0), known_at=jnp.float32(1.0), q1=jnp.float32(0.0))
     mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
-                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0))  # the paper's switch
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0), or_grouped=jnp.float32(0.0))  # the paper's switch
     p, R = jnp.array([0.5, -0.04, 0.25]), path.R
     neck_p, neck_R = jnp.zeros(3), jnp.eye(3)
     st = modes.init_state(p, R, jnp.float32(0.1))

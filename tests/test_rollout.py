@@ -106,11 +106,13 @@ def test_patient_push_raises_a_f_and_lowers_k1(sim, quiet):
 def test_patient_lean_is_followed(sim):
     tr = sim(scripted(lean=(3.0, 1.0, 0.015)))
     sel = (tr.t > 3.4) & (tr.t < 3.6)
-    # measured: the probe rises 8 mm of the 15 mm (a_f softens K1 as the neck presses on)
-    assert tr.p[sel, 2].mean() > tr.p[(tr.t > 2.5) & (tr.t < 2.9), 2].mean() + 0.005, "the probe rises with the neck"
+    # measured: the probe rises 15.7 mm with the neck's 15 mm, the force stays within 8.0-11.3 N.  (Before the
+    # neck rode on driven joints it stayed put in MJX while the set-point rose with the patient's frame: the
+    # probe rose 8 mm, off the neck, and the force sagged to 2 N.)
+    assert tr.p[sel, 2].mean() > tr.p[(tr.t > 2.5) & (tr.t < 2.9), 2].mean() + 0.012, "the probe rises with the neck"
+    lean = (tr.t > 3.0) & (tr.t < 4.2)
+    assert 7.0 < tr.f_contact[lean].min() and tr.f_contact[lean].max() < 13.0, "the force holds through the lean"
     assert mode_at(tr, 3.0, 4.2) <= {modes.SCANNING, modes.RECOVERY}
-    # Open finding: while the neck lifts, the contact force sags to ≈ 2 N although K1 stays at its full
-    # value; the cause is not yet known, so the force is not asserted here.
 
 
 def test_sway_is_followed_while_scanning(sim):
@@ -204,7 +206,7 @@ def test_metrics_of_the_undisturbed_scan(quiet):
     assert not m["failed"] and m["failure"] == ""
     assert m["time_guiding"] == 0.0 and m["time_avoiding"] == 0.0 and m["link_force_peak"] == 0.0
     assert m["time_scanning"] > 4.0
-    assert 0.1 < m["scan_progress"] < DURATION / 20.0
+    assert 0.1 < m["scan_progress"] < DURATION / config.Config().scenario.scan_T
     assert m["transitions"] >= 2  # waiting → recovery → scanning
 
 

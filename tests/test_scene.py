@@ -116,6 +116,30 @@ def test_neck_calibration(scene):
     assert 0.005 <= indent <= 0.015, f"indentation {indent * 1e3:.1f} mm at 10 N"
 
 
+def test_the_neck_moves_with_the_patient_in_mjx_as_in_native_mujoco(scene):
+    """MJX moves a mocap body but not the bodies below it (native MuJoCo does); so the neck rides on driven joints.
+    A lean of 15 mm and a sideways shift of 10 mm in the neck frame move the neck's geometry the same in MJX and
+    native MuJoCo; the patient's mocap body itself moves in MJX."""
+
+    m, ids = scene.mj, scene.ids
+    offset = np.array([0.0, 0.010, 0.015])  # neck frame
+    d = mujoco.MjData(m)
+    d.qpos[list(ids.patient_qpos)] = offset
+    mujoco.mj_forward(m, d)
+    dx = mjx.forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
+        qpos=jnp.zeros(m.nq).at[np.array(ids.patient_qpos)].set(offset)))
+    rest = mujoco.MjData(m)
+    mujoco.mj_forward(m, rest)
+    moved = d.geom_xpos[ids.neck_geom] - rest.geom_xpos[ids.neck_geom]
+    R = rest.xmat[ids.patient_body].reshape(3, 3)
+    np.testing.assert_allclose(moved, R @ offset, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(dx.geom_xpos[ids.neck_geom]), d.geom_xpos[ids.neck_geom], atol=1e-6)
+    # MJX and a mocap body's children: the body moves, a child would not (the head geom is the mocap's own)
+    lifted = mjx.forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
+        mocap_pos=jnp.asarray(rest.mocap_pos).at[ids.patient_mocap, 2].add(0.015)))
+    assert float(lifted.xpos[ids.patient_body][2] - rest.xpos[ids.patient_body][2]) == pytest.approx(0.015, abs=1e-6)
+
+
 def test_published_limits_and_masses(scene):
     m = scene.mj
     np.testing.assert_array_equal(m.actuator_ctrlrange[:, 1], [87, 87, 87, 87, 12, 12, 12])

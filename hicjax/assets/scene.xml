@@ -117,19 +117,25 @@
       <site name="neck_frame" size="0.01" rgba="0 1 0 1"/>
       <geom name="head" type="sphere" pos="0.16 0 0.02" size="0.10" rgba="0.95 0.75 0.65 1"/>
       <geom name="torso" type="box" pos="-0.30 0 -0.02" size="0.22 0.17 0.09" rgba="0.4 0.6 0.5 1"/>
-      <!-- [H] soft tissue as a spring: the neck (capsule r = 5.5 cm) rides on a slide joint along the neck
-           frame's z with stiffness 1000 N/m, so a quasi-static 10 N push indents it by about 10 mm
-           (soft-tissue indentation of the neck under an ultrasound probe is of this order; the design asks
-           5-15 mm at 10 N, tests/test_scene.py measures it).  The moving tissue mass is 0.05 kg (damping
-           10 N s/m, ζ ≈ 0.7; its weight is compensated, gravcomp, so it rests at its reference): with the
-           earlier 0.5 kg behind a stiff contact the probe hammered the tissue mass — 60-80 N impact peaks at
-           first contact and chatter between 0.6 and 14 N while scanning at 10 N (measured; the chatter also
-           made the rollout's objective non-differentiable in practice). -->
-      <body name="neck" gravcomp="1">
-        <joint name="neck_z" type="slide" axis="0 0 1" stiffness="1000" damping="10" armature="0"/>
-        <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
-        <geom name="neck" type="capsule" fromto="-0.06 0 0 0.06 0 0" size="0.055" rgba="0.95 0.75 0.65 1"/>
-      </body>
+    </body>
+    <!-- [H] the neck, at the patient's pose.  MJX moves a mocap body but not the bodies below it (native MuJoCo
+         does: tests/test_scene.py), so the neck is not a child of the patient: it rides on three slide joints
+         along the neck frame's axes that hicjax drives with the patient's motion each step (position and
+         velocity set before the step; their large armature keeps a step's contact impulse from moving them),
+         and on them the soft tissue: a slide joint along z with stiffness 1000 N/m, so a quasi-static 10 N push
+         indents it by about 10 mm (soft-tissue indentation of the neck under an ultrasound probe is of this
+         order; the design asks 5-15 mm at 10 N, tests/test_scene.py measures it).  The moving tissue mass is
+         0.05 kg (damping 10 N s/m, ζ ≈ 0.7; its weight is compensated, gravcomp, so it rests at its
+         reference): with the earlier 0.5 kg behind a stiff contact the probe hammered the tissue mass — 60-80 N
+         impact peaks at first contact and chatter between 0.6 and 14 N while scanning at 10 N (measured; the
+         chatter also made the rollout's objective non-differentiable in practice). -->
+    <body name="neck" pos="0.5 0 0.20" quat="0.70710678 0 0 0.70710678" gravcomp="1">
+      <joint name="patient_x" type="slide" axis="1 0 0" armature="1000"/>
+      <joint name="patient_y" type="slide" axis="0 1 0" armature="1000"/>
+      <joint name="patient_z" type="slide" axis="0 0 1" armature="1000"/>
+      <joint name="neck_z" type="slide" axis="0 0 1" stiffness="1000" damping="10" armature="0"/>
+      <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
+      <geom name="neck" type="capsule" fromto="-0.06 0 0 0.06 0 0" size="0.055" rgba="0.95 0.75 0.65 1"/>
     </body>
 
     <!-- [H] the doctor's hands: mocap spheres of radius 4 cm, parked far away until a scenario moves them.
