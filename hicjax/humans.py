@@ -13,7 +13,8 @@ Patient (the neck frame's pose; x along the neck, z up):
   sway   lateral sway along y, `magnitude` m amplitude at 0.4 Hz.
   lean   the patient lifts toward the probe: +z by `magnitude` m, slow ramps (40 % of the duration); the
          scan path is in the neck frame, so the robot follows.
-  turn   the head turns away: the neck shifts sideways by `magnitude` m (contact is lost), then back.
+  turn   the head turns away: the neck rolls sideways under the probe by `magnitude` m against the neck frame
+         (the camera's, to which the scan path is attached; contact is lost), then back.
   sneeze a fast bump +z of `magnitude` m.
 Doctor (left hand grasps; right hand approaches or contacts the elbow, link 4):
   grasp    the hand reaches the probe in 0.5 s, holds it through a spring-damper (300 N/m, 20 N s/m) and
@@ -67,8 +68,9 @@ class Humans(NamedTuple):
     """The humans' stage outputs of one cycle.
 
     Attributes:
-      neck_p: (3,) neck frame origin [m].  neck_v: (3,) its displacement's rate in the neck frame [m/s] (the
-        patient's motion, which ``physics.step`` drives the neck's joints with).
+      neck_p: (3,) neck frame origin [m] (the patient's, to which the scan path is attached).  neck_q: (3,) the
+        neck's displacement and neck_v: (3,) its rate, in the neck frame [m, m/s], which ``physics.step`` drives
+        the neck's joints with.  neck_at: (3,) where the neck is, world [m] (what the camera sees the probe on).
       hands: ((3,), (3,)) left and right hand centres [m].
       hand_links: (HandLink, HandLink) of the two hands.
       f_probe: (3,) force on the probe at the TCP [N].  xfrc: (6,) the same as a wrench at the probe's centre of
@@ -77,7 +79,9 @@ class Humans(NamedTuple):
     """
 
     neck_p: jax.Array
+    neck_q: jax.Array
     neck_v: jax.Array
+    neck_at: jax.Array
     hands: tuple
     hand_links: tuple
     f_probe: jax.Array
@@ -96,20 +100,26 @@ def _smoothstep(x):
     return x * x * (3.0 - 2.0 * x)
 
 
+REACH = 0.4  # [m] the doctor's hand comes in toward the arm from this far out on its side
+
+
 def window(ev: Event, t, ramp):
     """0 before, 1 inside [t0, t0 + dur] (smooth ramps of ``ramp`` s at each end), 0 after; 0 if off."""
     w = _smoothstep((t - ev.t0) / ramp) * _smoothstep((ev.t0 + ev.dur - t) / ramp)
     return jnp.where(ev.on, w, 0.0)
 
 
-def patient_offset(sc: Scenario, t) -> jax.Array:
-    """(3,) displacement of the neck frame, in the neck frame [m]."""
+def patient_offset(sc: Scenario, t) -> tuple[jax.Array, jax.Array]:
+    """(the neck frame's displacement (3,), the neck's displacement (3,)), both in the neck frame [m].  The
+    frame — the patient's, to which the scan path is attached — moves with the sway, lean and sneeze; a head
+    turn rolls the neck sideways under the probe against that frame (and the camera sees the probe off it)."""
     e = sc.events
     sway = e["sway"].mag * jnp.sin(2 * np.pi * SWAY_HZ * (t - e["sway"].t0)) * window(e["sway"], t, 0.3)
     lean = e["lean"].mag * window(e["lean"], t, 0.4 * e["lean"].dur)
     turn = e["turn"].side * e["turn"].mag * window(e["turn"], t, 0.25)
     sneeze = e["sneeze"].mag * window(e["sneeze"], t, 0.5 * e["sneeze"].dur)
-    return jnp.array([0.0, sway + turn, lean + sneeze])
+    frame = jnp.array([0.0, sway, lean + sneeze])
+    return frame, frame + jnp.array([0.0, turn, 0.0])
 
 
 def _grasping_hand(sc: Scenario, geo: Geometry, t, tcp, state: HumansState):
@@ -138,7 +148,7 @@ def _grasping_hand(sc: Scenario, geo: Geometry, t, tcp, state: HumansState):
 def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
     """The right hand: (position (3,), the force it pushes the elbow with (3,) [N], the point it acts at (3,),
     whether it is pushing ()).  It approaches the elbow's home position, or follows the elbow and pushes it
-    along the arm's side."""
+    along the arm's side, coming in from that side."""
     a, c = sc.events["approach"], sc.events["contact"]
     park_r = jnp.asarray(geo.park[1])
     surface = geo.hand_radius + geo.elbow_radius
@@ -148,7 +158,12 @@ def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
     elbow = kin.frames_p[ELBOW] + kin.frames_R[ELBOW] @ c_loc  # the link4 capsule's centre now
     out = c.side * lateral(elbow)  # from the elbow toward the hand
     w_a, w_c = window(a, t, 0.4), window(c, t, 0.3)
-    hand = jnp.where(w_c > 0, park_r + (elbow + out * surface - park_r) * w_c, park_r + (near - park_r) * w_a)
+    # the hand comes in from its own side and leaves the same way (from REACH m out along the side's normal),
+    # so its path never crosses the arm; parked far away otherwise
+    side_a = a.side * jnp.asarray(geo.lateral)
+    touch = elbow + out * surface
+    hand = jnp.where(w_c > 0, touch + out * REACH * (1.0 - w_c),
+                     jnp.where(w_a > 0, near + side_a * REACH * (1.0 - w_a), park_r))
     return hand, -out * (c.mag * w_c), elbow + out * geo.elbow_radius, w_c > 0
 
 
@@ -201,8 +216,8 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
          ) -> tuple[HumansState, Humans]:
     """The humans at time t [s] against the arm's current kinematics and joint velocity qd (7,)."""
     neck_R = jnp.asarray(geo.patient_R, float)
-    offset, neck_v = jax.jvp(lambda s: patient_offset(sc, s), (t,), (jnp.ones_like(t),))
-    neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ offset
+    (frame, neck_q), (_, neck_v) = jax.jvp(lambda s: patient_offset(sc, s), (t,), (jnp.ones_like(t),))
+    neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ frame
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
     right, push, push_at, pushing = _arm_hand(sc, geo, t, kin)
     hands = (left, right)
@@ -214,7 +229,8 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     f_probe = f_push + f_grasp
     com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(geo.probe_com, float)
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
-    return state, Humans(neck_p=neck_p, neck_v=neck_v, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
+    neck_at = jnp.asarray(geo.patient_p, float) + neck_R @ neck_q
+    return state, Humans(neck_p=neck_p, neck_q=neck_q, neck_v=neck_v, neck_at=neck_at, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
                          tau_link=tau_link, f_grasp=linalg.safe_norm(f_grasp), f_link=f_link)
 
 
@@ -222,7 +238,8 @@ def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
     """The humans before anything happens: the neck at rest, both hands parked, no forces."""
     hands = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
     z3, z = jnp.zeros(3), jnp.zeros(())
-    return Humans(neck_p=jnp.asarray(geo.patient_p, float), neck_v=z3, hands=hands,
+    return Humans(neck_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3,
+                  neck_at=jnp.asarray(geo.patient_p, float), hands=hands,
                   hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, xfrc=jnp.zeros(6),
                   tau_link=jnp.zeros(7), f_grasp=z, f_link=z)
 

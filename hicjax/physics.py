@@ -42,11 +42,10 @@ def step(scene: Scene, geo: Geometry, mx_sim, d: mjx.Data, tau: jax.Array, hum: 
     Returns (next data, the mocap positions applied (nmocap, 3))."""
     ids = scene.ids
     drive_q, drive_v = np.array(ids.patient_qpos), np.array(ids.patient_dof)
-    offset = jnp.asarray(geo.patient_R, float).T @ (hum.neck_p - jnp.asarray(geo.patient_p, float))
     mocap_pos = d.mocap_pos.at[ids.patient_mocap].set(hum.neck_p)
     mocap_pos = mocap_pos.at[ids.hand_mocap[0]].set(hum.hands[0]).at[ids.hand_mocap[1]].set(hum.hands[1])
     mocap_quat = d.mocap_quat.at[ids.patient_mocap].set(jnp.asarray(geo.patient_quat, float))
-    d = d.replace(ctrl=tau, mocap_pos=mocap_pos, mocap_quat=mocap_quat, qpos=d.qpos.at[drive_q].set(offset),
+    d = d.replace(ctrl=tau, mocap_pos=mocap_pos, mocap_quat=mocap_quat, qpos=d.qpos.at[drive_q].set(hum.neck_q),
                   qvel=d.qvel.at[drive_v].set(hum.neck_v),
                   qfrc_applied=d.qfrc_applied.at[:7].set(hum.tau_link),
                   xfrc_applied=d.xfrc_applied.at[ids.probe_body].set(hum.xfrc))

@@ -140,10 +140,10 @@ class Sensed(NamedTuple):
 
 
 def camera_truth(kin: Kinematics, hum: Humans, neck_R: jax.Array) -> jax.Array:
-    """(5,) the true d_h, d_b and d_p the camera samples."""
+    """(5,) the true d_h, d_b and d_p (the probe against the neck where it is) the camera samples."""
     d_h = jnp.min(jnp.stack([jnp.linalg.norm(h - kin.p) for h in hum.hands]))
     d_b = jnp.min(jnp.stack([hl.dist for hl in hum.hand_links]))
-    d_p = neck_R.T @ (kin.p - hum.neck_p)
+    d_p = neck_R.T @ (kin.p - hum.neck_at)
     return jnp.concatenate([jnp.stack([d_h, d_b]), d_p])
 
 

@@ -212,7 +212,7 @@ def test_metrics_of_the_undisturbed_scan(quiet):
 
 def test_momentum_observer_converges_on_a_constant_push(scene):
     """The arm held by gravity compensation and damping; a constant 5 N m on joint 2 from t = 0."""
-    push = jnp.zeros(8).at[1].set(5.0).at[3].set(-3.0)
+    push = jnp.zeros(scene.mj.nv).at[1].set(5.0).at[3].set(-3.0)
 
     def step(c, _):
         d, obs = c
@@ -403,7 +403,9 @@ def test_experiment1_follows_the_papers_narrative(exp1):
     assert all(any(m == o for m in it) for o in order), [modes.MODE_NAMES[m] for m in seq]
     assert modes.GUIDING in mode_at(tr, 7.2, 8.8)
     assert modes.RECOVERY in mode_at(tr, 10.5, 12.0), "the head turn loses the contact"
-    steady = tr.t > 14.0
+    # the sneeze at 13 s (12 mm up and back in 0.2 s) throws the probe off the neck: recovery, then scanning
+    assert modes.RECOVERY in mode_at(tr, 13.0, 14.5)
+    steady = tr.t > 14.8
     assert set(int(m) for m in tr.mode[steady]) == {modes.SCANNING}
     assert 7.0 <= tr.f_z[steady].mean() <= 13.0
     assert np.linalg.norm(tr.x1_err[steady, :3], axis=1).max() <= 0.04

@@ -101,6 +101,7 @@ def _press_neck(scene, force_n, steps=3000):
         F = np.array([0.0, 0.0, -force_n]) - 2000 * e_xy - 80 * v * np.array([1, 1, 0]) - np.array([0, 0, 20 * v[2]])
         tau = g + Jp.T @ F + Jr.T @ (100 * w_err - 5 * Jr @ d.qvel[:7]) - 5 * d.qvel[:7]
         d.ctrl[:] = tau
+        d.qpos[list(scene.ids.patient_qpos)], d.qvel[list(scene.ids.patient_dof)] = 0.0, 0.0  # the patient at rest
         mujoco.mj_step(m, d)
     mujoco.mj_forward(m, d)
     assert d.ncon == 1

@@ -186,8 +186,10 @@ def test_a_study_of_variants_and_its_report(tmp_path):
     out = str(tmp_path / "study")
     sweep.run(sweep.Sweep(spec), out, log=lambda *_: None)
     text = report.report([out], str(tmp_path / "docs"))
-    rows = [line for line in text.splitlines() if line.startswith("| default") or line.startswith("| hard_switching")]
-    assert len(rows) == 2 and all(r.endswith("0/1 |") for r in rows)
+    rows = [line for line in text.splitlines() if line.startswith(("| default", "| hard_switching"))]
+    assert [r.split(" |")[0] for r in rows if r.endswith("0/1 |")] == ["| default", "| hard_switching"]
+    assert "Paired differences to `default`" in text and len([r for r in rows if not r.endswith("0/1 |")]) == 1, \
+        "one paired row (hard_switching − default); one scenario gives no interval"
     assert os.path.getsize(tmp_path / "docs" / "study.png") > 0
     assert (tmp_path / "docs" / "results.md").read_text().startswith("<!-- written by: hicjax report")
     with open(os.path.join(out, "points.csv"), newline="") as fh:
