@@ -49,6 +49,10 @@ class ControllerCfg:
                                                           "schedules to the applied stiffness [s]; 0: none")
     velocity_filter: float = _field(0.01, traced=True, doc="time constant of the low-pass filter of the joint "
                                                          "velocity the damping acts on [s]; 0: none")
+    limit_margin: float = _field(0.2, positive=True, traced=True,
+                                 doc="joint-limit zone [rad]: inside it a null-space spring-damper pushes back")
+    limit_stiffness: float = _field(100.0, traced=True, doc="the joint-limit spring [N m/rad]; 0: none")
+    limit_damping: float = _field(10.0, traced=True, doc="the joint-limit damping at the zone's end [N m s/rad]")
     null_space: str = _field("dynamic", choices=("dynamic", "kinematic"), traced=True,
                              doc="dynamic: the decoupled law; kinematic: the projector I - J1^T J1^T+ with "
                                  "C qd compensation instead of tau_d (ablation)")
@@ -159,6 +163,9 @@ class ScenarioCfg:
     scan_T: float = _field(8.0, positive=True, doc="task time T of the scan path [s]")
     scan_length: float = _field(0.06, positive=True, doc="length of the scan path along the neck [m] (7.5 mm/s)")
     target_force: float = _field(10.0, positive=True, doc="pre-load force the path is designed for [N]")
+    solver_iterations: int = _field(1, positive=True, static="it changes the simulated model",
+                                    doc="MuJoCo's constraint-solver iterations (1: reverse-mode gradients work; "
+                                        "more: a converged contact solve for forward runs, docs/design.md §7)")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
     path_depth: float = _field(0.0, doc="depth of the scan path below the neck surface [m]; 0: designed from "
@@ -182,9 +189,6 @@ class RunCfg:
                          static="it fixes the Trajectory's length")
     strategy: str = _field("auto", choices=("auto", "vmap", "loop"),
                            doc="batch execution: vmap (GPU), a loop of jitted rollouts (CPU), auto by backend")
-    solver_iterations: int = _field(1, positive=True, static="it changes the simulated model",
-                                    doc="MuJoCo's constraint-solver iterations (1: reverse-mode gradients work; "
-                                        "more: a converged contact solve for forward runs, docs/design.md §7)")
 
 
 @dataclasses.dataclass

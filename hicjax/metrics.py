@@ -39,8 +39,8 @@ METRICS = {  # name: (unit, definition)
                                "null_leakage; NaN without such a window"),
     "avoid_clearance": ("m", "least true distance of the doctor's hands to the arm while avoiding; NaN without avoiding"),
     "contact_force": ("N", "largest doctor–link contact force while contacting; NaN without contacting"),
-    "contact_yield": ("rad", "largest |q1 − x2d| while contacting (how far the null space yields to the touch); "
-                             "NaN without contacting"),
+    "contact_yield": ("rad", "range of q1 while contacting (how far the null space yields to the touch); NaN "
+                             "without contacting"),
     "link_force_peak": ("N", "largest doctor–link contact force"),
     "guiding_effort": ("N", "mean hand–probe coupling force while guiding; NaN without guiding"),
     "tau_rate_peak": ("N m/s", "largest one-cycle torque change of any joint divided by dt, max_j |Δτ_j| / dt"),
@@ -73,8 +73,9 @@ METRICS = {  # name: (unit, definition)
                             "nominal model, so model mismatch shows (docs/design.md §6)"),
     "tank_min": ("J", "lowest tank energy; the gates keep it at tank.T_min or above (up to the robot interface's "
                       "changes of the command, which the tank pays ungated)"),
-    "passive": ("bool", f"passivity ≤ {PASSIVITY_TOL:g} J (the integrator's error expected on a constant-gain, "
-                        "fixed-set-point rollout)"),
+    "passive": ("bool", f"passivity ≤ {PASSIVITY_TOL:g} J (above the integrator's error, measured 0 on a "
+                        "constant-gain, fixed-set-point rollout) and, with the tank on, the tank never below 0 (so "
+                        "the storage stays nonnegative)"),
     "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
                        "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }
@@ -188,7 +189,7 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
                                 if np.any(event) else float("nan"))
     out["avoid_clearance"] = _masked(np.min, np.asarray(tr.clearance), mode == modes.AVOIDING)
     out["contact_force"] = _masked(np.max, np.asarray(tr.link_force_peak), mode == modes.CONTACTING)
-    out["contact_yield"] = _masked(np.max, np.abs(np.asarray(tr.x2_err)), mode == modes.CONTACTING)
+    out["contact_yield"] = _masked(np.ptp, np.asarray(tr.q1), mode == modes.CONTACTING)
     out["link_force_peak"] = float(np.max(tr.link_force_peak))
     out["guiding_effort"] = _masked(np.mean, np.asarray(tr.grasp_force), mode == modes.GUIDING)
     rate = np.asarray(tr.tau_rate_peak)
@@ -200,7 +201,7 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
     out["passivity_loop"] = float(tank.passivity_measure(np.asarray(tr.H), np.asarray(tr.E_port)))
     out["tank_min"] = float(np.min(tr.tank))
     out.update(_robot_events(tr, cfg, win))
-    out["passive"] = bool(out["passivity"] <= PASSIVITY_TOL)
+    out["passive"] = bool(out["passivity"] <= PASSIVITY_TOL and (not cfg.tank.enabled or out["tank_min"] >= 0.0))
     out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["force_peak"]
     out["iso_hand_margin"] = ISO_TS_15066_N["hand"] - out["link_force_peak"]
     nonfinite, limit = np.asarray(tr.nonfinite), np.asarray(tr.limit)

@@ -46,7 +46,9 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
                                     lambda_damping=f(c.damping == "lambda"), use_tau_d=f(c.tau_d),
                                     cancel_external=f(c.cancel_external), friction_comp=f(c.friction_comp),
                                     kinematic_null=f(c.null_space == "kinematic"),
-                                    stiffness_filter=f(c.stiffness_filter), velocity_filter=f(c.velocity_filter)),
+                                    stiffness_filter=f(c.stiffness_filter), velocity_filter=f(c.velocity_filter),
+                                    limit_margin=f(c.limit_margin), limit_stiffness=f(c.limit_stiffness),
+                                    limit_damping=f(c.limit_damping)),
         factors=FactorParams(**{k: f(getattr(fa, k)) for k in FactorParams._fields}),
         thresholds=Thresholds(**{k: f(getattr(th, k)) for k in Thresholds._fields}),
         modes=ModeParams(delta=f(mo.delta), T_rec=f(mo.T_rec), q1_min=f(q1_lo + AVOID_MARGIN),
@@ -120,10 +122,10 @@ class Plan:
 def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
     """The plan of ``cfg`` on ``scene`` (the packaged one by default); ``spec_changes`` replace RolloutSpec
     fields the config does not set (``remat``, ``grad_window`` for reverse-mode gradients)."""
-    iterations = cfg.run.solver_iterations
+    iterations = cfg.scenario.solver_iterations
     scene = scene or load_scene(solver_iterations=None if iterations == 1 else iterations)
     if int(scene.mj.opt.iterations) != iterations:
-        raise ConfigError(f"run.solver_iterations is {iterations} but the scene given solves with "
+        raise ConfigError(f"scenario.solver_iterations is {iterations} but the scene given solves with "
                           f"{int(scene.mj.opt.iterations)}: load it with load_scene(solver_iterations={iterations})")
     rs = dataclasses.replace(rollout_spec(cfg, scene), **spec_changes)
     key = (id(scene), rs)

@@ -90,7 +90,7 @@ class Trajectory(NamedTuple):
     tank: Last  # (T,) tank energy [J]
     H: Last  # (T,) closed-loop storage ½ q̇ᵀMq̇ + V_c [J]
     E_port: Last  # (T,) energy supplied through the ports [J]
-    V_c: Last  # (T,) the controller's storage: springs (+ tank when on) [J]
+    V_c: Last  # (T,) the controller's storage: the springs, the joint-limit potential (+ tank when on) [J]
     W_c: Last  # (T,) work the law has delivered to the arm before this cycle [J]
     tau: Last  # (T, 7)
     q1: Last  # (T,)
@@ -198,13 +198,15 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         K2_t = factors.filtered((1 - w) * K2_t + w * K2_m, c.tank.K2, sp.controller.stiffness_filter, dt)
         ts, des, x1_err = tank.schedule(c.tank, sp.tank, K1_t, K2_t, des, kin.p, kin.R, q[0])
         info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_max=tau_max, tau_e=y.tau_e,
-                          x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping)
+                          x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping, q=q,
+                          q_range=(q_lo, q_hi))
         g_c = tank.inject_gate(ts, sp.tank, tank.injection_bound(dec, qd, info, y.tau_e, dt))
         rb, sent = robot.step(c.robot, ctl.gated(info, g_c), sp.robot, tau_max, dt)
         d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, sent.tau, hum)
         ss = sensing.observe(ss, dec, qd, sent.tau, sp.sensing.observer_gain, dt)
 
-        V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled)
+        V_lim = ctl.joint_limit_torque(q, y.qd_f, q_lo, q_hi, sp.controller)[1]
+        V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled) + V_lim
         H = 0.5 * qd @ kin.M @ qd + V_c
         dq = d.qpos[:7] - q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
         ts = tank.settle(ts, sp.tank, dq @ (sent.tau - ctl.passive_reference(info)), -dq @ info.tau_damp)

@@ -4,7 +4,7 @@
 base: configs/default.yaml
 variants:
   iterations_1: {}
-  iterations_8: {run.solver_iterations: 8}
+  iterations_8: {scenario.solver_iterations: 8}
 rollouts: 256
 seed: 13
 objective: {metric: scan_force_rms_err, goal: min}

@@ -126,6 +126,34 @@ def test_kinematic_null_space_projection_disturbs_the_main_task(isolation):
     assert float(ep_kin.max()) > 5 * float(ep_on.max())
 
 
+def test_joint_limit_torque_acts_only_near_limits_and_only_in_the_null_space(scene):
+    """Zero (exactly) outside the zones; inside, a spring-damper pushing back; the law applies its null-space
+    part, which exerts no main-task force (Z1 J̄2ᵀ = 0) and leaves the command unchanged away from limits."""
+    params = plan.study_params(config.Config(), scene).controller
+    q_lo, q_hi = (jnp.asarray(x, jnp.float32) for x in scene.mj.jnt_range[:7].T)
+    q = jnp.asarray(scene.q_home, jnp.float32)
+    tau, V = ctl.joint_limit_torque(q, jnp.zeros(7), q_lo, q_hi, params)
+    assert float(jnp.max(jnp.abs(tau))) == 0.0 and float(V) == 0.0, "home is far from every limit"
+    q_near = q.at[2].set(q_hi[2] - 0.05)  # 0.15 rad into joint 3's upper zone (joint 3 swivels the elbow)
+    tau, V = ctl.joint_limit_torque(q_near, jnp.zeros(7).at[2].set(0.3), q_lo, q_hi, params)
+    assert float(tau[2]) == pytest.approx(-100.0 * 0.15 - 10.0 * 0.75 * 0.3, rel=1e-4)
+    assert float(V) == pytest.approx(0.5 * 100.0 * 0.15**2, rel=1e-4)
+    des = ctl.Desired(p=jnp.zeros(3), R=jnp.eye(3), v=jnp.zeros(6), a=jnp.zeros(6), q1=q_near[0])
+    dec = dynamics.decouple(scene, q_near, jnp.zeros(7))
+    kw = dict(tau_max=jnp.asarray(scene.tau_max), x1_err=jnp.zeros(6))
+    with_lim = ctl.torque(dec, jnp.zeros(7), q_near[0], des, params.K1g, params.K2g, params, q=q_near,
+                          q_range=(q_lo, q_hi), **kw)
+    without = ctl.torque(dec, jnp.zeros(7), q_near[0], des, params.K1g, params.K2g, params, **kw)
+    extra = with_lim.tau_cmd - without.tau_cmd
+    assert float(jnp.linalg.norm(extra)) > 1.0, "the null-space part of the push-back is applied"
+    assert float(extra[2]) < 0.0, "it pushes joint 3 back"
+    np.testing.assert_allclose(dec.Z1 @ extra, 0.0, atol=1e-3 * float(jnp.linalg.norm(extra)))
+    dec_home = dynamics.decouple(scene, q, jnp.zeros(7))
+    far = ctl.torque(dec_home, jnp.zeros(7), q[0], des, params.K1g, params.K2g, params, q=q, q_range=(q_lo, q_hi), **kw)
+    np.testing.assert_array_equal(far.tau_cmd, ctl.torque(dec_home, jnp.zeros(7), q[0], des, params.K1g, params.K2g,
+                                                          params, **kw).tau_cmd)
+
+
 def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene):
     """float32: the elbow stretched (q4 → the value where σ_min(J1) is least, from home) — the damped decoupling
     and the law stay finite and bounded all the way; at states with ‖z‖ = Π σ_i(J1) ≥ SINGULAR_W (home and

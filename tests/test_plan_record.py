@@ -38,7 +38,7 @@ def test_every_continuous_traced_key_is_a_leaf_of_the_parameters(scene):
 def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     static = config.static_keys()
     assert set(static) == {"scenario.duration", "run.stride", "sensing.camera_rate", "sensing.camera_latency",
-                           "sensing.tau_e", "scenario.force_limit", "controller.damping", "run.solver_iterations"}
+                           "sensing.tau_e", "scenario.force_limit", "controller.damping", "scenario.solver_iterations"}
     base = plan.rollout_spec(config.Config(), scene)
     changes = {"scenario.duration": 2.0, "run.stride": 20, "sensing.camera_rate": 15.0, "sensing.camera_latency": 0.01,
                "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda"}
@@ -49,10 +49,10 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
         assert plan.rollout_spec(config.load(overrides={key: value}), scene) == base, key
     assert base.dt == float(scene.mj.opt.timestep) and base.steps == 12000
     # the solver's iterations fix the simulated model instead: another scene, so another rollout function
-    more = plan.make_plan(config.load(overrides={"run.solver_iterations": 4}))
+    more = plan.make_plan(config.load(overrides={"scenario.solver_iterations": 4}))
     assert int(more.scene.mj.opt.iterations) == 4 and more.rollout is not plan.make_plan(config.Config()).rollout
     with pytest.raises(config.ConfigError, match="solver_iterations"):
-        plan.make_plan(config.load(overrides={"run.solver_iterations": 4}), scene)
+        plan.make_plan(config.load(overrides={"scenario.solver_iterations": 4}), scene)
 
 
 class Rec(NamedTuple):

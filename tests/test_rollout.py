@@ -73,20 +73,48 @@ def test_grasp_drives_guiding(sim):
     assert tr.K1[sel, 0].min() < 0.1 * 1500, "the robot goes soft while guided"
 
 
-def test_approach_drives_avoiding_and_contact_drives_contacting(sim):
-    tr = sim(scripted(approach=(2.5, 1.5, 0.02), contact=(4.5, 1.0, 20.0)))
-    assert modes.AVOIDING in mode_at(tr, 2.6, 4.0)
-    assert modes.CONTACTING in mode_at(tr, 4.6, 5.5)
+EXPERIMENT2 = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 20.0)}
+
+
+@pytest.fixture(scope="module")
+def experiment2(sim, scene):
+    """Experiment 2 scripted: the hand approaches the elbow (2.5-4 s), later pushes it with 20 N (4.5-5.5 s);
+    the default, no avoiding motion (Δ = 0), and no a_n compliance; (trajectory, metrics) each."""
+    out = {}
+    for name, over in {"default": {}, "no_avoiding": {"modes.delta": 0.0},
+                       "no_an_compliance": {"modes.an_compliance": False}}.items():
+        cfg = config.apply_overrides(scripted(**EXPERIMENT2), over)
+        tr = sim(cfg)
+        out[name] = (tr, metrics.rollout_metrics(tr, cfg, float(scene.mj.opt.timestep)))
+    return out
+
+
+def test_experiment2_modes_and_main_task(experiment2):
+    """Scanning → avoiding → scanning → contacting → scanning; during both events the main task stays within
+    the bounds below (measured: leakage 2.2 mm, ᴱf_z change 1.4 N), the stiffness k_d2 drops in the contact and
+    q1 moves away in avoiding."""
+    tr, m = experiment2["default"]
+    assert modes.AVOIDING in mode_at(tr, 2.6, 4.0) and modes.CONTACTING in mode_at(tr, 4.6, 5.5)
+    assert mode_at(tr, 5.8, 6.0) == {modes.SCANNING}
+    assert m["null_leakage"] < 0.005 and m["null_force_change"] < 3.0
     base = (tr.t > 2.0) & (tr.t < 2.4)
-    null = (tr.t > 2.6) & (tr.t < 5.5)
-    err = np.linalg.norm(tr.x1_err[:, :3], axis=1)
-    # main task during the null-space events stays within 5 mm of the undisturbed scan (measured ≈ 3 mm)
-    assert err[null].max() - err[base].mean() < 0.005
-    assert abs(tr.f_z[null].mean() - tr.f_z[base].mean()) < 2.0
-    contact = (tr.t > 4.8) & (tr.t < 5.4)
+    contact = (tr.t > 4.8) & (tr.t < 5.3)
     assert tr.K2[contact].min() < 0.5 * tr.K2[base].mean(), "k_d2 drops during the contact"
-    avoid = (tr.t > 2.8) & (tr.t < 3.9)
-    assert np.ptp(tr.q1[avoid]) > 0.02, "q1 moves away in avoiding"
+    assert np.ptp(tr.q1[(tr.t > 2.8) & (tr.t < 3.9)]) > 0.02, "q1 moves away in avoiding"
+
+
+def test_experiment2_ablations(experiment2):
+    """The a_n compliance lets the null space yield to the touch (range of q1 while contacting) more than the
+    stiff null space does; the force of the doctor's (force-controlled) push is 20 N either way, so compliance
+    shows as yield, not as a lower force.  Avoiding keeps the hand clear of the arm (no touch while avoiding) but
+    gains no clearance over Δ = 0 here: q1's swivel moves the elbow along the hand, not away (measured 12.4 mm
+    against 14.7 mm)."""
+    (_, m), (_, m_still), (_, m_stiff) = (experiment2[k] for k in ("default", "no_avoiding", "no_an_compliance"))
+    for x in (m, m_still, m_stiff):
+        assert x["contact_force"] == pytest.approx(20.0, abs=0.5)
+        assert x["avoid_clearance"] > 0.0, "the approaching hand never touches the arm"
+    assert m["contact_yield"] > 1.5 * m_stiff["contact_yield"]
+    assert abs(m["avoid_clearance"] - m_still["avoid_clearance"]) < 0.005
 
 
 def test_head_turn_loses_contact_and_recovers(sim):
