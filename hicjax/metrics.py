@@ -39,8 +39,8 @@ METRICS = {  # name: (unit, definition)
                                "null_leakage; NaN without such a window"),
     "avoid_clearance": ("m", "least true distance of the doctor's hands to the arm while avoiding; NaN without avoiding"),
     "contact_force": ("N", "largest doctor–link contact force while contacting; NaN without contacting"),
-    "contact_yield": ("rad", "range of q1 while contacting (how far the null space yields to the touch); NaN "
-                             "without contacting"),
+    "contact_yield": ("rad", "range of x̃2 = q1 − x2d while contacting (how far the null space yields from its "
+                             "set-point to the touch); NaN without contacting"),
     "link_force_peak": ("N", "largest doctor–link contact force"),
     "guiding_effort": ("N", "mean hand–probe coupling force while guiding; NaN without guiding"),
     "tau_rate_peak": ("N m/s", "largest one-cycle torque change of any joint divided by dt, max_j |Δτ_j| / dt"),
@@ -189,7 +189,7 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
                                 if np.any(event) else float("nan"))
     out["avoid_clearance"] = _masked(np.min, np.asarray(tr.clearance), mode == modes.AVOIDING)
     out["contact_force"] = _masked(np.max, np.asarray(tr.link_force_peak), mode == modes.CONTACTING)
-    out["contact_yield"] = _masked(np.ptp, np.asarray(tr.q1), mode == modes.CONTACTING)
+    out["contact_yield"] = _masked(np.ptp, np.asarray(tr.x2_err), mode == modes.CONTACTING)
     out["link_force_peak"] = float(np.max(tr.link_force_peak))
     out["guiding_effort"] = _masked(np.mean, np.asarray(tr.grasp_force), mode == modes.GUIDING)
     rate = np.asarray(tr.tau_rate_peak)

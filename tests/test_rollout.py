@@ -79,10 +79,11 @@ EXPERIMENT2 = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 20.0)}
 @pytest.fixture(scope="module")
 def experiment2(sim, scene):
     """Experiment 2 scripted: the hand approaches the elbow (2.5-4 s), later pushes it with 20 N (4.5-5.5 s);
-    the default, no avoiding motion (Δ = 0), and no a_n compliance; (trajectory, metrics) each."""
+    the default, no avoiding motion (Δ = 0), no a_n compliance, and neither; (trajectory, metrics) each."""
     out = {}
     for name, over in {"default": {}, "no_avoiding": {"modes.delta": 0.0},
-                       "no_an_compliance": {"modes.an_compliance": False}}.items():
+                       "no_an_compliance": {"modes.an_compliance": False},
+                       "still_and_stiff": {"modes.delta": 0.0, "modes.an_compliance": False}}.items():
         cfg = config.apply_overrides(scripted(**EXPERIMENT2), over)
         tr = sim(cfg)
         out[name] = (tr, metrics.rollout_metrics(tr, cfg, float(scene.mj.opt.timestep)))
@@ -104,16 +105,17 @@ def test_experiment2_modes_and_main_task(experiment2):
 
 
 def test_experiment2_ablations(experiment2):
-    """The a_n compliance lets the null space yield to the touch (range of q1 while contacting) more than the
-    stiff null space does; the force of the doctor's (force-controlled) push is 20 N either way, so compliance
-    shows as yield, not as a lower force.  Avoiding keeps the hand clear of the arm (no touch while avoiding) but
-    gains no clearance over Δ = 0 here: q1's swivel moves the elbow along the hand, not away (measured 12.4 mm
-    against 14.7 mm)."""
-    (_, m), (_, m_still), (_, m_stiff) = (experiment2[k] for k in ("default", "no_avoiding", "no_an_compliance"))
-    for x in (m, m_still, m_stiff):
+    """The a_n compliance lets the null space yield to the touch: with x2d still (Δ = 0, so its return from
+    avoiding does not enter the yield), the range of x̃2 while contacting is 14.9 mrad compliant against 2.7
+    stiff (measured).  The force of the doctor's (force-controlled) push is 20 N either way: compliance shows as
+    yield, not as a lower force.  Avoiding keeps the approaching hand off the arm but gains no clearance over
+    Δ = 0 here (12.4 against 14.7 mm): q1's swivel moves the elbow along the hand, not away."""
+    m, m_still, m_stiff, m_both = (experiment2[k][1] for k in ("default", "no_avoiding", "no_an_compliance",
+                                                               "still_and_stiff"))
+    for x in (m, m_still, m_stiff, m_both):
         assert x["contact_force"] == pytest.approx(20.0, abs=0.5)
         assert x["avoid_clearance"] > 0.0, "the approaching hand never touches the arm"
-    assert m["contact_yield"] > 1.5 * m_stiff["contact_yield"]
+    assert m_still["contact_yield"] > 3.0 * m_both["contact_yield"]
     assert abs(m["avoid_clearance"] - m_still["avoid_clearance"]) < 0.005
 
 
@@ -172,11 +174,11 @@ LITERAL = {"modes.handover_time": 0.0, "controller.stiffness_filter": 0.0, "cont
 
 
 def test_hard_switching_jumps_where_the_smooth_law_does_not(sim):
-    """The doctor's hand approaches the arm, then pushes a link with 40 N (avoiding ⇄ contacting, 6 transitions
-    after 2 s): with thresholded factors the stiffness switches in one cycle.  Both as the paper's literal law
-    (LITERAL); measured after 2 s: peak raw |τ̇| 13017 (hard) against 363 N m/s (smooth), largest torque step at
-    a transition 0.39 against 0.23 N m."""
-    events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 40.0)}
+    """The doctor's hand approaches the arm, then pushes a link with 20 N (avoiding ⇄ contacting, 5-7
+    transitions after 2 s): with thresholded factors the stiffness switches in one cycle.  Both as the paper's
+    literal law (LITERAL); measured after 2 s: peak raw |τ̇| 2598 (hard) against 114 N m/s (smooth), largest
+    torque step at a transition 2.6 against 0.06 N m."""
+    events = {"approach": (2.5, 1.5, 0.02), "contact": (4.5, 1.0, 20.0)}
     smooth = sim(config.apply_overrides(scripted(**events), LITERAL))
     hard = sim(config.apply_overrides(scripted(**events), {**LITERAL, "modes.switching": "hard"}))
     late = smooth.t > 2.0
