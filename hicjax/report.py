@@ -31,7 +31,6 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
     ("avoid_clearance", "clearance while avoiding", 1e3, "mm"),
     ("null_force_change", "ᴱf_z change in null-space events", 1.0, "N"),
     ("contact_force", "doctor–link force while contacting", 1.0, "N"),
-    ("contact_yield", "null-space yield while contacting", 1.0, "rad"),
     ("link_force_peak", "doctor–link peak force", 1.0, "N"),
     ("guiding_effort", "guiding effort", 1.0, "N"),
     ("passivity", "passivity measure, controller port", 1.0, "J"),
