@@ -98,6 +98,7 @@ class TorqueInfo(NamedTuple):
         the passive, unprojected J2ᵀ f2 + τ_lim (f2 = −K2 x̃2 − D2 q̇1, τ_lim the joint-limit torque); not part of
         τ_cmd (``gated``).
       tau_damp: (7,) the damping torques J1ᵀ(−D1 ẋ1,f) − e1 D2 q̇1,f of the passive reference (tank.py).
+      V_lim: () the joint-limit potential [J] (0 without q).
     """
 
     tau_cmd: jax.Array
@@ -113,6 +114,7 @@ class TorqueInfo(NamedTuple):
     tau_ff: jax.Array
     tau_cp: jax.Array
     tau_damp: jax.Array
+    V_lim: jax.Array
 
 
 def pose_error(p: jax.Array, R: jax.Array, p_d: jax.Array, R_d: jax.Array) -> jax.Array:
@@ -195,9 +197,9 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     projector = (1 - w) * dec.Jbar2[0] + w * dec.Z2[0]  # J̄2ᵀ, or Z2ᵀ for the kinematic projector Z2ᵀZ2
     f2 = -K2 * x2_err - D2 * x2_dot
     tau2 = projector * Z2J2T * f2
-    tau_lim = jnp.zeros_like(tau2)
+    tau_lim, V_lim = jnp.zeros_like(tau2), jnp.zeros((), tau2.dtype)
     if q is not None:
-        tau_lim, _ = joint_limit_torque(q, qd_damping, *q_range, params)
+        tau_lim, V_lim = joint_limit_torque(q, qd_damping, *q_range, params)
         tau2 = tau2 + projector * mm(dec.Z2[0], tau_lim)  # its null-space part: J̄2ᵀ Z2 τ_lim
     tau_d = ((1 - w) * params.use_tau_d * (mm(mu12[:, 0] * v2[0], J1) + dec.Jbar2[0] * mm(mu21[0], v1))
              + w * mm(dec.C, qd))
@@ -211,7 +213,7 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     tau_damp = (mm(-mm(D1, x1_dot), J1)).at[0].add(-D2 * x2_dot)
     return TorqueInfo(tau_cmd=tau_cmd, tau=tau, saturation=saturation, tau_d=tau_d, tau1=tau1, tau2=tau2,
                       x1_err=x1_err, x2_err=x2_err, D1=D1, D2=D2, tau_ff=tau_ff, tau_cp=tau_cp,
-                      tau_damp=tau_damp)
+                      tau_damp=tau_damp, V_lim=V_lim)
 
 
 def gated(info: TorqueInfo, g: jax.Array) -> jax.Array:

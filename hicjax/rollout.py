@@ -205,8 +205,7 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, sent.tau, hum)
         ss = sensing.observe(ss, dec, qd, sent.tau, sp.sensing.observer_gain, dt)
 
-        V_lim = ctl.joint_limit_torque(q, y.qd_f, q_lo, q_hi, sp.controller)[1]
-        V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled) + V_lim
+        V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled) + info.V_lim
         H = 0.5 * qd @ kin.M @ qd + V_c
         dq = d.qpos[:7] - q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
         ts = tank.settle(ts, sp.tank, dq @ (sent.tau - ctl.passive_reference(info)), -dq @ info.tau_damp)

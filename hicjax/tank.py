@@ -145,8 +145,9 @@ def injection_bound(dec: Decoupled, qd: jax.Array, info: TorqueInfo, tau_e: jax.
     """
     kin = dec.kin
     tau_inj = info.tau_ff - info.tau_cp
-    qdd = linalg.cho_solve(dec.M_chol, passive_reference(info) - kin.g - linalg.mm(dec.C, qd) - kin.B * qd + tau_e)
-    return dt * (linalg.mm(qd + dt * qdd, tau_inj) + dt * linalg.mm(tau_inj, linalg.cho_solve(dec.M_chol, tau_inj)))
+    rhs = passive_reference(info) - kin.g - linalg.mm(dec.C, qd) - kin.B * qd + tau_e
+    qdd, Minv_tau = linalg.cho_solve(dec.M_chol, jnp.stack([rhs, tau_inj], axis=1)).T  # one solve for both
+    return dt * (linalg.mm(qd + dt * qdd, tau_inj) + dt * linalg.mm(tau_inj, Minv_tau))
 
 
 def inject_gate(state: TankState, tp: TankParams, demand: jax.Array) -> jax.Array:
