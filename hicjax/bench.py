@@ -131,7 +131,7 @@ def _tune_spec(pl, overrides: dict | None = None) -> objective.Tune:
     over = {**(overrides or {}), "scenario.duration": pl.cfg.scenario.duration, "run.stride": 10}
     return objective.Tune({"overrides": over,
                       "params": {"controller.K1g": {"bounds": [0.25, 4.0]}, "controller.K2g": {"bounds": [5.0, 500.0]}},
-                      "weights": {"force_err": 1.0, "tracking_err": 100.0, "tau_rate": 1.0}})
+                      "weights": {"force_err": 1.0, "rate_margin": 1.0, "incomplete": 1.0}})
 
 
 def _runner(kind: str, strategy: str, n: int, steps: int, pl, progs: dict, inputs: dict, tu) -> _Runner:

@@ -107,30 +107,22 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from hicjax import config, objective, plots, tables, tune
-    from hicjax.helpers import atomic_write
+    from hicjax import config, objective, tune
 
     tu = objective.load(args.spec, overrides=config.parse_overrides(args.overrides))
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = _out(args, "tune", name)
     try:
-        res = tune.run(tu, out, force=args.force)
+        r = tune.tune_and_compare(tu, out, search=not args.no_search, evaluate_=not args.no_eval, force=args.force)
     except KeyboardInterrupt:
         print(f"\ninterrupted: rerun the same command to resume from the last checkpoint in {out}", file=sys.stderr)
         return 130
-    print(f"tuning {res['status']} after {res['steps_done']} steps in {res['wall_time_s']:.1f} s; best batch "
-          f"objective {res['best']['objective']:.5g} at step {res['best']['step']}: {res['best']['values']}"
-          if res["best"] else f"tuning {res['status']}: no finite gradient at all")
-    if res["best"] and not args.no_eval:
-        rows = tune.evaluate(tu, res["best"]["z"])
-        units = tu.column_units()
-        table = tables.evaluation_table(rows, units)
-        atomic_write(os.path.join(out, "evaluation.md"),
-                     f"Held-out evaluation ({tu.eval_rollouts} rollouts, seed {tu.eval_seed}):\n\n{table}\n")
-        atomic_write(os.path.join(out, "evaluation.json"), json.dumps({"rows": rows, "units": units}, indent=1))
-        plots.tuning_figure(res["history"], rows, os.path.join(out, "evaluation.png"))
-        print(table)
-    print(f"tuning directory: {out} (best.yaml: a config for hicjax run / sweep)")
+    res = r["result"]
+    best = res["best"]
+    print(f"tuning {res['status']} after {res['steps_done']} steps ({res['env_steps']:,} training env-steps) in "
+          f"{res['wall_time_s']:.1f} s; best validated: "
+          + (f"objective {best['objective']:.5g} after step {best['step']}: {best['values']}" if best else "none"))
+    print(f"tuning directory: {out} (best.yaml: a config for hicjax run / sweep; evaluation.md)")
     return 0 if res["status"] == "done" else 1
 
 
@@ -195,9 +187,25 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+def compilation_cache() -> str | None:
+    """Turns on JAX's persistent compilation cache for every command: $JAX_COMPILATION_CACHE_DIR when set, else
+    $XDG_CACHE_HOME/hicjax/jax (~/.cache/hicjax/jax); HICJAX_CACHE=off turns it off.  Returns the directory."""
+    if os.environ.get("HICJAX_CACHE", "").lower() in ("off", "0", "no"):
+        return None
+    import jax
+
+    d = os.environ.get("JAX_COMPILATION_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "hicjax", "jax")
+    jax.config.update("jax_compilation_cache_dir", d)
+    if "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS" not in os.environ:
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    return d
+
+
 def main(argv: list[str] | None = None) -> int:
     if argv is None:
         argv = sys.argv[1:]
+    compilation_cache()
     if argv[:1] == ["render"] and "MUJOCO_GL" not in os.environ:
         # mujoco fixes its GL backend when imported (hicjax imports it): start again with the backend chosen
         from hicjax.render import default_backend
@@ -260,14 +268,46 @@ def _parser() -> argparse.ArgumentParser:
                    help="batch execution (default: the base config's run.strategy)")
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser("tune", help="tune traced parameters by gradients (optax); resumes from its checkpoint")
-    p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune_gains.yaml")
+    p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune.yaml")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
     p.add_argument("--out", default=None, help="tuning directory (default: runs/tune-NAME; rerun to resume)")
     p.add_argument("--force", action="store_true", help="replace the results of another run in a non-empty --out")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
+    p.add_argument("--no-search", action="store_true", help="skip the random, grid and CMA-ES baselines")
     p.set_defaults(func=_cmd_tune)
+    p = sub.add_parser("gradcheck", help="pathwise gradient of a tuning spec against finite differences, per batch size")
+    p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune.yaml")
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
+    p.add_argument("--batches", default="16,64", help="comma-separated batch sizes (default 16,64)")
+    p.add_argument("--repeats", type=int, default=3, help="independent batches per size (default 3)")
+    p.add_argument("--h", type=float, default=0.05, help="central-difference step in z (default 0.05)")
+    p.add_argument("--params", default=None, help="comma-separated parameters to difference (default: all)")
+    p.add_argument("--out", default=None, help="output directory (default runs/gradcheck-NAME)")
+    p.set_defaults(func=_cmd_gradcheck)
     _tool_commands(sub)
     return parser
+
+
+def _cmd_gradcheck(args: argparse.Namespace) -> int:
+    from hicjax import config, gradcheck, objective
+    from hicjax.batch import resolve_strategy
+
+    tu = objective.load(args.spec, overrides=config.parse_overrides(args.overrides))
+    try:
+        batches = [int(x) for x in args.batches.split(",")]
+    except ValueError:
+        raise config.ConfigError(f"--batches: expected comma-separated integers, got {args.batches!r}") from None
+    if args.repeats < 2 or min(batches) < 1 or not args.h > 0:
+        raise config.ConfigError("gradcheck needs --repeats >= 2, batch sizes >= 1 and --h > 0")
+    keys = args.params.split(",") if args.params else None
+    unknown = set(keys or []) - {p.key for p in tu.params}
+    if unknown:
+        raise config.ConfigError(f"--params: {sorted(unknown)} are not parameters of {args.spec} "
+                                 f"({[p.key for p in tu.params]})")
+    out = _out(args, "gradcheck", os.path.splitext(os.path.basename(args.spec))[0])
+    gradcheck.run(tu, out, batches, args.repeats, args.h, resolve_strategy(tu.base_cfg.run.strategy), keys=keys)
+    print(f"gradcheck directory: {out} (gradcheck.csv, gradcheck.md)")
+    return 0
 
 
 def _tool_commands(sub) -> None:

@@ -61,6 +61,8 @@ class ControllerCfg:
 @dataclasses.dataclass
 class FactorsCfg:
     p: float = _field(6.0, positive=True, traced=True, doc="exponent of b(s)")
+    p_scale: list = _field([1.0, 1.0, 1.0, 1.0, 1.0], positive=True, traced=True,
+                           doc="per-factor multiples of p, the exponent of b(s) in a_h, a_p, a_f, a_n, a_b")
     r_h: float = _field(0.10, positive=True, traced=True, doc="hand-probe distance scale [m]")
     r_b: float = _field(0.12, positive=True, traced=True, doc="hand-arm distance scale [m]")
     r_p: float = _field(0.09, positive=True, traced=True, doc="neck region radius [m]")
@@ -168,8 +170,8 @@ class ScenarioCfg:
                                         "more: a converged contact solve for forward runs, docs/design.md §7)")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
-    path_depth: float = _field(0.0, doc="depth of the scan path below the neck surface [m]; 0: designed from "
-                                        "the gains so the default law settles at target_force")
+    path_depth: float = _field(0.0, doc="depth of the scan path below the neck surface [m]; 0: designed in the "
+                                        "rollout from its own gains so the default law settles at target_force")
     push: EventCfg = _event(0.3, [1.5, 4.0], [0.3, 0.8], [5.0, 15.0])  # patient pushes the probe [N]
     sway: EventCfg = _event(0.3, [1.0, 3.0], [1.0, 3.0], [0.003, 0.01])  # sway amplitude [m]
     lean: EventCfg = _event(0.3, [1.5, 4.0], [0.8, 1.5], [0.01, 0.02])  # lean into the probe [m]

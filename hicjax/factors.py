@@ -5,7 +5,7 @@ the F/T wrench.  Outputs: the five factors (``factors``) and, through ``schedule
 ``filtered``, the stiffness targets K1 (6,), K2 () the tank then applies.
 
 Every function is smooth and differentiable in its inputs, in every threshold and in the exponent p of the
-basic function, including at s = 0 and for very large s.
+basic function (and its per-factor multiples), including at s = 0 and for very large s.
 """
 
 from __future__ import annotations
@@ -34,13 +34,15 @@ class FactorParams(NamedTuple):
     """Traced shape parameters of the five factors.
 
     Attributes:
-      p: () exponent of b(s).
+      p: () exponent of b(s).  p_scale: (5,) per-factor multiples of p (a_h, a_p, a_f, a_n, a_b): factor i uses
+        b(s) = 1/(1 + s^(p p_scale[i])), the same family with its own steepness.
       r_h: () hand–probe distance scale [m].  r_b: () hand–body distance scale [m].
       r_p: () radius of the neck region [m].  x_top, x_bottom: () its ends along the neck axis [m].
       f_0: () contact-force threshold [N].  tau_0: () null-space torque threshold [N m].
     """
 
     p: jax.Array
+    p_scale: jax.Array
     r_h: jax.Array
     r_b: jax.Array
     r_p: jax.Array
@@ -62,26 +64,27 @@ class Factors(NamedTuple):
 
 def a_h(d_h: jax.Array, fp: FactorParams) -> jax.Array:
     """Probe grasped: b(d_h / r_h), d_h = hand–probe distance [m]."""
-    return basic(d_h / fp.r_h, fp.p)
+    return basic(d_h / fp.r_h, fp.p * fp.p_scale[0])
 
 
 def a_b(d_b: jax.Array, fp: FactorParams) -> jax.Array:
     """Doctor close to the arm: b(d_b / r_b), d_b = least hand–link distance [m]."""
-    return basic(d_b / fp.r_b, fp.p)
+    return basic(d_b / fp.r_b, fp.p * fp.p_scale[4])
 
 
 def a_p(d_p: jax.Array, fp: FactorParams) -> jax.Array:
     """Probe near the neck: d_p (3,) = probe position in the neck frame [m]; the neck region is the cylinder
     of radius r_p about the neck frame's x axis between x_bottom and x_top."""
-    radial = basic(safe_norm(d_p[1:]) / fp.r_p, fp.p)
+    p = fp.p * fp.p_scale[1]
+    radial = basic(safe_norm(d_p[1:]) / fp.r_p, p)
     half = 0.5 * (fp.x_top - fp.x_bottom)
-    axial = basic(jnp.abs(d_p[0] - 0.5 * (fp.x_top + fp.x_bottom)) / half, fp.p)
+    axial = basic(jnp.abs(d_p[0] - 0.5 * (fp.x_top + fp.x_bottom)) / half, p)
     return radial * axial
 
 
 def a_f(f_z: jax.Array, fp: FactorParams) -> jax.Array:
     """Contact kept: 1 − b(ᴱf_z / f_0), ᴱf_z = probe force on the patient along the probe axis [N]."""
-    return 1.0 - basic(f_z / fp.f_0, fp.p)
+    return 1.0 - basic(f_z / fp.f_0, fp.p * fp.p_scale[2])
 
 
 def a_n(tau_e: jax.Array, J1: jax.Array, F_1e: jax.Array, fp: FactorParams) -> jax.Array:
@@ -91,7 +94,7 @@ def a_n(tau_e: jax.Array, J1: jax.Array, F_1e: jax.Array, fp: FactorParams) -> j
       tau_e: (7,) external joint torque [N m].  J1: (6, 7).  F_1e: (6,) external wrench at the TCP
         measured by the wrist F/T sensor (world frame, force over torque) [N, N m].
     """
-    return 1.0 - basic(safe_norm(tau_e - J1.T @ F_1e) / fp.tau_0, fp.p)
+    return 1.0 - basic(safe_norm(tau_e - J1.T @ F_1e) / fp.tau_0, fp.p * fp.p_scale[3])
 
 
 def factors(d_h, d_b, d_p, f_z, tau_e, J1, F_1e, fp: FactorParams) -> Factors:

@@ -1,37 +1,45 @@
-"""The tuning problem: a spec (``sweeps/tune_*.yaml``), its parameters in boxes, the objective's smooth
-terms, and the gradient engines through a rollout.
+"""The tuning problem: a spec (``sweeps/tune_*.yaml``), its parameters in boxes, the objective's normalized
+terms, and the gradient estimators through a rollout.
 
 A spec::
 
     base: configs/default.yaml
-    overrides: {scenario.duration: 4.0}
+    overrides: {scenario.duration: 12.0}
     params:                               # traced config keys, each mapped to a box
       controller.K2g: {bounds: [10, 200]}               # positive → log scale by default
       factors.p: {bounds: [2, 12], scale: linear}       # linear: a logit on [low, high]
-      controller.K1g: {bounds: [0.5, 2.0]}              # a vector: one common scale on its base value
-    weights: {force_err: 1.0, peak_force: 0.1, tracking_err: 1000.0}   # the objective (TERMS)
+      controller.K1g[0:3]: {bounds: [0.5, 2.0]}         # vector components: one common scale on their base values
+      thresholds.a_pt: {bounds: [0.2, 0.8]}             # a switch-only parameter (see ``estimator``)
+    weights: {force_err: 1.0, over_force: 10.0}         # the objective (TERMS); default DEFAULT_WEIGHTS
     settle: 0.0                           # [s] scanning windows before this are left out
-    engine: forward                       # forward (jacfwd, any solver) or reverse (checkpointed scan)
+    engine: forward                       # pathwise engine: forward (jacfwd/jvp) or reverse (checkpointed scan)
+    estimator: pathwise                   # pathwise | zeroth | mixed (zeroth-order for the switch-only parameters)
+    smoothing: {sigma: 0.1, directions: 8}   # the zeroth-order estimator's Gaussian smoothing in z
     window: 0                             # reverse: truncate backpropagation every this many cycles (0: never)
-    steps: 20                             # optimizer steps, each on a fresh batch of scenarios
+    steps: 20                             # optimizer steps, each on a fresh batch of training scenarios
     batch: 4
     lr: 0.05                              # adam, cosine-decayed over the steps, global-norm clipping
     clip: 1.0
     checkpoint_every: 5
     seed: 0
-    eval: {rollouts: 16, seed: 1000, search: true}     # held-out comparison (hicjax.tune.evaluate)
+    validation: {rollouts: 16, seed: 500, every: 5}   # a fixed batch that picks the best step
+    eval: {rollouts: 16, seed: 1000}                  # held-out scenarios (hicjax.compare)
+    search: {grid: [controller.K2g, factors.p], population: 0}   # baselines (hicjax.search)
 
 Parameters live in an unconstrained z: value = low + (high − low) σ(z) (linear) or
 exp(log low + (log high − log low) σ(z)) (log), so every step stays inside the box.  The loss replaces the
-tuned leaves of the plan's parameter pytree (``plan.with_values``).  The scan path is fixed at the base
-config's design depth (scenario.path_depth), so the gains do not move the target.
+tuned leaves of the plan's parameter pytree (``plan.with_values``).  The scan path's depth follows each
+candidate's own gains and a_f (``scenario.design_depth``, in the rollout) unless the base config fixes
+scenario.path_depth, so the defaults are not optimal by construction.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import os
 import re
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
 import jax
@@ -39,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax import config as config_mod
-from hicjax import modes, plan, scenario
+from hicjax import metrics, modes, plan
 from hicjax.batch import take
 from hicjax.config import ConfigError
 from hicjax.helpers import digest, read_yaml, resolve_path, suggest
@@ -47,11 +55,33 @@ from hicjax.robot import TAU_RATE_STOP
 from hicjax.rollout import Trajectory
 from hicjax.scenario import Batch
 
-TERM_UNITS = {"force_err": "N²", "peak_force": "N", "tracking_err": "m", "progress": "1", "null_disturbance": "m²",
-              "link_force": "N", "guiding_effort": "N", "tau_rate": "1"}  # the terms of objective_terms
-TERMS = tuple(TERM_UNITS)
-SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle", "engine", "window", "steps", "batch",
-             "lr", "clip", "checkpoint_every", "seed", "eval")
+# The objective's terms, each the metric over its tolerance (1 = at the tolerance): (kind, definition).
+# "hard": a limit the real system enforces (a penalty here; the selection also counts its events, EVENTS).
+FORCE_TOL = 2.0  # [N] scan-force error
+LEAK_TOL = 0.005  # [m] null-space leakage into the main task
+GUIDE_TOL = 10.0  # [N] hand–probe force while guiding
+JOINT_TOL = 0.01  # [rad] joint-range excursion (the failure threshold)
+TERM_DOCS = {
+    "force_err": ("quality", f"mean ((f − f*) / {FORCE_TOL:g} N)² while scanning (after `settle`)"),
+    "over_force": ("hard", "patient force limit: time above it [s] / 0.1 s + soft-max excess of the window peaks "
+                           "over it [N] / 1 N"),
+    "would_stop": ("hard", f"soft count of windows whose raw torque rate exceeds Franka's {TAU_RATE_STOP:g} N m/s"),
+    "joint_limit": ("hard", f"soft-max of the joint-range excursion / {JOINT_TOL:g} rad"),
+    "rate_margin": ("quality", f"soft-max of the raw torque rate / {TAU_RATE_STOP:g} N m/s (1 = at the stop rate)"),
+    "link_force": ("quality", f"soft-max of the doctor–link force / the ISO/TS 15066 hand limit "
+                              f"{metrics.ISO_TS_15066_N['hand']:g} N"),
+    "guiding_effort": ("quality", f"mean hand–probe force while guiding / {GUIDE_TOL:g} N"),
+    "null_leakage": ("quality", f"mean leak (TCP error beyond the compliant yield to the main-task part of the "
+                                f"external wrench) in null-space events / {LEAK_TOL * 1e3:g} mm"),
+    "incomplete": ("quality", "1 − t_p(end)/T: the part of the scan path not scanned"),
+}
+TERMS = tuple(TERM_DOCS)
+DEFAULT_WEIGHTS = {"force_err": 1.0, "over_force": 10.0, "would_stop": 10.0, "joint_limit": 10.0, "rate_margin": 0.1,
+                   "link_force": 1.0, "guiding_effort": 1.0, "null_leakage": 1.0, "incomplete": 1.0}
+EVENTS = ("ev_force", "ev_stop", "ev_joint", "ev_nonfinite")  # per rollout: a hard limit crossed (0/1)
+SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle", "engine", "estimator", "smoothing",
+             "window", "steps", "batch", "lr", "clip", "checkpoint_every", "seed", "validation", "eval", "search")
+ESTIMATORS = ("pathwise", "zeroth", "mixed")
 
 
 class TuneError(ConfigError):
@@ -65,46 +95,46 @@ def _soft_max(x, beta):
     return (jax.nn.logsumexp(beta * x) - jnp.log(x.size)) / beta
 
 
-def objective_terms(tr: Trajectory, *, target_force, force_limit, scan_T, settle=0.0) -> dict:
-    """Smooth surrogates of the metrics of one rollout (Trajectory fields (T, ...)), each a scalar:
-      force_err         mean (f_contact − target)² while scanning [N²]
-      peak_force        softplus(soft-max of the window force peaks − limit) [N], β = 1/N
-      tracking_err      mean ‖p − p_d‖ while scanning [m]
-      progress          1 − t_p(T_end)/T (0 when the whole path is scanned)
-      null_disturbance  mean ‖p − p_d‖² while avoiding or contacting [m²]
-      link_force        soft-max of the doctor–link force [N]
-      guiding_effort    mean hand–probe coupling force while guiding [N]
-      tau_rate          mean softplus((|τ̇_raw|peak − 1000)/100) over the windows (the law's torque rate over the
-                        rate at which Franka's control stops the robot)
-    The masks (which mode a window is in) carry no gradient; the values inside them do.  Windows before
-    ``settle`` [s] are left out of the scanning terms (the first approach to the neck is a transient)."""
+def objective_terms(tr: Trajectory, *, target_force, force_limit, scan_T, win, settle=0.0) -> dict:
+    """The terms of TERM_DOCS for one rollout (Trajectory fields (T, ...), windows of ``win`` [s]), each a
+    scalar, and the hard-limit events (EVENTS, 0/1).  The masks (which mode a window is in) carry no gradient;
+    the values inside them do.  Windows before ``settle`` [s] are left out of the scanning terms."""
     mode = tr.mode
     mean_in = lambda x, m: jnp.sum(jnp.where(m, x, 0.0)) / jnp.maximum(jnp.sum(m), 1)
     scan = (mode == modes.SCANNING) & (tr.t >= settle)
-    err = jnp.linalg.norm(tr.p - tr.p_d, axis=-1)
-    null = (mode == modes.AVOIDING) | (mode == modes.CONTACTING)
-    return {
-        "force_err": mean_in((tr.f_contact - target_force) ** 2, scan),
-        "peak_force": jax.nn.softplus(_soft_max(tr.f_z_peak, 1.0) - force_limit),
-        "tracking_err": mean_in(err, scan),
-        "progress": 1.0 - tr.t_p[-1] / scan_T,
-        "null_disturbance": mean_in(err ** 2, null),
-        "link_force": _soft_max(tr.link_force_peak, 1.0),
-        "guiding_effort": mean_in(tr.grasp_force, mode == modes.GUIDING),
-        "tau_rate": jnp.mean(jax.nn.softplus((jnp.max(tr.raw_rate_peak, axis=-1) - TAU_RATE_STOP) / 100.0)),
+    null = ((mode == modes.AVOIDING) | (mode == modes.CONTACTING)) & (tr.grasp_force <= 0.0)
+    raw = jnp.max(tr.raw_rate_peak, axis=-1)
+    f_peak = tr.f_z_peak
+    terms = {
+        "force_err": mean_in(((tr.f_contact - target_force) / FORCE_TOL) ** 2, scan),
+        "over_force": win * jnp.sum(jax.nn.sigmoid((f_peak - force_limit) / 0.5)) / 0.1
+                      + jax.nn.softplus(_soft_max(f_peak, 1.0) - force_limit),
+        "would_stop": jnp.sum(jax.nn.sigmoid((raw - TAU_RATE_STOP) / 50.0)),
+        "joint_limit": _soft_max(tr.q_excursion_peak, 1.0 / JOINT_TOL) / JOINT_TOL,
+        "rate_margin": _soft_max(raw, 0.1) / TAU_RATE_STOP,
+        "link_force": _soft_max(tr.link_force_peak, 1.0) / metrics.ISO_TS_15066_N["hand"],
+        "guiding_effort": mean_in(tr.grasp_force, mode == modes.GUIDING) / GUIDE_TOL,
+        "null_leakage": mean_in(tr.leak, null) / LEAK_TOL,
+        "incomplete": 1.0 - tr.t_p[-1] / scan_T,
     }
+    events = {"ev_force": jnp.any(tr.over_limit_cycles > 0), "ev_stop": jnp.any(tr.would_stop_cycles > 0),
+              "ev_joint": jnp.any(tr.limit), "ev_nonfinite": jnp.any(tr.nonfinite)}
+    return terms, {k: v.astype(float) for k, v in events.items()}
 
 
 # ------------------------------------------------------------------------------------------ parameters
 
 @dataclasses.dataclass(frozen=True)
 class Param:
-    key: str
+    key: str  # as written in the spec: "section.name" or, for components of a vector field, "section.name[i:j]"
+    field: str  # the config key "section.name"
+    index: tuple | None  # the components of a vector field it scales (None: a scalar field, or all components)
     low: float
     high: float
     log: bool
-    base: object  # the base config's value (a float, or a list for a vector field, whose scale is tuned)
+    base: object  # the base config's value (a float, or a list for a vector field, whose components are scaled)
     init: float  # the starting value (a scale for a vector field)
+    switch_only: bool  # it acts only through Algorithm 1's discrete mode tests (no pathwise derivative)
 
     def value(self, z):
         u = jax.nn.sigmoid(z)
@@ -117,20 +147,40 @@ class Param:
         return float(np.log(u) - np.log1p(-u))
 
 
+_KEY = re.compile(r"^([a-z_0-9]+\.[A-Za-z_0-9]+)(?:\[(\d+)(?::(\d+))?\])?$")
+SWITCH_ONLY = ("thresholds.a_ht", "thresholds.a_pt", "thresholds.a_ft", "thresholds.a_nt", "thresholds.a_bt",
+               "thresholds.eps")  # read only by the mode tests (with modes.switching = smooth)
+
+
 def _params(spec_params, cfg) -> list[Param]:
     if not isinstance(spec_params, dict) or not spec_params:
         raise TuneError("params: tuning needs at least one parameter (a mapping of traced config keys to "
                         "{bounds: [low, high]})")
     flat = config_mod.fields(cfg)
-    out = []
+    out, taken = [], {}
     for key, p in spec_params.items():
-        if key not in flat:
-            raise TuneError(f"params: unknown config key {key!r}; {suggest(key, sorted(flat))}")
-        base, f = flat[key]
+        m = _KEY.match(str(key))
+        field = m.group(1) if m else str(key)
+        if field not in flat:
+            raise TuneError(f"params: unknown config key {key!r}; {suggest(field, sorted(flat))}")
+        base, f = flat[field]
         try:
-            plan.param_path(key)
+            plan.param_path(field)
         except ConfigError as e:
             raise TuneError(f"params.{key}: only continuous traced fields can be tuned ({e}); sweep it instead") from None
+        index = None
+        if m and m.group(2) is not None:
+            if not isinstance(base, list):
+                raise TuneError(f"params.{key}: {field} is a scalar; write {field} without an index")
+            lo_i = int(m.group(2))
+            hi_i = int(m.group(3)) if m.group(3) is not None else lo_i + 1
+            if not 0 <= lo_i < hi_i <= len(base):
+                raise TuneError(f"params.{key}: components must lie in [0, {len(base)}) of {field}")
+            index = tuple(range(lo_i, hi_i))
+        comps = set(index if index is not None else range(len(base) if isinstance(base, list) else 1))
+        if comps & taken.get(field, set()):
+            raise TuneError(f"params.{key}: overlaps another parameter on the same components of {field}")
+        taken[field] = taken.get(field, set()) | comps
         if not isinstance(p, dict) or "bounds" not in p or set(p) - {"bounds", "scale", "init"}:
             raise TuneError(f"params.{key}: expected {{bounds: [low, high], scale: log|linear, init: value}}, got {p!r}")
         b = p["bounds"]
@@ -146,13 +196,23 @@ def _params(spec_params, cfg) -> list[Param]:
         if isinstance(init, bool) or not isinstance(init, (int, float)) or not b[0] < init < b[1]:
             raise TuneError(f"params.{key}: the initial value {init} must lie strictly inside the bounds {b} "
                             f"({'a scale on ' + str(base) if isinstance(base, list) else 'the base config value'})")
-        out.append(Param(key, float(b[0]), float(b[1]), scale == "log", base, float(init)))
+        out.append(Param(str(key), field, index, float(b[0]), float(b[1]), scale == "log", base, float(init),
+                         field in SWITCH_ONLY and cfg.modes.switching == "smooth"))
     return out
 
 
 def _field_values(params: list[Param], values: dict) -> dict:
-    """{key: the config field's value} of the tuned values (a vector field is its base value scaled)."""
-    return {p.key: [b * values[p.key] for b in p.base] if isinstance(p.base, list) else values[p.key] for p in params}
+    """{config key: the field's value} of the tuned values {param key: value}: a scalar field is its value, a
+    vector field its base value with the tuned components scaled."""
+    out = {}
+    for p in params:
+        if not isinstance(p.base, list):
+            out[p.field] = values[p.key]
+            continue
+        vec = out.get(p.field, list(p.base))
+        idx = p.index if p.index is not None else range(len(p.base))
+        out[p.field] = [x * values[p.key] if i in idx else x for i, x in enumerate(vec)]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------- the spec
@@ -170,6 +230,13 @@ def _num(spec, key, default, *, kind=float, minimum=None, positive=False):
     return kind(v)
 
 
+def _sub(spec, key, allowed):
+    v = spec.get(key, {})
+    if not isinstance(v, dict) or set(v) - set(allowed):
+        raise TuneError(f"{key}: expected a mapping with keys {list(allowed)}, got {v!r}")
+    return v
+
+
 class Tune:
     """A resolved tuning spec."""
 
@@ -184,11 +251,9 @@ class Tune:
         if not isinstance(overrides, dict):
             raise TuneError(f"overrides: expected a mapping of config keys, got {overrides!r}")
         cfg = config_mod.load(resolve_path(base, spec_path, TuneError) if base else None, overrides)
-        if cfg.scenario.path_depth == 0:  # fix the scan path at the base design (the target must not move)
-            cfg.scenario.path_depth = scenario.preload_depth(cfg, plan.make_plan(cfg).geometry.neck_k)
         self.base_cfg = cfg
         self.params = _params(spec.get("params"), cfg)
-        w = spec.get("weights", {"force_err": 1.0})
+        w = spec.get("weights", DEFAULT_WEIGHTS)
         if not isinstance(w, dict) or not w:
             raise TuneError(f"weights: expected a mapping of objective terms {list(TERMS)} to weights, got {w!r}")
         for k, v in w.items():
@@ -201,6 +266,12 @@ class Tune:
         self.engine = spec.get("engine", "forward")
         if self.engine not in ("forward", "reverse"):
             raise TuneError(f"engine: {self.engine!r} is not one of ['forward', 'reverse']")
+        self.estimator = spec.get("estimator", "pathwise")
+        if self.estimator not in ESTIMATORS:
+            raise TuneError(f"estimator: {self.estimator!r} is not one of {list(ESTIMATORS)}")
+        sm = _sub(spec, "smoothing", ("sigma", "directions"))
+        self.sigma = _num(sm, "sigma", 0.1, positive=True)
+        self.directions = _num(sm, "directions", 8, kind=int, minimum=1)
         self.window = _num(spec, "window", 0, kind=int, minimum=0)
         self.steps = _num(spec, "steps", 20, kind=int, minimum=1)
         self.batch = _num(spec, "batch", 4, kind=int, minimum=1)
@@ -208,18 +279,29 @@ class Tune:
         self.clip = _num(spec, "clip", 1.0, positive=True)
         self.checkpoint_every = _num(spec, "checkpoint_every", 5, kind=int, minimum=1)
         self.seed = _num(spec, "seed", 0, kind=int, minimum=0)
-        ev = spec.get("eval", {})
-        if not isinstance(ev, dict) or set(ev) - {"rollouts", "seed", "search"}:
-            raise TuneError(f"eval: expected {{rollouts: N, seed: S, search: true|false}}, got {ev!r}")
+        va = _sub(spec, "validation", ("rollouts", "seed", "every"))
+        self.val_rollouts = _num(va, "rollouts", 16, kind=int, minimum=1)
+        self.val_seed = _num(va, "seed", 500 + self.seed, kind=int, minimum=0)
+        self.val_every = _num(va, "every", max(1, self.steps // 10), kind=int, minimum=1)
+        ev = _sub(spec, "eval", ("rollouts", "seed"))
         self.eval_rollouts = _num(ev, "rollouts", 16, kind=int, minimum=1)
         self.eval_seed = _num(ev, "seed", 1000 + self.seed, kind=int, minimum=0)
-        self.search = bool(ev.get("search", True))
-        if self.eval_seed == self.seed:
-            raise TuneError("eval.seed must differ from seed: the evaluation is on held-out scenarios")
+        if len({self.seed, self.val_seed, self.eval_seed}) < 3:
+            raise TuneError(f"seed ({self.seed}), validation.seed ({self.val_seed}) and eval.seed ({self.eval_seed}) "
+                            "must differ: training, validation and held-out scenarios are disjoint")
+        se = _sub(spec, "search", ("grid", "population"))
+        keys = [p.key for p in self.params]
+        self.grid = se.get("grid", keys[:2])
+        if not isinstance(self.grid, list) or not self.grid or set(self.grid) - set(keys):
+            raise TuneError(f"search.grid: expected a list of tuned parameters (of {keys}), got {self.grid!r}")
+        self.population = _num(se, "population", 0, kind=int, minimum=0)  # CMA-ES λ (0: its default 4 + 3 ln d)
         self.resolved = {"base_config": config_mod.to_dict(cfg), "params": [
             {"key": p.key, "bounds": [p.low, p.high], "log": p.log, "init": p.init} for p in self.params],
-            "weights": self.weights, "target_force": self.target_force, "settle": self.settle, "engine": self.engine, "window": self.window,
-            "steps": self.steps, "batch": self.batch, "lr": self.lr, "clip": self.clip, "seed": self.seed}
+            "weights": self.weights, "target_force": self.target_force, "settle": self.settle, "engine": self.engine,
+            "estimator": self.estimator, "smoothing": {"sigma": self.sigma, "directions": self.directions},
+            "window": self.window, "steps": self.steps, "batch": self.batch, "lr": self.lr, "clip": self.clip,
+            "seed": self.seed, "validation": {"rollouts": self.val_rollouts, "seed": self.val_seed,
+                                              "every": self.val_every}}
 
     def digest(self) -> str:
         return digest(self.resolved)
@@ -240,12 +322,22 @@ class Tune:
         vals = {k: float(v) for k, v in self.values(z).items()}
         return config_mod.apply_overrides(copy.deepcopy(self.base_cfg), _field_values(self.params, vals))
 
+    def overrides_at(self, z) -> dict:
+        """{config key: value} the tuned values change (plain floats; vectors as lists)."""
+        vals = {k: float(v) for k, v in self.values(z).items()}
+        return {k: [round(float(x), 6) for x in v] if isinstance(v, list) else round(float(v), 6)
+                for k, v in _field_values(self.params, vals).items()}
+
+    def rollout_steps(self) -> int:
+        """Simulated env-steps (control cycles) of one rollout."""
+        return self.plan().spec.steps
+
     def column_units(self) -> dict:
         """{column: unit} of the evaluation table: the terms, and each parameter (a vector field is a scale)."""
         flat = config_mod.fields(self.base_cfg)
-        units = {f"term_{k}": u for k, u in TERM_UNITS.items()}
+        units = {f"term_{k}": "1" for k in TERMS}
         for p in self.params:
-            doc = flat[p.key][1].metadata.get("doc", "")
+            doc = flat[p.field][1].metadata.get("doc", "")
             units[p.key] = "scale" if isinstance(p.base, list) else (re.findall(r"\[([^\]]*)\]", doc) or [""])[0]
         return units
 
@@ -265,17 +357,18 @@ def load(path: str, overrides: dict | None = None) -> Tune:
 # --------------------------------------------------------------------------------------------- engines
 
 def loss_fn(tu: Tune, pl: plan.Plan) -> Callable:
-    """(z, scenario, variation, key) -> (objective, terms) for one rollout, differentiable in z: the plan's
-    parameters with the tuned leaves replaced."""
+    """(z, scenario, variation, key) -> (objective, {term or event: value}) for one rollout, differentiable in
+    z: the plan's parameters with the tuned leaves replaced."""
     cfg = tu.base_cfg
+    win = pl.spec.stride * pl.spec.dt
 
     def loss(z, sc, var, key):
         values = {k: plan.as_float(v) for k, v in _field_values(tu.params, tu.values(z)).items()}
         tr = pl.rollout(plan.with_values(pl.params, values), sc, var, key)[1]
-        terms = objective_terms(tr, target_force=tu.target_force, force_limit=cfg.scenario.force_limit,
-                                scan_T=cfg.scenario.scan_T, settle=tu.settle)
+        terms, events = objective_terms(tr, target_force=tu.target_force, force_limit=cfg.scenario.force_limit,
+                                        scan_T=cfg.scenario.scan_T, win=win, settle=tu.settle)
         # only the weighted terms enter (0 · NaN would poison the sum where an unused term has no derivative)
-        return sum(w * terms[k] for k, w in tu.weights.items() if w), terms
+        return sum(w * terms[k] for k, w in tu.weights.items() if w), {**terms, **events}
 
     return loss
 
@@ -311,9 +404,9 @@ def gradient_fn(tu: Tune, engine: str | None = None, strategy: str = "loop") -> 
             jitted = jax.jit(lambda z, dz, sc, var, k: (lambda o: (o[0][0], o[0][1], o[1][0]))(
                 jax.jvp(lambda z_: loss(z_, sc, var, k), (z,), (dz,))))
 
-            def grad(z, sc, var, k):
+            def grad(z, sc, var, k, names=None):
                 g = {}
-                for name in z:
+                for name in (z if names is None else names):
                     dz = {n: jnp.asarray(n == name, jnp.result_type(z[n])) for n in z}
                     v, terms, g[name] = jitted(z, dz, sc, var, k)
                 return v, terms, g
@@ -339,12 +432,83 @@ def value_fn(tu: Tune) -> Callable:
 
 
 def over_batch(fn, z, batch: Batch, strategy: str):
-    """fn over every rollout of the batch (vmap, or a loop on the CPU); per-rollout outputs stacked."""
+    """fn over every rollout of the batch (vmap, or on the CPU one compiled rollout from a thread per core);
+    per-rollout outputs stacked."""
     n = batch.keys.shape[0]
     if strategy == "vmap":
         if ("vmap", fn) not in _ENGINES:
             _ENGINES[("vmap", fn)] = jax.jit(jax.vmap(fn, in_axes=(None, 0, 0, 0)))
         out = _ENGINES[("vmap", fn)](z, batch.scenarios, batch.variations, batch.keys)
         return jax.tree_util.tree_map(np.asarray, out)
-    outs = [jax.tree_util.tree_map(np.asarray, fn(z, *take(batch, i))) for i in range(n)]
+    one = lambda i: jax.tree_util.tree_map(np.asarray, fn(z, *take(batch, i)))
+    outs = [one(0)]  # compiles once, before the threads start (as batch.run_items does)
+    with ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, n - 1))) as pool:
+        outs += list(pool.map(one, range(1, n)))
     return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *outs)
+
+
+def _finite_rows(v, g=None) -> np.ndarray:
+    """(n,) bool: rollouts whose value (n,) and gradient leaves (n, ...) are all finite."""
+    ok = np.isfinite(v)
+    for x in jax.tree_util.tree_leaves(g or {}):
+        ok &= np.all(np.isfinite(np.asarray(x).reshape(len(v), -1)), axis=1)
+    return ok
+
+
+def batch_estimator(tu: Tune, strategy: str) -> Callable:
+    """(z, batch, step) -> (mean objective, {term: mean}, gradient {key: mean} or None, rollouts without a
+    finite result, rollouts simulated) by ``tu.estimator``:
+
+    "pathwise": the derivative of the batch-mean objective through the rollouts (``gradient_fn``);
+    "zeroth": antithetic Gaussian smoothing in z on the same scenarios (common random numbers),
+      g = mean_j (F(z + σu_j) − F(z − σu_j)) / (2σ) u_j over ``directions`` draws u_j ~ N(0, I), the gradient
+      of F smoothed by N(0, σ²I) (2 × directions × batch rollouts);
+    "mixed": pathwise for every parameter except the switch-only ones (Algorithm 1's thresholds, which move
+      only the instant of a discrete mode change: their pathwise derivative is exactly 0), zeroth-order for those.
+    """
+    names = [p.key for p in tu.params]
+    zeroth = [p.key for p in tu.params if tu.estimator == "zeroth" or (tu.estimator == "mixed" and p.switch_only)]
+    pathwise = [k for k in names if k not in zeroth]
+    grad_one = gradient_fn(tu, strategy=strategy)[0] if pathwise else None
+    value_one = value_fn(tu)
+
+    def estimate(z, b, step):
+        n = int(b.keys.shape[0])
+        if pathwise:
+            if strategy == "loop" and tu.engine == "forward" and len(pathwise) < len(names):
+                one = lambda z_, sc, var, k: grad_one(z_, sc, var, k, names=pathwise)
+            else:
+                one = grad_one
+            v, aux, g = over_batch(one, z, b, strategy)
+            g = {k: g[k] for k in pathwise}
+            simulated = n
+        else:
+            v, aux = over_batch(value_one, z, b, strategy)
+            g, simulated = {}, n
+        ok = _finite_rows(v, g)
+        if zeroth:
+            rng = np.random.default_rng([tu.seed, step, 7])
+            us, diffs = rng.standard_normal((tu.directions, len(zeroth))), []
+            for u in us:
+                shifted = lambda sgn: {**z, **{k: plan.as_float(z[k] + sgn * tu.sigma * u[i])
+                                               for i, k in enumerate(zeroth)}}
+                diffs.append(over_batch(value_one, shifted(1.0), b, strategy)[0]
+                             - over_batch(value_one, shifted(-1.0), b, strategy)[0])
+                simulated += 2 * n
+            diffs = np.stack(diffs)  # (directions, n)
+            ok &= np.all(np.isfinite(diffs), axis=0)
+            est = us.T @ np.mean(diffs[:, ok], axis=1) / (2.0 * tu.sigma * tu.directions) if np.any(ok) else None
+        n_bad = int(np.sum(~ok))
+        if not np.any(ok):
+            return float("nan"), {k: float("nan") for k in aux}, None, n_bad, simulated
+        mean = lambda x: float(np.mean(np.asarray(x)[ok]))
+        grad = {k: plan.as_float(np.mean(np.asarray(g[k])[ok])) for k in pathwise}
+        grad.update({k: plan.as_float(est[i]) for i, k in enumerate(zeroth)})
+        return mean(v), {k: mean(x) for k, x in aux.items()}, {k: grad[k] for k in names}, n_bad, simulated
+
+    return estimate
+
+
+def batch_values(tu: Tune, z, b: Batch, strategy: str) -> tuple[np.ndarray, dict]:
+    """Per-rollout objective (n,) and {term or event: (n,)} of the parameters z on the batch."""
+    return over_batch(value_fn(tu), z, b, strategy)

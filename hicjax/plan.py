@@ -59,6 +59,7 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
         robot=RobotParams(rate_limit=f(cfg.robot.rate_limit), tau_rate_max=f(cfg.robot.tau_rate_max)),
         paper_law=f(mo.stiffness_law == "paper"), hard_switch=f(mo.switching == "hard"),
         an_compliance=f(mo.an_compliance),
+        design_force=f(cfg.scenario.target_force if cfg.scenario.path_depth == 0 else 0.0),
         per_mode=PerMode(f(mo.stiffness_law == "per_mode"), *(f(x) for x in mode_table(scan_stiffness_scale(cfg)))),
     )
 

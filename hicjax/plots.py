@@ -132,18 +132,22 @@ def sweep_figure(axes: dict, table: list[dict], objective: dict, path: str,
     plt.close(fig)
 
 
-def tuning_figure(history: list[dict], evaluation: list[dict], path: str) -> None:
-    """Left: the training objective per step (each step its own scenario batch).  Right: the held-out
-    objective of each candidate with its 95 % interval (rows of tune.evaluate)."""
+def tuning_figure(curves: dict, evaluation: list[dict], path: str) -> None:
+    """Left: each method's validated incumbent against the simulated training env-steps ({method:
+    [(env_steps, objective)]}).  Right: each candidate's held-out paired difference to the base config with
+    its 95 % interval (rows of tune.evaluate)."""
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.0))
-    a.plot([int(h["step"]) + 1 for h in history], [float(h["objective"]) for h in history], marker=".", lw=1)
-    a.set_xlabel("step", fontsize=8)
-    a.set_title("training objective (fresh batch per step)", fontsize=8)
-    mean = np.array([r["objective_mean"] for r in evaluation], float)
-    ci = np.array([r["objective_ci95"] for r in evaluation], float)
+    for m, c in curves.items():
+        a.plot([e for e, _ in c], [o for _, o in c], marker=".", lw=1, label=m)
+    a.set_xlabel("simulated training env-steps", fontsize=8)
+    a.set_title("validation objective of the incumbent", fontsize=8)
+    a.legend(fontsize=6)
+    mean = np.array([r["diff_mean"] for r in evaluation], float)
+    ci = np.array([r["diff_ci95"] for r in evaluation], float)
     b.bar(range(len(evaluation)), mean, yerr=np.abs(ci.T - mean), color="#4477aa", capsize=3)
+    b.axhline(0.0, color="k", lw=0.5)
     b.set_xticks(range(len(evaluation)), [r["candidate"] for r in evaluation], rotation=20, ha="right", fontsize=6)
-    b.set_title("held-out objective (95 % interval)", fontsize=8)
+    b.set_title("held-out objective − base (paired 95 % interval)", fontsize=8)
     for ax in (a, b):
         ax.tick_params(labelsize=7)
     fig.tight_layout()

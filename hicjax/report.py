@@ -135,12 +135,13 @@ def _section_study(d: str, out: str, name: str) -> str:
 def _section_tune(d: str, out: str, name: str) -> str:
     with open(os.path.join(d, "evaluation.json")) as fh:
         ev = json.load(fh)
-    rows, units = (ev["rows"], ev.get("units")) if isinstance(ev, dict) else (ev, None)
-    with open(os.path.join(d, "result.json")) as fh:
-        history = json.load(fh)["history"]
     fig = f"{name}.png"
-    plots.tuning_figure(history, rows, os.path.join(out, fig))
-    return f"### Tuning (`{d}`)\n\n{tables.evaluation_table(rows, units)}\n\n![{name}]({fig})\n"
+    plots.tuning_figure({m: [tuple(x) for x in c] for m, c in ev["curves"].items()}, ev["rows"], os.path.join(out, fig))
+    half = "".join(f"| {m} | {ev['wall_s'].get(m, float('nan')):.1f} | {h if h is not None else 'never'} |\n"
+                   for m, h in ev["half_gain"].items())
+    return (f"### Tuning (`{d}`: {ev['eval_rollouts']} held-out scenarios, {ev['budget_env_steps']:,} training "
+            f"env-steps per method)\n\n{tables.evaluation_table(ev['rows'], ev.get('units'))}\n\n"
+            f"| method | wall [s] | env-steps to half the best gain |\n|---|---|---|\n{half}\n![{name}]({fig})\n")
 
 
 def _section_run(d: str, out: str, name: str) -> str:

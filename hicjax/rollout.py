@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from hicjax import controller as ctl
-from hicjax import dynamics, factors, humans, linalg, modes, physics, record, robot, sensing, tank
+from hicjax import dynamics, factors, humans, linalg, modes, physics, record, robot, scenario, sensing, tank
 from hicjax.record import Count, Last, Least, Mean, Peak
 from hicjax.scenario import Geometry, ModelVariation, Scenario
 from hicjax.scene import Scene, mjx
@@ -57,6 +57,8 @@ class StudyParams(NamedTuple):
     paper_law: jax.Array  # () 1: the printed stiffness law (modes.stiffness_law)
     hard_switch: jax.Array  # () 1: thresholded factors in the stiffness schedule (modes.switching)
     an_compliance: jax.Array  # () 1: K2 drops with a_n (modes.an_compliance)
+    design_force: jax.Array  # () [N] the scan path lies at the design depth for this force (scenario.design_depth,
+    #                           from the rollout's own gains); 0: at scenario.path_depth as sampled
     per_mode: factors.PerMode  # fixed impedances per mode (modes.stiffness_law = per_mode)
 
 
@@ -215,6 +217,7 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, dec, qd, q_lo, q_hi, V_c, H, mocap_pos)
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
+        sc = scenario.at_depth(sc, scenario.design_depth(sp.design_force, geo.neck_k, sp.factors, sp.controller.K1g[2]))
         mx_sim = physics.simulated_model(scene, var)
         return record.scan(lambda c, k: cycle(c, sp, sc, mx_sim, key, k), initial(scene, geo, sp), rs.steps, rs.stride,
                            Trajectory, remat=rs.remat, grad_window=rs.grad_window)

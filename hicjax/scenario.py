@@ -90,23 +90,37 @@ def geometry(scene: Scene) -> Geometry:
         R_scan_n=R.T @ np.asarray(kin.R), link_geoms=tuple(links))
 
 
+def factor_params(cfg: Config) -> factors.FactorParams:
+    """The factor parameters of ``cfg`` as arrays."""
+    return factors.FactorParams(**{k: jnp.asarray(getattr(cfg.factors, k), float) for k in factors.FactorParams._fields})
+
+
+def design_depth(f, neck_k: float, fp: factors.FactorParams, K1z):
+    """Depth [m] of the scan path below the neck surface at which the default stiffness law settles at the
+    force f [N]: f = (1 − a_f(f)) K1z (δ − f/k_neck)  ⇒  δ = f/k_neck + f / ((1 − a_f(f)) K1z).  Traced in the
+    factor parameters and K1z [N/m] (the rollout applies it to each candidate's own gains, so the target does
+    not favour the defaults)."""
+    return f / neck_k + f / ((1.0 - factors.a_f(jnp.asarray(f, float), fp)) * K1z)
+
+
+def at_depth(sc: "Scenario", depth) -> "Scenario":
+    """The scenario with its scan path lowered by ``depth`` [m] (sample_scenario draws it at the surface minus
+    scenario.path_depth)."""
+    return sc._replace(path=sc.path._replace(p=sc.path.p.at[..., 2].add(-depth)))
+
+
 def scan_stiffness_scale(cfg: Config) -> float:
     """1 − a_f(f_target): the factor the default stiffness law scales K1z by when the probe presses with the
     target force."""
-    fp = cfg.factors
-    af = float(factors.a_f(jnp.asarray(cfg.scenario.target_force, float), factors.FactorParams(
-        p=jnp.asarray(fp.p, float), r_h=0.0, r_b=0.0, r_p=0.0, x_top=0.0, x_bottom=0.0, f_0=jnp.asarray(fp.f_0, float), tau_0=0.0)))
-    return 1.0 - af
+    return 1.0 - float(factors.a_f(jnp.asarray(cfg.scenario.target_force, float), factor_params(cfg)))
 
 
 def preload_depth(cfg: Config, neck_k: float) -> float:
-    """Depth [m] of the scan path below the neck surface such that the default stiffness law settles at the
-    target force: f = (1 − a_f(f)) K1z (δ − f/k_neck)  ⇒  δ = f/k_neck + f / ((1 − a_f(f)) K1z); or
-    scenario.path_depth when it is set (> 0): a path fixed independently of the gains, as tuning needs."""
+    """The scan path's depth [m] for ``cfg``: scenario.path_depth when it is set (> 0, a path fixed
+    independently of the gains), else ``design_depth`` at the config's gains."""
     if cfg.scenario.path_depth > 0:
         return cfg.scenario.path_depth
-    f = cfg.scenario.target_force
-    return f / neck_k + f / (scan_stiffness_scale(cfg) * cfg.controller.K1g[2])
+    return float(design_depth(cfg.scenario.target_force, neck_k, factor_params(cfg), cfg.controller.K1g[2]))
 
 
 def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
@@ -120,7 +134,7 @@ def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
         u = lambda kk, lohi: jax.random.uniform(kk, (), minval=lohi[0], maxval=lohi[1])  # U(low, high)
         events[name] = Event(on=jax.random.uniform(k_on) < ev.prob, t0=u(k_t0, ev.onset), dur=u(k_d, ev.duration),
                              mag=u(k_m, ev.magnitude), side=jnp.where(jax.random.uniform(k_s) < 0.5, -1.0, 1.0))
-    depth = preload_depth(cfg, geo.neck_k)
+    depth = sc.path_depth  # 0: the rollout sets the designed depth from its own parameters (design_depth)
     n = 21
     x = jnp.linspace(-0.5 * sc.scan_length, 0.5 * sc.scan_length, n)
     p_path = jnp.stack([x, jnp.zeros(n), jnp.full(n, geo.neck_radius - depth)], axis=1)

@@ -35,16 +35,24 @@ def best_table(summary: dict) -> str:
 
 
 def evaluation_table(rows: list[dict], units: dict | None = None) -> str:
-    """The held-out comparison of hicjax tune; ``units``: {column: unit} (term_* columns, parameters)."""
+    """The held-out comparison of hicjax tune: the objective, the paired difference to the first row (bold
+    where its interval excludes zero), the hard-limit events, the terms and the parameters; ``units``:
+    {column: unit}."""
     units = units or {}
-    keys = [k for k in rows[0] if k not in ("candidate", "objective_mean", "objective_ci95", "nonfinite")]
-    head = ("| candidate | objective (95 % CI) | "
+    skip = ("candidate", "objective_mean", "objective_ci95", "diff_mean", "diff_ci95", "d_z", "p", "excludes_zero", "n")
+    keys = [k for k in rows[0] if k not in skip]
+    head = ("| candidate | objective (95 % CI) | − base, paired (95 % CI) | d_z | n | "
             + " | ".join(f"{k} [{units[k]}]" if units.get(k) else k for k in keys) + " |")
-    lines = [head, "|" + "---|" * (2 + len(keys))]
+    lines = [head, "|" + "---|" * (5 + len(keys))]
+    fmt = lambda x: f"{x:.4g}" if isinstance(x, float) else str(x)
     for r in rows:
         ci = r["objective_ci95"] or [float("nan")] * 2
+        dc = r["diff_ci95"]
+        diff = f"{r['diff_mean']:+.4g} [{dc[0]:+.4g}, {dc[1]:+.4g}]"
         lines.append(f"| {r['candidate']} | {r['objective_mean']:.4g} [{ci[0]:.4g}, {ci[1]:.4g}] | "
-                     + " | ".join(f"{r[k]:.4g}" for k in keys) + " |")
+                     + (f"**{diff}**" if r.get("excludes_zero") else diff)
+                     + f" | {fmt(r['d_z']) if r.get('d_z') is not None else '—'} | {r['n']} | "
+                     + " | ".join(fmt(r[k]) for k in keys) + " |")
     return "\n".join(lines)
 
 

@@ -1,11 +1,16 @@
-"""`hicjax tune`: gradient-based tuning of traced parameters (gains, thresholds, the shape of b(s)) with optax,
-on a spec of ``hicjax.objective`` (the problem, its objective and gradient engines), checkpointed and resumable,
-and the held-out comparison with a random and a grid search.
+"""`hicjax tune`: tuning traced parameters (gains, thresholds, the shape of b(s)) on a spec of
+``hicjax.objective``, by gradients with optax and, at the same budget of simulated env-steps, by the baselines
+of ``hicjax.search``; then all candidates on the same held-out scenarios, paired against the base config.
+
+The protocol, shared by every method: training batches of ``batch`` scenarios (seed), a fixed validation
+batch (validation.seed) on which the incumbent is scored at checkpoints spread evenly over the training budget,
+and the candidate each method returns is its best validated one among those with no more hard-limit events on
+the validation batch than the base config (``objective.EVENTS``).  Validation costs the same for every method
+and is reported beside the training env-steps.  Everything is checkpointed: rerunning resumes.
 """
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import time
@@ -21,10 +26,34 @@ from hicjax import config as config_mod
 from hicjax import plan
 from hicjax.batch import resolve_strategy
 from hicjax.helpers import atomic_write, claim_dir, write_csv
-from hicjax.objective import Tune, gradient_fn, over_batch, value_fn
-from hicjax.statistics import mean_interval
+from hicjax.objective import EVENTS, TERMS, Tune, batch_estimator, batch_values
+from hicjax.statistics import mean_interval, paired
 
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
+
+
+# ------------------------------------------------------------------------------------------- validation
+
+class Validator:
+    """Scores parameters z on the fixed validation batch: (mean objective, hard-limit events) — the rollouts
+    with any event of objective.EVENTS.  ``values`` replaces the per-rollout evaluation (tests)."""
+
+    def __init__(self, tu: Tune, strategy: str, values: Callable | None = None):
+        self.tu = tu
+        self.batch = tu.plan().batch(tu.val_rollouts, tu.val_seed)
+        self.values = values or (lambda z, b: batch_values(tu, z, b, strategy))
+
+    def __call__(self, z) -> dict:
+        v, aux = self.values(z, self.batch)
+        events = int(np.sum(np.any([np.asarray(aux[k]) > 0 for k in EVENTS if k in aux], axis=0)))
+        return {"objective": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("inf"),
+                "events": events + int(np.sum(~np.isfinite(v)))}
+
+
+def better(cand: dict, best: dict | None, base_events: int) -> bool:
+    """A validated candidate replaces the best one when it has no more hard-limit events than the base config
+    and a lower validation objective."""
+    return cand["events"] <= base_events and (best is None or cand["objective"] < best["objective"])
 
 
 # ------------------------------------------------------------------------------------------------ loop
@@ -35,13 +64,13 @@ def _optimizer(tu: Tune):
 
 
 class _State:
-    """The loop's state (parameters z, optimizer state, history, best step), checkpointed as JSON."""
+    """The loop's state (z, optimizer state, history, validations, best, env-steps), checkpointed as JSON."""
 
     def __init__(self, tu: Tune, opt, path: str):
         self.tu, self.path = tu, path
         self.z = tu.z0()
         self.opt_state = opt.init(self.z)
-        self.history, self.step, self.best = [], 0, None
+        self.history, self.validations, self.step, self.best, self.env_steps = [], [], 0, None, 0
 
     def resume(self, log) -> None:
         with open(self.path) as fh:
@@ -50,58 +79,37 @@ class _State:
         leaves, treedef = jax.tree_util.tree_flatten(self.opt_state)
         self.opt_state = jax.tree_util.tree_unflatten(treedef, [jnp.asarray(x, dtype=l.dtype) for x, l in
                                                                 zip(ck["opt_state"], leaves)])
-        self.history, self.step, self.best = ck["history"], ck["step"], ck["best"]
+        for k in ("history", "validations", "step", "best", "env_steps"):
+            setattr(self, k, ck[k])
         log(f"resuming {os.path.dirname(self.path)} at step {self.step} of {self.tu.steps}")
 
     def save(self, step: int) -> None:
         atomic_write(self.path, json.dumps({
             "digest": self.tu.digest(), "step": step, "z": {k: float(v) for k, v in self.z.items()},
             "opt_state": [np.asarray(x).tolist() for x in jax.tree_util.tree_leaves(self.opt_state)],
-            "history": self.history, "best": self.best}, indent=1))
+            "history": self.history, "validations": self.validations, "best": self.best,
+            "env_steps": self.env_steps}, indent=1))
 
 
-def _batch_gradient(tu: Tune, strategy: str) -> Callable:
-    """(z, batch) -> (mean objective, mean terms, mean gradient or None, rollouts without a finite gradient)."""
-    grad_one = gradient_fn(tu, strategy=strategy)[0]
-
-    def batch_gradient(z, b):
-        v, terms, g = over_batch(grad_one, z, b, strategy)
-        ok = np.isfinite(v) & np.all([np.all(np.isfinite(x.reshape(len(v), -1)), axis=1)
-                                      for x in jax.tree_util.tree_leaves(g)], axis=0)
-        if not np.any(ok):
-            return float("nan"), {k: float("nan") for k in terms}, None, int(len(v))
-        mean = lambda x: float(np.mean(x[ok]))
-        return (mean(v), {k: mean(x) for k, x in terms.items()},
-                {k: plan.as_float(np.mean(x[ok])) for k, x in g.items()}, int(np.sum(~ok)))
-
-    return batch_gradient
+def _validate(st: _State, validator: Validator, step: int, log) -> None:
+    z = {k: float(v) for k, v in st.z.items()}
+    r = {"step": step, "env_steps": st.env_steps, **validator(st.z), "z": z,
+         "values": {k: float(x) for k, x in st.tu.values(st.z).items()}}
+    st.validations.append(r)
+    base_events = st.validations[0]["events"]
+    if better(r, st.best, base_events):
+        st.best = r
+    log(f"  validation after step {step}: objective {r['objective']:.5g}, {r['events']} rollouts with a hard-limit "
+        f"event (base {base_events}){'  ← best' if st.best is r else ''}")
 
 
-def _write_result(tu: Tune, out: str, st: _State, status: str, wall: float) -> dict:
-    final = {k: float(x) for k, x in tu.values(st.z).items()}
-    if st.history:
-        write_csv(os.path.join(out, "history.csv"), st.history, list(st.history[0]))
-    result = {"status": status, "steps_done": len(st.history), "wall_time_s": wall, "final": final,
-              "final_z": {k: float(v) for k, v in st.z.items()}, "best": st.best, "engine": tu.engine,
-              "history": st.history}
-    if st.best is not None:
-        cfg = tu.config_at({k: plan.as_float(v) for k, v in st.best["z"].items()})
-        atomic_write(os.path.join(out, "best.yaml"),
-                     f"# tuned by hicjax tune ({out}), best batch objective {st.best['objective']:.5g} at step "
-                     f"{st.best['step']}: {st.best['values']}\n" + yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
-    atomic_write(os.path.join(out, "result.json"), json.dumps(result, indent=1))
-    return result
-
-
-OUTPUTS = ("checkpoint.json", "history.csv", "best.yaml", "result.json", "evaluation.md", "evaluation.json",
-           "evaluation.png")
-
-
-def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=None, force: bool = False) -> dict:
-    """The tuning loop; resumes from ``out``/checkpoint.json when ``out`` holds this spec's run (a non-empty
+def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=None, values=None,
+        force: bool = False) -> dict:
+    """The gradient loop; resumes from ``out``/checkpoint.json when ``out`` holds this spec's run (a non-empty
     directory of anything else is refused unless ``force``).  Returns the result dict (also result.json):
-    status ("done" or "diverged"), the best parameters, the history.
-    ``gradient`` replaces the batch gradient (z, batch) -> (value, terms, grad, n_bad) (tests)."""
+    status ("done" or "diverged"), the best validated parameters, the history and the validations.
+    ``gradient`` replaces the batch estimator (z, batch, step) -> (value, terms, grad, n_bad, rollouts) and
+    ``values`` the validation's per-rollout evaluation (tests)."""
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
     resumed = claim_dir(out, force=force, digest_=tu.digest(), outputs=OUTPUTS)
     opt = _optimizer(tu)
@@ -112,83 +120,161 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
         atomic_write(os.path.join(out, "spec.yaml"), yaml.safe_dump({"digest": tu.digest(), **tu.resolved},
                                                                     sort_keys=False))
     pl = tu.plan()
-    gradient = gradient or _batch_gradient(tu, strategy)
+    steps_per_rollout = pl.spec.steps
+    gradient = gradient or batch_estimator(tu, strategy)
+    validator = Validator(tu, strategy, values)
+    if not st.validations:
+        _validate(st, validator, 0, log)
+        st.save(0)
     status, bad_run = "done", 0
     t_start = time.perf_counter()
     for step in range(st.step, tu.steps):
         t0 = time.perf_counter()
-        v, terms, g, n_bad = gradient(st.z, pl.batch(tu.batch, tu.seed, first=step * tu.batch))
+        v, terms, g, n_bad, simulated = gradient(st.z, pl.batch(tu.batch, tu.seed, first=step * tu.batch), step)
+        st.env_steps += simulated * steps_per_rollout
         vals = {k: float(x) for k, x in tu.values(st.z).items()}
         rec = {"step": step, "objective": v, **{f"term_{k}": x for k, x in terms.items()}, "bad_rollouts": n_bad,
                "grad_norm": float(optax.tree.norm(g)) if g is not None else float("nan"),
-               "s": time.perf_counter() - t0, **vals}
+               "env_steps": st.env_steps, "s": time.perf_counter() - t0, **vals}
         st.history.append(rec)
         if g is None or not np.isfinite(rec["grad_norm"]):
             bad_run += 1
             log(f"step {step}: no finite gradient ({n_bad} of {tu.batch} rollouts non-finite); step skipped")
             if bad_run >= MAX_BAD_STEPS:
                 status = "diverged"
-                log(f"stopping: {bad_run} consecutive steps without a finite gradient (diverged); the last good "
+                log(f"stopping: {bad_run} consecutive steps without a finite gradient (diverged); the best validated "
                     f"parameters are kept")
                 st.save(step + 1)
                 break
             continue
         bad_run = 0
-        if st.best is None or v < st.best["objective"]:
-            st.best = {"step": step, "objective": v, "z": {k: float(x) for k, x in st.z.items()}, "values": vals}
         updates, st.opt_state = opt.update(g, st.opt_state, st.z)
         st.z = optax.apply_updates(st.z, updates)
         log(f"step {step + 1:3d}/{tu.steps}  objective {v:.5g}  |g| {rec['grad_norm']:.3g}  "
             + "  ".join(f"{k}={x:.4g}" for k, x in vals.items())
             + f"  ({rec['s']:.1f} s{', ' + str(n_bad) + ' bad rollouts skipped' if n_bad else ''})")
-        if (step + 1) % tu.checkpoint_every == 0 or step + 1 == tu.steps:
+        if (step + 1) % tu.val_every == 0 or step + 1 == tu.steps:
+            _validate(st, validator, step + 1, log)
+        if (step + 1) % tu.checkpoint_every == 0 or step + 1 == tu.steps or (step + 1) % tu.val_every == 0:
             st.save(step + 1)
     return _write_result(tu, out, st, status, time.perf_counter() - t_start)
 
 
+def _write_result(tu: Tune, out: str, st: _State, status: str, wall: float) -> dict:
+    final = {k: float(x) for k, x in tu.values(st.z).items()}
+    if st.history:
+        write_csv(os.path.join(out, "history.csv"), st.history, list(st.history[0]))
+    result = {"status": status, "steps_done": len(st.history), "wall_time_s": wall, "final": final,
+              "final_z": {k: float(v) for k, v in st.z.items()}, "best": st.best, "engine": tu.engine,
+              "estimator": tu.estimator, "env_steps": st.env_steps, "history": st.history,
+              "validations": st.validations}
+    if st.best is not None:
+        write_config(tu, st.best["z"], os.path.join(out, "best.yaml"),
+                     f"tuned by hicjax tune ({out}): validation objective {st.best['objective']:.5g} at step "
+                     f"{st.best['step']}")
+    atomic_write(os.path.join(out, "result.json"), json.dumps(result, indent=1))
+    return result
+
+
+def write_config(tu: Tune, z: dict, path: str, note: str) -> None:
+    """The base config with the tuned values as a config file hicjax run accepts."""
+    cfg = tu.config_at({k: plan.as_float(v) for k, v in z.items()})
+    atomic_write(path, f"# {note}\n# changed: {json.dumps(tu.overrides_at(z))}\n"
+                 + yaml.safe_dump(config_mod.to_dict(cfg), sort_keys=False))
+
+
+OUTPUTS = ("checkpoint.json", "history.csv", "best.yaml", "result.json", "evaluation.md", "evaluation.json",
+           "evaluation.png", "search-random.json", "search-grid.json", "search-cmaes.json")
+
+
 # ---------------------------------------------------------------------------------- held-out evaluation
 
-def _search_points(tu: Tune, n_points: int, kind: str, rng) -> list[dict]:
-    """z of n_points random draws in the box (uniform in each parameter's scale), or of a grid with
-    ⌊n_points^(1/d)⌋ levels per parameter."""
-    if kind == "random":
-        return [{p.key: plan.as_float(p.z_of(v)) for p in tu.params for v in [
-            float(np.exp(rng.uniform(np.log(p.low), np.log(p.high)))) if p.log else float(rng.uniform(p.low, p.high))]}
-            for _ in range(n_points)]
-    levels = max(1, int(np.floor(n_points ** (1.0 / len(tu.params)) + 1e-9)))
-    axes = []
-    for p in tu.params:  # interior levels: the box's centres of `levels` equal cells (σ⁻¹ of the edges is ±inf)
-        u = (np.arange(levels) + 0.5) / levels
-        axes.append([p.key, np.log(u) - np.log1p(-u)])
-    return [{k: plan.as_float(z) for (k, _), z in zip(axes, combo)} for combo in itertools.product(*(a[1] for a in axes))]
-
-
-def evaluate(tu: Tune, tuned_z: dict, *, strategy: str | None = None, log=print) -> list[dict]:
-    """The objective of the base config, the tuned parameters, and the best of a random and of a grid search
-    that simulate as many rollouts as the tuning did (steps × batch, on training scenarios), all on
-    eval.rollouts held-out scenarios (eval.seed).  Returns one row per candidate."""
+def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values: Callable | None = None,
+             log=print) -> list[dict]:
+    """Every candidate {name: z} on the same eval.rollouts held-out scenarios (eval.seed); the first is the
+    reference (the base config).  One row per candidate: the objective's mean and interval, the paired
+    difference to the reference (paired t, 95 %), the rollouts with each hard-limit event, the terms' means."""
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
-    f = value_fn(tu)
-    pl = tu.plan()
-    cands = {"base config": tu.z0(), "tuned": {k: plan.as_float(v) for k, v in tuned_z.items()}}
-    budget = tu.steps * tu.batch
-    if tu.search:
-        train = pl.batch(tu.batch, tu.seed)
-        rng = np.random.default_rng(tu.seed)
-        for kind in ("random", "grid"):
-            pts = _search_points(tu, max(1, budget // tu.batch), kind, rng)
-            scores = [float(np.nanmean(over_batch(f, z, train, strategy)[0])) for z in pts]
-            i = int(np.nanargmin(scores))
-            log(f"{kind} search: {len(pts)} points × {tu.batch} rollouts; best training objective {scores[i]:.5g}")
-            cands[f"best of {kind} search ({len(pts)} points)"] = pts[i]
-    held = pl.batch(tu.eval_rollouts, tu.eval_seed)
-    rows = []
-    for name, z in cands.items():
-        v, terms = over_batch(f, z, held, strategy)
-        s = mean_interval(v)
+    values = values or (lambda z, b: batch_values(tu, z, b, strategy))
+    held = tu.plan().batch(tu.eval_rollouts, tu.eval_seed)
+    rows, ref = [], None
+    for name, z in candidates.items():
+        t0 = time.perf_counter()
+        v, aux = values({k: plan.as_float(x) for k, x in z.items()}, held)
+        v = np.asarray(v, float)
+        ref = v if ref is None else ref
+        s, d = mean_interval(v), paired(ref, v)
         rows.append({"candidate": name, "objective_mean": s.get("mean"), "objective_ci95": s.get("ci95"),
-                     "nonfinite": int(np.sum(~np.isfinite(v))), **{f"term_{k}": float(np.nanmean(x)) for k, x in terms.items()},
-                     **{k: float(x) for k, x in tu.values(z).items()}})
+                     "diff_mean": d.get("mean", 0.0), "diff_ci95": d.get("ci95", [0.0, 0.0]), "d_z": d.get("d_z"),
+                     "p": d.get("p"), "excludes_zero": d.get("excludes_zero", False), "n": int(np.sum(np.isfinite(v))),
+                     "nonfinite": int(np.sum(~np.isfinite(v))),
+                     **{k: int(np.sum(np.asarray(aux[k]) > 0)) for k in EVENTS},
+                     **{f"term_{k}": float(np.nanmean(aux[k])) for k in TERMS if k in aux},
+                     **{k: float(x) for k, x in tu.values({kk: plan.as_float(x) for kk, x in z.items()}).items()}})
+        log(f"held-out {name}: objective {rows[-1]['objective_mean']:.5g}, paired difference "
+            f"{rows[-1]['diff_mean']:+.4g} [{rows[-1]['diff_ci95'][0]:+.4g}, {rows[-1]['diff_ci95'][1]:+.4g}] "
+            f"({time.perf_counter() - t0:.1f} s)")
     return rows
 
 
+def half_gain_env_steps(curves: dict, base: float) -> dict:
+    """{method: training env-steps at which its validated incumbent first gained half of the best gain over
+    the base config that any method reached (None if it never did)}; ``curves`` {method: [(env_steps, obj)]}."""
+    best = min(min(o for _, o in c) for c in curves.values())
+    target = base - 0.5 * (base - best)
+    out = {}
+    for m, c in curves.items():
+        hit = [e for e, o in c if o <= target]
+        out[m] = int(min(hit)) if hit and best < base else None
+    return out
+
+
+def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool = True, force: bool = False,
+                     strategy: str | None = None, log=print) -> dict:
+    """The whole protocol: the gradient run, the baselines at its training budget, and the held-out paired
+    evaluation of every method's candidate (evaluation.json / .md / .png).  Returns {"result", "searches",
+    "rows", "half_gain"}."""
+    from hicjax import plots, search as search_mod, tables
+
+    strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
+    t0 = time.perf_counter()
+    res = run(tu, out, log=log, strategy=strategy, force=force)
+    walls = {"gradient": res["wall_time_s"]}
+    searches = {}
+    if search:
+        rollouts = res["env_steps"] // tu.rollout_steps()
+        for m in search_mod.METHODS:
+            t1 = time.perf_counter()
+            searches[m] = search_mod.run(tu, m, out, budget_rollouts=rollouts, checkpoints=len(res["validations"]) - 1,
+                                         base_validation=res["validations"][0], strategy=strategy, log=log)
+            walls[m] = time.perf_counter() - t1
+    base_val = res["validations"][0]
+    curves = {"gradient": [(r["env_steps"], r["objective"]) for r in res["validations"]]}
+    curves.update({m: [(0, base_val["objective"])] + [(r["env_steps"], r["objective"]) for r in s["validations"]]
+                   for m, s in searches.items()})
+    half = half_gain_env_steps(curves, base_val["objective"])
+    out_d = {"result": res, "searches": searches, "half_gain": half, "wall_s": walls, "rows": None}
+    if not evaluate_:
+        return out_d
+    cands = {"base config": {k: float(v) for k, v in tu.z0().items()}}
+    cands["gradient (" + tu.estimator + ")"] = (res["best"] or res["validations"][0])["z"]
+    for m, s in searches.items():
+        cands[f"{m} search"] = (s["best"] or res["validations"][0])["z"]
+    rows = evaluate(tu, cands, strategy=strategy, log=log)
+    units = tu.column_units()
+    table = tables.evaluation_table(rows, units)
+    budget = res["env_steps"]
+    lines = [f"Held-out evaluation: {tu.eval_rollouts} scenarios (seed {tu.eval_seed}), every candidate on the same "
+             f"ones; paired difference to the base config with its paired-t 95 % interval.  Training budget "
+             f"{budget:,} simulated env-steps per method ({tu.steps} steps × {tu.batch} scenarios for the gradient), "
+             f"validation on {tu.val_rollouts} scenarios (seed {tu.val_seed}) at {len(res['validations']) - 1} "
+             f"checkpoints.\n", table, "", "| method | wall [s] | env-steps to half the best gain |", "|---|---|---|"]
+    lines += [f"| {m} | {walls.get(m, float('nan')):.1f} | {half[m] if half[m] is not None else 'never'} |" for m in curves]
+    atomic_write(os.path.join(out, "evaluation.md"), "\n".join(lines) + "\n")
+    atomic_write(os.path.join(out, "evaluation.json"), json.dumps(
+        {"rows": rows, "units": units, "curves": curves, "half_gain": half, "wall_s": walls,
+         "eval_rollouts": tu.eval_rollouts, "budget_env_steps": budget}, indent=1))
+    plots.tuning_figure(curves, rows, os.path.join(out, "evaluation.png"))
+    out_d["rows"] = rows
+    log("\n".join(lines))
+    return out_d

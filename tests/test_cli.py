@@ -44,7 +44,7 @@ def test_a_bad_override_stops_every_command_before_it_computes(capsys):
     assert "did you mean controller.K2g" in capsys.readouterr().err
     assert cli.main(["sweep", "sweeps/quick.yaml", "factors.p=six"]) == 2
     assert "factors.p: expected a number" in capsys.readouterr().err
-    assert cli.main(["tune", "sweeps/tune_gains.yaml", "tank.T_min=-1"]) == 2
+    assert cli.main(["tune", "sweeps/tune.yaml", "tank.T_min=-1"]) == 2
     assert "tank.T_min: must be > 0" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["bench", "controller.K2="])

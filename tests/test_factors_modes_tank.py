@@ -9,7 +9,7 @@ import pytest
 from hicjax import factors as fa
 from hicjax import modes, so3, tank
 
-FP = fa.FactorParams(p=jnp.float32(6.0), r_h=jnp.float32(0.1), r_b=jnp.float32(0.15), r_p=jnp.float32(0.09),
+FP = fa.FactorParams(p=jnp.float32(6.0), p_scale=jnp.ones(5, jnp.float32), r_h=jnp.float32(0.1), r_b=jnp.float32(0.15), r_p=jnp.float32(0.09),
                      x_top=jnp.float32(0.06), x_bottom=jnp.float32(-0.06), f_0=jnp.float32(12.0),
                      tau_0=jnp.float32(4.0))
 TH = fa.Thresholds(a_ht=0.5, a_pt=0.5, a_ft=0.5, a_nt=0.5, a_bt=0.5, eps=0.05)
@@ -34,6 +34,25 @@ def test_basic_function_gradients_are_finite(s):
     if s == 1.0:
         assert float(gs) == pytest.approx(-1.5)  # −p s^(p−1)/(1+s^p)² = −6/4
         assert float(gp) == pytest.approx(0.0, abs=1e-7)  # ln 1 = 0
+
+
+def test_per_factor_exponents_keep_the_family():
+    """Factor i uses b(s) with exponent p·p_scale[i]: each stays 1 at s = 0, 0.5 at its threshold, monotone and
+    → 0 (or → 1 for the 1 − b factors); only the factor whose multiple changed changes its steepness."""
+    scale = jnp.array([0.4, 1.0, 2.0, 1.0, 0.7], jnp.float32)
+    fp = FP._replace(p_scale=scale)
+    d = jnp.linspace(0.0, 2.0, 401)
+    for f, thr, i in ((lambda x: fa.a_h(x, fp), 0.1, 0), (lambda x: fa.a_b(x, fp), 0.15, 4),
+                      (lambda x: 1.0 - fa.a_f(x * 120.0, fp), 0.1, 2)):  # a_f(f) = 1 − b(f/f_0), f_0 = 12 N
+        y = jax.vmap(f)(d)
+        assert float(y[0]) == 1.0 and bool(jnp.all(jnp.diff(y) <= 0)), "b(0) = 1, non-increasing"
+        assert float(f(jnp.float32(thr))) == pytest.approx(0.5, abs=1e-6)
+        assert float(f(jnp.float32(1e4))) < 1e-6, "b → 0"
+        s2 = 2.0  # at twice the threshold b = 1/(1 + 2^(p·scale))
+        assert float(f(jnp.float32(s2 * thr))) == pytest.approx(1.0 / (1.0 + 2.0 ** (6.0 * float(scale[i]))), rel=1e-4)
+    assert float(fa.a_p(jnp.array([0.0, 0.18, 0.0]), fp)) == pytest.approx(float(fa.a_p(jnp.array([0.0, 0.18, 0.0]), FP)))
+    g = jax.grad(lambda sc: fa.a_h(jnp.float32(0.2), FP._replace(p_scale=sc)))(jnp.ones(5, jnp.float32))
+    assert float(g[0]) < 0 and bool(jnp.all(g[1:] == 0)), "a_h depends on its own exponent only"
 
 
 def test_factors_on_constructed_geometry():
@@ -61,7 +80,8 @@ def test_factor_gradients_in_thresholds_and_p():
         return sum(f)
 
     g = jax.grad(total)(FP)
-    assert all(np.isfinite(x) for x in g) and any(abs(float(x)) > 0 for x in g)
+    leaves = [np.asarray(x) for x in g]
+    assert all(np.all(np.isfinite(x)) for x in leaves) and any(np.any(x != 0) for x in leaves)
 
 
 def test_stiffness_laws():

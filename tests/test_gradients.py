@@ -3,8 +3,10 @@ across the contact onset, and a tuning problem with a known optimum.
 
 One objective serves the module (one compile per engine): a quiet scan whose recovery reaches the neck at
 t ≈ 0.2 s; the contact force rises from 0 to ~10 N and settles; the objective is the squared error of the
-scanning force to 11 N in the windows after ``SETTLE`` [s], on a path designed for 10 N at the base gains
-(the path is fixed while tuning), and the parameter is the scale s of the main-task stiffness K1g.  The
+scanning force to 11 N in the windows after ``SETTLE`` [s] (the objective's ``force_err`` term, with ``incomplete`` and
+``rate_margin`` beside it), on a path fixed at the depth designed for 10 N at the base gains
+(scenario.path_depth set, so the depth does not follow the gains), and the parameter is the scale s of the
+main-task stiffness K1g.  The
 steady force f then solves f = (1 − a_f(f)) s K1z (δ − f/k_neck), so the optimum is known in closed form.
 
 The float64 work runs in a subprocess: after float64 MJX rollouts, float32 rollouts of the same scene in
@@ -30,19 +32,23 @@ def spec(**extra):
     return {"overrides": {"scenario.duration": DURATION, "scenario.known_at": [0.02, 0.02],
                           "scenario.randomize_model": False, "modes.T_rec": 0.3, "run.stride": 5,
                           **{f"scenario.{e}.prob": 0.0 for e in EVENTS}},
-            "params": {"controller.K1g": {"bounds": [0.25, 4.0]}}, "weights": {"force_err": 1.0},
+            "params": {"controller.K1g": {"bounds": [0.25, 4.0]}},
+            "weights": {"force_err": 4.0, "incomplete": 1.0, "rate_margin": 0.01},  # force_err × 4 = (f − 11 N)²
             "target_force": TARGET, "settle": SETTLE, **extra}
 
 
-TUNING = {"steps": 12, "batch": 1, "lr": 0.1, "clip": 10.0, "checkpoint_every": 12}
+TUNING = {"steps": 12, "batch": 1, "lr": 0.1, "clip": 10.0, "checkpoint_every": 12,
+          "validation": {"rollouts": 1, "every": 12}}
 H = 1e-6  # central-difference step in z
 
 CHILD = r"""
 import json, sys, tempfile
 import jax, jax.numpy as jnp
 jax.config.update("jax_enable_x64", True)
-from hicjax import batch, dynamics, factors, objective, tune
+from hicjax import batch, config, dynamics, factors, objective, plan, scenario, tune
 spec, tuning, target, h = json.loads(sys.argv[1])
+cfg0 = config.load(None, spec["overrides"])  # the path fixed at the base design's depth
+spec["overrides"]["scenario.path_depth"] = scenario.preload_depth(cfg0, plan.make_plan(cfg0).geometry.neck_k)
 tu = objective.Tune(spec)
 pl = tu.plan()
 scene, geo = pl.scene, pl.geometry
@@ -55,9 +61,7 @@ zero = {"controller.K1g": jnp.float64(0.0)}
 at = lambda dz: float(jvp({"controller.K1g": z["controller.K1g"] + dz}, zero, *item)[0])
 fd = (at(h) - at(-h)) / (2 * h)
 cfg = tu.base_cfg
-fp = factors.FactorParams(p=jnp.float64(cfg.factors.p), r_h=0.0, r_b=0.0, r_p=0.0, x_top=0.0, x_bottom=0.0,
-                          f_0=jnp.float64(cfg.factors.f_0), tau_0=0.0)
-a_f = float(factors.a_f(jnp.float64(target), fp))
+a_f = float(factors.a_f(jnp.float64(target), scenario.factor_params(cfg)))
 s_star = target / ((1.0 - a_f) * cfg.controller.K1g[2] * (cfg.scenario.path_depth - target / geo.neck_k))
 tu2 = objective.Tune({**spec, **tuning})
 res = tune.run(tu2, tempfile.mkdtemp(), log=lambda *_: None)
@@ -102,7 +106,7 @@ def test_engines_match_finite_differences_across_the_contact_onset(result):
     # the differentiated horizon crosses the contact onset: the probe starts above the neck, free of contact,
     # and ends pressing on it at ~10 N (an objective of ≈ (11 − 10)² N²)
     assert r["tcp_above_neck"] > 0.03
-    assert 0.3 < r["v_f"] < 3.0
+    assert 0.3 < r["v_f"] < 3.5
 
 
 def test_tuning_reaches_the_known_optimum(result):
@@ -116,4 +120,4 @@ def test_tuning_reaches_the_known_optimum(result):
     assert r["status"] == "done"
     assert r["s_star"] > 1.2, "the problem must ask for a real change"
     assert r["s"] == pytest.approx(r["s_star"], rel=0.10)
-    assert obj[-1] < 0.1 and obj[0] > 1.0
+    assert obj[-1] < obj[0] - 1.0 and obj[0] > 1.0

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from typing import NamedTuple
 
-from hicjax import config, plan, record
+from hicjax import config, plan, record, scenario
 from hicjax.config import ConfigError
 from hicjax.helpers import Counter, suggest
 
@@ -53,6 +53,31 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     assert int(more.scene.mj.opt.iterations) == 4 and more.rollout is not plan.make_plan(config.Config()).rollout
     with pytest.raises(config.ConfigError, match="solver_iterations"):
         plan.make_plan(config.load(overrides={"scenario.solver_iterations": 4}), scene)
+
+
+def test_the_scan_path_depth_follows_each_candidates_gains(scene):
+    """With scenario.path_depth = 0 the rollout designs the depth from its own traced K1z, f_0 and a_f's
+    exponent (δ = f/k + f/((1 − a_f(f)) K1z)), so a stiffer candidate is not pushed off the target force; its
+    derivative in K1z is the closed form's, −f/((1 − a_f) K1z²)."""
+    cfg = config.Config()
+    pl = plan.make_plan(cfg, scene)
+    assert float(pl.params.design_force) == cfg.scenario.target_force
+    fp = scenario.factor_params(cfg)
+    f, k = cfg.scenario.target_force, pl.geometry.neck_k
+    K1z = cfg.controller.K1g[2]
+    depth = lambda K: scenario.design_depth(f, k, fp, K)
+    scale = scenario.scan_stiffness_scale(cfg)
+    assert float(depth(K1z)) == pytest.approx(f / k + f / (scale * K1z), rel=1e-6)
+    assert float(depth(K1z)) == pytest.approx(scenario.preload_depth(cfg, k), rel=1e-6)
+    assert float(jax.grad(depth)(jnp.float32(K1z))) == pytest.approx(-f / (scale * K1z ** 2), rel=1e-4)
+    assert float(depth(2 * K1z)) < float(depth(K1z)), "a stiffer main task presses from a shallower path"
+    g_f0 = jax.grad(lambda f0: scenario.design_depth(f, k, fp._replace(f_0=f0), K1z))(fp.f_0)
+    assert float(g_f0) < 0, "a higher f_0 keeps K1z stiffer at the target force, so the path lies shallower"
+    fixed = plan.make_plan(config.load(overrides={"scenario.path_depth": 0.012}), scene)
+    assert float(fixed.params.design_force) == 0.0
+    assert float(scenario.design_depth(0.0, k, fp, K1z)) == 0.0, "no design force: the sampled depth stays"
+    assert float(fixed.batch(1, 0).scenarios.path.p[0, :, 2].max()) == pytest.approx(pl.geometry.neck_radius - 0.012)
+    assert float(pl.batch(1, 0).scenarios.path.p[0, :, 2].max()) == pytest.approx(pl.geometry.neck_radius)
 
 
 class Rec(NamedTuple):

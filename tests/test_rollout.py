@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import batch, config, dynamics, experiment, metrics, modes, plan, render, rollout, sensing
+from hicjax import batch, config, dynamics, experiment, metrics, modes, plan, render, rollout, scenario, sensing
 from hicjax.scene import mjx
 
 DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
@@ -403,7 +403,7 @@ def test_experiment1_start_matches_the_numpy_reference(scene, exp1_literal):
     cfg, tr = exp1_literal
     pl = plan.make_plan(cfg, scene)
     geo = pl.geometry
-    sc = batch.take(pl.batch(1), 0)[0]
+    sc = scenario.at_depth(batch.take(pl.batch(1), 0)[0], scenario.preload_depth(cfg, geo.neck_k))
     neck_p, neck_R = np.asarray(geo.patient_p, float), np.asarray(geo.patient_R, float)
     d0 = mujoco.MjData(scene.mj)
     d0.qpos[:] = np.asarray(hicjax.init_data(scene).qpos)

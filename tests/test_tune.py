@@ -1,5 +1,6 @@
-"""Tuning: spec errors, parameter transforms, resume and divergence of the optimizer loop (the engines
-against float64 finite differences and a problem with a known optimum are in test_gradients.py)."""
+"""Tuning: spec errors, parameter transforms, resume and divergence of the optimizer loop, the baselines on a
+constructed problem, the held-out evaluation's pairing (the engines against float64 finite differences and a
+problem with a known optimum are in test_gradients.py)."""
 
 import json
 import os
@@ -8,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hicjax import objective, tune
+from hicjax import objective, search, tune
 from hicjax.config import EVENTS, ConfigError
 
 
@@ -35,18 +36,31 @@ def test_spec_errors(tmp_path):
         objective.Tune({**base, "params": {"factors.x_top": {"bounds": [-0.1, 0.2], "scale": "log"}}})
     with pytest.raises(ConfigError, match="did you mean force_err"):
         objective.Tune({**base, "weights": {"force_error": 1.0}})
-    with pytest.raises(ConfigError, match="held-out"):
+    with pytest.raises(ConfigError, match="must differ"):
         objective.Tune({**base, "seed": 3, "eval": {"seed": 3}})
+    with pytest.raises(ConfigError, match="must differ"):
+        objective.Tune({**base, "seed": 3, "validation": {"seed": 3}})
+    with pytest.raises(ConfigError, match="is a scalar"):
+        objective.Tune({**base, "params": {"controller.K2g[0]": {"bounds": [10.0, 100.0]}}})
+    with pytest.raises(ConfigError, match="must lie in"):
+        objective.Tune({**base, "params": {"controller.K1g[4:9]": {"bounds": [0.5, 2.0]}}})
+    with pytest.raises(ConfigError, match="overlaps"):
+        objective.Tune({**base, "params": {"controller.K1g[0:3]": {"bounds": [0.5, 2.0]},
+                                           "controller.K1g[2]": {"bounds": [0.5, 2.0]}}})
+    with pytest.raises(ConfigError, match="estimator"):
+        objective.Tune({**base, "estimator": "sgd"})
+    with pytest.raises(ConfigError, match="search.grid"):
+        objective.Tune({**base, "search": {"grid": ["factors.p"]}})
     with pytest.raises(ConfigError, match="steps: must be >= 1"):
         objective.Tune({**base, "steps": 0})
     with pytest.raises(ConfigError, match="does not exist"):
         objective.load(str(tmp_path / "none.yaml"))
     bad = tmp_path / "exp.yaml"
-    bad.write_text("params: {controller.K2g: {bounds: [10.0, 100.0]}}\nweights: {null_disturbance: 1.0e5}\n")
+    bad.write_text("params: {controller.K2g: {bounds: [10.0, 100.0]}}\nweights: {null_leakage: 1.0e5}\n")
     with pytest.raises(ConfigError, match=r"write 1.0e\+5"):  # YAML 1.1 reads 1.0e5 as a string
         objective.load(str(bad))
     here = os.path.dirname(os.path.abspath(__file__))
-    for name in ("tune_gains.yaml", "tune_thresholds.yaml"):  # the shipped specs load
+    for name in ("tune.yaml", "tune_cpu.yaml"):  # the shipped specs load
         objective.load(os.path.join(here, "..", "sweeps", name))
 
 
@@ -65,74 +79,171 @@ def test_parameter_transforms_stay_in_bounds():
     cfg = tu.config_at({k: jnp.float32(1.0) for k in z0})
     assert cfg.controller.K1g[0] == pytest.approx(1500.0 * float(tu.values({k: jnp.float32(1.0) for k in z0})
                                                                  ["controller.K1g"]), rel=1e-5)
-    assert tu.base_cfg.scenario.path_depth > 0, "the scan path is fixed at the base design"
+    assert tu.base_cfg.scenario.path_depth == 0, "the scan path's depth follows each candidate (not pinned)"
+    parts = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K1g[0:2]": {"bounds": [0.5, 2.0]},
+                                                               "controller.K1g[2]": {"bounds": [0.5, 2.0]},
+                                                               "factors.p_scale[3]": {"bounds": [0.5, 2.0]},
+                                                               "thresholds.a_ft": {"bounds": [0.2, 0.8]}}})
+    z = {k: jnp.float32(0.0) for k in parts.z0()}
+    z["controller.K1g[2]"] = jnp.float32(parts.params[1].z_of(1.5))
+    cfg = parts.config_at(z)
+    s_xy = float(parts.values(z)["controller.K1g[0:2]"])
+    np.testing.assert_allclose(cfg.controller.K1g, [1500 * s_xy, 1500 * s_xy, 2250.0, 100.0, 100.0, 100.0], rtol=1e-5)
+    assert cfg.factors.p_scale[3] == pytest.approx(float(parts.values(z)["factors.p_scale[3]"]), rel=1e-6)
+    assert cfg.factors.p_scale[:3] == [1.0, 1.0, 1.0]
+    assert [p.switch_only for p in parts.params] == [False, False, False, True], "thresholds move only mode switches"
 
 
-def _fake_tune(tmp_path, name, steps=6):
+def _fake_tune(tmp_path, name, steps=6, **extra):
     """A tuning run whose batch gradient is a quadratic bowl in z (the loop's logic, no simulation)."""
     tu = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}},
-                    "steps": steps, "batch": 1, "checkpoint_every": 1, "lr": 0.3})
+                         "steps": steps, "batch": 1, "checkpoint_every": 1, "lr": 0.3,
+                         "validation": {"rollouts": 2, "every": 2}, **extra})
     return tu, str(tmp_path / name)
 
 
-def bowl(z, b):
+def bowl(z, b, step=0):
     x = z["controller.K2g"]
-    return float((x - 1.0) ** 2), {"force_err": float((x - 1.0) ** 2)}, {"controller.K2g": 2.0 * (x - 1.0)}, 0
+    return float((x - 1.0) ** 2), {"force_err": float((x - 1.0) ** 2)}, {"controller.K2g": 2.0 * (x - 1.0)}, 0, 1
+
+
+def bowl_values(z, b):
+    """Per-rollout values of the bowl on a batch (n,), no events."""
+    n = b.keys.shape[0]
+    return np.full(n, float((z["controller.K2g"] - 1.0) ** 2)), {k: np.zeros(n) for k in objective.EVENTS}
 
 
 def test_resume_continues_from_the_checkpoint(tmp_path):
     tu, out = _fake_tune(tmp_path, "a")
-    whole = tune.run(tu, out, gradient=bowl, log=lambda *_: None)
+    whole = tune.run(tu, out, gradient=bowl, values=bowl_values, log=lambda *_: None)
     tu2, out2 = _fake_tune(tmp_path, "b")
     calls = []
 
-    def interrupted(z, b):
+    def interrupted(z, b, step):
         if len(calls) == 3:
             raise KeyboardInterrupt
         calls.append(1)
         return bowl(z, b)
 
     with pytest.raises(KeyboardInterrupt):
-        tune.run(tu2, out2, gradient=interrupted, log=lambda *_: None)
+        tune.run(tu2, out2, gradient=interrupted, values=bowl_values, log=lambda *_: None)
     assert json.load(open(os.path.join(out2, "checkpoint.json")))["step"] == 3
     seen = []
-    resumed = tune.run(tu2, out2, gradient=lambda z, b: (seen.append(1), bowl(z, b))[1], log=lambda *_: None)
+    resumed = tune.run(tu2, out2, gradient=lambda z, b, step: (seen.append(1), bowl(z, b))[1], values=bowl_values,
+                       log=lambda *_: None)
     assert len(seen) == 3, "only the missing steps run"
     assert resumed["final_z"] == whole["final_z"], "resuming gives the uninterrupted result exactly"
+    assert resumed["validations"] == whole["validations"] and [v["step"] for v in whole["validations"]] == [0, 2, 4, 6]
+    assert whole["best"]["objective"] == min(v["objective"] for v in whole["validations"]) < whole["validations"][0]["objective"]
+    assert whole["env_steps"] == 6 * tu.rollout_steps()
     with pytest.raises(FileExistsError, match="not this command's own directory"):
         tune.run(objective.Tune({"overrides": quiet(1.0), "params": {"factors.p": {"bounds": [2.0, 12.0]}}}), out2,
-                 gradient=bowl, log=lambda *_: None)
+                 gradient=bowl, values=bowl_values, log=lambda *_: None)
 
 
 def test_diverging_run_is_reported_and_stops(tmp_path):
     tu, out = _fake_tune(tmp_path, "nan", steps=10)
     n = []
 
-    def diverging(z, b):
+    def diverging(z, b, step):
         n.append(1)
         if len(n) > 2:
-            return float("nan"), {"force_err": float("nan")}, None, 1
+            return float("nan"), {"force_err": float("nan")}, None, 1, 1
         return bowl(z, b)
 
     msgs = []
-    res = tune.run(tu, out, gradient=diverging, log=msgs.append)
+    res = tune.run(tu, out, gradient=diverging, values=bowl_values, log=msgs.append)
     assert res["status"] == "diverged" and len(n) == 2 + tune.MAX_BAD_STEPS
     assert any("diverged" in m for m in msgs)
-    assert res["best"]["step"] == 1 and np.isfinite(res["final_z"]["controller.K2g"])
+    assert res["best"]["step"] == 2 and np.isfinite(res["final_z"]["controller.K2g"])
     assert os.path.exists(os.path.join(out, "best.yaml")) and os.path.exists(os.path.join(out, "result.json"))
 
 
+def test_selection_refuses_candidates_with_more_hard_limit_events():
+    base = {"objective": 1.0, "events": 2}
+    assert tune.better({"objective": 0.5, "events": 2}, base, 2)
+    assert not tune.better({"objective": 0.1, "events": 3}, base, 2), "a lower objective does not buy an extra stop"
+    assert not tune.better({"objective": 1.5, "events": 0}, base, 2)
+
+
+TARGET = {"controller.K1g[2]": 1.6, "controller.K2g": 80.0, "factors.f_0": 9.0}
+
+
+def _bowl_problem(tmp_path):
+    """A constructed problem with a known optimum (TARGET, inside the boxes), the per-rollout value a quadratic
+    in log-parameters plus a per-scenario offset, so candidates must be compared on the same scenarios."""
+    tu = objective.Tune({"overrides": quiet(1.0), "params": {
+        "controller.K1g[2]": {"bounds": [0.4, 2.5]}, "controller.K2g": {"bounds": [10.0, 200.0]},
+        "factors.f_0": {"bounds": [6.0, 30.0]}}, "steps": 10, "batch": 4, "validation": {"rollouts": 4, "every": 2}})
+
+    def values(z, b):
+        v = tu.values(z)
+        base = sum(float(np.log(v[k] / t)) ** 2 for k, t in TARGET.items())
+        offset = np.asarray(b.keys[:, -1], float) % 7  # the scenario's own difficulty
+        return base + offset, {k: np.zeros(len(offset)) for k in objective.EVENTS}
+
+    return tu, values
+
+
+def test_cmaes_and_random_search_approach_a_known_optimum(tmp_path):
+    tu, values = _bowl_problem(tmp_path)
+    score = lambda z, b: float(np.mean(values(z, b)[0]))
+    base_val = tune.Validator(tu, "loop", values)(tu.z0())
+    out = {}
+    for m in search.METHODS:
+        out[m] = search.run(tu, m, str(tmp_path), budget_rollouts=4 * 60, checkpoints=5, base_validation=base_val,
+                            strategy="loop", log=lambda *_: None, score=score, values=values)
+    gain = lambda r: base_val["objective"] - r["best"]["objective"]
+    offset = base_val["objective"] - sum(np.log(tu.values(tu.z0())[k] / t) ** 2 for k, t in TARGET.items())
+    assert out["cmaes"]["candidates"] >= 50 and len(out["cmaes"]["validations"]) == 5
+    assert out["cmaes"]["best"]["objective"] - offset < 0.02, "CMA-ES reaches the optimum"
+    found = out["cmaes"]["best"]["values"]
+    assert all(abs(np.log(found[k] / t)) < 0.1 for k, t in TARGET.items())
+    assert gain(out["random"]) > 0 and gain(out["grid"]) > 0
+    # resuming replays the saved scores: nothing is simulated again and the result is the same
+    again = search.run(tu, "cmaes", str(tmp_path), budget_rollouts=4 * 60, checkpoints=5, base_validation=base_val,
+                       strategy="loop", log=lambda *_: None, score=lambda z, b: 1 / 0, values=values)
+    assert again["best"] == out["cmaes"]["best"]
+
+
+def test_evaluation_pairs_every_candidate_on_the_same_scenarios(tmp_path):
+    tu, values = _bowl_problem(tmp_path)
+    seen = []
+
+    def recording(z, b):
+        seen.append(np.asarray(b.keys).copy())
+        return values(z, b)
+
+    z_t = {k: float(p.z_of(TARGET[k])) for k, p in zip(TARGET, tu.params)}
+    rows = tune.evaluate(tu, {"base config": {k: float(v) for k, v in tu.z0().items()}, "tuned": z_t},
+                         values=recording, log=lambda *_: None)
+    assert len(seen) == 2 and np.array_equal(seen[0], seen[1]), "the same held-out scenarios for every candidate"
+    held = tu.plan().batch(tu.eval_rollouts, tu.eval_seed)
+    assert np.array_equal(seen[0], np.asarray(held.keys)) and not np.array_equal(
+        seen[0], np.asarray(tu.plan().batch(tu.eval_rollouts, tu.seed).keys)), "held-out, not training, scenarios"
+    base_rows = values(tu.z0(), held)[0]
+    gain = float(np.mean(values({k: jnp.float32(v) for k, v in z_t.items()}, held)[0] - base_rows))
+    r = rows[1]
+    assert r["diff_mean"] == pytest.approx(gain, rel=1e-5) and r["excludes_zero"], (
+        "the per-scenario offsets cancel in the pairing: the interval is the point")
+    assert rows[0]["diff_mean"] == 0.0 and r["n"] == tu.eval_rollouts
+
+
 def test_report_of_a_tuning_directory(tmp_path):
-    """hicjax report on a tuning directory: the held-out table and the figure (training curve, held-out bars)."""
+    """hicjax report on a tuning directory: the held-out table and the figure (validation curves, paired bars)."""
     from hicjax import report
 
     d = tmp_path / "tune"
     d.mkdir()
-    hist = [{"step": i, "objective": 3.0 - 0.1 * i} for i in range(5)]
-    rows = [{"candidate": c, "objective_mean": m, "objective_ci95": [m - 0.5, m + 0.5], "nonfinite": 0,
-             "term_force_err": m, "controller.K2g": k} for c, m, k in (("base config", 3.0, 50.0), ("tuned", 2.5, 70.0))]
-    (d / "result.json").write_text(json.dumps({"history": hist}))
-    (d / "evaluation.json").write_text(json.dumps(rows))
+    rows = [{"candidate": c, "objective_mean": m, "objective_ci95": [m - 0.5, m + 0.5], "diff_mean": m - 3.0,
+             "diff_ci95": [m - 3.2, m - 2.8], "d_z": 1.0, "p": 0.01, "excludes_zero": c != "base config", "n": 8,
+             "nonfinite": 0, "term_force_err": m, "controller.K2g": k}
+            for c, m, k in (("base config", 3.0, 50.0), ("gradient (pathwise)", 2.5, 70.0))]
+    curves = {"gradient": [[0, 3.0], [100, 2.6]], "cmaes": [[0, 3.0], [100, 2.8]]}
+    (d / "evaluation.json").write_text(json.dumps({"rows": rows, "curves": curves, "half_gain": {"gradient": 100,
+                                       "cmaes": None}, "wall_s": {"gradient": 1.0}, "eval_rollouts": 8,
+                                       "budget_env_steps": 100}))
     text = report.report([str(d)], str(tmp_path / "docs"))
-    assert "| tuned |" in text and "| base config |" in text
+    assert "| gradient (pathwise) |" in text and "| base config |" in text and "**-0.5 [-0.7, -0.3]**" in text
+    assert "| cmaes | nan | never |" in text
     assert os.path.getsize(tmp_path / "docs" / "tune.png") > 0

@@ -1,0 +1,99 @@
+"""`hicjax gradcheck SPEC`: how informative the pathwise gradient of a tuning spec's batch-mean objective is,
+per parameter and batch size.
+
+For each batch size n and each of R independent scenario batches (seeds seed+100+r): the pathwise derivative
+of the batch-mean objective (the spec's engine) and a central finite difference (F(z + h e_i) − F(z − h e_i)) /
+2h on the same scenarios (common random numbers), at the spec's initial z.  Reported per parameter: both means
+and their spread over the batches, the fraction of batches whose signs agree, the median relative error; per
+batch size: the cosine of pathwise and FD vectors on the same batch and the mean cosine between independent
+batches of each (how reproducible a step direction is).  Where the mode switches make the objective
+piecewise, the FD at step h measures the smoothed slope the optimizer actually meets; the pathwise derivative
+sees only the pieces (Suh et al. 2022).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import time
+
+import numpy as np
+
+from hicjax import plan
+from hicjax.helpers import atomic_write, write_csv
+from hicjax.objective import Tune, gradient_fn, over_batch, value_fn
+
+
+def _cos(a, b) -> float:
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    return float(a @ b / (na * nb)) if na > 0 and nb > 0 else float("nan")
+
+
+def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str, log=print,
+            keys: list[str] | None = None) -> tuple[list, list]:
+    """(per-batch rows, summary rows) for the parameters ``keys`` (default: all of the spec's; the pathwise
+    gradient is always of all).  Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
+    grad_one = gradient_fn(tu, strategy=strategy)[0]
+    f = value_fn(tu)
+    pl = tu.plan()
+    z0 = tu.z0()
+    keys = keys or [p.key for p in tu.params]
+    rows = []
+    for n in batches:
+        for r in range(repeats):
+            b = pl.batch(n, tu.seed + 100 + r)
+            t0 = time.perf_counter()
+            v, _, g = over_batch(grad_one, z0, b, strategy)
+            ok = np.isfinite(v)
+            t_pw = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            for k in keys:
+                at = lambda s: over_batch(f, {**z0, k: plan.as_float(z0[k] + s * h)}, b, strategy)[0]
+                fp, fm = at(1.0), at(-1.0)
+                okk = ok & np.isfinite(fp) & np.isfinite(fm)
+                rows.append({"n": n, "repeat": r, "key": k, "pathwise": float(np.mean(np.asarray(g[k])[okk])),
+                             "fd": float(np.mean((fp - fm)[okk]) / (2 * h)), "pathwise_s": t_pw,
+                             "fd_s": (time.perf_counter() - t0), "nonfinite": int(np.sum(~okk))})
+            log(f"batch {n}, repeat {r + 1}/{repeats}: pathwise {t_pw:.1f} s, FD {time.perf_counter() - t0:.1f} s")
+    summary = []
+    for n in batches:
+        sel = [x for x in rows if x["n"] == n]
+        pw = np.array([[x["pathwise"] for x in sel if x["repeat"] == r] for r in range(repeats)])  # (R, P)
+        fd = np.array([[x["fd"] for x in sel if x["repeat"] == r] for r in range(repeats)])
+        pairs = list(itertools.combinations(range(repeats), 2))
+        vec = {"n": n, "key": "(all)", "cos_pathwise_fd": float(np.nanmean([_cos(pw[r], fd[r]) for r in range(repeats)])),
+               "cos_between_batches_pathwise": float(np.nanmean([_cos(pw[a], pw[b]) for a, b in pairs])) if pairs else float("nan"),
+               "cos_between_batches_fd": float(np.nanmean([_cos(fd[a], fd[b]) for a, b in pairs])) if pairs else float("nan")}
+        summary.append(vec)
+        for i, k in enumerate(keys):
+            a, b = pw[:, i], fd[:, i]
+            summary.append({"n": n, "key": k, "pathwise_mean": float(a.mean()), "pathwise_std": float(a.std(ddof=1)) if repeats > 1 else float("nan"),
+                            "fd_mean": float(b.mean()), "fd_std": float(b.std(ddof=1)) if repeats > 1 else float("nan"),
+                            "sign_agree": float(np.mean(np.sign(a) == np.sign(b))),
+                            "rel_err_median": float(np.median(np.abs(a - b) / np.maximum(np.abs(b), 1e-12)))})
+    return rows, summary
+
+
+def table(summary: list[dict]) -> str:
+    lines = ["| batch | parameter | pathwise (mean ± sd) | FD (mean ± sd) | sign agree | median rel. error |",
+             "|---|---|---|---|---|---|"]
+    for s in summary:
+        if s["key"] == "(all)":
+            lines.append(f"| {s['n']} | **all**: cos(pathwise, FD) {s['cos_pathwise_fd']:.3f}; cos between batches: "
+                         f"pathwise {s['cos_between_batches_pathwise']:.3f}, FD {s['cos_between_batches_fd']:.3f} | | | | |")
+        else:
+            lines.append(f"| {s['n']} | {s['key']} | {s['pathwise_mean']:.4g} ± {s['pathwise_std']:.2g} | "
+                         f"{s['fd_mean']:.4g} ± {s['fd_std']:.2g} | {s['sign_agree']:.2f} | {s['rel_err_median']:.3g} |")
+    return "\n".join(lines)
+
+
+def run(tu: Tune, out: str, batches: list[int], repeats: int, h: float, strategy: str, log=print,
+        keys: list[str] | None = None) -> list[dict]:
+    os.makedirs(out, exist_ok=True)
+    rows, summary = measure(tu, batches, repeats, h, strategy, log, keys)
+    write_csv(os.path.join(out, "gradcheck.csv"), rows, list(rows[0]))
+    text = (f"Gradient quality of the batch-mean objective at the initial parameters (engine {tu.engine}; central FD "
+            f"h = {h:g} in z; {repeats} independent batches per size):\n\n{table(summary)}\n")
+    atomic_write(os.path.join(out, "gradcheck.md"), text)
+    log(text)
+    return summary
