@@ -11,6 +11,7 @@ one RolloutSpec in a process shares one compile.
 from __future__ import annotations
 
 import os
+import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
@@ -72,13 +73,32 @@ def to_host(x: jax.Array) -> np.ndarray:
     return np.asarray(x)
 
 
-def _run_vmap(rollout, args, n, devices, pad_to):
+COMPILE_S: dict = {}  # (id(rollout), shapes) -> seconds its batched program took to compile (or load from cache)
+_COMPILED: dict = {}  # the same key -> (rollout, compiled program); the rollout is kept so its id stays unique
+
+
+def _compiled_vmap(rollout, args):
+    """The batched program for these (padded, sharded) arguments, compiled ahead of time once, so its compile
+    time is measured apart from its runs (COMPILE_S)."""
+    leaves = jax.tree_util.tree_leaves(args)
+    key = (id(rollout), jax.tree_util.tree_structure(args), tuple((x.shape, str(x.dtype)) for x in leaves))
+    if key not in _COMPILED:
+        t0 = time.perf_counter()
+        _COMPILED[key] = (rollout, jitted(rollout, "vmap").lower(*args).compile())
+        COMPILE_S[key] = time.perf_counter() - t0
+    return _COMPILED[key][1]
+
+
+def dispatch_vmap(rollout, args, n, devices, pad_to) -> Callable:
+    """Starts the batched program on the devices and returns without waiting: a function that waits and
+    returns the Trajectory as host arrays (the host can compute on the previous chunk meanwhile)."""
     size = max(n, pad_to or 0)
     size += (-size) % len(devices)  # the sharded axis divides evenly
     args = jax.tree_util.tree_map(
         lambda x: np.concatenate([np.asarray(x), np.repeat(np.asarray(x)[-1:], size - n, 0)]), args)
     args = jax.device_put(args, batch_sharding(devices))
-    return jax.tree_util.tree_map(lambda x: to_host(x)[:n], jitted(rollout, "vmap")(*args))
+    out = _compiled_vmap(rollout, args)(*args)
+    return lambda: jax.tree_util.tree_map(lambda x: to_host(x)[:n], out)
 
 
 def _run_loop(rollout, args, n, devices, counter: Counter):
@@ -101,16 +121,29 @@ def run_items(rollout: Callable, sps, batch: Batch, *, strategy: str = "auto",
     """Runs item i = (sps[i], batch[i]) for every i and stacks the Trajectories on axis 0 (NumPy arrays);
     every process gets the whole result.  ``strategy``: see the module docstring.  ``devices``: default all.
     pad_to: (vmap) pad the item axis to this size so batches of varying size share one compile."""
+    return start_items(rollout, sps, batch, strategy=strategy, progress=progress, devices=devices, pad_to=pad_to)()
+
+
+def start_items(rollout: Callable, sps, batch: Batch, *, strategy: str = "auto",
+                progress: Callable[[int, int], None] | None = None, devices=None, pad_to: int | None = None
+                ) -> Callable:
+    """``run_items`` in two halves: starts the work and returns a function that waits for it and returns the
+    stacked Trajectories.  With "vmap" the devices compute while the caller goes on; "loop" runs at once."""
     n = batch.keys.shape[0]
     strategy = resolve_strategy(strategy)
     devices = list(devices) if devices is not None else jax.devices()
     args = (sps, batch.scenarios, batch.variations, batch.keys)
     if strategy == "vmap":
-        traj = _run_vmap(rollout, args, n, devices, pad_to)
-        if progress:
-            progress(n, n)
-        return traj
-    return _run_loop(rollout, args, n, devices, Counter(n, progress))
+        wait = dispatch_vmap(rollout, args, n, devices, pad_to)
+
+        def result():
+            traj = wait()
+            if progress:
+                progress(n, n)
+            return traj
+        return result
+    traj = _run_loop(rollout, args, n, devices, Counter(n, progress))
+    return lambda: traj
 
 
 def run_batch(rollout: Callable, sp, batch: Batch, **kw):

@@ -14,15 +14,17 @@ A spec (``sweeps/*.yaml``)::
     rollouts: 4                       # randomized rollouts per point (the same seeds at every point)
     seed: 0
     objective: {metric: scan_force_rms_err, goal: min}
-    chunk: 64                         # items per compiled call / per file written
+    chunk: 64                         # items per compiled call / per file written (default: from memory on a GPU)
 
 Every point is the base config with its axis values applied (validated as any config).  Rollout r of every
 point draws its scenario from (seed, r) as ``hicjax run`` does, so points are compared on common random
 numbers and a point's rows equal a ``hicjax run`` of that point.  Points whose static fields (those that fix
 the rollout's shapes or code paths: ``rollout.RolloutSpec``) agree share one compile; a static axis gives one
-compile per value.  The items of a group run chunk by chunk (``batch.run_items``: vmapped and sharded
-over all devices on a GPU, a loop of one compiled rollout on a CPU); each finished chunk is written
-atomically to ``chunks/``, so an interrupted sweep resumes where it stopped and repeats nothing.
+compile per value, compiled ahead of the first chunk and timed apart.  The items of a group run chunk by
+chunk (``batch.start_items``: vmapped and sharded over all devices on a GPU, where the next chunk simulates
+while the host computes the previous one's metrics and writes them; a loop of one compiled rollout on a CPU);
+each finished chunk is written atomically to ``chunks/``, so an interrupted sweep resumes where it stopped
+and repeats nothing.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import itertools
 import json
 import os
 import time
+from typing import Callable
 
 import jax
 import numpy as np
@@ -41,7 +44,7 @@ import yaml
 
 from hicjax import config as config_mod
 from hicjax import metrics, scenario
-from hicjax.batch import jitted, resolve_strategy, run_items, take
+from hicjax.batch import COMPILE_S, jitted, resolve_strategy, start_items, take
 from hicjax.config import ConfigError
 from hicjax.helpers import (atomic_write, claim_dir, digest, is_writer, parse_cell, read_yaml, resolve_path, suggest,
                             write_csv)
@@ -179,8 +182,9 @@ class Sweep:
         self.base_cfg = config_mod.load(resolve_path(base, spec_path, SweepError) if base else None, overrides)
         self.rollouts = _int(spec, "rollouts", 4, minimum=1)
         self.seed = _int(spec, "seed", 0, minimum=0)
-        self.chunk = chunk if chunk is not None else _int(spec, "chunk", DEFAULT_CHUNK, minimum=1)
-        if isinstance(self.chunk, bool) or not isinstance(self.chunk, int) or self.chunk < 1:
+        self.chunk = chunk if chunk is not None else (_int(spec, "chunk", DEFAULT_CHUNK, minimum=1) if "chunk" in spec
+                                                      else None)  # None: from memory (auto_chunk)
+        if self.chunk is not None and (isinstance(self.chunk, bool) or not isinstance(self.chunk, int) or self.chunk < 1):
             raise SweepError(f"chunk: must be a positive integer, got {self.chunk!r}")
         combine = spec.get("combine", "grid")
         if combine not in ("grid", "zip"):
@@ -319,12 +323,20 @@ def prepare(sw: Sweep, out: str, force: bool = False) -> dict:
     return {}
 
 
-def _check_group_memory(plan, chunk: int, strategy: str) -> None:
-    """check_memory for one group: the shapes of one item's Trajectory (this trace is cached and reused by the
-    loop form's first call) and of the simulator state, which dominates the carry."""
+def _group_chunk(plan, chunk: int | None, items: int, strategy: str) -> int:
+    """The chunk of one group: the given one, checked by check_memory, or (None) the largest that uses half
+    the available memory vmapped (DEFAULT_CHUNK in a CPU loop, where it only sets how often a file is
+    written).  The per-item sizes are one item's Trajectory (this trace is cached and reused by the loop
+    form's first call) and the simulator state, which dominates the carry."""
     traj = jax.eval_shape(jitted(plan.rollout, "loop"), plan.params, *take(plan.batch(1, 0), 0))
     nbytes = lambda tree: sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tree))
-    check_memory(nbytes(traj), nbytes(jax.eval_shape(lambda: init_data(plan.scene))), chunk, strategy)
+    traj_b, carry_b = nbytes(traj), nbytes(jax.eval_shape(lambda: init_data(plan.scene)))
+    if chunk is None:
+        per_item = traj_b + (8 * carry_b if strategy == "vmap" else 0)
+        chunk = max(1, int(0.5 * _available_bytes(strategy) // per_item)) if strategy == "vmap" else DEFAULT_CHUNK
+    chunk = min(chunk, items)
+    check_memory(traj_b, carry_b, chunk, strategy)
+    return chunk
 
 
 class _Inputs:
@@ -337,8 +349,7 @@ class _Inputs:
     def __call__(self, i: int, r: int):
         if i not in self.points:
             plan = self.plans[i]
-            key = yaml.safe_dump({"scenario": config_mod.to_dict(plan.cfg)["scenario"],
-                                  "depth": round(scenario.preload_depth(plan.cfg, plan.geometry.neck_k), 12)})
+            key = yaml.safe_dump({"scenario": config_mod.to_dict(plan.cfg)["scenario"]})
             if key not in self.batches:
                 self.batches[key] = jax.device_get(plan.batch(self.sw.rollouts, self.sw.seed))
             self.points[i] = (plan.params, self.batches[key])
@@ -346,17 +357,23 @@ class _Inputs:
         return sp, take(batch, r)
 
 
-def _run_chunk(sw: Sweep, plan, part: list, inputs: _Inputs, strategy: str, chunk: int, progress) -> list[dict]:
-    """The metric rows of the (point, rollout) items ``part``, all of one static group."""
+def _start_chunk(sw: Sweep, plan, part: list, inputs: _Inputs, strategy: str, chunk: int, progress) -> Callable:
+    """Starts the (point, rollout) items ``part``, all of one static group; returns a function that waits for
+    them and returns their metric rows (on a GPU the next chunk runs while the host computes these)."""
     stack = lambda *xs: np.stack([np.asarray(x) for x in xs])
     sps, items = zip(*(inputs(i, r) for i, r in part))
     sc, var, keys = jax.tree_util.tree_map(stack, *items)
-    traj = run_items(plan.rollout, jax.tree_util.tree_map(stack, *sps), scenario.Batch(sc, var, keys),
-                     strategy=strategy, progress=progress, pad_to=chunk)
-    rows = []
-    for j, (i, r) in enumerate(part):
-        m = metrics.rollout_metrics(Trajectory(*(x[j] for x in traj)), sw.configs[i], plan.spec.dt)
-        rows.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
+    wait = start_items(plan.rollout, jax.tree_util.tree_map(stack, *sps), scenario.Batch(sc, var, keys),
+                       strategy=strategy, progress=progress, pad_to=chunk)
+
+    def rows():
+        traj = wait()
+        out = []
+        for j, (i, r) in enumerate(part):
+            m = metrics.rollout_metrics(Trajectory(*(x[j] for x in traj)), sw.configs[i], plan.spec.dt)
+            out.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
+        return out
+
     return rows
 
 
@@ -373,7 +390,7 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
         log(f"static axes {sw.static_axes}: {len(groups)} groups of points, one compile each")
     todo = [(i, r) for i in range(len(sw.points)) for r in range(sw.rollouts) if (i, r) not in done]
     log(f"sweep: {len(sw.points)} points × {sw.rollouts} rollouts = {sw.n_items} items; "
-        f"{len(done)} already done, {len(todo)} to run; strategy {strategy}, chunk {sw.chunk}, "
+        f"{len(done)} already done, {len(todo)} to run; strategy {strategy}, chunk {sw.chunk or 'from memory'}, "
         f"{len(jax.devices())} device(s)")
     fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
     n_chunks = len(glob.glob(os.path.join(out, "chunks", "*.csv")))
@@ -384,20 +401,37 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
         items = [it for it in todo if it[0] in mine]
         if not items:
             continue
-        plan, chunk = plans[members[0]], min(sw.chunk, len(items))
-        _check_group_memory(plan, chunk, strategy)
-        for c0 in range(0, len(items), chunk):
-            part = items[c0:c0 + chunk]
-            shown = (lambda k, _n, base=computed: progress(base + k, len(todo))) if progress else None
-            t0 = time.perf_counter()
-            rows = _run_chunk(sw, plan, part, inputs, strategy, chunk, shown)
-            t_sim, t0 = time.perf_counter() - t0, time.perf_counter()
+        plan = plans[members[0]]
+        chunk = _group_chunk(plan, sw.chunk, len(items), strategy)
+        compiled = dict(COMPILE_S)
+        pending = None
+
+        def finish_chunk(p):
+            nonlocal n_chunks, computed
+            part, rows_of, t0 = p
+            rows = rows_of()
+            t_done = time.perf_counter()
             write_csv(os.path.join(out, "chunks", f"{n_chunks:05d}.csv"), rows, fields)
-            log(f"chunk {n_chunks}: {len(part)} rollouts simulated with their metrics in {t_sim:.1f} s "
-                f"({len(part) * plan.spec.steps / t_sim:,.0f} env-steps/s{', compile included' if c0 == 0 else ''}),"
-                f" writing {time.perf_counter() - t0:.1f} s")
+            log(f"chunk {n_chunks}: {len(part)} rollouts simulated with their metrics {t_done - t0:.1f} s after "
+                f"their start ({len(part) * plan.spec.steps / (t_done - t0):,.0f} env-steps/s), writing "
+                f"{time.perf_counter() - t_done:.1f} s")
             n_chunks += 1
             computed += len(part)
+
+        for c0 in range(0, len(items), chunk):
+            part = items[c0:c0 + chunk]
+            shown = (lambda k, _n, base=computed + c0: progress(base + k, len(todo))) if progress else None
+            t0 = time.perf_counter()
+            rows_of = _start_chunk(sw, plan, part, inputs, strategy, chunk, shown)
+            new_compiles = {k: v for k, v in COMPILE_S.items() if k not in compiled}
+            if new_compiles:
+                log(f"compiled the batched rollout in {sum(new_compiles.values()):.1f} s (not in the rates below)")
+                compiled.update(new_compiles)
+            started = (part, rows_of, t0 + sum(new_compiles.values()))
+            if pending is not None:  # the host's share of the previous chunk, while this one runs
+                finish_chunk(pending)
+            pending = started
+        finish_chunk(pending)
     wall = time.perf_counter() - t_start
     if not is_writer():  # under jax.distributed, process 0 writes the tables
         return {"computed_now": computed, "wall_time_s": wall}
