@@ -404,7 +404,7 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
         plan = plans[members[0]]
         chunk = _group_chunk(plan, sw.chunk, len(items), strategy)
         compiled = dict(COMPILE_S)
-        pending = None
+        pending, group_base = None, computed
 
         def finish_chunk(p):
             nonlocal n_chunks, computed
@@ -420,9 +420,17 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
 
         for c0 in range(0, len(items), chunk):
             part = items[c0:c0 + chunk]
-            shown = (lambda k, _n, base=computed + c0: progress(base + k, len(todo))) if progress else None
+            shown = (lambda k, _n, base=group_base + c0: progress(base + k, len(todo))) if progress else None
+            if pending is not None and strategy != "vmap":  # a CPU loop runs at once: nothing to overlap
+                finish_chunk(pending)
+                pending = None
             t0 = time.perf_counter()
-            rows_of = _start_chunk(sw, plan, part, inputs, strategy, chunk, shown)
+            try:
+                rows_of = _start_chunk(sw, plan, part, inputs, strategy, chunk, shown)
+            except BaseException:  # interrupted: the previous chunk's results are still written
+                if pending is not None:
+                    finish_chunk(pending)
+                raise
             new_compiles = {k: v for k, v in COMPILE_S.items() if k not in compiled}
             if new_compiles:
                 log(f"compiled the batched rollout in {sum(new_compiles.values()):.1f} s (not in the rates below)")
