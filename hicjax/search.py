@@ -66,7 +66,10 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
     validator = Validator(tu, strategy, values)
     n = max(1, budget_rollouts // tu.batch)
     path = os.path.join(out, f"search-{method}.json")
-    saved = json.load(open(path)) if os.path.exists(path) else {"scores": [], "validations": []}
+    saved = {"scores": [], "validations": []}
+    if os.path.exists(path):
+        with open(path) as fh:
+            saved = json.load(fh)
     scores, validations = list(saved["scores"]), list(saved["validations"])
     d = len(tu.params)
     rng = np.random.default_rng([tu.seed, METHODS.index(method), 11])
@@ -98,7 +101,8 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
                 told = []
             u = gen[len(told)]
         batch_index = i // lam if method == "cmaes" else 0
-        if i < len(scores):
+        dirty = i >= len(scores)
+        if not dirty:
             s = scores[i]["score"]
         else:
             s = score(_z_of_u(tu, u), pl.batch(tu.batch, tu.seed, first=batch_index * tu.batch))
@@ -120,9 +124,11 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
                      "z": {k: float(v) for k, v in z.items()},
                      "values": {k: float(v) for k, v in tu.values(z).items()}}
                 validations.append(r)
+                dirty = True
                 if better(r, best, base_validation["events"]):
                     best = r
                 log(f"  {method}: {done}/{n} candidates, validation {r['objective']:.5g} ({r['events']} with events)")
+        if dirty:  # each new score or validation is saved at once: an interruption loses nothing
             atomic_write(path, json.dumps({"scores": scores, "validations": validations}, indent=1))
     result = {"method": method, "candidates": n, "env_steps": n * tu.batch * steps_per_rollout, "best": best,
               "validations": validations}

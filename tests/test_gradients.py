@@ -43,7 +43,7 @@ H = 1e-6  # central-difference step in z
 
 CHILD = r"""
 import json, sys, tempfile
-import jax, jax.numpy as jnp
+import jax, jax.numpy as jnp, numpy as np
 jax.config.update("jax_enable_x64", True)
 from hicjax import batch, config, dynamics, factors, objective, plan, scenario, tune
 spec, tuning, target, h = json.loads(sys.argv[1])
@@ -64,7 +64,10 @@ cfg = tu.base_cfg
 a_f = float(factors.a_f(jnp.float64(target), scenario.factor_params(cfg)))
 s_star = target / ((1.0 - a_f) * cfg.controller.K1g[2] * (cfg.scenario.path_depth - target / geo.neck_k))
 tu2 = objective.Tune({**spec, **tuning})
-res = tune.run(tu2, tempfile.mkdtemp(), log=lambda *_: None)
+def values(z_, b):  # the validation through the compiled jvp (zero tangent): no float64 value program to compile
+    out = [jvp(z_, zero, *batch.take(b, i))[:2] for i in range(b.keys.shape[0])]
+    return (np.array([float(v) for v, _ in out]), {k: np.array([float(a[k]) for _, a in out]) for k in out[0][1]})
+res = tune.run(tu2, tempfile.mkdtemp(), log=lambda *_: None, values=values)
 json.dump({"dtype": str(z["controller.K1g"].dtype), "v_f": float(v_f), "v_r": float(v_r),
            "g_f": float(g_f["controller.K1g"]), "g_r": float(g_r["controller.K1g"]), "fd": fd,
            "tcp_above_neck": float(dynamics.kinematics(scene, jnp.asarray(scene.q_home)).p[2])
