@@ -30,7 +30,7 @@ def _cos(a, b) -> float:
 
 
 def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str, log=print,
-            keys: list[str] | None = None) -> tuple[list, list]:
+            keys: list[str] | None = None, partial: str | None = None) -> tuple[list, list]:
     """(per-batch rows, summary rows) for the parameters ``keys`` (default: all of the spec's; the pathwise
     gradient is always of all).  Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
     grad_one = gradient_fn(tu, strategy=strategy)[0]
@@ -55,6 +55,8 @@ def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str,
                              "fd": float(np.mean((fp - fm)[okk]) / (2 * h)), "pathwise_s": t_pw,
                              "fd_s": (time.perf_counter() - t0), "nonfinite": int(np.sum(~okk))})
             log(f"batch {n}, repeat {r + 1}/{repeats}: pathwise {t_pw:.1f} s, FD {time.perf_counter() - t0:.1f} s")
+            if partial:  # what is measured so far survives an interruption
+                write_csv(partial, rows, list(rows[0]))
     summary = []
     for n in batches:
         sel = [x for x in rows if x["n"] == n]
@@ -90,7 +92,7 @@ def table(summary: list[dict]) -> str:
 def run(tu: Tune, out: str, batches: list[int], repeats: int, h: float, strategy: str, log=print,
         keys: list[str] | None = None) -> list[dict]:
     os.makedirs(out, exist_ok=True)
-    rows, summary = measure(tu, batches, repeats, h, strategy, log, keys)
+    rows, summary = measure(tu, batches, repeats, h, strategy, log, keys, partial=os.path.join(out, "gradcheck.csv"))
     write_csv(os.path.join(out, "gradcheck.csv"), rows, list(rows[0]))
     text = (f"Gradient quality of the batch-mean objective at the initial parameters (engine {tu.engine}; central FD "
             f"h = {h:g} in z; {repeats} independent batches per size):\n\n{table(summary)}\n")

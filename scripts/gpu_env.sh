@@ -7,4 +7,4 @@ if ! PYTHONPATH=/tmp/site python3 -c "import mujoco.mjx, cmaes" 2>/dev/null; the
 fi
 export PYTHONPATH=/tmp/site:$PWD:${PYTHONPATH:-} PYTHONUNBUFFERED=1
 export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
-{ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader; python3 -m hicjax.cli --version; } | tee "$OUT/gpu.txt"
+{ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader; python3 -m hicjax.cli --version || true; } | tee "$OUT/gpu.txt"
