@@ -125,6 +125,7 @@ class TankCfg:
     T_min: float = _field(0.1, positive=True, traced=True, doc="floor [J]")
     sigma: float = _field(0.5, unit_interval=True, traced=True, doc="refill fraction of damping power")
     band: float = _field(1.0, positive=True, traced=True, doc="energy above T_min over which the injections fade out [J]")
+    rise: float = _field(0.1, positive=True, traced=True, doc="time a throttled schedule takes to return to full [s]")
 
 
 @dataclasses.dataclass

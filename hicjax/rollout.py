@@ -198,11 +198,12 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         w = sp.per_mode.weight
         K1_t = factors.filtered((1 - w) * K1_t + w * K1_m, c.tank.K1, sp.controller.stiffness_filter, dt)
         K2_t = factors.filtered((1 - w) * K2_t + w * K2_m, c.tank.K2, sp.controller.stiffness_filter, dt)
-        ts, des, x1_err = tank.schedule(c.tank, sp.tank, K1_t, K2_t, des, kin.p, kin.R, q[0])
+        ts, des, x1_err = tank.schedule(c.tank, sp.tank, K1_t, K2_t, des, kin.p, kin.R, q[0], dt)
         info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_max=tau_max, tau_e=y.tau_e,
                           x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping, q=q,
                           q_range=(q_lo, q_hi))
-        g_c = tank.inject_gate(ts, sp.tank, tank.injection_bound(dec, qd, info, y.tau_e, dt))
+        g_c = tank.inject_gate(ts, sp.tank, tank.injection_bound(dec, qd, info, y.tau_e, dt), dt)
+        ts = ts._replace(g_c=g_c)
         rb, sent = robot.step(c.robot, ctl.gated(info, g_c), sp.robot, tau_max, dt)
         d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, sent.tau, hum)
         ss = sensing.observe(ss, dec, qd, sent.tau, sp.sensing.observer_gain, dt)

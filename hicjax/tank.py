@@ -58,6 +58,7 @@ class TankParams(NamedTuple):
       T0: () initial energy [J].  T_max: () upper bound [J].  T_min: () floor [J].
       sigma: () fraction of the damping's dissipated power that refills the tank.
       band: () energy above T_min over which the gates fade the injections out [J].
+      rise: () time over which the schedule's scale may return from 0 to 1 [s] (its decreases are immediate).
     """
 
     enabled: jax.Array
@@ -66,6 +67,7 @@ class TankParams(NamedTuple):
     T_min: jax.Array
     sigma: jax.Array
     band: jax.Array
+    rise: jax.Array
 
 
 class TankState(NamedTuple):
@@ -78,11 +80,14 @@ class TankState(NamedTuple):
     p_d: jax.Array
     R_d: jax.Array
     q1_d: jax.Array
+    g_s: jax.Array  # () the schedule's scale of the last cycle
+    g_c: jax.Array  # () the injection gate of the last cycle
 
 
 def init(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, R_d: jax.Array, q1_d: jax.Array
          ) -> TankState:
-    return TankState(energy=jnp.asarray(tp.T0, K1.dtype), K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d)
+    return TankState(energy=jnp.asarray(tp.T0, K1.dtype), K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d,
+                     g_s=jnp.ones((), K1.dtype), g_c=jnp.ones((), K1.dtype))
 
 
 def spring_energy(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array) -> jax.Array:
@@ -104,7 +109,7 @@ def gate(available: jax.Array, demand: jax.Array, band: jax.Array) -> jax.Array:
 
 
 def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.Array, des: Desired,
-             p: jax.Array, R: jax.Array, q1: jax.Array) -> tuple[TankState, Desired, jax.Array]:
+             p: jax.Array, R: jax.Array, q1: jax.Array, dt: float = 0.001) -> tuple[TankState, Desired, jax.Array]:
     """Applies the stiffness schedules and the modes' set-points through the tank.
 
     Args:
@@ -117,6 +122,7 @@ def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: 
     dK1, dK2 = K1_target - state.K1, K2_target - state.K2
     demand = spring_energy(K1_target, pose_error(p, R, des.p, des.R), K2_target, q1 - des.q1) - V_old
     g = 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
+    g = jnp.minimum(g, state.g_s + dt / tp.rise)  # a lagging set-point catches up over `rise`, not in one cycle
     K1 = state.K1 + jnp.minimum(dK1, 0.0) + g * jnp.maximum(dK1, 0.0)
     K2 = state.K2 + jnp.minimum(dK2, 0.0) + g * jnp.maximum(dK2, 0.0)
     full = g >= 1.0
@@ -125,7 +131,7 @@ def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: 
     q1_d = jnp.where(full, des.q1, state.q1_d + g * (des.q1 - state.q1_d))
     x1_err = pose_error(p, R, p_d, R_d)
     paid = spring_energy(K1, x1_err, K2, q1 - q1_d) - V_old  # [J], exact at this state
-    new = TankState(energy=state.energy - paid, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d)
+    new = TankState(energy=state.energy - paid, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d, g_s=g, g_c=state.g_c)
     return new, des._replace(p=p_d, R=R_d, q1=q1_d), x1_err
 
 
@@ -150,10 +156,11 @@ def injection_bound(dec: Decoupled, qd: jax.Array, info: TorqueInfo, tau_e: jax.
     return dt * (linalg.mm(qd + dt * qdd, tau_inj) + dt * linalg.mm(tau_inj, Minv_tau))
 
 
-def inject_gate(state: TankState, tp: TankParams, demand: jax.Array) -> jax.Array:
+def inject_gate(state: TankState, tp: TankParams, demand: jax.Array, dt: float = 0.001) -> jax.Array:
     """γ_c ∈ [0, 1], the weight of the feed-forward and strict-coupling torques (``controller.gated``), for the
-    step's injection bound ``demand`` [J] (``injection_bound``)."""
-    return 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
+    step's injection bound ``demand`` [J] (``injection_bound``); its rises take at least ``rise``."""
+    g = 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
+    return jnp.minimum(g, state.g_c + dt / tp.rise)
 
 
 def settle(state: TankState, tp: TankParams, W_inj: jax.Array, W_diss: jax.Array) -> TankState:

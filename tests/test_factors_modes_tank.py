@@ -263,7 +263,8 @@ def _point_mass(tp, K_of_k, pd_of_k, steps=1000, dt=1e-3, ff=0.0, x0=0.05):
 
 def _tank(enabled, T0=0.05):
     return tank.TankParams(enabled=jnp.float32(enabled), T0=jnp.float32(T0), T_max=jnp.float32(10.0),
-                           T_min=jnp.float32(0.01), sigma=jnp.float32(0.5), band=jnp.float32(0.02))
+                           T_min=jnp.float32(0.01), sigma=jnp.float32(0.5), band=jnp.float32(0.02),
+                           rise=jnp.float32(0.1))
 
 
 def test_tank_pays_for_a_stiffness_jump_and_throttles_it():
