@@ -36,7 +36,7 @@ MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run 
 
 class Validator:
     """Scores parameters z on the fixed validation batch: (mean objective, hard-limit events) — the rollouts
-    with any event of objective.EVENTS.  ``values`` replaces the per-rollout evaluation (tests)."""
+    with any event of objective.EVENTS or a non-finite objective, each counted once.  ``values`` replaces the per-rollout evaluation (tests)."""
 
     def __init__(self, tu: Tune, strategy: str, values: Callable | None = None):
         self.tu = tu
@@ -45,9 +45,10 @@ class Validator:
 
     def __call__(self, z) -> dict:
         v, aux = self.values(z, self.batch)
-        events = int(np.sum(np.any([np.asarray(aux[k]) > 0 for k in EVENTS if k in aux], axis=0)))
+        v = np.asarray(v, float)
+        crossed = np.any([np.asarray(aux[k]) > 0 for k in EVENTS if k in aux] + [~np.isfinite(v)], axis=0)
         return {"objective": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("inf"),
-                "events": events + int(np.sum(~np.isfinite(v)))}
+                "events": int(np.sum(crossed))}
 
 
 def better(cand: dict, best: dict | None, base_events: int) -> bool:
@@ -200,7 +201,8 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
     rows, ref = [], None
     for name, z in candidates.items():
         t0 = time.perf_counter()
-        v, aux = values({k: plan.as_float(x) for k, x in z.items()}, held)
+        z = {k: plan.as_float(x) for k, x in z.items()}
+        v, aux = values(z, held)
         v = np.asarray(v, float)
         ref = v if ref is None else ref
         s, d = mean_interval(v), paired(ref, v)
@@ -210,7 +212,7 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
                      "nonfinite": int(np.sum(~np.isfinite(v))),
                      **{k: int(np.sum(np.asarray(aux[k]) > 0)) for k in EVENTS},
                      **{f"term_{k}": float(np.nanmean(aux[k])) for k in TERMS if k in aux},
-                     **{k: float(x) for k, x in tu.values({kk: plan.as_float(x) for kk, x in z.items()}).items()}})
+                     **{k: float(x) for k, x in tu.values(z).items()}})
         log(f"held-out {name}: objective {rows[-1]['objective_mean']:.5g}, paired difference "
             f"{rows[-1]['diff_mean']:+.4g} [{rows[-1]['diff_ci95'][0]:+.4g}, {rows[-1]['diff_ci95'][1]:+.4g}] "
             f"({time.perf_counter() - t0:.1f} s)")
