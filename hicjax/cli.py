@@ -173,8 +173,10 @@ def versions() -> str:
     import jax
     import mujoco
 
+    import hicjax
+
     devices = ", ".join(str(d) for d in jax.devices())
-    return (f"hicjax {importlib.metadata.version('hicjax')} (jax {jax.__version__}, mujoco {mujoco.__version__}, "
+    return (f"hicjax {hicjax.__version__} (jax {jax.__version__}, mujoco {mujoco.__version__}, "
             f"mujoco-mjx {importlib.metadata.version('mujoco-mjx')}; devices: {devices})")
 
 

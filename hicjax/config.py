@@ -47,6 +47,9 @@ class ControllerCfg:
     friction_comp: bool = _field(True, traced=True, doc="cancel the joint viscous damping")
     stiffness_filter: float = _field(0.03, traced=True, doc="time constant of the filter from the stiffness "
                                                           "schedules to the applied stiffness [s]; 0: none")
+    stiffness_rise: float = _field(0.1, positive=True, traced=True,
+                                   doc="time constant of that filter while the stiffness rises [s] (softening "
+                                       "follows stiffness_filter)")
     velocity_filter: float = _field(0.01, traced=True, doc="time constant of the low-pass filter of the joint "
                                                          "velocity the damping acts on [s]; 0: none")
     limit_margin: float = _field(0.2, positive=True, traced=True,
@@ -85,6 +88,9 @@ class ThresholdsCfg:
 @dataclasses.dataclass
 class ModesCfg:
     delta: float = _field(0.0008, traced=True, doc="avoiding step of x2d [rad/cycle]; 0: no avoiding motion")
+    x2d_return: float = _field(0.8, positive=True, traced=True,
+                               doc="rate at which the q1 set-point returns to the scan's after avoiding, recovery or "
+                                   "guiding [rad/s]")
     T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk duration [s]")
     handover_time: float = _field(0.1, traced=True, doc="blend of the desired values from the old mode's to the new "
                                                         "mode's after a change [s]; 0: switch at once (the paper)")

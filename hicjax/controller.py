@@ -46,7 +46,8 @@ class ControllerParams(NamedTuple):
       kinematic_null: () 0 → the dynamically consistent law, 1 → kinematic null-space projection with
         C q̇ compensation instead of τ_d (ablation; see the module docstring).
       stiffness_filter: () time constant [s] of the first-order filter between the stiffness schedules and the
-        applied stiffness (``factors.filtered``); 0: none.
+        applied stiffness (``factors.filtered``); 0: none.  stiffness_rise: () [s] its time constant while
+        the stiffness rises.
       velocity_filter: () time constant [s] of the first-order filter of the joint velocity the damping acts on
         (``sensing``); 0: none.
       limit_margin [rad], limit_stiffness [N m/rad], limit_damping [N m s/rad]: the joint-limit zone and its
@@ -62,6 +63,7 @@ class ControllerParams(NamedTuple):
     friction_comp: jax.Array
     kinematic_null: jax.Array
     stiffness_filter: jax.Array
+    stiffness_rise: jax.Array
     velocity_filter: jax.Array
     limit_margin: jax.Array
     limit_stiffness: jax.Array

@@ -161,10 +161,19 @@ def mode_stiffness(mode: jax.Array, pm: PerMode, K1g: jax.Array, K2g: jax.Array)
     return pm.K1_scale[mode] * K1g, pm.K2_scale[mode] * K2g
 
 
-def filtered(K_target: jax.Array, K: jax.Array, tau: jax.Array, dt: float) -> jax.Array:
+SQRT_EPS = 1e-6  # [N/m] keeps √(k + ε) differentiable at k = 0 (a free axis)
+
+
+def filtered(K_target: jax.Array, K: jax.Array, tau: jax.Array, tau_rise: jax.Array, dt: float) -> jax.Array:
     """One step of a first-order filter from the applied stiffness K toward the schedule's K_target, time
-    constant tau [s] (0: K_target itself).  The schedules follow the camera's distances, which arrive in steps
-    at its frame rate; unfiltered, such a step moves K1 x̃ in one cycle (franka_ros's impedance example filters
-    its stiffness the same way)."""
-    alpha = dt / (jnp.maximum(tau, 0.0) + dt)
-    return jnp.where(tau > 0, K + alpha * (K_target - K), K_target)
+    constant tau [s] while the stiffness falls and tau_rise [s] while it rises (tau = 0: K_target itself),
+    acting on √k, so that the damping d = 2√k of each axis changes at a bounded rate.  The schedules follow the
+    camera's distances, which arrive in steps at its frame rate; unfiltered, such a step moves K1 x̃ in one cycle
+    (franka_ros's impedance example filters its stiffness the same way).  Filtered on k itself, a stiffness rising
+    from ≈ 0 would raise √k, and with it the damping force d ẋ, at an unbounded rate: guiding ends with the arm
+    still moving at up to 1 m/s and an almost free main task, and the damping switched back on in one cycle
+    stepped the torque by 3.5 N m (measured; 1 N m on √k with 30 ms, 0.4 N m with a 0.1 s rise).  Softening, the
+    safe direction, stays fast."""
+    r, r_target = jnp.sqrt(K + SQRT_EPS), jnp.sqrt(K_target + SQRT_EPS)
+    t = jnp.maximum(jnp.where(r_target > r, tau_rise, tau), 0.0)
+    return jnp.where(tau > 0, (r + dt / (t + dt) * (r_target - r)) ** 2 - SQRT_EPS, K_target)

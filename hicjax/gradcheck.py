@@ -21,7 +21,7 @@ import numpy as np
 
 from hicjax import plan
 from hicjax.helpers import atomic_write, write_csv
-from hicjax.objective import Tune, gradient_fn, over_batch, value_fn
+from hicjax.objective import GROUP_ROLLOUTS, Tune, gradient_fn, over_batch, over_candidates, value_fn
 
 
 def _cos(a, b) -> float:
@@ -47,13 +47,14 @@ def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str,
             ok = np.isfinite(v)
             t_pw = time.perf_counter() - t0
             t0 = time.perf_counter()
-            for k in keys:
-                at = lambda s: over_batch(f, {**z0, k: plan.as_float(z0[k] + s * h)}, b, strategy)[0]
-                fp, fm = at(1.0), at(-1.0)
+            shifted = [{**z0, k: plan.as_float(z0[k] + s * h)} for k in keys for s in (1.0, -1.0)]
+            vals = [r_[0] for r_ in over_candidates(f, shifted, b, strategy, max(1, GROUP_ROLLOUTS // n))]
+            for i, k in enumerate(keys):
+                fp, fm = vals[2 * i], vals[2 * i + 1]
                 okk = ok & np.isfinite(fp) & np.isfinite(fm)
                 rows.append({"n": n, "repeat": r, "key": k, "pathwise": float(np.mean(np.asarray(g[k])[okk])),
                              "fd": float(np.mean((fp - fm)[okk]) / (2 * h)), "pathwise_s": t_pw,
-                             "fd_s": (time.perf_counter() - t0), "nonfinite": int(np.sum(~okk))})
+                             "fd_s": (time.perf_counter() - t0) / len(keys), "nonfinite": int(np.sum(~okk))})
             log(f"batch {n}, repeat {r + 1}/{repeats}: pathwise {t_pw:.1f} s, FD {time.perf_counter() - t0:.1f} s")
             if partial:  # what is measured so far survives an interruption
                 write_csv(partial, rows, list(rows[0]))

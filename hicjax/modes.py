@@ -18,7 +18,8 @@ Interpretations beyond the paper's text (docs/design.md §4):
   * ‖x̃‖ in the mode test is the TCP position error to x_d(t_p) [m] (position and rotation have no common
     unit); x_d(t_p) is interpolated linearly between the trajectory's points rather than rounded to one.
   * The trajectory, the recovery start and target are kept in the neck frame, so they follow the patient.
-  * Outside avoiding the x2d offset returns toward 0 by at most |Δ| per cycle ("incrementally").
+  * Outside avoiding the x2d offset returns toward 0 at most at x2d_return ("incrementally"); with a handover
+    time, recovery and guiding leave it where their q1 set-point is, so scanning resumes from there.
   * After t_p reaches T the scan holds its last point.
 """
 
@@ -57,6 +58,7 @@ class ScanPath(NamedTuple):
 
 class ModeParams(NamedTuple):
     """Traced parameters of the modes.  delta [rad/cycle], T_rec [s], q1_min/q1_max [rad] (avoiding limits),
+    x2d_return [rad/s]: rate at which x2d's offset returns to the scan's q1 outside avoiding,
     handover_time [s]: desired values blend from the old mode's to the new mode's over this time after a mode
     change (0: they switch at once, as the paper's Algorithm 1 does).  or_grouped: () 1 → the task test reads
     A∧(B∨C), 0 → (A∧B)∨C (``select``)."""
@@ -67,6 +69,7 @@ class ModeParams(NamedTuple):
     q1_max: jax.Array
     handover_time: jax.Array
     or_grouped: jax.Array
+    x2d_return: jax.Array
 
 
 class ModeState(NamedTuple):
@@ -77,8 +80,9 @@ class ModeState(NamedTuple):
       hold_p (3,), hold_R (3, 3), hold_q1 (): waiting pose (world).
       rec_t: () time in recovery [s].  rec_p0 (3,), rec_R0 (3, 3): recovery start pose (neck frame).
       x2d_rec: () recovery's q1 set-point.  x2d_offset: () avoiding offset [rad].
-      ho_t: () time since the last mode change [s].  ho_p (3,), ho_R (3, 3), ho_q1 (): the desired values
-      handed over at that change.  last_p (3,), last_R (3, 3), last_q1 (): the desired values of the last cycle.
+      ho_t: () time since the last mode change [s].  ho_p (3,), ho_R (3, 3), ho_q1 (), ho_v (6,), ho_a (6,):
+      the desired values handed over at that change.  last_p, last_R, last_q1, last_v, last_a: those of the last
+      cycle.
     """
 
     mode: jax.Array
@@ -96,17 +100,22 @@ class ModeState(NamedTuple):
     ho_p: jax.Array
     ho_R: jax.Array
     ho_q1: jax.Array
+    ho_v: jax.Array
+    ho_a: jax.Array
     last_p: jax.Array
     last_R: jax.Array
     last_q1: jax.Array
+    last_v: jax.Array
+    last_a: jax.Array
 
 
 def init_state(p: jax.Array, R: jax.Array, q1: jax.Array) -> ModeState:
     """Waiting at the current pose (p (3,), R (3, 3), q1 ())."""
-    z = jnp.zeros((), p.dtype)
+    z, z6 = jnp.zeros((), p.dtype), jnp.zeros(6, p.dtype)
     return ModeState(mode=jnp.int32(WAITING), t_p=z, cycle=jnp.int32(0), hold_p=p, hold_R=R, hold_q1=q1,
                      rec_t=z, rec_p0=jnp.zeros(3, p.dtype), rec_R0=jnp.eye(3, dtype=p.dtype), x2d_rec=q1,
-                     x2d_offset=z, ho_t=z, ho_p=p, ho_R=R, ho_q1=q1, last_p=p, last_R=R, last_q1=q1)
+                     x2d_offset=z, ho_t=z, ho_p=p, ho_R=R, ho_q1=q1, ho_v=z6, ho_a=z6, last_p=p, last_R=R,
+                     last_q1=q1, last_v=z6, last_a=z6)
 
 
 def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array, recovering=False, or_grouped=0.0
@@ -163,35 +172,46 @@ def _smooth(tau):
 
 def handover(state: ModeState, entered: jax.Array, des: Desired, T_h: jax.Array, dt: float
              ) -> tuple[ModeState, Desired]:
-    """Blends the desired pose and q1 from those handed over at the last mode change to the current mode's
-    ``des`` over T_h [s] along a min-jerk profile, so the spring forces K x̃ do not jump at a change.  The blend
-    moves the springs' rest points; it is not a motion to track, so the twist and acceleration fed forward are
-    the new mode's, faded in with the same profile.  T_h ≤ 0: ``des`` unchanged (the paper's switch)."""
+    """Blends the desired values from those handed over at the last mode change to the current mode's ``des``
+    over T_h [s] along a min-jerk profile s, so neither the spring forces K x̃ nor the feed-forward terms
+    (Λ1 ẍ1d + μ11 ẋ1d + D1 ẋ1d) jump at a change: the pose and q1 move from the old rest point to the new one,
+    the twist and acceleration fed forward fade from the old mode's to the new mode's, (1 − s) v_old + s v_new.
+    (Guiding entered in the middle of a recovery would otherwise drop recovery's D1 ẋ1d, up to 5 N at its peak
+    velocity, in one cycle.)  The blend moves the springs' rest points; it is not a motion to track.
+    T_h ≤ 0: ``des`` unchanged (the paper's switch)."""
     ho_t = jnp.where(entered, 0.0, state.ho_t + dt)
-    ho_p = jnp.where(entered, state.last_p, state.ho_p)
-    ho_R = jnp.where(entered, state.last_R, state.ho_R)
-    ho_q1 = jnp.where(entered, state.last_q1, state.ho_q1)
+    ho = [jnp.where(entered, last, held) for last, held in
+          ((state.last_p, state.ho_p), (state.last_R, state.ho_R), (state.last_q1, state.ho_q1),
+           (state.last_v, state.ho_v), (state.last_a, state.ho_a))]
+    ho_p, ho_R, ho_q1, ho_v, ho_a = ho
     T = jnp.where(T_h > 0, T_h, 1.0)
     s = _smooth(ho_t / T)
-    blend = Desired(p=ho_p + s * (des.p - ho_p), R=ho_R @ so3.exp(s * so3.log(ho_R.T @ des.R)), v=s * des.v,
-                    a=s * des.a, q1=ho_q1 + s * (des.q1 - ho_q1))
+    blend = Desired(p=ho_p + s * (des.p - ho_p), R=ho_R @ so3.exp(s * so3.log(ho_R.T @ des.R)),
+                    v=ho_v + s * (des.v - ho_v), a=ho_a + s * (des.a - ho_a), q1=ho_q1 + s * (des.q1 - ho_q1))
     out = jax.tree_util.tree_map(lambda b, d: jnp.where(T_h > 0, b, d), blend, des)
-    return state._replace(ho_t=ho_t, ho_p=ho_p, ho_R=ho_R, ho_q1=ho_q1, last_p=out.p, last_R=out.R,
-                          last_q1=out.q1), out
+    return state._replace(ho_t=ho_t, ho_p=ho_p, ho_R=ho_R, ho_q1=ho_q1, ho_v=ho_v, ho_a=ho_a, last_p=out.p,
+                          last_R=out.R, last_q1=out.q1, last_v=out.v, last_a=out.a), out
 
 
-def _x2d(state: ModeState, mode, cycle, f: Factors, mp: ModeParams, path: ScanPath, q1, side):
-    """(recovery's q1 set-point, avoiding's offset of x2d).  Recovery takes x2d ← q1 on entry and every 100
-    cycles (the paper); with a handover time it follows q1 continuously instead, on the same time scale (a step
-    of K2 (q1 − x2d) every 100 ms would step the torque).  Avoiding moves the offset by a_b Δ per cycle away
-    from the doctor, inside the joint limits; outside avoiding it returns by at most |Δ| per cycle."""
+def _x2d(state: ModeState, mode, cycle, f: Factors, mp: ModeParams, path: ScanPath, q1, side, dt):
+    """(recovery's q1 set-point, the offset of x2d from the scan's q1).  Recovery takes x2d ← q1 on entry and
+    every 100 cycles (the paper); with a handover time it follows q1 continuously instead, on the same time scale
+    (a step of K2 (q1 − x2d) every 100 ms would step the torque).  Avoiding moves the offset by a_b Δ per cycle
+    away from the doctor, inside the joint limits; the other task modes return it toward 0 at x2d_return.  With a
+    handover time, the offset also holds where recovery's and guiding's q1 set-points are, so that the task
+    modes resume from there ("incrementally") instead of pulling q1 back to the scan's in one handover: recovery
+    lets q1 drift up to 0.5 rad, and a 0.1 s handover of that (K2 = 50 N m/rad) drained the tank by 1.5 J in
+    5 ms (measured)."""
     periodic = (cycle % X2D_UPDATE_CYCLES == 0) & ((cycle == 0) | (mp.handover_time <= 0))
     follow = jnp.where(mp.handover_time > 0, state.x2d_rec + (q1 - state.x2d_rec) / X2D_UPDATE_CYCLES, state.x2d_rec)
     x2d_rec = jnp.where(mode == RECOVERY, jnp.where(periodic, q1, follow), state.x2d_rec)
     off = state.x2d_offset
     off_avoid = jnp.clip(off + f.a_b * mp.delta * side, mp.q1_min - path.q1, mp.q1_max - path.q1)
-    off_back = off - jnp.clip(off, -jnp.abs(mp.delta), jnp.abs(mp.delta))
-    return x2d_rec, jnp.where(mode == AVOIDING, off_avoid, off_back)
+    step = mp.x2d_return * dt
+    off_back = off - jnp.clip(off, -step, step)
+    held = jnp.where(mode == RECOVERY, x2d_rec, q1) - path.q1
+    off = jnp.where(mode == AVOIDING, off_avoid, off_back)
+    return x2d_rec, jnp.where(((mode == RECOVERY) | (mode == GUIDING)) & (mp.handover_time > 0), held, off)
 
 
 def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,
@@ -223,7 +243,7 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     rec_t = jnp.where(start_rec, 0.0, state.rec_t + dt)
     rec_p0 = jnp.where(start_rec, neck_R.T @ (p - neck_p), state.rec_p0)
     rec_R0 = jnp.where(start_rec, neck_R.T @ R, state.rec_R0)
-    x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side)
+    x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side, dt)
 
     main_task = (mode == SCANNING) | (mode == AVOIDING) | (mode == CONTACTING)
     t_p = jnp.where(main_task, jnp.minimum(state.t_p + dt, path.T), state.t_p)

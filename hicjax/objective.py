@@ -82,6 +82,7 @@ EVENTS = ("ev_force", "ev_stop", "ev_joint", "ev_nonfinite")  # per rollout: a h
 SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle", "engine", "estimator", "smoothing",
              "window", "steps", "batch", "lr", "clip", "checkpoint_every", "seed", "validation", "eval", "search")
 ESTIMATORS = ("pathwise", "zeroth", "mixed")
+GROUP_ROLLOUTS = 4096  # rollouts per compiled call when candidates are scored together on a GPU
 
 
 class TuneError(ConfigError):
@@ -289,12 +290,15 @@ class Tune:
         if len({self.seed, self.val_seed, self.eval_seed}) < 3:
             raise TuneError(f"seed ({self.seed}), validation.seed ({self.val_seed}) and eval.seed ({self.eval_seed}) "
                             "must differ: training, validation and held-out scenarios are disjoint")
-        se = _sub(spec, "search", ("grid", "population"))
+        se = _sub(spec, "search", ("grid", "population", "group"))
         keys = [p.key for p in self.params]
         self.grid = se.get("grid", keys[:2])
         if not isinstance(self.grid, list) or not self.grid or set(self.grid) - set(keys):
             raise TuneError(f"search.grid: expected a list of tuned parameters (of {keys}), got {self.grid!r}")
         self.population = _num(se, "population", 0, kind=int, minimum=0)  # CMA-ES λ (0: its default 4 + 3 ln d)
+        # candidates scored in one compiled call on vmap (objective.over_candidates); 0: as many as make
+        # GROUP_ROLLOUTS rollouts
+        self.group = _num(se, "group", 0, kind=int, minimum=0)
         self.resolved = {"base_config": config_mod.to_dict(cfg), "params": [
             {"key": p.key, "bounds": [p.low, p.high], "log": p.log, "init": p.init} for p in self.params],
             "weights": self.weights, "target_force": self.target_force, "settle": self.settle, "engine": self.engine,
@@ -327,6 +331,10 @@ class Tune:
         vals = {k: float(v) for k, v in self.values(z).items()}
         return {k: [round(float(x), 6) for x in v] if isinstance(v, list) else round(float(v), 6)
                 for k, v in _field_values(self.params, vals).items()}
+
+    def group_for(self, k: int) -> int:
+        """Candidates per compiled call when ``k`` are scored on one batch (``over_candidates``)."""
+        return max(1, min(k, self.group or GROUP_ROLLOUTS // self.batch))
 
     def rollout_steps(self) -> int:
         """Simulated env-steps (control cycles) of one rollout."""
@@ -447,6 +455,28 @@ def over_batch(fn, z, batch: Batch, strategy: str):
     return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *outs)
 
 
+def over_candidates(fn, zs: list, batch: Batch, strategy: str, group: int = 1) -> list:
+    """fn over every rollout of the batch for each parameter set of ``zs``, one list entry per z (as over_batch
+    gives it).  On vmap, ``group`` candidates go into one compiled call of group × n rollouts (the last group
+    padded by repeating its last candidate, so one shape compiles): at a few hundred rollouts a GPU call costs
+    the cycles' latency, not their count, so this scores ``group`` candidates for about the price of one."""
+    if strategy != "vmap" or group <= 1:
+        return [over_batch(fn, z, batch, strategy) for z in zs]
+    n, out = batch.keys.shape[0], []
+    key = ("vmap_candidates", fn)
+    if key not in _ENGINES:
+        _ENGINES[key] = jax.jit(jax.vmap(fn, in_axes=(0, 0, 0, 0)))
+    inputs = jax.tree_util.tree_map(lambda x: jnp.tile(x, (group,) + (1,) * (x.ndim - 1)),
+                                    (batch.scenarios, batch.variations, batch.keys))
+    for i in range(0, len(zs), group):
+        part = zs[i:i + group]
+        part = part + [part[-1]] * (group - len(part))
+        Z = jax.tree_util.tree_map(lambda *x: jnp.repeat(jnp.stack(x), n, axis=0), *part)
+        res = jax.tree_util.tree_map(np.asarray, _ENGINES[key](Z, *inputs))
+        out += [jax.tree_util.tree_map(lambda x: x[j * n:(j + 1) * n], res) for j in range(min(group, len(zs) - i))]
+    return out
+
+
 def _finite_rows(v, g=None) -> np.ndarray:
     """(n,) bool: rollouts whose value (n,) and gradient leaves (n, ...) are all finite."""
     ok = np.isfinite(v)
@@ -488,14 +518,12 @@ def batch_estimator(tu: Tune, strategy: str) -> Callable:
         ok = _finite_rows(v, g)
         if zeroth:
             rng = np.random.default_rng([tu.seed, step, 7])
-            us, diffs = rng.standard_normal((tu.directions, len(zeroth))), []
-            for u in us:
-                shifted = lambda sgn: {**z, **{k: plan.as_float(z[k] + sgn * tu.sigma * u[i])
-                                               for i, k in enumerate(zeroth)}}
-                diffs.append(over_batch(value_one, shifted(1.0), b, strategy)[0]
-                             - over_batch(value_one, shifted(-1.0), b, strategy)[0])
-                simulated += 2 * n
-            diffs = np.stack(diffs)  # (directions, n)
+            us = rng.standard_normal((tu.directions, len(zeroth)))
+            shifted = [{**z, **{k: plan.as_float(z[k] + sgn * tu.sigma * u[i]) for i, k in enumerate(zeroth)}}
+                       for u in us for sgn in (1.0, -1.0)]
+            vals = [r[0] for r in over_candidates(value_one, shifted, b, strategy, tu.group_for(len(shifted)))]
+            diffs = np.stack([vals[2 * j] - vals[2 * j + 1] for j in range(tu.directions)])  # (directions, n)
+            simulated += 2 * tu.directions * n
             ok &= np.all(np.isfinite(diffs), axis=0)
             est = us.T @ np.mean(diffs[:, ok], axis=1) / (2.0 * tu.sigma * tu.directions) if np.any(ok) else None
         n_bad = int(np.sum(~ok))
@@ -512,3 +540,8 @@ def batch_estimator(tu: Tune, strategy: str) -> Callable:
 def batch_values(tu: Tune, z, b: Batch, strategy: str) -> tuple[np.ndarray, dict]:
     """Per-rollout objective (n,) and {term or event: (n,)} of the parameters z on the batch."""
     return over_batch(value_fn(tu), z, b, strategy)
+
+
+def batch_values_many(tu: Tune, zs: list, b: Batch, strategy: str) -> list:
+    """batch_values for each parameter set of ``zs`` on the same batch, grouped (``over_candidates``)."""
+    return over_candidates(value_fn(tu), zs, b, strategy, tu.group_for(len(zs)))

@@ -196,8 +196,10 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
                                        sp.controller.K2g, sp.paper_law, sp.an_compliance)
         K1_m, K2_m = factors.mode_stiffness(ms.mode, sp.per_mode, sp.controller.K1g, sp.controller.K2g)
         w = sp.per_mode.weight
-        K1_t = factors.filtered((1 - w) * K1_t + w * K1_m, c.tank.K1, sp.controller.stiffness_filter, dt)
-        K2_t = factors.filtered((1 - w) * K2_t + w * K2_m, c.tank.K2, sp.controller.stiffness_filter, dt)
+        K1_t = factors.filtered((1 - w) * K1_t + w * K1_m, c.tank.K1, sp.controller.stiffness_filter,
+                                sp.controller.stiffness_rise, dt)
+        K2_t = factors.filtered((1 - w) * K2_t + w * K2_m, c.tank.K2, sp.controller.stiffness_filter,
+                                sp.controller.stiffness_rise, dt)
         ts, des, x1_err = tank.schedule(c.tank, sp.tank, K1_t, K2_t, des, kin.p, kin.R, q[0], dt)
         info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_max=tau_max, tau_e=y.tau_e,
                           x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping, q=q,

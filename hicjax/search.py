@@ -23,7 +23,7 @@ import numpy as np
 
 from hicjax import plan
 from hicjax.helpers import atomic_write
-from hicjax.objective import Tune, batch_values
+from hicjax.objective import Tune, batch_values_many
 from hicjax.tune import Validator, better
 
 METHODS = ("random", "grid", "cmaes")
@@ -61,8 +61,11 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
         raise ValueError(f"unknown search method {method!r}; one of {METHODS}")
     pl = tu.plan()
     steps_per_rollout = pl.spec.steps
-    score = score or (lambda z, b: float(np.nanmean(np.where(np.isfinite(v := batch_values(tu, z, b, strategy)[0]),
-                                                             v, np.inf))))
+    mean_of = lambda v: float(np.nanmean(np.where(np.isfinite(v), v, np.inf)))
+    if score is None:
+        score_many = lambda zs, b: [mean_of(r[0]) for r in batch_values_many(tu, zs, b, strategy)]
+    else:
+        score_many = lambda zs, b: [score(z, b) for z in zs]
     validator = Validator(tu, strategy, values)
     n = max(1, budget_rollouts // tu.batch)
     path = os.path.join(out, f"search-{method}.json")
@@ -84,28 +87,30 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
     if grid is not None:
         n = len(grid)
     every = max(1, int(np.ceil(n / checkpoints)))
-    best, incumbent, gen = None, None, []
+    best, incumbent, gen, ahead = None, None, [], {}
+    draws = rng.uniform(size=(n, d)) if method == "random" else None
     for r in validations:
         if better(r, best, base_validation["events"]):
             best = r
     log(f"{method} search: {n} candidates × {tu.batch} rollouts ({n * tu.batch * steps_per_rollout:,} training "
         f"env-steps){f', resuming at {len(scores)}' if scores else ''}")
     for i in range(n):
-        if method == "random":
-            u = rng.uniform(size=d)
-        elif method == "grid":
-            u = grid[i]
-        else:
-            if not gen:
-                gen = [es.ask() for _ in range(lam)]
-                told = []
-            u = gen[len(told)]
+        if method == "cmaes" and not gen:
+            gen = [es.ask() for _ in range(lam)]
+            told = []
+        candidate = lambda j: draws[j] if method == "random" else grid[j] if method == "grid" else gen[j % lam]
+        u = candidate(i)
         batch_index = i // lam if method == "cmaes" else 0
         dirty = i >= len(scores)
         if not dirty:
             s = scores[i]["score"]
         else:
-            s = score(_z_of_u(tu, u), pl.batch(tu.batch, tu.seed, first=batch_index * tu.batch))
+            if i not in ahead:  # score the candidates known now (the rest of a CMA-ES generation) together
+                last = (i // lam + 1) * lam if method == "cmaes" else n
+                js = list(range(i, min(last, i + tu.group_for(last - i))))
+                b = pl.batch(tu.batch, tu.seed, first=batch_index * tu.batch)
+                ahead.update(zip(js, score_many([_z_of_u(tu, candidate(j)) for j in js], b)))
+            s = ahead.pop(i)
             scores.append({"u": [float(x) for x in u], "score": float(s) if np.isfinite(s) else float("inf")})
         if method == "cmaes":
             told.append((u, min(float(s), 1e30)))

@@ -25,7 +25,8 @@ and the power the law delivers to the arm on top of its model compensation, P_c 
     rate limiter and saturation changed.
   * The damping's work −Δqᵀ τ_damp ≥ 0 is dissipated; a fraction σ of it refills T, capped at T_max.
 
-Both gates are γ = s(E_a / band) φ(E_a / D) for a demand D > 0 [J] and available energy E_a = T − T_min, with
+Both gates are γ = s(E_a / band) φ(E_a / D) for a demand D > 0 [J] (s(E_a / band) for D ≤ 0, so that γ is
+continuous in D) and available energy E_a = T − T_min, with
 φ(r) = r − r²/4 for r < 2, else 1 (C¹, φ(r) ≤ r) and a smooth fade s over the band above the floor: the tank
 pays γ D ≤ E_a, so T never goes below T_min, and γ = 1 (the law unchanged) whenever the tank is above the band
 and holds at least twice the cycle's demand.  ``enabled`` = 0 keeps
@@ -98,14 +99,17 @@ def spring_energy(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.A
 
 def gate(available: jax.Array, demand: jax.Array, band: jax.Array) -> jax.Array:
     """γ ∈ [0, 1] with γ·demand ≤ available [J]: s(available / band) · φ(available / demand), with the fade
-    s(u) = 3u² − 2u³ on [0, 1] (1 above) and φ(r) = r − r²/4 below r = 2, else 1; 1 for demand ≤ 0 (energy
-    returned to the tank is always accepted).  φ alone would keep the tank above its floor but switch the
-    injection off within a few cycles when a large demand meets a low tank (a 3 N m step of the coupling torque
-    in one cycle, measured); the fade over the band spreads that over the time the tank takes to cross it."""
+    s(u) = 3u² − 2u³ on [0, 1] (1 above) and φ(r) = r − r²/4 below r = 2, else 1 (φ = 1 for demand ≤ 0: energy
+    returned to the tank needs no payment).  φ alone would keep the tank above its floor but switch the injection
+    off within a few cycles when a large demand meets a low tank (a 3 N m step of the coupling torque in one
+    cycle, measured); the fade over the band spreads that over the time the tank takes to cross it.  The fade
+    also applies to a demand ≤ 0, so γ is continuous in the demand: a low tank whose demand changes sign from
+    cycle to cycle (the coupling's power oscillating about 0) would otherwise toggle γ between 1 and s, and the
+    command with it (an 11 N m step on joint 1, measured on the default mix)."""
     a = jnp.maximum(available, 0.0)
     r = a / jnp.where(demand > 0, demand, 1.0)
     u = jnp.clip(a / band, 0.0, 1.0)
-    return jnp.where(demand > 0, u**2 * (3.0 - 2.0 * u) * jnp.where(r < 2.0, r - 0.25 * r**2, 1.0), 1.0)
+    return u**2 * (3.0 - 2.0 * u) * jnp.where((demand > 0) & (r < 2.0), r - 0.25 * r**2, 1.0)
 
 
 def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.Array, des: Desired,

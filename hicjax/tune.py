@@ -26,7 +26,7 @@ from hicjax import config as config_mod
 from hicjax import plan
 from hicjax.batch import resolve_strategy
 from hicjax.helpers import atomic_write, claim_dir, write_csv
-from hicjax.objective import EVENTS, TERMS, Tune, batch_estimator, batch_values
+from hicjax.objective import EVENTS, TERMS, Tune, batch_estimator, batch_values, batch_values_many
 from hicjax.statistics import mean_interval, paired
 
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
@@ -196,13 +196,17 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
     reference (the base config).  One row per candidate: the objective's mean and interval, the paired
     difference to the reference (paired t, 95 %), the rollouts with each hard-limit event, the terms' means."""
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
-    values = values or (lambda z, b: batch_values(tu, z, b, strategy))
     held = tu.plan().batch(tu.eval_rollouts, tu.eval_seed)
+    zs = {name: {k: plan.as_float(x) for k, x in z.items()} for name, z in candidates.items()}
+    t0 = time.perf_counter()
+    if values is None:  # every candidate in as few compiled calls as fit (objective.over_candidates)
+        results = dict(zip(zs, batch_values_many(tu, list(zs.values()), held, strategy)))
+    else:
+        results = {name: values(z, held) for name, z in zs.items()}
+    log(f"held-out evaluation: {len(zs)} candidates × {tu.eval_rollouts} rollouts in {time.perf_counter() - t0:.1f} s")
     rows, ref = [], None
-    for name, z in candidates.items():
-        t0 = time.perf_counter()
-        z = {k: plan.as_float(x) for k, x in z.items()}
-        v, aux = values(z, held)
+    for name, z in zs.items():
+        v, aux = results[name]
         v = np.asarray(v, float)
         ref = v if ref is None else ref
         s, d = mean_interval(v), paired(ref, v)
@@ -214,8 +218,7 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
                      **{f"term_{k}": float(np.nanmean(aux[k])) for k in TERMS if k in aux},
                      **{k: float(x) for k, x in tu.values(z).items()}})
         log(f"held-out {name}: objective {rows[-1]['objective_mean']:.5g}, paired difference "
-            f"{rows[-1]['diff_mean']:+.4g} [{rows[-1]['diff_ci95'][0]:+.4g}, {rows[-1]['diff_ci95'][1]:+.4g}] "
-            f"({time.perf_counter() - t0:.1f} s)")
+            f"{rows[-1]['diff_mean']:+.4g} [{rows[-1]['diff_ci95'][0]:+.4g}, {rows[-1]['diff_ci95'][1]:+.4g}]")
     return rows
 
 

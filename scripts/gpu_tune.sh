@@ -10,7 +10,7 @@ source scripts/gpu_env.sh
 work=$(mktemp -d)
 if [ "$part" = gradcheck ]; then
   python3 -m hicjax.cli gradcheck sweeps/tune.yaml --batches 16,256,1024,4096 --repeats 3 \
-    --params "controller.K1g[2],controller.K2g,factors.f_0,factors.tau_0,factors.p_scale[2],thresholds.a_ft" \
+    --params "controller.K1g[2],controller.K2g,factors.f_0,factors.p_scale[2],factors.r_h,thresholds.a_ft" \
     --out "$work/gc" 2>&1 | tee "$OUT/gradcheck.log"
   tar -czf "$OUT/gradcheck.tgz" -C "$work" gc
 else

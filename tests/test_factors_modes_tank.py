@@ -197,7 +197,8 @@ def test_mode_step_desired_values():
     path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
                           T=jnp.float32(8.0), known_at=jnp.float32(1.0), q1=jnp.float32(0.0))
     mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
-                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0), or_grouped=jnp.float32(0.0))  # the paper's switch
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0), or_grouped=jnp.float32(0.0),
+                          x2d_return=jnp.float32(1.0))  # the paper's switch
     p, R = jnp.array([0.5, -0.04, 0.25]), path.R
     neck_p, neck_R = jnp.zeros(3), jnp.eye(3)
     st = modes.init_state(p, R, jnp.float32(0.1))
@@ -226,6 +227,48 @@ def test_mode_step_desired_values():
     assert int(st4.mode) == modes.RECOVERY
     np.testing.assert_allclose(des.p, off["p"], atol=1e-6)
     np.testing.assert_allclose(des.v, 0.0, atol=1e-6)
+
+
+def test_handover_keeps_the_q1_set_point_and_the_feed_forward_continuous():
+    """With a handover time: a recovery that let q1 drift 0.3 rad from the scan's q1 ends, and scanning resumes
+    from where recovery's x2d was, returning at x2d_return (not in one handover); guiding entered at recovery's
+    peak velocity fades recovery's fed-forward twist out over the handover instead of dropping it."""
+    path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
+                          T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0))
+    mp = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
+                          x2d_return=jnp.float32(0.8))
+    q1 = jnp.float32(0.3)
+    start = path.p[0] + jnp.array([0.0, 0.0, 0.05])
+    step = jax.jit(modes.step)
+    kw = dict(R=path.R, q1=q1, neck_p=jnp.zeros(3), neck_R=jnp.eye(3), side=jnp.float32(1.0), t=jnp.float32(1.0), dt=1e-3)
+    st = modes.init_state(start, path.R, q1)
+    for _ in range(1100):  # a whole recovery (1 s) toward the path start, ending on track
+        st, des = step(st, _f(a_p=1), TH, mp, path, p=start, **kw)
+    assert int(st.mode) == modes.RECOVERY
+    q1_d = []
+    for _ in range(200):
+        st, des = step(st, _f(a_p=1), TH, mp, path, p=path.p[0], **kw)
+        q1_d.append(float(des.q1))
+    assert int(st.mode) == modes.SCANNING
+    steps = np.abs(np.diff([0.3] + q1_d))
+    # the set-point returns at x2d_return (0.8 mrad per cycle), the handover's blend catching up with it at most
+    # twice as fast; without the held offset it would move 0.3 rad in the 0.1 s handover (5.6 mrad per cycle)
+    assert steps.max() < 2 * 0.8e-3
+    assert q1_d[-1] == pytest.approx(0.3 - 0.2 * 0.8, abs=2e-3)
+    # guiding entered halfway through a recovery
+    st = modes.init_state(start, path.R, q1)
+    for _ in range(600):
+        st, des = step(st, _f(a_p=1), TH, mp, path, p=start, **kw)
+    v_rec = float(jnp.linalg.norm(des.v))
+    assert int(st.mode) == modes.RECOVERY and v_rec > 0.05
+    vs = []
+    for _ in range(150):
+        st, des = step(st, _f(a_h=0.9), TH, mp, path, p=start, **kw)
+        vs.append(float(jnp.linalg.norm(des.v)))
+    assert int(st.mode) == modes.GUIDING
+    assert vs[0] == pytest.approx(v_rec, rel=1e-3) and vs[-1] == 0.0, "the twist fades out over the handover"
+    assert np.abs(np.diff([v_rec] + vs)).max() < 0.05 * v_rec, "no step"
 
 
 def _point_mass(tp, K_of_k, pd_of_k, steps=1000, dt=1e-3, ff=0.0, x0=0.05):
@@ -307,7 +350,10 @@ def test_tank_gate_and_feed_forward_injection():
     assert bool(jnp.all(jnp.diff(g) >= 0)), "monotone in the available energy"
     g_band = tank.gate(r, jnp.full_like(r, 1e-3), jnp.float32(1.0))  # a small demand: only the band's fade acts
     np.testing.assert_allclose(g_band, jnp.where(r < 1, 3 * r**2 - 2 * r**3, 1.0), atol=1e-6)
-    assert float(tank.gate(jnp.float32(0.0), jnp.float32(-1.0), jnp.float32(1.0))) == 1.0, "returns are accepted"
+    assert float(tank.gate(jnp.float32(2.0), jnp.float32(-1.0), jnp.float32(1.0))) == 1.0, "returns are accepted"
+    demand = jnp.linspace(-1e-3, 1e-3, 201)  # a low tank (u = 0.2) whose demand changes sign
+    g_sign = tank.gate(jnp.full_like(demand, 0.2), demand, jnp.float32(1.0))
+    np.testing.assert_allclose(g_sign, 3 * 0.2**2 - 2 * 0.2**3, rtol=1e-6, err_msg="continuous in the demand")
     pd = lambda k: jnp.array([0.3, 0.0, 0.0])  # a far set-point keeps the mass moving along +x
     measure_low, E_low, _ = _point_mass(_tank(1.0), lambda k: jnp.float32(50.0), pd, ff=20.0)
     measure_off, _, _ = _point_mass(_tank(0.0), lambda k: jnp.float32(50.0), pd, ff=20.0)

@@ -247,3 +247,19 @@ def test_report_of_a_tuning_directory(tmp_path):
     assert "| gradient (pathwise) |" in text and "| base config |" in text and "**-0.5 [-0.7, -0.3]**" in text
     assert "| cmaes | nan | never |" in text
     assert os.path.getsize(tmp_path / "docs" / "tune.png") > 0
+
+
+def test_candidates_scored_together_match_one_at_a_time():
+    """objective.over_candidates on vmap: 5 parameter sets in groups of 2 (the last padded) give each set's
+    per-rollout values on the same rollouts, as one over_batch per set does."""
+    from hicjax.scenario import Batch
+
+    fn = lambda z, sc, var, key: (z["a"] * sc + z["b"] * var + key[0], {"term": z["a"] * sc})
+    b = Batch(scenarios=jnp.arange(3.0), variations=jnp.array([1.0, -1.0, 2.0]), keys=jnp.ones((3, 2)))
+    zs = [{"a": jnp.float32(i), "b": jnp.float32(10.0 * i)} for i in range(5)]
+    together = objective.over_candidates(fn, zs, b, "vmap", group=2)
+    alone = [objective.over_batch(fn, z, b, "vmap") for z in zs]
+    assert len(together) == 5
+    for t, a in zip(together, alone):
+        np.testing.assert_allclose(t[0], a[0]) and np.testing.assert_allclose(t[1]["term"], a[1]["term"])
+    np.testing.assert_allclose(together[4][0], 4 * np.arange(3.0) + 40 * np.array([1.0, -1.0, 2.0]) + 1)
