@@ -17,6 +17,7 @@ from __future__ import annotations
 import itertools
 import json
 import os
+import time
 from typing import Callable
 
 import numpy as np
@@ -74,6 +75,8 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
         with open(path) as fh:
             saved = json.load(fh)
     scores, validations = list(saved["scores"]), list(saved["validations"])
+    t0, wall_before = time.perf_counter(), saved.get("wall_s", 0.0)  # [s] summed over the runs that resumed it
+    wall = lambda: wall_before + time.perf_counter() - t0
     d = len(tu.params)
     rng = np.random.default_rng([tu.seed, METHODS.index(method), 11])
     if method == "cmaes":
@@ -134,8 +137,9 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
                     best = r
                 log(f"  {method}: {done}/{n} candidates, validation {r['objective']:.5g} ({r['events']} with events)")
         if dirty:  # each new score or validation is saved at once: an interruption loses nothing
-            atomic_write(path, json.dumps({"scores": scores, "validations": validations}, indent=1))
+            atomic_write(path, json.dumps({"scores": scores, "validations": validations, "wall_s": wall()}, indent=1))
     result = {"method": method, "candidates": n, "env_steps": n * tu.batch * steps_per_rollout, "best": best,
-              "validations": validations}
-    atomic_write(path, json.dumps({"scores": scores, "validations": validations, "result": result}, indent=1))
+              "validations": validations, "wall_s": wall()}
+    atomic_write(path, json.dumps({"scores": scores, "validations": validations, "wall_s": result["wall_s"],
+                                   "result": result}, indent=1))
     return result

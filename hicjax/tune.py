@@ -72,6 +72,12 @@ class _State:
         self.z = tu.z0()
         self.opt_state = opt.init(self.z)
         self.history, self.validations, self.step, self.best, self.env_steps = [], [], 0, None, 0
+        self.wall_before, self.t0 = 0.0, time.perf_counter()  # [s] wall time of earlier runs, this run's start
+
+    @property
+    def wall_s(self) -> float:
+        """Wall time of the loop so far [s], summed over the runs that resumed it."""
+        return self.wall_before + time.perf_counter() - self.t0
 
     def resume(self, log) -> None:
         with open(self.path) as fh:
@@ -82,6 +88,7 @@ class _State:
                                                                 zip(ck["opt_state"], leaves)])
         for k in ("history", "validations", "step", "best", "env_steps"):
             setattr(self, k, ck[k])
+        self.wall_before = ck.get("wall_s", 0.0)
         log(f"resuming {os.path.dirname(self.path)} at step {self.step} of {self.tu.steps}")
 
     def save(self, step: int) -> None:
@@ -89,7 +96,7 @@ class _State:
             "digest": self.tu.digest(), "step": step, "z": {k: float(v) for k, v in self.z.items()},
             "opt_state": [np.asarray(x).tolist() for x in jax.tree_util.tree_leaves(self.opt_state)],
             "history": self.history, "validations": self.validations, "best": self.best,
-            "env_steps": self.env_steps}, indent=1))
+            "env_steps": self.env_steps, "wall_s": self.wall_s}, indent=1))
 
 
 def _validate(st: _State, validator: Validator, step: int, log) -> None:
@@ -128,7 +135,6 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
         _validate(st, validator, 0, log)
         st.save(0)
     status, bad_run = "done", 0
-    t_start = time.perf_counter()
     for step in range(st.step, tu.steps):
         t0 = time.perf_counter()
         v, terms, g, n_bad, simulated = gradient(st.z, pl.batch(tu.batch, tu.seed, first=step * tu.batch), step)
@@ -158,7 +164,7 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
             _validate(st, validator, step + 1, log)
         if (step + 1) % tu.checkpoint_every == 0 or step + 1 == tu.steps or (step + 1) % tu.val_every == 0:
             st.save(step + 1)
-    return _write_result(tu, out, st, status, time.perf_counter() - t_start)
+    return _write_result(tu, out, st, status, st.wall_s)
 
 
 def _write_result(tu: Tune, out: str, st: _State, status: str, wall: float) -> dict:
@@ -242,17 +248,15 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
     from hicjax import plots, search as search_mod, tables
 
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
-    t0 = time.perf_counter()
     res = run(tu, out, log=log, strategy=strategy, force=force)
-    walls = {"gradient": res["wall_time_s"]}
+    walls = {"gradient": res["wall_time_s"]}  # [s] each method's, summed over the runs that resumed it
     searches = {}
     if search:
         rollouts = res["env_steps"] // tu.rollout_steps()
         for m in search_mod.METHODS:
-            t1 = time.perf_counter()
             searches[m] = search_mod.run(tu, m, out, budget_rollouts=rollouts, checkpoints=len(res["validations"]) - 1,
                                          base_validation=res["validations"][0], strategy=strategy, log=log)
-            walls[m] = time.perf_counter() - t1
+            walls[m] = searches[m]["wall_s"]
     base_val = res["validations"][0]
     curves = {"gradient": [(r["env_steps"], r["objective"]) for r in res["validations"]]}
     curves.update({m: [(0, base_val["objective"])] + [(r["env_steps"], r["objective"]) for r in s["validations"]]
