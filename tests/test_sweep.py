@@ -172,7 +172,7 @@ def test_variants_are_named_points_of_a_sweep():
     with pytest.raises(ConfigError, match="not one of"):
         sweep.Sweep({**spec, "variants": {"hard": {"modes.switching": "abrupt"}}})
     study = sweep.load(os.path.join(os.path.dirname(__file__), "..", "sweeps", "study.yaml"))
-    assert study.points[0] == {"variant": "default"} and len(study.points) == 12
+    assert study.points[0] == {"variant": "default"} and len(study.points) == 13
 
 
 def test_a_study_of_variants_and_its_report(tmp_path):
