@@ -51,6 +51,17 @@ def paired(base, other) -> dict:
             "excludes_zero": bool(lo > 0.0 or hi < 0.0)}
 
 
+def paired_events(base, other) -> dict:
+    """Paired 0/1 events (n,) of two candidates on the same scenarios: the discordant pairs (scenarios with the
+    event only under ``base``, only under ``other``) and McNemar's exact two-sided p value (a binomial test of
+    the discordant pairs against 1/2); p = 1 without discordant pairs."""
+    a, b = np.asarray(base) > 0, np.asarray(other) > 0
+    only_base, only_other = int(np.sum(a & ~b)), int(np.sum(b & ~a))
+    k = only_base + only_other
+    p = float(st.binomtest(only_other, k, 0.5).pvalue) if k else 1.0
+    return {"only_base": only_base, "only_other": only_other, "p": p}
+
+
 def event_summary(x, rollouts: int) -> dict:
     """An event metric over ``rollouts`` rollouts that did not fail: the fraction with the event (a finite
     value) and the conditional mean with its interval."""

@@ -27,7 +27,7 @@ from hicjax import plan
 from hicjax.batch import resolve_strategy
 from hicjax.helpers import atomic_write, claim_dir, write_csv
 from hicjax.objective import EVENTS, TERMS, Tune, batch_estimator, batch_values, batch_values_many
-from hicjax.statistics import mean_interval, paired
+from hicjax.statistics import mean_interval, paired, paired_events
 
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
 
@@ -200,7 +200,8 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
              log=print) -> list[dict]:
     """Every candidate {name: z} on the same eval.rollouts held-out scenarios (eval.seed); the first is the
     reference (the base config).  One row per candidate: the objective's mean and interval, the paired
-    difference to the reference (paired t, 95 %), the rollouts with each hard-limit event, the terms' means."""
+    difference to the reference (paired t, 95 %), the rollouts with each hard-limit event and McNemar's exact p
+    of those events paired with the reference's (``{event}_p``), the terms' means."""
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
     held = tu.plan().batch(tu.eval_rollouts, tu.eval_seed)
     zs = {name: {k: plan.as_float(x) for k, x in z.items()} for name, z in candidates.items()}
@@ -210,17 +211,20 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
     else:
         results = {name: values(z, held) for name, z in zs.items()}
     log(f"held-out evaluation: {len(zs)} candidates × {tu.eval_rollouts} rollouts in {time.perf_counter() - t0:.1f} s")
-    rows, ref = [], None
+    rows, ref, ref_aux = [], None, None
     for name, z in zs.items():
         v, aux = results[name]
         v = np.asarray(v, float)
-        ref = v if ref is None else ref
+        ref, ref_aux = (v, aux) if ref is None else (ref, ref_aux)
         s, d = mean_interval(v), paired(ref, v)
+        ev = {k: paired_events(ref_aux[k], aux[k]) for k in EVENTS}
         rows.append({"candidate": name, "objective_mean": s.get("mean"), "objective_ci95": s.get("ci95"),
                      "diff_mean": d.get("mean", 0.0), "diff_ci95": d.get("ci95", [0.0, 0.0]), "d_z": d.get("d_z"),
                      "p": d.get("p"), "excludes_zero": d.get("excludes_zero", False), "n": int(np.sum(np.isfinite(v))),
                      "nonfinite": int(np.sum(~np.isfinite(v))),
                      **{k: int(np.sum(np.asarray(aux[k]) > 0)) for k in EVENTS},
+                     # McNemar's exact p of the paired events against the reference (discordant scenarios)
+                     **{f"{k}_p": ev[k]["p"] for k in EVENTS},
                      **{f"term_{k}": float(np.nanmean(aux[k])) for k in TERMS if k in aux},
                      **{k: float(x) for k, x in tu.values(z).items()}})
         log(f"held-out {name}: objective {rows[-1]['objective_mean']:.5g}, paired difference "

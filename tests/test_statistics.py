@@ -54,3 +54,14 @@ def test_null_leakage_on_constructed_events():
     grasp[40:60] = 5.0
     assert np.isnan(metrics.null_leakage(_modes((modes.CONTACTING, 40, 60)), leak, grasp, win))
     assert np.isnan(metrics.null_leakage(_modes(), leak, np.zeros(100), win))
+
+
+def test_paired_events_count_the_discordant_scenarios():
+    """McNemar's exact test: 8 scenarios with the event only under the base, 2 only under the other, 5 under
+    both; p = P(|X − 5| ≥ 3) for X ~ Bin(10, 1/2) = 2 · 56/1024."""
+    base = np.r_[np.ones(8), np.zeros(2), np.ones(5), np.zeros(20)]
+    other = np.r_[np.zeros(8), np.ones(2), np.ones(5), np.zeros(20)]
+    r = statistics.paired_events(base, other)
+    assert (r["only_base"], r["only_other"]) == (8, 2)
+    assert r["p"] == pytest.approx(2 * 56 / 1024)
+    assert statistics.paired_events(base, base)["p"] == 1.0
