@@ -123,11 +123,12 @@ def test_the_neck_moves_with_the_patient_in_mjx_as_in_native_mujoco(scene):
     native MuJoCo; the patient's mocap body itself moves in MJX."""
 
     m, ids = scene.mj, scene.ids
+    forward = jax.jit(mjx.forward)  # one compile for both calls (eager op-by-op took 50 s on the CPU)
     offset = np.array([0.0, 0.010, 0.015])  # neck frame
     d = mujoco.MjData(m)
     d.qpos[list(ids.patient_qpos)] = offset
     mujoco.mj_forward(m, d)
-    dx = mjx.forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
+    dx = forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
         qpos=jnp.zeros(m.nq).at[np.array(ids.patient_qpos)].set(offset)))
     rest = mujoco.MjData(m)
     mujoco.mj_forward(m, rest)
@@ -136,7 +137,7 @@ def test_the_neck_moves_with_the_patient_in_mjx_as_in_native_mujoco(scene):
     np.testing.assert_allclose(moved, R @ offset, atol=1e-9)
     np.testing.assert_allclose(np.asarray(dx.geom_xpos[ids.neck_geom]), d.geom_xpos[ids.neck_geom], atol=1e-6)
     # MJX and a mocap body's children: the body moves, a child would not (the head geom is the mocap's own)
-    lifted = mjx.forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
+    lifted = forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
         mocap_pos=jnp.asarray(rest.mocap_pos).at[ids.patient_mocap, 2].add(0.015)))
     assert float(lifted.xpos[ids.patient_body][2] - rest.xpos[ids.patient_body][2]) == pytest.approx(0.015, abs=1e-6)
 
