@@ -261,5 +261,6 @@ def test_candidates_scored_together_match_one_at_a_time():
     alone = [objective.over_batch(fn, z, b, "vmap") for z in zs]
     assert len(together) == 5
     for t, a in zip(together, alone):
-        np.testing.assert_allclose(t[0], a[0]) and np.testing.assert_allclose(t[1]["term"], a[1]["term"])
+        np.testing.assert_allclose(t[0], a[0])
+        np.testing.assert_allclose(t[1]["term"], a[1]["term"])
     np.testing.assert_allclose(together[4][0], 4 * np.arange(3.0) + 40 * np.array([1.0, -1.0, 2.0]) + 1)
