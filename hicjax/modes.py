@@ -180,10 +180,9 @@ def handover(state: ModeState, entered: jax.Array, des: Desired, T_h: jax.Array,
     velocity, in one cycle.)  The blend moves the springs' rest points; it is not a motion to track.
     T_h ≤ 0: ``des`` unchanged (the paper's switch)."""
     ho_t = jnp.where(entered, 0.0, state.ho_t + dt)
-    ho = [jnp.where(entered, last, held) for last, held in
-          ((state.last_p, state.ho_p), (state.last_R, state.ho_R), (state.last_q1, state.ho_q1),
-           (state.last_v, state.ho_v), (state.last_a, state.ho_a))]
-    ho_p, ho_R, ho_q1, ho_v, ho_a = ho
+    ho_p, ho_R, ho_q1, ho_v, ho_a = (jnp.where(entered, last, held) for last, held in (
+        (state.last_p, state.ho_p), (state.last_R, state.ho_R), (state.last_q1, state.ho_q1),
+        (state.last_v, state.ho_v), (state.last_a, state.ho_a)))
     T = jnp.where(T_h > 0, T_h, 1.0)
     s = _smooth(ho_t / T)
     blend = Desired(p=ho_p + s * (des.p - ho_p), R=ho_R @ so3.exp(s * so3.log(ho_R.T @ des.R)),
@@ -210,8 +209,8 @@ def _x2d(state: ModeState, mode, cycle, f: Factors, mp: ModeParams, path: ScanPa
     step = mp.x2d_return * dt
     off_back = off - jnp.clip(off, -step, step)
     held = jnp.where(mode == RECOVERY, x2d_rec, q1) - path.q1
-    off = jnp.where(mode == AVOIDING, off_avoid, off_back)
-    return x2d_rec, jnp.where(((mode == RECOVERY) | (mode == GUIDING)) & (mp.handover_time > 0), held, off)
+    task = jnp.where(mode == AVOIDING, off_avoid, off_back)
+    return x2d_rec, jnp.where(((mode == RECOVERY) | (mode == GUIDING)) & (mp.handover_time > 0), held, task)
 
 
 def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,

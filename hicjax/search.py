@@ -92,6 +92,7 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
     every = max(1, int(np.ceil(n / checkpoints)))
     best, incumbent, gen, ahead = None, None, [], {}
     draws = rng.uniform(size=(n, d)) if method == "random" else None
+    candidate = lambda j: draws[j] if method == "random" else grid[j] if method == "grid" else gen[j % lam]
     for r in validations:
         if better(r, best, base_validation["events"]):
             best = r
@@ -101,7 +102,6 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
         if method == "cmaes" and not gen:
             gen = [es.ask() for _ in range(lam)]
             told = []
-        candidate = lambda j: draws[j] if method == "random" else grid[j] if method == "grid" else gen[j % lam]
         u = candidate(i)
         batch_index = i // lam if method == "cmaes" else 0
         dirty = i >= len(scores)
