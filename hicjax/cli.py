@@ -284,6 +284,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=3, help="independent batches per size (default 3)")
     p.add_argument("--h", type=float, default=0.05, help="central-difference step in z (default 0.05)")
     p.add_argument("--params", default=None, help="comma-separated parameters to difference (default: all)")
+    p.add_argument("--per-call", type=int, default=None,
+                   help="on a GPU, rollouts per compiled call of the finite differences (default 4096; more "
+                        "candidates per call cost little more while the cycle's latency sets the time)")
     p.add_argument("--out", default=None, help="output directory (default runs/gradcheck-NAME)")
     p.set_defaults(func=_cmd_gradcheck)
     _tool_commands(sub)
@@ -299,15 +302,17 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
         batches = [int(x) for x in args.batches.split(",")]
     except ValueError:
         raise config.ConfigError(f"--batches: expected comma-separated integers, got {args.batches!r}") from None
-    if args.repeats < 2 or min(batches) < 1 or not args.h > 0:
-        raise config.ConfigError("gradcheck needs --repeats >= 2, batch sizes >= 1 and --h > 0")
+    per_call = objective.GROUP_ROLLOUTS if args.per_call is None else args.per_call
+    if args.repeats < 2 or min(batches) < 1 or not args.h > 0 or per_call < 1:
+        raise config.ConfigError("gradcheck needs --repeats >= 2, batch sizes >= 1, --h > 0 and --per-call >= 1")
     keys = args.params.split(",") if args.params else None
     unknown = set(keys or []) - {p.key for p in tu.params}
     if unknown:
         raise config.ConfigError(f"--params: {sorted(unknown)} are not parameters of {args.spec} "
                                  f"({[p.key for p in tu.params]})")
     out = _out(args, "gradcheck", os.path.splitext(os.path.basename(args.spec))[0])
-    gradcheck.run(tu, out, batches, args.repeats, args.h, resolve_strategy(tu.base_cfg.run.strategy), keys=keys)
+    gradcheck.run(tu, out, batches, args.repeats, args.h, resolve_strategy(tu.base_cfg.run.strategy), keys=keys,
+                  per_call=per_call)
     print(f"gradcheck directory: {out} (gradcheck.csv, gradcheck.md)")
     return 0
 

@@ -30,9 +30,11 @@ def _cos(a, b) -> float:
 
 
 def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str, log=print,
-            keys: list[str] | None = None, partial: str | None = None) -> tuple[list, list]:
+            keys: list[str] | None = None, partial: str | None = None,
+            per_call: int = GROUP_ROLLOUTS) -> tuple[list, list]:
     """(per-batch rows, summary rows) for the parameters ``keys`` (default: all of the spec's; the pathwise
-    gradient is always of all).  Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
+    gradient is always of all); on vmap the FD's shifted values run ⌊per_call / n⌋ candidates per compiled
+    call.  Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
     grad_one = gradient_fn(tu, strategy=strategy)[0]
     f = value_fn(tu)
     pl = tu.plan()
@@ -48,7 +50,7 @@ def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str,
             t_pw = time.perf_counter() - t0
             t0 = time.perf_counter()
             shifted = [{**z0, k: plan.as_float(z0[k] + s * h)} for k in keys for s in (1.0, -1.0)]
-            vals = [r_[0] for r_ in over_candidates(f, shifted, b, strategy, max(1, GROUP_ROLLOUTS // n))]
+            vals = [r_[0] for r_ in over_candidates(f, shifted, b, strategy, max(1, min(len(shifted), per_call // n)))]
             for i, k in enumerate(keys):
                 fp, fm = vals[2 * i], vals[2 * i + 1]
                 okk = ok & np.isfinite(fp) & np.isfinite(fm)
@@ -91,9 +93,10 @@ def table(summary: list[dict]) -> str:
 
 
 def run(tu: Tune, out: str, batches: list[int], repeats: int, h: float, strategy: str, log=print,
-        keys: list[str] | None = None) -> list[dict]:
+        keys: list[str] | None = None, per_call: int = GROUP_ROLLOUTS) -> list[dict]:
     os.makedirs(out, exist_ok=True)
-    rows, summary = measure(tu, batches, repeats, h, strategy, log, keys, partial=os.path.join(out, "gradcheck.csv"))
+    rows, summary = measure(tu, batches, repeats, h, strategy, log, keys, partial=os.path.join(out, "gradcheck.csv"),
+                            per_call=per_call)
     write_csv(os.path.join(out, "gradcheck.csv"), rows, list(rows[0]))
     text = (f"Gradient quality of the batch-mean objective at the initial parameters (engine {tu.engine}; central FD "
             f"h = {h:g} in z; {repeats} independent batches per size):\n\n{table(summary)}\n")

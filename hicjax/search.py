@@ -25,7 +25,7 @@ import numpy as np
 from hicjax import plan
 from hicjax.helpers import atomic_write
 from hicjax.objective import Tune, batch_values_many
-from hicjax.tune import Validator, better
+from hicjax.tune import Validator, better, events_text
 
 METHODS = ("random", "grid", "cmaes")
 _U_EPS = 1e-4  # u stays in [ε, 1 − ε]: z = logit(u) finite
@@ -94,7 +94,7 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
     draws = rng.uniform(size=(n, d)) if method == "random" else None
     candidate = lambda j: draws[j] if method == "random" else grid[j] if method == "grid" else gen[j % lam]
     for r in validations:
-        if better(r, best, base_validation["events"]):
+        if better(r, best, base_validation):
             best = r
     log(f"{method} search: {n} candidates × {tu.batch} rollouts ({n * tu.batch * steps_per_rollout:,} training "
         f"env-steps){f', resuming at {len(scores)}' if scores else ''}")
@@ -133,9 +133,9 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
                      "values": {k: float(v) for k, v in tu.values(z).items()}}
                 validations.append(r)
                 dirty = True
-                if better(r, best, base_validation["events"]):
+                if better(r, best, base_validation):
                     best = r
-                log(f"  {method}: {done}/{n} candidates, validation {r['objective']:.5g} ({r['events']} with events)")
+                log(f"  {method}: {done}/{n} candidates, validation {r['objective']:.5g} (events {events_text(r)})")
         if dirty:  # each new score or validation is saved at once: an interruption loses nothing
             atomic_write(path, json.dumps({"scores": scores, "validations": validations, "wall_s": wall()}, indent=1))
     result = {"method": method, "candidates": n, "env_steps": n * tu.batch * steps_per_rollout, "best": best,

@@ -4,8 +4,8 @@ of ``hicjax.search``; then all candidates on the same held-out scenarios, paired
 
 The protocol, shared by every method: training batches of ``batch`` scenarios (seed), a fixed validation
 batch (validation.seed) on which the incumbent is scored at checkpoints spread evenly over the training budget,
-and the candidate each method returns is its best validated one among those with no more hard-limit events on
-the validation batch than the base config (``objective.EVENTS``).  Validation costs the same for every method
+and the candidate each method returns is its best validated one among the feasible ones: those that cross no
+hard limit (``objective.EVENTS``, each apart) in more validation rollouts than the base config.  Validation costs the same for every method
 and is reported beside the training env-steps.  Everything is checkpointed: rerunning resumes.
 """
 
@@ -35,8 +35,9 @@ MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run 
 # ------------------------------------------------------------------------------------------- validation
 
 class Validator:
-    """Scores parameters z on the fixed validation batch: (mean objective, hard-limit events) — the rollouts
-    with any event of objective.EVENTS or a non-finite objective, each counted once.  ``values`` replaces the per-rollout evaluation (tests)."""
+    """Scores parameters z on the fixed validation batch: the mean objective, and per hard limit the rollouts
+    that cross it (``by_event``: each event of objective.EVENTS, a non-finite objective counting as
+    ev_nonfinite) and their union (``events``).  ``values`` replaces the per-rollout evaluation (tests)."""
 
     def __init__(self, tu: Tune, strategy: str, values: Callable | None = None):
         self.tu = tu
@@ -46,15 +47,23 @@ class Validator:
     def __call__(self, z) -> dict:
         v, aux = self.values(z, self.batch)
         v = np.asarray(v, float)
-        crossed = np.any([np.asarray(aux[k]) > 0 for k in EVENTS if k in aux] + [~np.isfinite(v)], axis=0)
+        crossed = {k: np.asarray(aux[k]) > 0 if k in aux else np.zeros(v.shape, bool) for k in EVENTS}
+        crossed["ev_nonfinite"] = crossed["ev_nonfinite"] | ~np.isfinite(v)
         return {"objective": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("inf"),
-                "events": int(np.sum(crossed))}
+                "events": int(np.sum(np.any(list(crossed.values()), axis=0))),
+                "by_event": {k: int(np.sum(x)) for k, x in crossed.items()}}
 
 
-def better(cand: dict, best: dict | None, base_events: int) -> bool:
-    """A validated candidate replaces the best one when it has no more hard-limit events than the base config
-    and a lower validation objective."""
-    return cand["events"] <= base_events and (best is None or cand["objective"] < best["objective"])
+def feasible(cand: dict, base: dict) -> bool:
+    """No hard limit crossed in more validation rollouts than the base config crosses it (each limit apart:
+    fewer force-limit crossings do not buy a Franka stop)."""
+    return all(cand["by_event"][k] <= base["by_event"][k] for k in EVENTS)
+
+
+def better(cand: dict, best: dict | None, base: dict) -> bool:
+    """A validated candidate replaces the best one when it is feasible against the base config's validation
+    ``base`` and has a lower validation objective."""
+    return feasible(cand, base) and (best is None or cand["objective"] < best["objective"])
 
 
 # ------------------------------------------------------------------------------------------------ loop
@@ -104,11 +113,16 @@ def _validate(st: _State, validator: Validator, step: int, log) -> None:
     r = {"step": step, "env_steps": st.env_steps, **validator(st.z), "z": z,
          "values": {k: float(x) for k, x in st.tu.values(st.z).items()}}
     st.validations.append(r)
-    base_events = st.validations[0]["events"]
-    if better(r, st.best, base_events):
+    base = st.validations[0]
+    if better(r, st.best, base):
         st.best = r
-    log(f"  validation after step {step}: objective {r['objective']:.5g}, {r['events']} rollouts with a hard-limit "
-        f"event (base {base_events}){'  ← best' if st.best is r else ''}")
+    log(f"  validation after step {step}: objective {r['objective']:.5g}, rollouts with a hard-limit event "
+        f"{events_text(r)} (base {events_text(base)}){'  ← best' if st.best is r else ''}")
+
+
+def events_text(r: dict) -> str:
+    """'force/stop/joint/nonfinite' counts of a validation."""
+    return "/".join(str(r["by_event"][k]) for k in EVENTS)
 
 
 def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=None, values=None,

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Tuning measurements on one GPU, each part one 10-minute call:
 #   bash scripts/gpu_tune.sh gradcheck   # pathwise vs finite-difference gradients at batches 16 … 4,096
+#     (GC_BATCHES=1024 GC_REPEATS=3 for one size per call; GC_PER_CALL rollouts per compiled FD call)
 #   bash scripts/gpu_tune.sh tune        # sweeps/tune.yaml: gradient, random, grid, CMA-ES; held-out on 1,024
 # The tuning directory goes back as $OUT/tune.tgz; a later call given it in runs/gpu-tune.tgz resumes it
 # (every phase checkpoints).  Expects MuJoCo's wheels (and cmaes) in .whl/ on a machine with JAX+CUDA.
@@ -9,10 +10,10 @@ part=${1:?usage: gpu_tune.sh gradcheck|tune}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
 if [ "$part" = gradcheck ]; then
-  python3 -m hicjax.cli gradcheck sweeps/tune.yaml --batches 16,256,1024,4096 --repeats 3 \
+  python3 -m hicjax.cli gradcheck sweeps/tune.yaml --batches "${GC_BATCHES:-16,256,1024,4096}" \
+    --repeats "${GC_REPEATS:-3}" --per-call "${GC_PER_CALL:-16384}" \
     --params "controller.K1g[2],controller.K2g,factors.f_0,factors.p_scale[2],factors.r_h,thresholds.a_ft" \
-    --out "$work/gc" 2>&1 | tee "$OUT/gradcheck.log"
-  tar -czf "$OUT/gradcheck.tgz" -C "$work" gc
+    --out "$OUT/gradcheck-${GC_BATCHES:-all}" 2>&1 | tee "$OUT/gradcheck.log"  # its CSV grows as it measures
 else
   mkdir -p "$work/tune"
   [ -f runs/gpu-tune.tgz ] && tar -xzf runs/gpu-tune.tgz -C "$work/tune"

@@ -160,10 +160,24 @@ def test_diverging_run_is_reported_and_stops(tmp_path):
 
 
 def test_selection_refuses_candidates_with_more_hard_limit_events():
-    base = {"objective": 1.0, "events": 2}
-    assert tune.better({"objective": 0.5, "events": 2}, base, 2)
-    assert not tune.better({"objective": 0.1, "events": 3}, base, 2), "a lower objective does not buy an extra stop"
-    assert not tune.better({"objective": 1.5, "events": 0}, base, 2)
+    ev = lambda force, stop=0: {"ev_force": force, "ev_stop": stop, "ev_joint": 0, "ev_nonfinite": 0}
+    base = {"objective": 1.0, "by_event": ev(2)}
+    assert tune.better({"objective": 0.5, "by_event": ev(2)}, base, base)
+    assert not tune.better({"objective": 0.1, "by_event": ev(3)}, None, base), "a lower objective does not buy a crossing"
+    assert not tune.better({"objective": 0.1, "by_event": ev(0, 1)}, None, base), \
+        "fewer force-limit crossings do not buy a Franka stop"
+    assert not tune.better({"objective": 1.5, "by_event": ev(0)}, base, base)
+
+
+def test_validator_counts_each_hard_limit_apart_and_a_nonfinite_rollout_as_one():
+    tu = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 200.0]}},
+                         "validation": {"rollouts": 4}})
+    values = lambda z, b: (np.array([1.0, np.nan, 2.0, 3.0]), {
+        "ev_force": np.array([1.0, 0.0, 1.0, 0.0]), "ev_stop": np.array([1.0, 0.0, 0.0, 0.0]),
+        "ev_joint": np.zeros(4), "ev_nonfinite": np.zeros(4)})
+    r = tune.Validator(tu, "loop", values)(tu.z0())
+    assert r["by_event"] == {"ev_force": 2, "ev_stop": 1, "ev_joint": 0, "ev_nonfinite": 1}
+    assert r["events"] == 3 and r["objective"] == 2.0
 
 
 TARGET = {"controller.K1g[2]": 1.6, "controller.K2g": 80.0, "factors.f_0": 9.0}
