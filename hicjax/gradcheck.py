@@ -17,11 +17,17 @@ import itertools
 import os
 import time
 
+import jax
 import numpy as np
 
 from hicjax import plan
+from hicjax.batch import take
+from hicjax.scenario import Batch
 from hicjax.helpers import atomic_write, write_csv
 from hicjax.objective import GROUP_ROLLOUTS, Tune, gradient_fn, over_batch, over_candidates, value_fn
+
+
+GRAD_CHUNK = 1024  # rollouts per compiled pathwise call on vmap: larger batches reuse the same program
 
 
 def _cos(a, b) -> float:
@@ -33,8 +39,8 @@ def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str,
             keys: list[str] | None = None, partial: str | None = None,
             per_call: int = GROUP_ROLLOUTS) -> tuple[list, list]:
     """(per-batch rows, summary rows) for the parameters ``keys`` (default: all of the spec's; the pathwise
-    gradient is always of all); on vmap the FD's shifted values run ⌊per_call / n⌋ candidates per compiled
-    call.  Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
+    gradient is always of all); on vmap the pathwise gradients run in chunks of GRAD_CHUNK rollouts and the
+    FD's shifted values ⌊per_call / n⌋ candidates per compiled call, so batch sizes share their compiles.  Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
     grad_one = gradient_fn(tu, strategy=strategy)[0]
     f = value_fn(tu)
     pl = tu.plan()
@@ -45,7 +51,10 @@ def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str,
         for r in range(repeats):
             b = pl.batch(n, tu.seed + 100 + r)
             t0 = time.perf_counter()
-            v, _, g = over_batch(grad_one, z0, b, strategy)
+            chunks = [b] if strategy != "vmap" or n <= GRAD_CHUNK else [
+                Batch(*take(b, np.arange(i, min(i + GRAD_CHUNK, n)))) for i in range(0, n, GRAD_CHUNK)]
+            parts = [over_batch(grad_one, z0, c, strategy) for c in chunks]
+            v, _, g = jax.tree_util.tree_map(lambda *x: np.concatenate(x), *parts)
             ok = np.isfinite(v)
             t_pw = time.perf_counter() - t0
             t0 = time.perf_counter()

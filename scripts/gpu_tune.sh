@@ -11,7 +11,7 @@ source scripts/gpu_env.sh
 work=$(mktemp -d)
 if [ "$part" = gradcheck ]; then
   python3 -m hicjax.cli gradcheck sweeps/tune.yaml --batches "${GC_BATCHES:-16,256,1024,4096}" \
-    --repeats "${GC_REPEATS:-3}" --per-call "${GC_PER_CALL:-16384}" \
+    --repeats "${GC_REPEATS:-3}" --per-call "${GC_PER_CALL:-12288}" \
     --params "controller.K1g[2],controller.K2g,factors.f_0,factors.p_scale[2],factors.r_h,thresholds.a_ft" \
     --out "$OUT/gradcheck-${GC_BATCHES:-all}" 2>&1 | tee "$OUT/gradcheck.log"  # its CSV grows as it measures
 else
