@@ -101,10 +101,9 @@ def _sampled_states(scene, n: int, steps: int, seed: int = 0):
 def programs(steps: int, overrides: dict | None = None):
     """The plan of the default config (with ``overrides``) at this horizon, and the single-environment
     functions of (a)–(c)."""
-    scene = load_scene()
-    dt = float(scene.mj.opt.timestep)
-    pl = make_plan(config.load(overrides={**(overrides or {}), "scenario.duration": steps * dt, "run.stride": 10}),
-                   scene)
+    dt = float(load_scene().mj.opt.timestep)
+    pl = make_plan(config.load(overrides={**(overrides or {}), "scenario.duration": steps * dt, "run.stride": 10}))
+    scene = pl.scene
     sp, params, tau_max = pl.params, pl.params.controller, jnp.asarray(scene.tau_max)
     kin0 = dynamics.kinematics(scene, jnp.asarray(scene.q_home))
     des = ctl.Desired(p=kin0.p, R=kin0.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.asarray(scene.q_home[0]))
@@ -153,8 +152,10 @@ def _runner(kind: str, strategy: str, n: int, steps: int, pl, progs: dict, input
     return _Runner(progs[kind], inputs[kind], strategy)
 
 
-def _skip(kind: str, strategy: str, n: int, backend: str, grad_batches) -> str:
+def _skip(kind: str, strategy: str, n: int, backend: str, grad_batches, physics: str = "jax") -> str:
     """Why a measurement is not made ("" when it is)."""
+    if physics == "warp" and kind not in ("bare", "closed"):
+        return "MuJoCo Warp runs the physics only, forward"
     if kind == "reference" and (backend != "cpu" or strategy == "vmap"):
         return "the NumPy reference runs on a CPU, one environment per core"
     if kind in ("grad_fwd", "grad_rev") and n not in grad_batches:
@@ -165,49 +166,63 @@ def _skip(kind: str, strategy: str, n: int, backend: str, grad_batches) -> str:
     return ""
 
 
+def _measure(kind, strategy, n, steps, pl, progs, inputs, tu, repeat, backend, grad_batches, physics, device,
+             log) -> dict | None:
+    """One row (None when the measurement is not made; {"error": ...} when it failed)."""
+    why = _skip(kind, strategy, n, backend, grad_batches, physics)
+    if why:
+        if why.startswith("skipping"):
+            log(why)
+        return None
+    runner = _runner(kind, strategy, n, steps, pl, progs, inputs, tu)
+    head = {"kind": kind, "physics": physics, "batch": n, "strategy": strategy}
+    try:
+        compile_s, t = _time(runner, repeat)
+        mem = runner.memory()
+    except Exception as e:  # noqa: BLE001 — e.g. out of device memory at a large batch: record and go on
+        log(f"{kind} ({physics}) batch {n} {strategy}: failed: {type(e).__name__}: {str(e).splitlines()[0][:200]}")
+        return {**head, "error": str(e).splitlines()[0]}
+    finally:
+        if runner.pool:
+            runner.pool.shutdown()
+    return {**head, "steps": steps, "env_steps_per_s": n * steps / t, "s_per_call": t, "compile_s": compile_s,
+            "memory_bytes": mem, "device": device}
+
+
 def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KINDS, grad_batches=None,
-          log=print, overrides: dict | None = None) -> list[dict]:
+          log=print, overrides: dict | None = None, physics=("jax",)) -> list[dict]:
     """Rows of measurements (dicts); see the module docstring.  ``overrides``: config keys of the measured
-    rollouts (the default config otherwise)."""
+    rollouts (the default config otherwise); ``physics``: MJX's implementations to measure the physics and the
+    closed loop with (run.physics), each row's ratio against the first's bare step of its batch."""
     backend = jax.default_backend()
     strategies = strategies or (["loop", "vmap"] if backend == "cpu" else ["vmap"])
     grad_batches = set(grad_batches if grad_batches is not None else batches)
-    pl, progs = programs(steps, overrides)
-    tu = _tune_spec(pl, overrides) if {"grad_fwd", "grad_rev"} & set(kinds) else None
+    plans = {ph: programs(steps, {**(overrides or {}), "run.physics": ph}) for ph in physics}
+    tu = (_tune_spec(plans["jax"][0], overrides) if {"grad_fwd", "grad_rev"} & set(kinds) and "jax" in plans
+          else None)
     rows = []
     device = str(jax.devices()[0]) + f" ×{jax.device_count()}"
     for n in batches:
-        b = pl.batch(n, 0)
-        d0 = jax.vmap(lambda _: init_data(pl.scene))(jnp.arange(n))
-        inputs = {"bare": (d0,), "controller": _sampled_states(pl.scene, n, steps),
-                  "closed": (b.scenarios, b.variations, b.keys)}
+        b = plans[physics[0]][0].batch(n, 0)
+        inputs = {}
+        for ph, (pl, _) in plans.items():
+            inputs[ph] = {"bare": (jax.vmap(lambda _: init_data(pl.scene))(jnp.arange(n)),),
+                          "controller": _sampled_states(pl.scene, n, steps),
+                          "closed": (b.scenarios, b.variations, b.keys)}
         for strategy in strategies:
-            base = None
-            for kind in kinds:
-                why = _skip(kind, strategy, n, backend, grad_batches)
-                if why:
-                    if why.startswith("skipping"):
-                        log(why)
-                    continue
-                runner = _runner(kind, strategy, n, steps, pl, progs, inputs, tu)
-                try:
-                    compile_s, t = _time(runner, repeat)
-                    mem = runner.memory()
-                except Exception as e:  # noqa: BLE001 — e.g. out of device memory at a large batch: record and go on
-                    log(f"{kind} batch {n} {strategy}: failed: {type(e).__name__}: {str(e).splitlines()[0][:200]}")
-                    rows.append({"kind": kind, "batch": n, "strategy": strategy, "error": str(e).splitlines()[0]})
-                    continue
-                finally:
-                    if runner.pool:
-                        runner.pool.shutdown()
-                row = {"kind": kind, "batch": n, "strategy": strategy, "steps": steps,
-                       "env_steps_per_s": n * steps / t, "s_per_call": t, "compile_s": compile_s,
-                       "memory_bytes": mem, "device": device}
-                if kind == "bare":
-                    base = row["env_steps_per_s"]
-                row["ratio_to_bare"] = row["env_steps_per_s"] / base if base else None
-                rows.append(row)
-                log(tables.bench_line(row))
+            base = None  # [env-steps/s] the first physics' bare step at this batch and strategy
+            for ph, (pl, progs) in plans.items():
+                for kind in kinds:
+                    row = _measure(kind, strategy, n, steps, pl, progs, inputs[ph], tu, repeat, backend,
+                                   grad_batches, ph, device, log)
+                    if row is None:
+                        continue
+                    if kind == "bare" and base is None and "error" not in row:
+                        base = row["env_steps_per_s"]
+                    if "error" not in row:
+                        row["ratio_to_bare"] = row["env_steps_per_s"] / base if base else None
+                        log(tables.bench_line(row))
+                    rows.append(row)
     return rows
 
 
@@ -224,6 +239,9 @@ def main(argv=None) -> int:
     p.add_argument("--kind", nargs="+", choices=KINDS, default=list(KINDS), help="what to measure")
     p.add_argument("--grad-batch", type=int, nargs="+", default=None,
                    help="batch sizes for the gradient rows (default: the smallest two of --batch)")
+    p.add_argument("--physics", nargs="+", choices=("jax", "warp"), default=["jax"],
+                   help="MJX implementations for the bare and closed-loop rows (warp: MuJoCo Warp, needs warp-lang); "
+                        "ratios are to the first one's bare step")
     p.add_argument("--json", default=None, help="write the rows to this file")
     a = p.parse_args(argv)
     if a.steps < 10 or a.repeat < 1:
@@ -239,7 +257,7 @@ def main(argv=None) -> int:
     except config.ConfigError as e:
         p.error(str(e))
     rows = bench(batches, a.steps, a.repeat, a.strategy, a.kind, grad_batches, log=lambda s: print(s, flush=True),
-                 overrides=overrides)
+                 overrides=overrides, physics=tuple(a.physics))
     print(tables.bench_table(rows))
     if a.json:
         with open(a.json, "w") as fh:

@@ -198,6 +198,13 @@ class RunCfg:
                          static="it fixes the Trajectory's length")
     strategy: str = _field("auto", choices=("auto", "vmap", "loop"),
                            doc="batch execution: vmap (GPU), a loop of jitted rollouts (CPU), auto by backend")
+    physics: str = _field("jax", choices=("jax", "warp"), static="it selects the simulator's implementation",
+                          doc="MJX's implementation of the physics: jax (differentiable) or warp (MuJoCo Warp, "
+                              "forward only; needs warp-lang: pip install 'hicjax[warp]')")
+    warp_graph: str = _field("auto", choices=("auto", "none", "warp", "warp_staged", "warp_staged_ex"),
+                             static="it selects MuJoCo Warp's CUDA-graph mode",
+                             doc="physics: warp only — how its kernels are captured as CUDA graphs (MJX's GraphMode; "
+                                 "auto: MJX's choice for the device)")
 
 
 @dataclasses.dataclass

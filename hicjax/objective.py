@@ -254,6 +254,9 @@ class Tune:
         if not isinstance(overrides, dict):
             raise TuneError(f"overrides: expected a mapping of config keys, got {overrides!r}")
         cfg = config_mod.load(resolve_path(base, spec_path, TuneError) if base else None, overrides)
+        if cfg.run.physics != "jax":
+            raise TuneError(f"run.physics: {cfg.run.physics} has no autodiff (MuJoCo Warp is forward only); tuning "
+                            "and gradcheck differentiate the rollout: set run.physics: jax")
         self.base_cfg = cfg
         self.params = _params(spec.get("params"), cfg)
         w = spec.get("weights", DEFAULT_WEIGHTS)

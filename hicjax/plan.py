@@ -24,7 +24,7 @@ from hicjax.modes import ModeParams
 from hicjax.robot import RobotParams
 from hicjax.rollout import RolloutSpec, StudyParams, make_rollout
 from hicjax.scenario import Batch, Geometry, geometry, sample_batch
-from hicjax.scene import Scene, load_scene
+from hicjax.scene import Scene, is_warp, load_scene
 from hicjax.sensing import SensingParams
 from hicjax.tank import TankParams
 
@@ -125,10 +125,18 @@ def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
     """The plan of ``cfg`` on ``scene`` (the packaged one by default); ``spec_changes`` replace RolloutSpec
     fields the config does not set (``remat``, ``grad_window`` for reverse-mode gradients)."""
     iterations = cfg.scenario.solver_iterations
-    scene = scene or load_scene(solver_iterations=None if iterations == 1 else iterations)
+    if scene is None:
+        try:
+            scene = load_scene(solver_iterations=None if iterations == 1 else iterations, physics=cfg.run.physics,
+                               warp_graph=cfg.run.warp_graph)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
     if int(scene.mj.opt.iterations) != iterations:
         raise ConfigError(f"scenario.solver_iterations is {iterations} but the scene given solves with "
                           f"{int(scene.mj.opt.iterations)}: load it with load_scene(solver_iterations={iterations})")
+    if is_warp(scene) != (cfg.run.physics == "warp"):
+        raise ConfigError(f"run.physics is {cfg.run.physics} but the scene given simulates with "
+                          f"{'warp' if is_warp(scene) else 'jax'}: load it with load_scene(physics={cfg.run.physics!r})")
     rs = dataclasses.replace(rollout_spec(cfg, scene), **spec_changes)
     key = (id(scene), rs)
     if key not in _ROLLOUTS:

@@ -147,7 +147,8 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
 _PACKAGED: dict = {}  # the packaged scene, loaded once per process, float width and solver iterations
 
 
-def load_scene(path: str | None = None, *, solver_iterations: int | None = None) -> Scene:
+def load_scene(path: str | None = None, *, solver_iterations: int | None = None, physics: str = "jax",
+               warp_graph: str = "auto") -> Scene:
     """Loads the MJCF scene and builds its ``mjx.Model``.  The packaged scene is loaded once per process and
     solver setting and shared (so rollouts made from it share their compiles).
 
@@ -155,16 +156,42 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None)
       path: an MJCF file; the packaged ``assets/scene.xml`` when None.
       solver_iterations: override of ``opt.iterations`` (the XML has 1; more gives a converged contact
         solve but a while_loop that reverse-mode autodiff cannot go through).
+      physics: MJX's implementation, "jax" or "warp" (MuJoCo Warp: no autodiff; needs warp-lang).
+      warp_graph: MuJoCo Warp's CUDA-graph mode ("auto": MJX's default for the device; "none", "warp",
+        "warp_staged", "warp_staged_ex").
     """
     if path is None:
-        key = (bool(jax.config.jax_enable_x64), solver_iterations)
+        key = (bool(jax.config.jax_enable_x64), solver_iterations, physics, warp_graph)
         if key not in _PACKAGED:
-            _PACKAGED[key] = _load(scene_path(), solver_iterations)
+            _PACKAGED[key] = _load(scene_path(), solver_iterations, physics, warp_graph)
         return _PACKAGED[key]
-    return _load(path, solver_iterations)
+    return _load(path, solver_iterations, physics, warp_graph)
 
 
-def _load(path: str, solver_iterations: int | None) -> Scene:
+def is_warp(scene: "Scene") -> bool:
+    """Whether the scene simulates with MuJoCo Warp."""
+    return scene.mx.impl == mjx.Impl.WARP
+
+
+def _put_model(mj: mujoco.MjModel, physics: str, warp_graph: str) -> mjx.Model:
+    if physics == "jax":
+        return mjx.put_model(mj)
+    if physics != "warp":
+        raise ValueError(f"physics must be 'jax' or 'warp', got {physics!r}")
+    from mujoco.mjx import warp as mjx_warp
+
+    if not mjx_warp.WARP_INSTALLED:
+        raise ValueError("run.physics: warp needs the warp-lang package: pip install 'hicjax[warp]' (or set "
+                         "run.physics: jax)")
+    if warp_graph == "auto":
+        return mjx.put_model(mj, impl="warp")
+    mode = getattr(mjx_warp.types.GraphMode, warp_graph.upper(), None)
+    if mode is None:
+        raise ValueError(f"warp_graph must be one of auto, none, warp, warp_staged, warp_staged_ex, got {warp_graph!r}")
+    return mjx.put_model(mj, impl="warp", graph_mode=mode)
+
+
+def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_graph: str = "auto") -> Scene:
     patch_mjx_line_search()
     try:
         mj = mujoco.MjModel.from_xml_path(path)
@@ -179,7 +206,8 @@ def _load(path: str, solver_iterations: int | None) -> Scene:
     q_home = tuple(float(x) for x in mj.key_qpos[key][list(ids.arm_qpos)])
     probe_mass = float(mj.body_subtreemass[ids.probe_body])
     tau_max = tuple(float(x) for x in mj.actuator_ctrlrange[:N_ARM, 1])
-    return Scene(mx=mjx.put_model(mj), mj=mj, ids=ids, q_home=q_home, probe_mass=probe_mass, tau_max=tau_max)
+    return Scene(mx=_put_model(mj, physics, warp_graph), mj=mj, ids=ids, q_home=q_home, probe_mass=probe_mass,
+                 tau_max=tau_max)
 
 
 def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = None) -> mjx.Data:
@@ -188,7 +216,7 @@ def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = N
     Type-stable: every leaf has the dtype, shape and weak-type flag that ``mjx.step`` returns, so a jitted
     function fed first with this and then with a step's output compiles once.  Jittable and vmappable.
     """
-    d = mjx.make_data(scene.mx)
+    d = mjx.make_data(scene.mj, impl="warp") if is_warp(scene) else mjx.make_data(scene.mx)
     q = jnp.asarray(scene.q_home if q is None else q, dtype=d.qpos.dtype)
     qpos = d.qpos.at[np.array(scene.ids.arm_qpos)].set(q)
     qvel = d.qvel

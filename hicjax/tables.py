@@ -59,7 +59,8 @@ def evaluation_table(rows: list[dict], units: dict | None = None) -> str:
 def bench_line(r: dict) -> str:
     mem = f"{r['memory_bytes'] / 2**20:9.1f} MiB" if r.get("memory_bytes") else "        — MiB"
     ratio = f"{r['ratio_to_bare']:6.3f}" if r.get("ratio_to_bare") else "     —"
-    return (f"{r['kind']:>10} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
+    kind = r["kind"] + (" [warp]" if r.get("physics") == "warp" else "")
+    return (f"{kind:>17} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
             f"ratio to bare {ratio}  compile {r['compile_s']:6.1f} s  {mem}")
 
 
@@ -68,11 +69,12 @@ def bench_table(rows: list[dict]) -> str:
     out = ["| kind | strategy | batch | env-steps/s | ratio to bare | compile [s] | memory [MiB] |",
            "|---|---|---|---|---|---|---|"]
     for r in rows:
+        kind = r["kind"] + (" [warp]" if r.get("physics") == "warp" else "")
         if "error" in r:
-            out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']} | failed: {r['error'][:60]} | | | |")
+            out.append(f"| {kind} | {r['strategy']} | {r['batch']} | failed: {r['error'][:60]} | | | |")
             continue
         mem = f"{r['memory_bytes'] / 2**20:.1f}" if r.get("memory_bytes") else "—"
         ratio = f"{r['ratio_to_bare']:.3f}" if r.get("ratio_to_bare") else "—"
-        out.append(f"| {r['kind']} | {r['strategy']} | {r['batch']:,} | {r['env_steps_per_s']:,.0f} | {ratio} | "
+        out.append(f"| {kind} | {r['strategy']} | {r['batch']:,} | {r['env_steps_per_s']:,.0f} | {ratio} | "
                    f"{r['compile_s']:.1f} | {mem} |")
     return "\n".join(out)

@@ -1,0 +1,50 @@
+"""run.physics: the simulator's implementation (MJX's JAX one, or MuJoCo Warp when warp-lang is installed)."""
+
+import importlib.util
+
+import jax
+import numpy as np
+import pytest
+
+from hicjax import config, objective, plan
+from hicjax.batch import take
+from hicjax.config import ConfigError
+from hicjax.scene import is_warp
+
+WARP = importlib.util.find_spec("warp") is not None
+
+
+def test_tuning_refuses_warp_with_a_clear_message():
+    with pytest.raises(objective.TuneError, match="no autodiff.*run.physics: jax"):
+        objective.Tune({"overrides": {"run.physics": "warp"}, "params": {"controller.K2g": {"bounds": [10.0, 200.0]}}})
+
+
+def test_an_unknown_physics_is_refused():
+    with pytest.raises(ConfigError, match="physics"):
+        config.load(overrides={"run.physics": "mujoco"})
+
+
+def test_the_default_plan_simulates_with_jax():
+    assert not is_warp(plan.make_plan(config.load()).scene)
+
+
+@pytest.mark.skipif(WARP, reason="warp-lang is installed")
+def test_warp_without_warp_lang_says_what_to_install():
+    with pytest.raises(ConfigError, match=r"pip install 'hicjax\[warp\]'"):
+        plan.make_plan(config.load(overrides={"run.physics": "warp"}))
+
+
+@pytest.mark.skipif(not WARP, reason="needs warp-lang (pip install 'hicjax[warp]')")
+def test_warp_closed_loop_agrees_with_jax():
+    """The same randomized rollout (probe mass, neck stiffness, joint damping varied) for 0.2 s under both
+    implementations: the option is honoured and the physics agree to float32 round-off."""
+    cfg = config.load("configs/default.yaml", {"scenario.duration": 0.2, "run.stride": 1})
+    out = {}
+    for physics in ("jax", "warp"):
+        pl = plan.make_plan(config.apply_overrides(cfg, {"run.physics": physics}))
+        assert is_warp(pl.scene) == (physics == "warp")
+        sc, var, key = take(pl.batch(1, 11), 0)
+        out[physics] = jax.jit(pl.rollout)(pl.params, sc, var, key)[1]
+    assert float(np.max(np.abs(np.asarray(var.probe_mass) - 1.0))) > 0.0, "a varied model"
+    np.testing.assert_allclose(out["warp"].qpos, out["jax"].qpos, atol=1e-5)
+    np.testing.assert_allclose(out["warp"].f_contact, out["jax"].f_contact, atol=1e-3)
