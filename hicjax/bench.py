@@ -156,6 +156,8 @@ def _skip(kind: str, strategy: str, n: int, backend: str, grad_batches, physics:
     """Why a measurement is not made ("" when it is)."""
     if physics == "warp" and kind not in ("bare", "closed"):
         return "MuJoCo Warp runs the physics only, forward"
+    if physics == "warp" and kind == "bare" and strategy != "vmap":
+        return "MuJoCo Warp's bare step is measured vmapped (its batched Data does not split per environment)"
     if kind == "reference" and (backend != "cpu" or strategy == "vmap"):
         return "the NumPy reference runs on a CPU, one environment per core"
     if kind in ("grad_fwd", "grad_rev") and n not in grad_batches:
