@@ -3,6 +3,7 @@
 #   bash scripts/gpu_session.sh safety   # the default mix ×10,240, then every study variant ×1,024
 #   bash scripts/gpu_session.sh tune     # sweeps/tune.yaml end to end (scripts/gpu_tune.sh tune)
 #   bash scripts/gpu_session.sh rest     # gradient quality, then the bench at the tuning and sweep batches
+#   bash scripts/gpu_warp.sh             # MuJoCo Warp against the JAX physics (its wheel comes in three parts)
 set -uo pipefail
 part=${1:?usage: gpu_session.sh safety|tune|rest}
 export OUT=${OUT:-runs/gpu}
