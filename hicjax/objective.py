@@ -10,7 +10,7 @@ A spec::
       factors.p: {bounds: [2, 12], scale: linear}       # linear: a logit on [low, high]
       controller.K1g[0:3]: {bounds: [0.5, 2.0]}         # vector components: one common scale on their base values
       thresholds.a_pt: {bounds: [0.2, 0.8]}             # a switch-only parameter (see ``estimator``)
-    weights: {force_err: 1.0, over_force: 30.0}         # the objective (TERMS); default DEFAULT_WEIGHTS
+    weights: {force_err: 1.0, over_force: 10.0}         # the objective (TERMS); default DEFAULT_WEIGHTS
     settle: 0.0                           # [s] scanning windows before this are left out
     engine: forward                       # pathwise engine: forward (jacfwd/jvp) or reverse (checkpointed scan)
     estimator: pathwise                   # pathwise | zeroth | mixed (zeroth-order for the switch-only parameters)
@@ -76,9 +76,7 @@ TERM_DOCS = {
     "incomplete": ("quality", "1 − t_p(end)/T: the part of the scan path not scanned"),
 }
 TERMS = tuple(TERM_DOCS)
-# The patient's force limit weighs 30, the other hard limits 10: at 10 the CMA-ES candidate of sweeps/tune.yaml
-# bought less null-space leakage with more time above the force limit (docs/design.md §8).
-DEFAULT_WEIGHTS = {"force_err": 1.0, "over_force": 30.0, "would_stop": 10.0, "joint_limit": 10.0, "rate_margin": 0.1,
+DEFAULT_WEIGHTS = {"force_err": 1.0, "over_force": 10.0, "would_stop": 10.0, "joint_limit": 10.0, "rate_margin": 0.1,
                    "link_force": 1.0, "guiding_effort": 1.0, "null_leakage": 1.0, "incomplete": 1.0}
 EVENTS = ("ev_force", "ev_stop", "ev_joint", "ev_nonfinite")  # per rollout: a hard limit crossed (0/1)
 SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle", "engine", "estimator", "smoothing",

@@ -5,9 +5,9 @@
 # of a_f (how sharply the main task softens under force), the hand-probe distance scale r_h (how early guiding
 # softens), pathwise (forward mode); Algorithm 1's force threshold a_ft, which moves only discrete mode
 # switches, zeroth-order (estimator: mixed).  The objective is the normalized safety-quality trade-off of
-# hicjax/objective.py (TERM_DOCS): each term its metric over a tolerance, hard limits weigh 30 (the patient's
-# force limit) and 10 (Franka's stop rate, joint limits), and the selection counts each one's events: a
-# candidate that crosses one in more of the 512 validation rollouts than the defaults is never picked.
+# hicjax/objective.py (TERM_DOCS): each term its metric over a tolerance, hard limits (patient force limit,
+# Franka's stop rate, joint limits) weigh 10, and the selection counts each one's events: a candidate that
+# crosses one in more validation rollouts than the defaults is never picked.
 #   hicjax tune sweeps/tune.yaml          # gradient, then random, grid and CMA-ES at the same env-steps
 base: configs/default.yaml
 overrides:
@@ -31,6 +31,6 @@ lr: 0.15
 clip: 1.0
 checkpoint_every: 1
 seed: 0
-validation: {rollouts: 512, seed: 500, every: 2}
+validation: {rollouts: 256, seed: 500, every: 2}
 eval: {rollouts: 1024, seed: 1000}
 search: {grid: ["controller.K1g[2]", controller.K2g], population: 0}
