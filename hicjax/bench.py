@@ -205,12 +205,11 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
     rows = []
     device = str(jax.devices()[0]) + f" ×{jax.device_count()}"
     for n in batches:
-        b = plans[physics[0]][0].batch(n, 0)
-        inputs = {}
-        for ph, (pl, _) in plans.items():
-            inputs[ph] = {"bare": (jax.vmap(lambda _: init_data(pl.scene))(jnp.arange(n)),),
-                          "controller": _sampled_states(pl.scene, n, steps),
-                          "closed": (b.scenarios, b.variations, b.keys)}
+        pl0 = plans[physics[0]][0]
+        b = pl0.batch(n, 0)
+        shared = {"controller": _sampled_states(pl0.scene, n, steps), "closed": (b.scenarios, b.variations, b.keys)}
+        inputs = {ph: {**shared, "bare": (jax.vmap(lambda _: init_data(pl.scene))(jnp.arange(n)),)}
+                  for ph, (pl, _) in plans.items()}
         for strategy in strategies:
             base = None  # [env-steps/s] the first physics' bare step at this batch and strategy
             for ph, (pl, progs) in plans.items():

@@ -22,9 +22,9 @@ import numpy as np
 
 from hicjax import plan
 from hicjax.batch import take
-from hicjax.scenario import Batch
 from hicjax.helpers import atomic_write, write_csv
 from hicjax.objective import GROUP_ROLLOUTS, Tune, gradient_fn, over_batch, over_candidates, value_fn
+from hicjax.scenario import Batch
 
 
 GRAD_CHUNK = 1024  # rollouts per compiled pathwise call on vmap: larger batches reuse the same program
@@ -40,7 +40,8 @@ def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str,
             per_call: int = GROUP_ROLLOUTS) -> tuple[list, list]:
     """(per-batch rows, summary rows) for the parameters ``keys`` (default: all of the spec's; the pathwise
     gradient is always of all); on vmap the pathwise gradients run in chunks of GRAD_CHUNK rollouts and the
-    FD's shifted values ⌊per_call / n⌋ candidates per compiled call, so batch sizes share their compiles.  Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
+    FD's shifted values ⌊per_call / n⌋ candidates per compiled call, so batch sizes share their compiles.
+    Rows: {n, repeat, key, pathwise, fd, pathwise_s, fd_s, nonfinite}."""
     grad_one = gradient_fn(tu, strategy=strategy)[0]
     f = value_fn(tu)
     pl = tu.plan()

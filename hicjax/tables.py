@@ -56,11 +56,14 @@ def evaluation_table(rows: list[dict], units: dict | None = None) -> str:
     return "\n".join(lines)
 
 
+def _bench_kind(r: dict) -> str:
+    return r["kind"] + (" [warp]" if r.get("physics") == "warp" else "")
+
+
 def bench_line(r: dict) -> str:
     mem = f"{r['memory_bytes'] / 2**20:9.1f} MiB" if r.get("memory_bytes") else "        — MiB"
     ratio = f"{r['ratio_to_bare']:6.3f}" if r.get("ratio_to_bare") else "     —"
-    kind = r["kind"] + (" [warp]" if r.get("physics") == "warp" else "")
-    return (f"{kind:>17} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
+    return (f"{_bench_kind(r):>17} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
             f"ratio to bare {ratio}  compile {r['compile_s']:6.1f} s  {mem}")
 
 
@@ -69,7 +72,7 @@ def bench_table(rows: list[dict]) -> str:
     out = ["| kind | strategy | batch | env-steps/s | ratio to bare | compile [s] | memory [MiB] |",
            "|---|---|---|---|---|---|---|"]
     for r in rows:
-        kind = r["kind"] + (" [warp]" if r.get("physics") == "warp" else "")
+        kind = _bench_kind(r)
         if "error" in r:
             out.append(f"| {kind} | {r['strategy']} | {r['batch']} | failed: {r['error'][:60]} | | | |")
             continue

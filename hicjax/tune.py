@@ -5,8 +5,8 @@ of ``hicjax.search``; then all candidates on the same held-out scenarios, paired
 The protocol, shared by every method: training batches of ``batch`` scenarios (seed), a fixed validation
 batch (validation.seed) on which the incumbent is scored at checkpoints spread evenly over the training budget,
 and the candidate each method returns is its best validated one among the feasible ones: those that cross no
-hard limit (``objective.EVENTS``, each apart) in more validation rollouts than the base config.  Validation costs the same for every method
-and is reported beside the training env-steps.  Everything is checkpointed: rerunning resumes.
+hard limit (``objective.EVENTS``, each apart) in more validation rollouts than the base config.  Validation
+costs the same for every method and is reported beside the training env-steps.  Everything is checkpointed: rerunning resumes.
 """
 
 from __future__ import annotations
