@@ -123,6 +123,13 @@ def preload_depth(cfg: Config, neck_k: float) -> float:
     return float(design_depth(cfg.scenario.target_force, neck_k, factor_params(cfg), cfg.controller.K1g[2]))
 
 
+def _side(u: jax.Array) -> jax.Array:
+    """±1 from a uniform draw u, in u's dtype and not weakly typed: a scenario that went through the host (a
+    sweep's stacked scenarios) must trace to the same program as one drawn on the device."""
+    one = jnp.ones_like(u)
+    return jnp.where(u < 0.5, -one, one)
+
+
 def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
     """Draws one scenario.  Jittable and vmappable over ``key``; ``cfg`` and ``geo`` are static."""
     sc = cfg.scenario
@@ -133,7 +140,7 @@ def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
         k_on, k_t0, k_d, k_m, k_s = jax.random.split(k, 5)
         u = lambda kk, lohi: jax.random.uniform(kk, (), minval=lohi[0], maxval=lohi[1])  # U(low, high)
         events[name] = Event(on=jax.random.uniform(k_on) < ev.prob, t0=u(k_t0, ev.onset), dur=u(k_d, ev.duration),
-                             mag=u(k_m, ev.magnitude), side=jnp.where(jax.random.uniform(k_s) < 0.5, -1.0, 1.0))
+                             mag=u(k_m, ev.magnitude), side=_side(jax.random.uniform(k_s)))
     depth = sc.path_depth  # 0: the rollout sets the designed depth from its own parameters (design_depth)
     n = 21
     x = jnp.linspace(-0.5 * sc.scan_length, 0.5 * sc.scan_length, n)
