@@ -4,7 +4,8 @@
 #     (GC_BATCHES=1024 GC_REPEATS=3 for one size per call; GC_PER_CALL rollouts per compiled FD call)
 #   bash scripts/gpu_tune.sh tune        # sweeps/tune.yaml: gradient, random, grid, CMA-ES; held-out on 1,024
 # The tuning directory goes back as $OUT/tune.tgz; a later call given it in runs/gpu-tune.tgz resumes it
-# (every phase checkpoints).  Expects MuJoCo's wheels (and cmaes) in .whl/ on a machine with JAX+CUDA.
+# (every phase checkpoints); given $OUT/jax-cache.tgz as runs/gpu-jax-cache.tgz too, it skips the compiles
+# on the same card.  Expects MuJoCo's wheels (and cmaes) in .whl/ on a machine with JAX+CUDA.
 set -euo pipefail
 part=${1:?usage: gpu_tune.sh gradcheck|tune}
 source scripts/gpu_env.sh
@@ -17,8 +18,13 @@ if [ "$part" = gradcheck ]; then
 else
   mkdir -p "$work/tune"
   [ -f runs/gpu-tune.tgz ] && tar -xzf runs/gpu-tune.tgz -C "$work/tune"
+  if [ -f runs/gpu-jax-cache.tgz ]; then
+    mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar -xzf runs/gpu-jax-cache.tgz -C "$JAX_COMPILATION_CACHE_DIR"
+  fi
   # stopped inside the call's limit so that the checkpointed directory still goes back (rerun to resume)
   timeout -s INT "${TUNE_LIMIT:-540}" python3 -m hicjax.cli tune sweeps/tune.yaml --out "$work/tune" 2>&1 \
     | tee "$OUT/tune.log" || true
   tar -czf "$OUT/tune.tgz" -C "$work/tune" .
+  # the compiled programs too, for a resume on a fresh machine of the same card (keys include the device)
+  if [ -d "$JAX_COMPILATION_CACHE_DIR" ]; then tar -czf "$OUT/jax-cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" .; fi
 fi

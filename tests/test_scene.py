@@ -189,7 +189,9 @@ def test_mjx_line_search_patch_is_still_needed(scene):
 
     d0 = init_data(scene)
     g = dynamics.gravity(scene, d0.qpos[:7])
-    grad = lambda: jax.grad(lambda s: jnp.sum(mjx.step(scene.mx, d0.replace(ctrl=s * g)).qvel))(jnp.float32(1.0))
+    # a fresh jit each call, so the patch's state at trace time decides (compiled, 6 s each; eager, 30 s)
+    grad = lambda: jax.jit(jax.grad(lambda s: jnp.sum(mjx.step(scene.mx, d0.replace(ctrl=s * g)).qvel)))(
+        jnp.float32(1.0))
     try:
         patch_mjx_line_search(False)
         unpatched = float(grad())
