@@ -73,13 +73,13 @@ def test_a_non_empty_out_is_refused_unless_forced(tmp_path, capsys):
 
 def test_run_with_overrides_prints_json_and_records_them(tmp_path, capsys):
     out = str(tmp_path / "run")
-    assert cli.main(["run", "controller.K2g=80", "run.rollouts=1", "scenario.duration=3", "--seed", "5", "--out", out,
+    assert cli.main(["run", "controller.K2g=80", "run.rollouts=1", "scenario.duration=6", "--seed", "5", "--out", out,
                      "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["run_directory"] == out and printed["rollouts"] == 1 and printed["failed"] == 0
     assert np.isfinite(printed["scan_force_mean"]["mean"])
     text = open(os.path.join(out, "config.yaml")).read()
-    assert text.startswith("# hicjax run (embedded default) controller.K2g=80 run.rollouts=1 scenario.duration=3 "
+    assert text.startswith("# hicjax run (embedded default) controller.K2g=80 run.rollouts=1 scenario.duration=6 "
                            "run.seed=5")
     resolved = yaml.safe_load(text)
     assert resolved["controller"]["K2g"] == 80.0 and resolved["run"]["seed"] == 5
@@ -90,7 +90,7 @@ def test_sweep_prints_json(tmp_path, capsys):
     spec = tmp_path / "s.yaml"
     spec.write_text(yaml.safe_dump({"axes": {"factors.f_0": [10.0, 14.0]}, "rollouts": 1}))
     out = str(tmp_path / "sweep")
-    assert cli.main(["sweep", str(spec), "scenario.push.prob=0.0", "scenario.duration=3", "--out", out, "--json"]) == 0
+    assert cli.main(["sweep", str(spec), "scenario.push.prob=0.0", "scenario.duration=6", "--out", out, "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["sweep_directory"] == out and printed["points"] == 2 and printed["items"] == 2
     with open(os.path.join(out, "spec.yaml")) as fh:

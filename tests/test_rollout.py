@@ -36,9 +36,9 @@ def sim(scene):
     def run(cfg):
         pl = plan.make_plan(cfg, scene)
         assert pl.spec == rs
-        fn = batch.jitted(pl.rollout, "loop")  # shared with experiment.run of the same spec below: one compile
-        tr = fn(pl.params, *batch.take(pl.batch(1), 0))
-        return rollout.Trajectory(*(np.asarray(x) for x in tr))
+        # the path experiment.run takes (its arguments placed on the device the same way): one compile with it
+        tr = batch.run_batch(pl.rollout, pl.params, pl.batch(1), strategy="loop")
+        return rollout.Trajectory(*(x[0] for x in tr))
 
     return run
 
@@ -387,8 +387,8 @@ def exp1_literal(scene):
     """Experiment 1 with the paper's literal law (LITERAL), as the NumPy reference implements it (same compile)."""
     cfg = config.load(EXP1, LITERAL)
     pl = plan.make_plan(cfg, scene)
-    tr = batch.jitted(pl.rollout, "loop")(pl.params, *batch.take(pl.batch(1), 0))
-    return cfg, rollout.Trajectory(*(np.asarray(x) for x in tr))
+    tr = batch.run_batch(pl.rollout, pl.params, pl.batch(1), strategy="loop")
+    return cfg, rollout.Trajectory(*(x[0] for x in tr))
 
 
 def test_experiment1_start_matches_the_numpy_reference(scene, exp1_literal):
