@@ -26,7 +26,7 @@ from hicjax import config as config_mod
 from hicjax import plan
 from hicjax.batch import resolve_strategy
 from hicjax.helpers import atomic_write, claim_dir, write_csv
-from hicjax.objective import EVENTS, TERMS, Tune, batch_estimator, batch_values, batch_values_many
+from hicjax.objective import EVENTS, TERMS, Tune, TuneError, batch_estimator, batch_values, batch_values_many
 from hicjax.statistics import mean_interval, paired, paired_events
 
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
@@ -57,6 +57,9 @@ class Validator:
 def feasible(cand: dict, base: dict) -> bool:
     """No hard limit crossed in more validation rollouts than the base config crosses it (each limit apart:
     fewer force-limit crossings do not buy a Franka stop)."""
+    if "by_event" not in cand or "by_event" not in base:
+        raise TuneError("a saved validation has no per-limit event counts (the tuning directory was written by an "
+                        "older hicjax): rerun it with --force")
     return all(cand["by_event"][k] <= base["by_event"][k] for k in EVENTS)
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from hicjax import objective, search, tune
 from hicjax.config import EVENTS, ConfigError
+from hicjax.objective import TuneError
 
 
 def quiet(duration, **extra):
@@ -167,6 +168,8 @@ def test_selection_refuses_candidates_with_more_hard_limit_events():
     assert not tune.better({"objective": 0.1, "by_event": ev(0, 1)}, None, base), \
         "fewer force-limit crossings do not buy a Franka stop"
     assert not tune.better({"objective": 1.5, "by_event": ev(0)}, base, base)
+    with pytest.raises(TuneError, match="rerun it with --force"):
+        tune.better({"objective": 0.5, "events": 0}, None, base)  # a validation saved without per-limit counts
 
 
 def test_validator_counts_each_hard_limit_apart_and_a_nonfinite_rollout_as_one():
