@@ -6,9 +6,8 @@
 # softens), pathwise (forward mode); Algorithm 1's force threshold a_ft, which moves only discrete mode
 # switches, zeroth-order (estimator: mixed).  The objective is the normalized safety-quality trade-off of
 # hicjax/objective.py (TERM_DOCS): each term its metric over a tolerance, hard limits (patient force limit,
-# Franka's stop rate, joint limits) weigh 10, the patient's force limit 50 (at 10 the optimizer bought leakage
-# with crossings), and the selection counts each one's events: a candidate that crosses one in more validation
-# rollouts than the defaults is never picked.
+# Franka's stop rate, joint limits) weigh 10, and the selection counts each one's events: a candidate that
+# crosses one in more validation rollouts than the defaults is never picked.
 #   hicjax tune sweeps/tune.yaml          # gradient, then random, grid and CMA-ES at the same env-steps
 base: configs/default.yaml
 overrides:
@@ -22,8 +21,6 @@ params:
   factors.p_scale[2]: {bounds: [0.4, 2.0]}    # exponent of a_f: 6 x scale
   factors.r_h: {bounds: [0.04, 0.25]}         # [m]
   thresholds.a_ft: {bounds: [0.2, 0.8]}
-weights: {force_err: 1.0, over_force: 50.0, would_stop: 10.0, joint_limit: 10.0, rate_margin: 0.1,
-          link_force: 1.0, guiding_effort: 1.0, null_leakage: 1.0, incomplete: 1.0}
 settle: 1.0
 engine: forward
 estimator: mixed
@@ -34,6 +31,6 @@ lr: 0.15
 clip: 1.0
 checkpoint_every: 1
 seed: 0
-validation: {rollouts: 512, seed: 500, every: 2}
+validation: {rollouts: 256, seed: 500, every: 2}
 eval: {rollouts: 1024, seed: 1000}
 search: {grid: ["controller.K1g[2]", controller.K2g], population: 0}
