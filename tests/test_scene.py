@@ -41,12 +41,23 @@ def test_mjx_matches_native_at_random_states(scene, forward):
         np.testing.assert_allclose(dx.qfrc_bias, dn.qfrc_bias, rtol=RTOL, atol=1e-4)
 
 
-def test_free_motion_rollout_matches_native(scene):
+@pytest.fixture(scope="module")
+def roll(scene):
+    """f(d, s) -> qpos of 1000 mjx.steps under τ = s g(q): s = 0 free motion, s = 1 gravity compensation."""
+
+    def step(c, _):
+        d, s = c
+        d = mjx.step(scene.mx, d.replace(ctrl=s * dynamics.gravity(scene, d.qpos[:7])))
+        return (d, s), d.qpos
+
+    return jax.jit(lambda d, s: jax.lax.scan(step, (d, jnp.float32(s)), None, length=1000)[1])
+
+
+def test_free_motion_rollout_matches_native(scene, roll):
     """200 steps with zero torque from a moving state: the arm falls and swings under gravity."""
     q, qd = random_arm_states(scene, 1, seed=3)
     steps = 200
-    roll = jax.jit(lambda d: jax.lax.scan(lambda d, _: (mjx.step(scene.mx, d),) * 2, d, None, length=steps)[1])
-    traj = roll(hicjax.init_data(scene, q[0], qd[0]))
+    qpos = roll(hicjax.init_data(scene, q[0], qd[0]), 0.0)[:steps]
     dn = native(scene, q[0], qd[0])
     qn = []
     for _ in range(steps):
@@ -56,21 +67,15 @@ def test_free_motion_rollout_matches_native(scene):
     moved = np.abs(qn[-1, :7] - q[0]).max()
     assert moved > 0.05, "the free motion should move the arm"
     # float32 integration of a chaotic-ish pendulum over 0.2 s: agree to 1e-3 rad
-    np.testing.assert_allclose(traj.qpos[:, :7], qn[:, :7], atol=1e-3)
+    np.testing.assert_allclose(qpos[:, :7], qn[:, :7], atol=1e-3)
 
 
-def test_gravity_compensation_holds_the_arm(scene):
+def test_gravity_compensation_holds_the_arm(scene, roll):
     """τ = g(q) at every step: the TCP drifts < 1 mm over 1 s."""
-
-    def step(d, _):
-        q = d.qpos[:7]
-        d = d.replace(ctrl=dynamics.gravity(scene, q))
-        return mjx.step(scene.mx, d), None
-
     d0 = hicjax.init_data(scene)
-    dN = jax.jit(lambda d: jax.lax.scan(step, d, None, length=1000)[0])(d0)
+    qN = roll(d0, 1.0)[-1]
     p0 = dynamics.kinematics(scene, d0.qpos[:7]).p
-    pN = dynamics.kinematics(scene, dN.qpos[:7]).p
+    pN = dynamics.kinematics(scene, qN[:7]).p
     assert float(jnp.linalg.norm(pN - p0)) < 1e-3
 
 
@@ -117,19 +122,18 @@ def test_neck_calibration(scene):
     assert 0.005 <= indent <= 0.015, f"indentation {indent * 1e3:.1f} mm at 10 N"
 
 
-def test_the_neck_moves_with_the_patient_in_mjx_as_in_native_mujoco(scene):
+def test_the_neck_moves_with_the_patient_in_mjx_as_in_native_mujoco(scene, forward):
     """MJX moves a mocap body but not the bodies below it (native MuJoCo does); so the neck rides on driven joints.
     A lean of 15 mm and a sideways shift of 10 mm in the neck frame move the neck's geometry the same in MJX and
     native MuJoCo; the patient's mocap body itself moves in MJX."""
 
     m, ids = scene.mj, scene.ids
-    forward = jax.jit(mjx.forward)  # one compile for both calls (eager op-by-op took 50 s on the CPU)
     offset = np.array([0.0, 0.010, 0.015])  # neck frame
     d = mujoco.MjData(m)
     d.qpos[list(ids.patient_qpos)] = offset
     mujoco.mj_forward(m, d)
-    dx = forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
-        qpos=jnp.zeros(m.nq).at[np.array(ids.patient_qpos)].set(offset)))
+    d0 = hicjax.init_data(scene)  # the arm at home: it does not move the neck
+    dx = forward(d0.replace(qpos=d0.qpos.at[np.array(ids.patient_qpos)].set(offset)))
     rest = mujoco.MjData(m)
     mujoco.mj_forward(m, rest)
     moved = d.geom_xpos[ids.neck_geom] - rest.geom_xpos[ids.neck_geom]
@@ -137,8 +141,7 @@ def test_the_neck_moves_with_the_patient_in_mjx_as_in_native_mujoco(scene):
     np.testing.assert_allclose(moved, R @ offset, atol=1e-9)
     np.testing.assert_allclose(np.asarray(dx.geom_xpos[ids.neck_geom]), d.geom_xpos[ids.neck_geom], atol=1e-6)
     # MJX and a mocap body's children: the body moves, a child would not (the head geom is the mocap's own)
-    lifted = forward(scene.mx, mjx.put_data(m, mujoco.MjData(m)).replace(
-        mocap_pos=jnp.asarray(rest.mocap_pos).at[ids.patient_mocap, 2].add(0.015)))
+    lifted = forward(d0.replace(mocap_pos=d0.mocap_pos.at[ids.patient_mocap, 2].add(0.015)))
     assert float(lifted.xpos[ids.patient_body][2] - rest.xpos[ids.patient_body][2]) == pytest.approx(0.015, abs=1e-6)
 
 
