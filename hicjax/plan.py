@@ -136,7 +136,8 @@ def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
                           f"{int(scene.mj.opt.iterations)}: load it with load_scene(solver_iterations={iterations})")
     if is_warp(scene) != (cfg.run.physics == "warp"):
         raise ConfigError(f"run.physics is {cfg.run.physics} but the scene given simulates with "
-                          f"{'warp' if is_warp(scene) else 'jax'}: load it with load_scene(physics={cfg.run.physics!r})")
+                          f"{'warp' if is_warp(scene) else 'jax'}: load it with "
+                          f"load_scene(physics={cfg.run.physics!r})")
     rs = dataclasses.replace(rollout_spec(cfg, scene), **spec_changes)
     key = (id(scene), rs)
     if key not in _ROLLOUTS:

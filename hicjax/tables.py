@@ -63,7 +63,8 @@ def _bench_kind(r: dict) -> str:
 def bench_line(r: dict) -> str:
     mem = f"{r['memory_bytes'] / 2**20:9.1f} MiB" if r.get("memory_bytes") else "        — MiB"
     ratio = f"{r['ratio_to_bare']:6.3f}" if r.get("ratio_to_bare") else "     —"
-    return (f"{_bench_kind(r):>17} {r['strategy']:>5} batch {r['batch']:>6}: {r['env_steps_per_s']:12,.0f} env-steps/s  "
+    return (f"{_bench_kind(r):>17} {r['strategy']:>5} batch {r['batch']:>6}: "
+            f"{r['env_steps_per_s']:12,.0f} env-steps/s  "
             f"ratio to bare {ratio}  compile {r['compile_s']:6.1f} s  {mem}")
 
 

@@ -6,7 +6,8 @@ The protocol, shared by every method: training batches of ``batch`` scenarios (s
 batch (validation.seed) on which the incumbent is scored at checkpoints spread evenly over the training budget,
 and the candidate each method returns is its best validated one among the feasible ones: those that cross no
 hard limit (``objective.EVENTS``, each apart) in more validation rollouts than the base config.  Validation
-costs the same for every method and is reported beside the training env-steps.  Everything is checkpointed: rerunning resumes.
+costs the same for every method and is reported beside the training env-steps.  Everything is checkpointed:
+rerunning resumes.
 """
 
 from __future__ import annotations
