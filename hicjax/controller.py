@@ -134,7 +134,7 @@ def joint_limit_torque(q: jax.Array, qd: jax.Array, q_lo: jax.Array, q_hi: jax.A
     m = params.limit_margin
     e = jnp.maximum(q - (q_hi - m), 0.0) - jnp.maximum((q_lo + m) - q, 0.0)  # signed depth into a zone [rad]
     tau = -params.limit_stiffness * e - params.limit_damping * jnp.minimum(jnp.abs(e) / m, 1.0) * qd
-    return tau, 0.5 * params.limit_stiffness * jnp.sum(e**2)
+    return tau, 0.5 * params.limit_stiffness * linalg.fold(jnp.add, e**2)
 
 
 def _sqrtm_spd(A: jax.Array) -> jax.Array:
@@ -211,7 +211,7 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e
     tau = jnp.clip(tau_cmd, -tau_max, tau_max)
-    saturation = jnp.max(jnp.maximum(jnp.abs(tau_cmd) - tau_max, 0.0))
+    saturation = linalg.fold(jnp.maximum, jnp.maximum(jnp.abs(tau_cmd) - tau_max, 0.0))
     tau_damp = (mm(-mm(D1, x1_dot), J1)).at[0].add(-D2 * x2_dot)
     return TorqueInfo(tau_cmd=tau_cmd, tau=tau, saturation=saturation, tau_d=tau_d, tau1=tau1, tau2=tau2,
                       x1_err=x1_err, x2_err=x2_err, D1=D1, D2=D2, tau_ff=tau_ff, tau_cp=tau_cp,

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hicjax.linalg import safe_norm
+from hicjax.linalg import mm, safe_norm
 
 _S_MIN = 1e-12  # below this s counts as 0: b(s) = 1 − s^p differs from 1 by < 1e-60 for p ≥ 5
 
@@ -94,7 +94,7 @@ def a_n(tau_e: jax.Array, J1: jax.Array, F_1e: jax.Array, fp: FactorParams) -> j
       tau_e: (7,) external joint torque [N m].  J1: (6, 7).  F_1e: (6,) external wrench at the TCP
         measured by the wrist F/T sensor (world frame, force over torque) [N, N m].
     """
-    return 1.0 - basic(safe_norm(tau_e - J1.T @ F_1e) / fp.tau_0, fp.p * fp.p_scale[3])
+    return 1.0 - basic(safe_norm(tau_e - mm(J1.T, F_1e)) / fp.tau_0, fp.p * fp.p_scale[3])
 
 
 def factors(d_h, d_b, d_p, f_z, tau_e, J1, F_1e, fp: FactorParams) -> Factors:

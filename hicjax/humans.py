@@ -155,7 +155,7 @@ def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
     home = jnp.asarray(geo.elbow_p)
     near = home + a.side * jnp.asarray(geo.lateral) * (surface + a.mag)
     _, c_loc, _, _, _ = geo.link_geoms[ELBOW]
-    elbow = kin.frames_p[ELBOW] + kin.frames_R[ELBOW] @ c_loc  # the link4 capsule's centre now
+    elbow = kin.frames_p[ELBOW] + linalg.mm(kin.frames_R[ELBOW], jnp.asarray(c_loc))  # the link4 capsule's centre now
     out = c.side * lateral(elbow)  # from the elbow toward the hand
     w_a, w_c = window(a, t, 0.4), window(c, t, 0.3)
     # the hand comes in from its own side and leaves the same way (from REACH m out along the side's normal),
@@ -169,7 +169,7 @@ def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
 
 def _segment_point(c, axis, half, x):
     """Closest point to x (3,) on the segment c ± half·axis."""
-    s = jnp.clip((x - c) @ axis, -half, half)
+    s = jnp.clip(linalg.mm(x - c, axis), -half, half)
     return c + s * axis
 
 
@@ -177,8 +177,8 @@ def link_capsules(geo: Geometry, kin: dynamics.Kinematics):
     """World (centre (L, 3), axis (L, 3), half-length (L,), radius (L,)) of the link capsules."""
     cs, ax = [], []
     for k, c_loc, a_loc, _, _ in geo.link_geoms:
-        cs.append(kin.frames_p[k] + kin.frames_R[k] @ c_loc)
-        ax.append(kin.frames_R[k] @ a_loc)
+        cs.append(kin.frames_p[k] + linalg.mm(kin.frames_R[k], jnp.asarray(c_loc)))
+        ax.append(linalg.mm(kin.frames_R[k], jnp.asarray(a_loc)))
     half = np.array([g[3] for g in geo.link_geoms])
     rad = np.array([g[4] for g in geo.link_geoms])
     return jnp.stack(cs), jnp.stack(ax), half, rad
@@ -187,13 +187,19 @@ def link_capsules(geo: Geometry, kin: dynamics.Kinematics):
 def hand_link(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array) -> HandLink:
     """The least surface distance from a hand sphere to the link capsules, and that link's nearest point."""
     c, ax, half, rad = link_capsules(geo, kin)
-    pts = jax.vmap(_segment_point, in_axes=(0, 0, 0, None))(c, ax, half, hand)
-    vec = hand[None, :] - pts
-    dist = jnp.sqrt(jnp.sum(vec**2, axis=1) + 1e-12)
-    surf = dist - rad - geo.hand_radius
-    i = jnp.argmin(surf)
-    n = vec[i] / dist[i]
-    return HandLink(dist=surf[i], link=i, point=pts[i] + n * jnp.asarray(rad)[i], normal=n)
+    best = None
+    for i in range(len(rad)):  # the first nearest, kept by selects (no argmin or gather)
+        pt = _segment_point(c[i], ax[i], float(half[i]), hand)
+        vec = hand - pt
+        dist = jnp.sqrt(linalg.fold(jnp.add, vec**2) + 1e-12)
+        n = vec / dist
+        hl = HandLink(dist=dist - float(rad[i]) - geo.hand_radius, link=jnp.int32(i), point=pt + n * float(rad[i]),
+                      normal=n)
+        if best is not None:
+            nearer = hl.dist < best.dist
+            hl = jax.tree_util.tree_map(lambda new, old: jnp.where(nearer, new, old), hl, best)
+        best = hl
+    return best
 
 
 def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: jax.Array, push_at: jax.Array,
@@ -201,13 +207,13 @@ def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: ja
     """The doctor's push ``push`` (3,) [N] on the elbow at ``push_at`` (3,), and each hand whose ``touching`` flag
     is set against its nearest link, its tissue a penalty spring-damper: (joint torque (7,) [N m], the sum of
     the contact forces [N]).  A pushing hand exerts its push only (its path to the elbow is not a contact)."""
-    tau = dynamics.point_jacobian(kin, push_at, ELBOW).T @ push  # the push acts on the link
+    tau = linalg.mm(dynamics.point_jacobian(kin, push_at, ELBOW).T, push)  # the push acts on the link
     f_link = linalg.safe_norm(push)
     for hl, on in zip(hand_links, touching):
         Jc = dynamics.point_jacobian(kin, hl.point, hl.link)
         pen = jnp.maximum(-hl.dist, 0.0)
-        f_mag = jnp.where(on & (pen > 0), jnp.maximum(CONTACT_K * pen + TISSUE_C * ((Jc @ qd) @ hl.normal), 0.0), 0.0)
-        tau = tau - Jc.T @ (f_mag * hl.normal)
+        f_mag = jnp.where(on & (pen > 0), jnp.maximum(CONTACT_K * pen + TISSUE_C * linalg.mm(linalg.mm(Jc, qd), hl.normal), 0.0), 0.0)
+        tau = tau - linalg.mm(Jc.T, f_mag * hl.normal)
         f_link = f_link + f_mag
     return tau, f_link
 
@@ -217,7 +223,7 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     """The humans at time t [s] against the arm's current kinematics and joint velocity qd (7,)."""
     neck_R = jnp.asarray(geo.patient_R, float)
     (frame, neck_q), (_, neck_v) = jax.jvp(lambda s: patient_offset(sc, s), (t,), (jnp.ones_like(t),))
-    neck_p = jnp.asarray(geo.patient_p, float) + neck_R @ frame
+    neck_p = jnp.asarray(geo.patient_p, float) + linalg.mm(neck_R, frame)
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
     right, push, push_at, pushing = _arm_hand(sc, geo, t, kin)
     hands = (left, right)
@@ -225,11 +231,11 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     tau_link, f_link = _link_contacts(kin, qd, hand_links, push, push_at, (jnp.bool_(True), ~pushing))
     push = sc.events["push"]
     f_push = push.mag * window(push, t, 0.15) * (-kin.R[:, 2])  # back along the probe axis
-    f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * (kin.J1[:3] @ qd))
+    f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * linalg.mm(kin.J1[:3], qd))
     f_probe = f_push + f_grasp
-    com = kin.frames_p[-1] + kin.frames_R[-1] @ jnp.asarray(geo.probe_com, float)
+    com = kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
-    neck_at = jnp.asarray(geo.patient_p, float) + neck_R @ neck_q
+    neck_at = jnp.asarray(geo.patient_p, float) + linalg.mm(neck_R, neck_q)
     return state, Humans(neck_p=neck_p, neck_q=neck_q, neck_v=neck_v, neck_at=neck_at, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
                          tau_link=tau_link, f_grasp=linalg.safe_norm(f_grasp), f_link=f_link)
 
@@ -248,6 +254,6 @@ def avoid_side(kin: dynamics.Kinematics, hands) -> jax.Array:
     """Sign of Δ that turns joint 1 away from the nearer hand: away from the side of the arm's vertical
     plane the hand is on (a hand on the arm's right, −lateral, gives Δ > 0 as in the paper)."""
     elbow = kin.frames_p[ELBOW]
-    d = jnp.stack([jnp.linalg.norm(h - elbow) for h in hands])
+    d = [linalg.safe_norm(h - elbow) for h in hands]
     h = jnp.where(d[0] < d[1], hands[0], hands[1])
-    return jnp.where((h - elbow) @ lateral(elbow) > 0, -1.0, 1.0)
+    return jnp.where(linalg.mm(h - elbow, lateral(elbow)) > 0, -1.0, 1.0)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import itertools
 import operator
+from typing import Callable
 
 import jax
 import jax.numpy as jnp
@@ -51,9 +52,15 @@ def mm(A: jax.Array, B: jax.Array) -> jax.Array:
                   f"{'i' if A.ndim == 2 else ''}{'k' if B.ndim == 2 else ''}", A, B)
 
 
+def fold(op: Callable, x: jax.Array) -> jax.Array:
+    """``op`` (jnp.add, jnp.maximum, jnp.minimum, jnp.logical_or, ...) over all entries of a small array, as
+    a chain of elementwise ops: () — the sum, max, min or any without a reduce op (see ``einsum``)."""
+    return functools.reduce(op, [x[i] for i in np.ndindex(x.shape)])
+
+
 def safe_norm(x: jax.Array) -> jax.Array:
     """‖x‖ with a zero (not NaN) derivative at x = 0."""
-    sq = jnp.sum(x**2)
+    sq = fold(jnp.add, x**2)
     return jnp.where(sq > 0, jnp.sqrt(jnp.where(sq > 0, sq, 1.0)), 0.0)
 
 

@@ -33,6 +33,7 @@ import jax.numpy as jnp
 from hicjax import so3
 from hicjax.controller import Desired
 from hicjax.factors import Factors, Thresholds
+from hicjax.linalg import mm, safe_norm
 
 WAITING, SCANNING, RECOVERY, GUIDING, AVOIDING, CONTACTING = range(6)
 MODE_NAMES = ("waiting", "scanning", "recovery", "guiding", "avoiding", "contacting")
@@ -156,12 +157,12 @@ def min_jerk(p0, R0, p1, R1, t, T):
     s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
     sd = 30.0 * tau**2 * (1.0 - tau) ** 2 / T
     sdd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2
-    phi = so3.log(R0.T @ R1)  # body-frame rotation vector
+    phi = so3.log(mm(R0.T, R1))  # body-frame rotation vector
     dp = p1 - p0
-    omega_dir = R0 @ phi  # ω = R0 φ ṡ (R0 Exp(sφ) φ = R0 φ)
+    omega_dir = mm(R0, phi)  # ω = R0 φ ṡ (R0 Exp(sφ) φ = R0 φ)
     v = jnp.concatenate([dp * sd, omega_dir * sd])
     a = jnp.concatenate([dp * sdd, omega_dir * sdd])
-    return p0 + dp * s, R0 @ so3.exp(s * phi), v, a
+    return p0 + dp * s, mm(R0, so3.exp(s * phi)), v, a
 
 
 def _smooth(tau):
@@ -185,7 +186,7 @@ def handover(state: ModeState, entered: jax.Array, des: Desired, T_h: jax.Array,
         (state.last_v, state.ho_v), (state.last_a, state.ho_a)))
     T = jnp.where(T_h > 0, T_h, 1.0)
     s = _smooth(ho_t / T)
-    blend = Desired(p=ho_p + s * (des.p - ho_p), R=ho_R @ so3.exp(s * so3.log(ho_R.T @ des.R)),
+    blend = Desired(p=ho_p + s * (des.p - ho_p), R=mm(ho_R, so3.exp(s * so3.log(mm(ho_R.T, des.R)))),
                     v=ho_v + s * (des.v - ho_v), a=ho_a + s * (des.a - ho_a), q1=ho_q1 + s * (des.q1 - ho_q1))
     out = jax.tree_util.tree_map(lambda b, d: jnp.where(T_h > 0, b, d), blend, des)
     return state._replace(ho_t=ho_t, ho_p=ho_p, ho_R=ho_R, ho_q1=ho_q1, ho_v=ho_v, ho_a=ho_a, last_p=out.p,
@@ -225,10 +226,10 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     Returns:
       (new state, desired values; v and a are nonzero only in recovery, which uses the tracking form).
     """
-    to_world = lambda x: neck_p + neck_R @ x
+    to_world = lambda x: neck_p + mm(neck_R, x)
     target_n = path_point(path, state.t_p)  # x_d(t_p), neck frame
     target_R_n = path.R
-    err = jnp.linalg.norm(p - to_world(target_n))
+    err = safe_norm(p - to_world(target_n))
     recovering = (state.mode == RECOVERY) & (state.rec_t + dt < mp.T_rec)
     mode = select(f, th, err, t >= path.known_at, recovering, mp.or_grouped)
     entered = mode != state.mode
@@ -240,8 +241,8 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
 
     start_rec = entered & (mode == RECOVERY)
     rec_t = jnp.where(start_rec, 0.0, state.rec_t + dt)
-    rec_p0 = jnp.where(start_rec, neck_R.T @ (p - neck_p), state.rec_p0)
-    rec_R0 = jnp.where(start_rec, neck_R.T @ R, state.rec_R0)
+    rec_p0 = jnp.where(start_rec, mm(neck_R.T, p - neck_p), state.rec_p0)
+    rec_R0 = jnp.where(start_rec, mm(neck_R.T, R), state.rec_R0)
     x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side, dt)
 
     main_task = (mode == SCANNING) | (mode == AVOIDING) | (mode == CONTACTING)
@@ -250,12 +251,12 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     # desired values of each mode
     rp, rR, rv, ra = min_jerk(rec_p0, rec_R0, target_n, target_R_n, rec_t, mp.T_rec)
     zero6 = jnp.zeros(6, p.dtype)
-    task = (to_world(target_n), neck_R @ target_R_n, zero6, zero6, path.q1 + x2d_offset)
+    task = (to_world(target_n), mm(neck_R, target_R_n), zero6, zero6, path.q1 + x2d_offset)
     options = {
         WAITING: (hold_p, hold_R, zero6, zero6, hold_q1),
         SCANNING: task,
-        RECOVERY: (to_world(rp), neck_R @ rR, jnp.concatenate([neck_R @ rv[:3], neck_R @ rv[3:]]),
-                   jnp.concatenate([neck_R @ ra[:3], neck_R @ ra[3:]]), x2d_rec),
+        RECOVERY: (to_world(rp), mm(neck_R, rR), jnp.concatenate([mm(neck_R, rv[:3]), mm(neck_R, rv[3:])]),
+                   jnp.concatenate([mm(neck_R, ra[:3]), mm(neck_R, ra[3:])]), x2d_rec),
         GUIDING: (p, R, zero6, zero6, q1),
         AVOIDING: task,
         CONTACTING: task,

@@ -16,6 +16,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from hicjax.linalg import fold
+
 TAU_RATE_STOP = 1000.0  # [N m/s] a commanded torque rate above this stops a real Panda (per joint, 1 ms difference)
 
 
@@ -55,5 +57,5 @@ def step(state: RobotState, tau_raw: jax.Array, rp: RobotParams, tau_max: jax.Ar
     cmd = rp.rate_limit * limited + (1.0 - rp.rate_limit) * tau_raw
     tau = jnp.clip(cmd, -tau_max, tau_max)
     sent = Sent(tau=tau, raw_rate=jnp.abs(tau_raw - state.tau_raw) / dt,
-                saturation=jnp.max(jnp.maximum(jnp.abs(cmd) - tau_max, 0.0)))
+                saturation=fold(jnp.maximum, jnp.maximum(jnp.abs(cmd) - tau_max, 0.0)))
     return RobotState(tau=tau, tau_raw=tau_raw), sent

@@ -133,7 +133,7 @@ def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: ro
     q = c.d.qpos[:7]
     F1 = linalg.mm(dec.Z1, y.tau_e_true)  # the true external wrench's main-task part [N, N m]
     leak = linalg.safe_norm(info.x1_err[:3] - F1[:3] / jnp.maximum(new.tank.K1[:3], 1.0))
-    tau_jump = jnp.max(jnp.abs(sent.tau - c.robot.tau))  # [N m] in one cycle
+    tau_jump = linalg.fold(jnp.maximum, jnp.abs(sent.tau - c.robot.tau))  # [N m] in one cycle
     changed = (new.mode.mode != c.mode.mode) & (k > 0)
     raw_rate = jnp.where(k > 0, sent.raw_rate, 0.0)
     return Trajectory(
@@ -141,15 +141,16 @@ def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: ro
         x2_err=info.x2_err, p=kin.p, p_d=des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=new.mode.t_p,
         tank=new.tank.energy, H=H, E_port=new.E_port, V_c=V_c, W_c=c.W_c, tau=sent.tau, q1=q[0], f_z_peak=y.f_z_true,
         tau_rate_peak=jnp.where(k > 0, tau_jump / rs.dt, 0.0), tau_jump_peak=jnp.where(changed, tau_jump, 0.0),
-        link_force_peak=hum.f_link, clearance=jnp.min(jnp.stack([hl.dist for hl in hum.hand_links])), leak=leak,
+        link_force_peak=hum.f_link, clearance=jnp.minimum(*[hl.dist for hl in hum.hand_links]), leak=leak,
         grasp_force=hum.f_grasp,
         over_limit_cycles=(y.f_z_true > rs.force_limit).astype(jnp.int32),
         sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=changed.astype(jnp.int32),
-        raw_rate_peak=raw_rate, would_stop_cycles=jnp.any(raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
-        dq_peak=jnp.abs(qd), q_excursion_peak=jnp.max(jnp.maximum(jnp.maximum(q_lo - q, q - q_hi), 0.0)),
+        raw_rate_peak=raw_rate,
+        would_stop_cycles=linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
+        dq_peak=jnp.abs(qd), q_excursion_peak=linalg.fold(jnp.maximum, jnp.maximum(jnp.maximum(q_lo - q, q - q_hi), 0.0)),
         tau_e_peak=jnp.abs(y.tau_e), f_ext_peak=_external_force(kin.J1, y.tau_e),
-        nonfinite=~(jnp.all(jnp.isfinite(new.d.qpos)) & jnp.all(jnp.isfinite(new.d.qvel))),
-        limit=jnp.any((q < q_lo - 0.01) | (q > q_hi + 0.01)), qpos=c.d.qpos, mocap_pos=mocap_pos)
+        nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([new.d.qpos, new.d.qvel]))),
+        limit=linalg.fold(jnp.logical_or, (q < q_lo - 0.01) | (q > q_hi + 0.01)), qpos=c.d.qpos, mocap_pos=mocap_pos)
 
 
 def initial(scene: Scene, geo: Geometry, sp: StudyParams) -> Carry:
@@ -211,12 +212,13 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         ss = sensing.observe(ss, dec, qd, sent.tau, sp.sensing.observer_gain, dt)
 
         V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled) + info.V_lim
-        H = 0.5 * qd @ kin.M @ qd + V_c
+        H = 0.5 * linalg.mm(qd, linalg.mm(kin.M, qd)) + V_c
         dq = d.qpos[:7] - q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
-        ts = tank.settle(ts, sp.tank, dq @ (sent.tau - ctl.passive_reference(info)), -dq @ info.tau_damp)
+        ts = tank.settle(ts, sp.tank, linalg.mm(dq, sent.tau - ctl.passive_reference(info)),
+                         -linalg.mm(dq, info.tau_damp))
         tau_c = sent.tau - kin.g - sp.controller.friction_comp * kin.B * y.qd_f  # the law beyond its model terms
         new = Carry(d=d, humans=hs, sensing=ss, mode=ms, tank=ts, robot=rb,
-                    E_port=c.E_port + dt * (qd @ y.tau_e_true), W_c=c.W_c + dq @ tau_c)
+                    E_port=c.E_port + dt * linalg.mm(qd, y.tau_e_true), W_c=c.W_c + linalg.mm(dq, tau_c))
         return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, dec, qd, q_lo, q_hi, V_c, H, mocap_pos)
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):

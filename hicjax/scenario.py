@@ -65,7 +65,7 @@ def lateral(x):
     toward +y for a point on +x: the side direction of the arm's plane.  NumPy in, NumPy out (float64
     geometry); JAX in, JAX out (traced)."""
     xp = np if isinstance(x, np.ndarray) else jnp
-    u = x[:2] / xp.linalg.norm(x[:2])
+    u = x[:2] / (x[0] ** 2 + x[1] ** 2) ** 0.5
     return xp.array([-u[1], u[0], 0.0])
 
 

@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax.dynamics import Decoupled, Kinematics
+from hicjax.linalg import fold, mm, safe_norm
 from hicjax.humans import Humans
 from hicjax.scene import Scene
 
@@ -56,13 +57,13 @@ def ft_wrench(scene: Scene, sensordata: jax.Array, R_E: jax.Array, probe_mass: f
     m_meas = sensordata[ids.ft_torque_adr:ids.ft_torque_adr + 3]
     com = scene.mj.body_ipos[ids.probe_body]  # probe centre of mass in {E} [m]
     tcp = scene.mj.site_pos[ids.tcp_site]  # TCP in {E} [m]
-    w_E = R_E.T @ (probe_mass * gravity)  # weight in {E}
+    w_E = mm(R_E.T, probe_mass * gravity)  # weight in {E}
     f_E = f_meas + w_E  # force the probe applies to the patient
     m_E = m_meas + jnp.cross(com, w_E)  # its moment about the sensor origin
     # the environment's wrench on the robot is the opposite; moved to the TCP: m_tcp = m_site + (o − tcp) × f
     f_env = -f_E
     m_env_tcp = -m_E + jnp.cross(-tcp, f_env)
-    return f_E, jnp.concatenate([R_E @ f_env, R_E @ m_env_tcp])
+    return f_E, jnp.concatenate([mm(R_E, f_env), mm(R_E, m_env_tcp)])
 
 
 class ObserverState(NamedTuple):
@@ -73,15 +74,15 @@ class ObserverState(NamedTuple):
 
 
 def observer_init(dec: Decoupled, qd: jax.Array) -> ObserverState:
-    return ObserverState(s=dec.kin.M @ qd, r=jnp.zeros_like(qd))
+    return ObserverState(s=mm(dec.kin.M, qd), r=jnp.zeros_like(qd))
 
 
 def observer_step(obs: ObserverState, dec: Decoupled, qd: jax.Array, tau: jax.Array, gain: jax.Array,
                   dt: float) -> ObserverState:
     """One cycle with the torque τ (7,) applied over the last period."""
     kin = dec.kin
-    s = obs.s + dt * (tau + dec.C.T @ qd - kin.g - kin.B * qd + obs.r)
-    return ObserverState(s=s, r=gain * (kin.M @ qd - s))
+    s = obs.s + dt * (tau + mm(dec.C.T, qd) - kin.g - kin.B * qd + obs.r)
+    return ObserverState(s=s, r=gain * (mm(kin.M, qd) - s))
 
 
 class CameraState(NamedTuple):
@@ -141,9 +142,9 @@ class Sensed(NamedTuple):
 
 def camera_truth(kin: Kinematics, hum: Humans, neck_R: jax.Array) -> jax.Array:
     """(5,) the true d_h, d_b and d_p (the probe against the neck where it is) the camera samples."""
-    d_h = jnp.min(jnp.stack([jnp.linalg.norm(h - kin.p) for h in hum.hands]))
-    d_b = jnp.min(jnp.stack([hl.dist for hl in hum.hand_links]))
-    d_p = neck_R.T @ (kin.p - hum.neck_at)
+    d_h = fold(jnp.minimum, jnp.stack([safe_norm(h - kin.p) for h in hum.hands]))
+    d_b = fold(jnp.minimum, jnp.stack([hl.dist for hl in hum.hand_links]))
+    d_p = mm(neck_R.T, kin.p - hum.neck_at)
     return jnp.concatenate([jnp.stack([d_h, d_b]), d_p])
 
 
@@ -164,9 +165,9 @@ def step(state: SensingState, sp: SensingParams, scene: Scene, d, kin: Kinematic
     f_z_true = f_E[2]
     alpha = dt / (dt + 1.0 / (2 * np.pi * sp.ft_cutoff))  # first-order low-pass, as F/T drivers do
     f_E = state.ft + alpha * (f_E + sp.ft_noise * jax.random.normal(k_ft, (3,)) - state.ft)
-    F_1e = F_1e.at[:3].set(-kin.R @ f_E)
+    F_1e = F_1e.at[:3].set(-mm(kin.R, f_E))
     # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
-    tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + kin.J1[:3].T @ d.xfrc_applied[ids.probe_body, :3]
+    tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + mm(kin.J1[:3].T, d.xfrc_applied[ids.probe_body, :3])
     tau_e = tau_e_true if ideal_tau_e else state.obs.r
     cam = camera_step(state.cam, camera_truth(kin, hum, neck_R), k, t, k_cam, sp.camera_noise, camera_period,
                       camera_latency)

@@ -94,7 +94,7 @@ def init(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, R_d: jax.
 def spring_energy(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array) -> jax.Array:
     """½ x̃1ᵀ K1 x̃1 + ½ K2 x̃2² [J] for diagonal K1 (6,) (isotropic in rotation, so ½ k ‖θ‖² is the potential
     of the torque −k θ for θ = rotvec(R R_dᵀ)) and K2 ()."""
-    return 0.5 * jnp.sum(K1 * x1_err**2) + 0.5 * K2 * x2_err**2
+    return 0.5 * linalg.fold(jnp.add, K1 * x1_err**2) + 0.5 * K2 * x2_err**2
 
 
 def gate(available: jax.Array, demand: jax.Array, band: jax.Array) -> jax.Array:
@@ -131,7 +131,7 @@ def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: 
     K2 = state.K2 + jnp.minimum(dK2, 0.0) + g * jnp.maximum(dK2, 0.0)
     full = g >= 1.0
     p_d = jnp.where(full, des.p, state.p_d + g * (des.p - state.p_d))
-    R_d = jnp.where(full, des.R, so3.exp(g * so3.log(des.R @ state.R_d.T)) @ state.R_d)
+    R_d = jnp.where(full, des.R, linalg.mm(so3.exp(g * so3.log(linalg.mm(des.R, state.R_d.T))), state.R_d))
     q1_d = jnp.where(full, des.q1, state.q1_d + g * (des.q1 - state.q1_d))
     x1_err = pose_error(p, R, p_d, R_d)
     paid = spring_energy(K1, x1_err, K2, q1 - q1_d) - V_old  # [J], exact at this state
