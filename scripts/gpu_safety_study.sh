@@ -2,6 +2,7 @@
 # The study on one GPU (as run for README's Results), in two parts that each fit one 10-minute call:
 #   bash scripts/gpu_safety_study.sh default   # the default mix at 10,240 rollouts (the safety acceptance run)
 #   bash scripts/gpu_safety_study.sh study     # every variant of sweeps/study.yaml at 1,024 rollouts
+#     (STUDY_SPEC=FILE for another spec, e.g. one whose tuned variant scripts/tuned_variant.py wrote)
 # Each rollout is 12 s, on common random numbers.  Expects MuJoCo's wheels in .whl/ on a machine with JAX+CUDA
 # but without MuJoCo, and writes the tables as $OUT/PART.tgz (default OUT: runs/gpu).
 set -euo pipefail
@@ -12,7 +13,7 @@ if [ "$part" = default ]; then
   printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: 11\n' > "$work/default.yaml"
   python3 -m hicjax.cli sweep "$work/default.yaml" --rollouts 10240 --chunk 5120 --out "$work/default" --json > "$work/summary.json"
 else
-  python3 -m hicjax.cli sweep sweeps/study.yaml --rollouts 1024 --chunk 4096 --out "$work/study" --json > "$work/summary.json"
+  python3 -m hicjax.cli sweep "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts 1024 --chunk 4096 --out "$work/study" --json > "$work/summary.json"
 fi
 mv "$work/summary.json" "$work/$part/"
 rm -rf "$work/$part/chunks"

@@ -1,0 +1,75 @@
+"""The tuned candidate of a finished ``hicjax tune`` directory, as config overrides.
+
+The candidate is picked on the validation batch, never on the held-out one: of every method's best validated
+candidate (each already no worse than the base config in every hard-limit count there), the one with the lowest
+validation objective.  Its held-out row (evaluation.json) is printed beside it.
+
+    python scripts/tuned_variant.py sweeps/tune.yaml runs/gpu/tune
+    python scripts/tuned_variant.py sweeps/tune.yaml runs/gpu/tune --study sweeps/study.yaml --out study.yaml
+        # the study spec with its ``tuned`` variant set to the candidate (for a GPU run before it is shipped)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import yaml
+
+from hicjax import objective
+
+
+def pick(tune_dir: str) -> tuple[str, dict]:
+    """(method, its best validation record) with the lowest validation objective."""
+    bests = {}
+    with open(os.path.join(tune_dir, "result.json")) as fh:
+        bests["gradient"] = json.load(fh)["best"]
+    for m in ("random", "grid", "cmaes"):
+        path = os.path.join(tune_dir, f"search-{m}.json")
+        if os.path.exists(path):
+            with open(path) as fh:
+                bests[m] = json.load(fh).get("result", {}).get("best")
+    bests = {m: b for m, b in bests.items() if b is not None}
+    if not bests:
+        sys.exit(f"{tune_dir}: no method has a validated candidate no worse than the base config in every "
+                 f"hard-limit count; nothing to ship")
+    method = min(bests, key=lambda m: bests[m]["objective"])
+    return method, bests[method]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("spec", help="the tuning spec the directory was made with")
+    ap.add_argument("tune_dir")
+    ap.add_argument("--study", help="a sweep spec whose `tuned` variant is to be replaced")
+    ap.add_argument("--out", help="where the changed sweep spec goes (with --study)")
+    a = ap.parse_args(argv)
+    tu = objective.load(a.spec)
+    method, best = pick(a.tune_dir)
+    over = tu.overrides_at(best["z"])
+    print(f"{method}: validation objective {best['objective']:.5g} (events {best['by_event']})")
+    ev_path = os.path.join(a.tune_dir, "evaluation.json")
+    if os.path.exists(ev_path):
+        with open(ev_path) as fh:
+            rows = {r["candidate"]: r for r in json.load(fh)["rows"]}
+        name = next((n for n in rows if n.startswith(method)), None)
+        if name:
+            r = rows[name]
+            print(f"held-out: objective {r['objective_mean']:.5g}, paired difference {r['diff_mean']:+.4g} "
+                  f"[{r['diff_ci95'][0]:+.4g}, {r['diff_ci95'][1]:+.4g}], events "
+                  + ", ".join(f"{k} {r[k]} (base {rows['base config'][k]})" for k in objective.EVENTS))
+    print(yaml.safe_dump(over, sort_keys=False, default_flow_style=None), end="")
+    if a.study:
+        with open(a.study) as fh:
+            spec = yaml.safe_load(fh)
+        spec["variants"]["tuned"] = over
+        with open(a.out, "w") as fh:
+            yaml.safe_dump(spec, fh, sort_keys=False)
+        print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
