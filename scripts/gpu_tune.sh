@@ -5,20 +5,22 @@
 #   bash scripts/gpu_tune.sh tune        # sweeps/tune.yaml: gradient, random, grid, CMA-ES; held-out on 1,024
 # The tuning directory goes back as $OUT/tune.tgz; a later call given it in runs/gpu-tune.tgz resumes it
 # (every phase checkpoints); given $OUT/jax-cache.tgz as runs/gpu-jax-cache.tgz too, it skips the compiles
-# on the same card.  Expects MuJoCo's wheels (and cmaes) in .whl/ on a machine with JAX+CUDA.
+# on the same card.  A call on the machine still warm from the last one resumes from what that left in /tmp.
+# Expects MuJoCo's wheels (and cmaes) in .whl/ on a machine with JAX+CUDA.
 set -euo pipefail
 part=${1:?usage: gpu_tune.sh gradcheck|tune}
 source scripts/gpu_env.sh
-work=$(mktemp -d)
 if [ "$part" = gradcheck ]; then
   python3 -m hicjax.cli gradcheck sweeps/tune.yaml --batches "${GC_BATCHES:-16,256,1024,4096}" \
     --repeats "${GC_REPEATS:-3}" --per-call "${GC_PER_CALL:-12288}" \
     --params "controller.K1g[2],controller.K2g,factors.f_0,factors.p_scale[2],factors.r_h,thresholds.a_ft" \
     --out "$OUT/gradcheck-${GC_BATCHES:-all}" 2>&1 | tee "$OUT/gradcheck.log"  # its CSV grows as it measures
 else
+  # on a machine still warm from the last call, its tuning directory and compiled programs are still there
+  work=${TUNE_WORK:-/tmp/hicjax-tune-work}
   mkdir -p "$work/tune"
-  [ -f runs/gpu-tune.tgz ] && tar -xzf runs/gpu-tune.tgz -C "$work/tune"
-  if [ -f runs/gpu-jax-cache.tgz ]; then
+  if [ ! -f "$work/tune/checkpoint.json" ] && [ -f runs/gpu-tune.tgz ]; then tar -xzf runs/gpu-tune.tgz -C "$work/tune"; fi
+  if [ -z "$(ls -A "$JAX_COMPILATION_CACHE_DIR" 2>/dev/null)" ] && [ -f runs/gpu-jax-cache.tgz ]; then
     mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar -xzf runs/gpu-jax-cache.tgz -C "$JAX_COMPILATION_CACHE_DIR"
   fi
   # stopped inside the call's limit so that the checkpointed directory still goes back (rerun to resume)
