@@ -174,27 +174,21 @@ def _segment_point(c, axis, half, x):
 
 
 def link_capsules(geo: Geometry, kin: dynamics.Kinematics):
-    """World (centre (L, 3), axis (L, 3), half-length (L,), radius (L,)) of the link capsules."""
-    cs, ax = [], []
-    for k, c_loc, a_loc, _, _ in geo.link_geoms:
-        cs.append(kin.frames_p[k] + linalg.mm(kin.frames_R[k], jnp.asarray(c_loc)))
-        ax.append(linalg.mm(kin.frames_R[k], jnp.asarray(a_loc)))
-    half = np.array([g[3] for g in geo.link_geoms])
-    rad = np.array([g[4] for g in geo.link_geoms])
-    return jnp.stack(cs), jnp.stack(ax), half, rad
+    """Per link capsule, in chain order: (world centre (3,), world axis (3,), half-length [m], radius [m])."""
+    return [(kin.frames_p[k] + linalg.mm(kin.frames_R[k], jnp.asarray(c_loc)),
+             linalg.mm(kin.frames_R[k], jnp.asarray(a_loc)), float(half), float(rad))
+            for k, c_loc, a_loc, half, rad in geo.link_geoms]
 
 
 def hand_link(geo: Geometry, kin: dynamics.Kinematics, hand: jax.Array) -> HandLink:
     """The least surface distance from a hand sphere to the link capsules, and that link's nearest point."""
-    c, ax, half, rad = link_capsules(geo, kin)
     best = None
-    for i in range(len(rad)):  # the first nearest, kept by selects (no argmin or gather)
-        pt = _segment_point(c[i], ax[i], float(half[i]), hand)
+    for i, (c, ax, half, rad) in enumerate(link_capsules(geo, kin)):  # the first nearest, kept by selects
+        pt = _segment_point(c, ax, half, hand)
         vec = hand - pt
         dist = jnp.sqrt(linalg.fold(jnp.add, vec**2) + 1e-12)
         n = vec / dist
-        hl = HandLink(dist=dist - float(rad[i]) - geo.hand_radius, link=jnp.int32(i), point=pt + n * float(rad[i]),
-                      normal=n)
+        hl = HandLink(dist=dist - rad - geo.hand_radius, link=jnp.int32(i), point=pt + n * rad, normal=n)
         if best is not None:
             nearer = hl.dist < best.dist
             hl = jax.tree_util.tree_map(lambda new, old: jnp.where(nearer, new, old), hl, best)

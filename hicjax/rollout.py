@@ -141,7 +141,7 @@ def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: ro
         x2_err=info.x2_err, p=kin.p, p_d=des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=new.mode.t_p,
         tank=new.tank.energy, H=H, E_port=new.E_port, V_c=V_c, W_c=c.W_c, tau=sent.tau, q1=q[0], f_z_peak=y.f_z_true,
         tau_rate_peak=jnp.where(k > 0, tau_jump / rs.dt, 0.0), tau_jump_peak=jnp.where(changed, tau_jump, 0.0),
-        link_force_peak=hum.f_link, clearance=jnp.minimum(*[hl.dist for hl in hum.hand_links]), leak=leak,
+        link_force_peak=hum.f_link, clearance=linalg.fold(jnp.minimum, jnp.stack([hl.dist for hl in hum.hand_links])), leak=leak,
         grasp_force=hum.f_grasp,
         over_limit_cycles=(y.f_z_true > rs.force_limit).astype(jnp.int32),
         sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=changed.astype(jnp.int32),

@@ -18,7 +18,7 @@ import sys
 
 import yaml
 
-from hicjax import objective
+from hicjax import objective, search
 
 
 def pick(tune_dir: str) -> tuple[str, dict]:
@@ -26,7 +26,7 @@ def pick(tune_dir: str) -> tuple[str, dict]:
     bests = {}
     with open(os.path.join(tune_dir, "result.json")) as fh:
         bests["gradient"] = json.load(fh)["best"]
-    for m in ("random", "grid", "cmaes"):
+    for m in search.METHODS:
         path = os.path.join(tune_dir, f"search-{m}.json")
         if os.path.exists(path):
             with open(path) as fh:
