@@ -27,12 +27,14 @@ def random_arm_states(scene, n, seed=0, spread=0.5):
 
 # Subprocess tests (float64 gradients, forced host devices) start their child when the session's tests are
 # collected, so its compiling overlaps the other modules; a module opts in with a ``start_child()`` that
-# returns (Popen, stdout file, stderr file).  Nothing starts under --collect-only or when the module's tests
-# are deselected, and a child still running at the end of the session is killed.
+# returns (Popen, stdout file, stderr file).  Such modules run last, so the session waits on a child only
+# once every other test is done.  Nothing starts under --collect-only or when the module's tests are
+# deselected, and a child still running at the end of the session is killed.
 CHILDREN: dict = {}
 
 
 def pytest_collection_modifyitems(config, items):
+    items.sort(key=lambda item: hasattr(item.module, "start_child"))  # stable: the order within each part stays
     if config.option.collectonly:
         return
     for mod in {item.module for item in items}:

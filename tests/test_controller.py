@@ -131,33 +131,41 @@ def test_joint_limit_torque_acts_only_near_limits_and_only_in_the_null_space(sce
     part, which exerts no main-task force (Z1 J̄2ᵀ = 0) and leaves the command unchanged away from limits."""
     params = plan.study_params(config.Config(), scene).controller
     q_lo, q_hi = (jnp.asarray(x, jnp.float32) for x in scene.mj.jnt_range[:7].T)
+    kw = dict(tau_max=jnp.asarray(scene.tau_max), x1_err=jnp.zeros(6))
+
+    @jax.jit  # one compile instead of some hundred op-by-op ones
+    def evaluate(q, q_near):
+        des = ctl.Desired(p=jnp.zeros(3), R=jnp.eye(3), v=jnp.zeros(6), a=jnp.zeros(6), q1=q_near[0])
+        out = {"home": ctl.joint_limit_torque(q, jnp.zeros(7), q_lo, q_hi, params),
+               "near": ctl.joint_limit_torque(q_near, jnp.zeros(7).at[2].set(0.3), q_lo, q_hi, params)}
+        for name, qq in (("near", q_near), ("home", q)):
+            dec = dynamics.decouple(scene, qq, jnp.zeros(7))
+            out[name + "_with"] = ctl.torque(dec, jnp.zeros(7), qq[0], des, params.K1g, params.K2g, params, q=qq,
+                                             q_range=(q_lo, q_hi), **kw).tau_cmd
+            out[name + "_without"] = ctl.torque(dec, jnp.zeros(7), qq[0], des, params.K1g, params.K2g, params,
+                                                **kw).tau_cmd
+            out[name + "_Z1"] = dec.Z1
+        return out
+
     q = jnp.asarray(scene.q_home, jnp.float32)
-    tau, V = ctl.joint_limit_torque(q, jnp.zeros(7), q_lo, q_hi, params)
-    assert float(jnp.max(jnp.abs(tau))) == 0.0 and float(V) == 0.0, "home is far from every limit"
     q_near = q.at[2].set(q_hi[2] - 0.05)  # 0.15 rad into joint 3's upper zone (joint 3 swivels the elbow)
-    tau, V = ctl.joint_limit_torque(q_near, jnp.zeros(7).at[2].set(0.3), q_lo, q_hi, params)
+    r = evaluate(q, q_near)
+    tau, V = r["home"]
+    assert float(jnp.max(jnp.abs(tau))) == 0.0 and float(V) == 0.0, "home is far from every limit"
+    tau, V = r["near"]
     assert float(tau[2]) == pytest.approx(-100.0 * 0.15 - 10.0 * 0.75 * 0.3, rel=1e-4)
     assert float(V) == pytest.approx(0.5 * 100.0 * 0.15**2, rel=1e-4)
-    des = ctl.Desired(p=jnp.zeros(3), R=jnp.eye(3), v=jnp.zeros(6), a=jnp.zeros(6), q1=q_near[0])
-    dec = dynamics.decouple(scene, q_near, jnp.zeros(7))
-    kw = dict(tau_max=jnp.asarray(scene.tau_max), x1_err=jnp.zeros(6))
-    with_lim = ctl.torque(dec, jnp.zeros(7), q_near[0], des, params.K1g, params.K2g, params, q=q_near,
-                          q_range=(q_lo, q_hi), **kw)
-    without = ctl.torque(dec, jnp.zeros(7), q_near[0], des, params.K1g, params.K2g, params, **kw)
-    extra = with_lim.tau_cmd - without.tau_cmd
+    extra = r["near_with"] - r["near_without"]
     assert float(jnp.linalg.norm(extra)) > 1.0, "the null-space part of the push-back is applied"
     assert float(extra[2]) < 0.0, "it pushes joint 3 back"
-    np.testing.assert_allclose(dec.Z1 @ extra, 0.0, atol=1e-3 * float(jnp.linalg.norm(extra)))
-    dec_home = dynamics.decouple(scene, q, jnp.zeros(7))
-    far = ctl.torque(dec_home, jnp.zeros(7), q[0], des, params.K1g, params.K2g, params, q=q, q_range=(q_lo, q_hi), **kw)
-    np.testing.assert_array_equal(far.tau_cmd, ctl.torque(dec_home, jnp.zeros(7), q[0], des, params.K1g, params.K2g,
-                                                          params, **kw).tau_cmd)
+    np.testing.assert_allclose(r["near_Z1"] @ extra, 0.0, atol=1e-3 * float(jnp.linalg.norm(extra)))
+    np.testing.assert_array_equal(r["home_with"], r["home_without"])
 
 
 def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene):
     """float32: the elbow stretched (q4 → the value where σ_min(J1) is least, from home) — the damped decoupling
     and the law stay finite and bounded all the way; at states with ‖z‖ = Π σ_i(J1) ≥ SINGULAR_W (home and
-    random states: ≥ 0.026) the gate is exactly 0 and the decoupling is bitwise the undamped one."""
+    random states: ≥ 0.026) the gate is exactly 0 and the decoupling is the undamped one (to float32 rounding)."""
     from hicjax import linalg
 
     params = plan.study_params(config.Config(), scene).controller
@@ -173,22 +181,22 @@ def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene):
     qs = np.tile(np.array(scene.q_home, np.float32), (121, 1))
     qs[:, 3] = np.linspace(-1.2, -0.3, 121)  # through the elbow's singular stretch (least σ_min near −0.45)
     qd = np.random.default_rng(0).uniform(-0.5, 0.5, qs.shape).astype(np.float32)
-    w, dec, tau = law(jnp.asarray(qs), jnp.asarray(qd))
+    q_far, qd_far = random_arm_states(scene, 8, seed=9)  # away from singularities, in the same batch (one compile)
+    w, dec, tau = law(jnp.asarray(np.concatenate([qs, q_far]), jnp.float32),
+                      jnp.asarray(np.concatenate([qd, qd_far]), jnp.float32))
+    far = slice(len(qs), None)
+    w, w_far, dec, dec_far, tau = w[:len(qs)], w[far], jax.tree_util.tree_map(lambda x: x[:len(qs)], dec), \
+        jax.tree_util.tree_map(lambda x: x[far], dec), tau[:len(qs)]
     assert float(jnp.min(w)) < 0.2 * dynamics.SINGULAR_W, "the sweep reaches well into the damped region"
     for name, x in (("tau", tau), ("Lam", dec.Lam), ("mu", dec.mu), ("Z2", dec.Z2)):
         assert bool(jnp.all(jnp.isfinite(x))), name
     assert tau.dtype == jnp.float32
     assert float(jnp.max(jnp.abs(tau))) < 150.0, "bounded torque (gravity, damping, decoupling; before saturation)"
-    # away from singularities: the undamped decoupling (gate 0)
-    q, qdr = random_arm_states(scene, 8, seed=9)
-    w_far, dec_far, _ = law(jnp.asarray(q, jnp.float32), jnp.asarray(qdr, jnp.float32))
+    # away from singularities: the undamped decoupling (gate 0), Z1 = (J1 M⁻¹ J1ᵀ)⁻¹ J1 M⁻¹ in float64 NumPy from
+    # the same M and J1
     assert float(jnp.min(w_far)) > dynamics.SINGULAR_W
     assert float(dynamics.singularity_gate(jnp.float32(dynamics.SINGULAR_W))) == 0.0
-
-    def undamped_Z1(q):
-        kin = dynamics.kinematics(scene, q)
-        MinvJ1T = linalg.cho_solve(linalg.cholesky(kin.M), kin.J1.T)
-        return linalg.cho_solve(linalg.cholesky(linalg.mm(kin.J1, MinvJ1T)), MinvJ1T.T)
-
-    np.testing.assert_allclose(dec_far.Z1, jax.jit(jax.vmap(undamped_Z1))(jnp.asarray(q, jnp.float32)), rtol=1e-4,
-                               atol=5e-5)  # float32 rounding (M from two kinematics functions)
+    M, J1 = np.asarray(dec_far.kin.M, float), np.asarray(dec_far.kin.J1, float)
+    MinvJ1T = np.linalg.solve(M, np.swapaxes(J1, 1, 2))
+    Z1 = np.linalg.solve(J1 @ MinvJ1T, np.swapaxes(MinvJ1T, 1, 2))
+    np.testing.assert_allclose(dec_far.Z1, Z1, rtol=1e-4, atol=5e-5)  # float32 rounding of the law's own solves
