@@ -202,28 +202,29 @@ def test_mode_step_desired_values():
     p, R = jnp.array([0.5, -0.04, 0.25]), path.R
     neck_p, neck_R = jnp.zeros(3), jnp.eye(3)
     st = modes.init_state(p, R, jnp.float32(0.1))
-    kw = dict(p=p, R=R, q1=jnp.float32(0.1), neck_p=neck_p, neck_R=neck_R, side=jnp.float32(1.0), dt=1e-3)
-    st1, des = modes.step(st, _f(a_p=1), TH, mp, path, t=jnp.float32(0.5), **kw)
+    kw = dict(p=p, R=R, q1=jnp.float32(0.1), neck_p=neck_p, neck_R=neck_R, side=jnp.float32(1.0))
+    step = jax.jit(lambda st, f, t, **kw: modes.step(st, f, TH, mp, path, t=t, dt=1e-3, **kw))  # one compile
+    st1, des = step(st, _f(a_p=1), jnp.float32(0.5), **kw)
     assert int(st1.mode) == modes.WAITING and float(des.q1) == pytest.approx(0.1)
     np.testing.assert_allclose(des.p, p)
-    st2, des = modes.step(st1, _f(a_h=0.9), TH, mp, path, t=jnp.float32(2.0), **{**kw, "p": p + 0.1})
+    st2, des = step(st1, _f(a_h=0.9), jnp.float32(2.0), **{**kw, "p": p + 0.1})
     assert int(st2.mode) == modes.GUIDING
     np.testing.assert_allclose(des.p, p + 0.1)
     # on track at the path start: scanning, t_p advances
     on = dict(kw, p=path.p[0])
-    st3, des = modes.step(st2, _f(a_p=1), TH, mp, path, t=jnp.float32(2.0), **on)
+    st3, des = step(st2, _f(a_p=1), jnp.float32(2.0), **on)
     assert int(st3.mode) == modes.SCANNING and float(st3.t_p) == pytest.approx(1e-3)
     for _ in range(100):
-        st3, des = modes.step(st3, _f(a_p=1, a_b=1.0), TH, mp, path, t=jnp.float32(2.0), **on)
+        st3, des = step(st3, _f(a_p=1, a_b=1.0), jnp.float32(2.0), **on)
     assert int(st3.mode) == modes.AVOIDING
     assert float(des.q1) == pytest.approx(0.1, abs=1e-4), "x2d offset grows by a_b Δ per cycle"
     for _ in range(150):
-        st3, des = modes.step(st3, _f(a_p=1), TH, mp, path, t=jnp.float32(2.0), **on)
+        st3, des = step(st3, _f(a_p=1), jnp.float32(2.0), **on)
     assert int(st3.mode) == modes.SCANNING and float(st3.x2d_offset) == 0.0, "x2d came back"
     assert float(st3.t_p) == pytest.approx(0.251, abs=1e-5)
     # pushed off track and out of contact: recovery with a min-jerk starting at the current pose
     off = dict(kw, p=path.p[0] + jnp.array([0.0, 0.0, 0.2]))
-    st4, des = modes.step(st3, _f(a_p=0.2), TH, mp, path, t=jnp.float32(2.0), **off)
+    st4, des = step(st3, _f(a_p=0.2), jnp.float32(2.0), **off)
     assert int(st4.mode) == modes.RECOVERY
     np.testing.assert_allclose(des.p, off["p"], atol=1e-6)
     np.testing.assert_allclose(des.v, 0.0, atol=1e-6)
