@@ -182,11 +182,10 @@ def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene):
     qs[:, 3] = np.linspace(-1.2, -0.3, 121)  # through the elbow's singular stretch (least σ_min near −0.45)
     qd = np.random.default_rng(0).uniform(-0.5, 0.5, qs.shape).astype(np.float32)
     q_far, qd_far = random_arm_states(scene, 8, seed=9)  # away from singularities, in the same batch (one compile)
-    w, dec, tau = law(jnp.asarray(np.concatenate([qs, q_far]), jnp.float32),
-                      jnp.asarray(np.concatenate([qd, qd_far]), jnp.float32))
-    far = slice(len(qs), None)
-    w, w_far, dec, dec_far, tau = w[:len(qs)], w[far], jax.tree_util.tree_map(lambda x: x[:len(qs)], dec), \
-        jax.tree_util.tree_map(lambda x: x[far], dec), tau[:len(qs)]
+    out = law(jnp.asarray(np.concatenate([qs, q_far]), jnp.float32),
+              jnp.asarray(np.concatenate([qd, qd_far]), jnp.float32))
+    (w, dec, tau), (w_far, dec_far, _) = (jax.tree_util.tree_map(lambda x: x[part], out)
+                                          for part in (slice(None, len(qs)), slice(len(qs), None)))
     assert float(jnp.min(w)) < 0.2 * dynamics.SINGULAR_W, "the sweep reaches well into the damped region"
     for name, x in (("tau", tau), ("Lam", dec.Lam), ("mu", dec.mu), ("Z2", dec.Z2)):
         assert bool(jnp.all(jnp.isfinite(x))), name
