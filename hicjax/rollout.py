@@ -210,7 +210,7 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         ts = ts._replace(g_c=g_c)
         rb, sent = robot.step(c.robot, ctl.gated(info, g_c), sp.robot, tau_max, dt)
         d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, sent.tau, hum)
-        ss = sensing.observe(ss, dec, qd, sent.tau, sp.sensing.observer_gain, dt)
+        ss = sensing.observe(ss, dec, qd, sent.tau, dt)
 
         V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled) + info.V_lim
         H = 0.5 * linalg.mm(qd, linalg.mm(kin.M, qd)) + V_c

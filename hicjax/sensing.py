@@ -3,7 +3,7 @@
 State: ``SensingState`` (the F/T low-pass filter, the observer, the camera's delay line).  Inputs per cycle:
 the simulator's data after the last step, the arm's kinematics, the humans.  Outputs (``Sensed``): what the
 controller may use (filtered F/T wrench, τ_e, camera distances d_h, d_b, d_p) and the truths the metrics use.
-``observe`` updates the observer with the torque applied in the cycle (after the controller).
+``observe`` integrates the observer with the torque applied in the cycle (after the controller).
 
 F/T: MuJoCo's force/torque sensors give the wrench of the flange on the probe in the F/T frame {E} (z along
 the probe, into the patient).  With the probe's weight compensated (static model: m g at its centre of mass)
@@ -11,7 +11,11 @@ this is the wrench the probe applies to the patient; ᴱf_z > 0 when pressing.  
 motion is not compensated, as on the real sensor.
 
 τ_e: a generalized-momentum observer (De Luca et al.), r = K_O (M q̇ − ∫ (τ + Cᵀ q̇ − g − B q̇ + r) dt), which
-converges to τ_e with time constant 1/K_O; or the simulator's own (constraint + applied forces).
+converges to τ_e with time constant 1/K_O; or the simulator's own (constraint + applied forces).  In discrete
+time the momentum and the integral are taken at the same instant, the start of cycle k:
+r_k = K_O (M_k q̇_k − s_k), then s_k+1 = s_k + dt (τ_k + C_kᵀ q̇_k − g_k − B q̇_k + r_k).  (The momentum of cycle k
+against the integral through cycle k would read K_O dt (M q̈) as an external torque: 10 % of the torque that
+accelerates the arm at K_O = 100 /s, 1 ms.)
 
 Camera: d_h, d_b and the probe position in the neck frame d_p, sampled at the camera rate with Gaussian
 noise, delivered after a latency shorter than one period, and held between samples.
@@ -67,7 +71,8 @@ def ft_wrench(scene: Scene, sensordata: jax.Array, R_E: jax.Array, probe_mass: f
 
 
 class ObserverState(NamedTuple):
-    """s: (7,) the observer's integral [N m s]; r: (7,) its estimate of τ_e [N m]."""
+    """s: (7,) the observer's integral up to the start of the cycle [N m s]; r: (7,) its estimate of τ_e at
+    the start of the cycle [N m]."""
 
     s: jax.Array
     r: jax.Array
@@ -77,12 +82,16 @@ def observer_init(dec: Decoupled, qd: jax.Array) -> ObserverState:
     return ObserverState(s=mm(dec.kin.M, qd), r=jnp.zeros_like(qd))
 
 
-def observer_step(obs: ObserverState, dec: Decoupled, qd: jax.Array, tau: jax.Array, gain: jax.Array,
-                  dt: float) -> ObserverState:
-    """One cycle with the torque τ (7,) applied over the last period."""
+def observer_estimate(obs: ObserverState, kin: Kinematics, qd: jax.Array, gain: jax.Array) -> ObserverState:
+    """The estimate at the start of a cycle, r = K_O (M q̇ − s), from the cycle's M (7, 7) and q̇ (7,)."""
+    return obs._replace(r=gain * (mm(kin.M, qd) - obs.s))
+
+
+def observer_integrate(obs: ObserverState, dec: Decoupled, qd: jax.Array, tau: jax.Array, dt: float
+                       ) -> ObserverState:
+    """The integral through the cycle whose estimate ``obs.r`` is, with the torque τ (7,) applied over it."""
     kin = dec.kin
-    s = obs.s + dt * (tau + mm(dec.C.T, qd) - kin.g - kin.B * qd + obs.r)
-    return ObserverState(s=s, r=gain * (mm(kin.M, qd) - s))
+    return obs._replace(s=obs.s + dt * (tau + mm(dec.C.T, qd) - kin.g - kin.B * qd + obs.r))
 
 
 class CameraState(NamedTuple):
@@ -168,17 +177,17 @@ def step(state: SensingState, sp: SensingParams, scene: Scene, d, kin: Kinematic
     F_1e = F_1e.at[:3].set(-mm(kin.R, f_E))
     # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
     tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + mm(kin.J1[:3].T, d.xfrc_applied[ids.probe_body, :3])
-    tau_e = tau_e_true if ideal_tau_e else state.obs.r
+    obs = observer_estimate(state.obs, kin, d.qvel[:7], sp.observer_gain)
+    tau_e = tau_e_true if ideal_tau_e else obs.r
     cam = camera_step(state.cam, camera_truth(kin, hum, neck_R), k, t, k_cam, sp.camera_noise, camera_period,
                       camera_latency)
     qd = d.qvel[:7]
     qd_f = jnp.where(qd_tau > 0, state.qd + dt / (jnp.maximum(qd_tau, 0.0) + dt) * (qd - state.qd), qd)
     out = Sensed(f_E=f_E, F_1e=F_1e, f_z_true=f_z_true, tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0],
                  d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
-    return state._replace(ft=f_E, qd=qd_f, cam=cam), out
+    return state._replace(ft=f_E, qd=qd_f, obs=obs, cam=cam), out
 
 
-def observe(state: SensingState, dec: Decoupled, qd: jax.Array, tau: jax.Array, gain: jax.Array, dt: float
-            ) -> SensingState:
-    """The observer after the torque τ (7,) of this cycle was applied."""
-    return state._replace(obs=observer_step(state.obs, dec, qd, tau, gain, dt))
+def observe(state: SensingState, dec: Decoupled, qd: jax.Array, tau: jax.Array, dt: float) -> SensingState:
+    """The observer's integral through the cycle, after its torque τ (7,) was applied (its estimate: ``step``)."""
+    return state._replace(obs=observer_integrate(state.obs, dec, qd, tau, dt))

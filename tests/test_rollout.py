@@ -1,17 +1,15 @@
 """Closed-loop rollouts: scripted interactions drive their modes, experiment 2, a randomized batch and its
-run directory, and the momentum observer.  One rollout function is compiled for the whole module."""
+run directory.  One rollout function is compiled for the whole module.  (The momentum observer in closed
+loop: tests/test_controller.py.)"""
 
 import json
 import os
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import hicjax
-from hicjax import batch, config, dynamics, experiment, metrics, modes, plan, render, rollout, scenario, sensing
-from hicjax.scene import mjx
+from hicjax import batch, config, experiment, metrics, modes, plan, render, rollout, scenario
 
 DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
 
@@ -238,26 +236,6 @@ def test_metrics_of_the_undisturbed_scan(quiet):
     assert m["time_scanning"] > 4.0
     assert 0.1 < m["scan_progress"] < DURATION / config.Config().scenario.scan_T
     assert m["transitions"] >= 2  # waiting → recovery → scanning
-
-
-def test_momentum_observer_converges_on_a_constant_push(scene):
-    """The arm held by gravity compensation and damping; a constant 5 N m on joint 2 from t = 0."""
-    push = jnp.zeros(scene.mj.nv).at[1].set(5.0).at[3].set(-3.0)
-
-    def step(c, _):
-        d, obs = c
-        q, qd = d.qpos[:7], d.qvel[:7]
-        dec = dynamics.decouple(scene, q, qd)
-        tau = dec.kin.g + dec.kin.B * qd - 20.0 * qd - 200.0 * (q - jnp.asarray(scene.q_home))
-        obs = sensing.observer_step(obs, dec, qd, tau, 100.0, 1e-3)  # τ applied over the last period
-        d = mjx.step(scene.mx, d.replace(ctrl=tau, qfrc_applied=push))
-        return (d, obs), obs.r
-
-    d0 = hicjax.init_data(scene)
-    dec0 = dynamics.decouple(scene, d0.qpos[:7], d0.qvel[:7])
-    _, r = jax.jit(lambda c: jax.lax.scan(step, c, None, length=500))((d0, sensing.observer_init(dec0, d0.qvel[:7])))
-    np.testing.assert_allclose(r[-1], push[:7], atol=0.05)
-    assert float(jnp.abs(r[20] - push[:7]).max()) > 0.5, "it converges over time, not at once"
 
 
 RUN = {"run.rollouts": 4, "scenario.duration": DURATION, "run.seed": 3}
