@@ -1,9 +1,36 @@
 """Shared fixtures.  Expensive objects are module- or session-scoped so each jitted function compiles once."""
 
-import numpy as np
-import pytest
+import os
+import subprocess
+import sys
 
-import hicjax
+# XLA's CPU compiles are most of this suite's time (an MJX rollout program takes 40-60 s on two cores).  Its
+# legacy emitters compile those programs faster and run them slower, a gain where each program runs briefly:
+# measured on the 2-core CPU, the suite 964 s → 672 s (docs/performance.md).  The tests' subprocesses inherit
+# it.  Set only where this XLA knows the flag: an unknown flag aborts the process.
+FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
+
+
+def _xla_accepts(flag: str) -> bool:
+    probe = [sys.executable, "-c", "import jax; jax.devices()"]
+    env = {**os.environ, "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {flag}", "JAX_PLATFORMS": "cpu"}
+    return subprocess.run(probe, env=env, capture_output=True).returncode == 0
+
+
+if FAST_COMPILE not in os.environ.get("XLA_FLAGS", "") and _xla_accepts(FAST_COMPILE):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {FAST_COMPILE}".strip()
+
+
+
+def child_xla_flags(*flags: str) -> str:
+    """XLA_FLAGS for a test's subprocess: ``flags`` and this suite's compile setting."""
+    return " ".join(flags + ((FAST_COMPILE,) if FAST_COMPILE in os.environ.get("XLA_FLAGS", "") else ()))
+
+
+import numpy as np  # noqa: E402  (after XLA_FLAGS: XLA reads them when JAX starts its backend)
+import pytest  # noqa: E402
+
+import hicjax  # noqa: E402
 
 
 @pytest.fixture(scope="session")

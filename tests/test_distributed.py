@@ -10,6 +10,8 @@ import sys
 
 import numpy as np
 
+from tests.conftest import child_xla_flags
+
 CHILD = r"""
 import sys
 import jax
@@ -43,7 +45,7 @@ def _free_port() -> int:
 
 def test_two_processes_share_a_batch_and_get_the_whole_result(tmp_path):
     port = str(_free_port())
-    env = {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": ""}
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": child_xla_flags()}
     procs = [subprocess.Popen([sys.executable, "-c", CHILD, str(i), port, str(tmp_path / f"p{i}.npz")], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for i in range(2)]
     for p in procs:

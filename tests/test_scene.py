@@ -159,11 +159,17 @@ def test_published_limits_and_masses(scene):
 
 
 def test_init_data_is_type_stable(scene):
-    """A jitted step fed init_data and then its own output compiles once."""
-    step = jax.jit(lambda d: mjx.step(scene.mx, d))
-    d1 = step(hicjax.init_data(scene))
-    step(d1)
-    assert step._cache_size() == 1
+    """init_data's types are mjx.step's output types, leaf by leaf (pytree, shape, dtype, weak type: what a jitted
+    step's cache is keyed on), so a jitted step fed init_data and then its own output compiles once.  Checked on
+    the step's abstract evaluation: nothing is compiled."""
+    d0 = hicjax.init_data(scene)
+    d1 = jax.eval_shape(lambda d: mjx.step(scene.mx, d), d0)
+    assert jax.tree_util.tree_structure(d0) == jax.tree_util.tree_structure(d1)
+    typ = lambda x: (x.shape, jnp.dtype(x.dtype), bool(x.weak_type))
+    changed = [(jax.tree_util.keystr(path), typ(jax.typeof(a)), typ(b))
+               for (path, a), b in zip(jax.tree_util.tree_leaves_with_path(d0), jax.tree_util.tree_leaves(d1))
+               if typ(jax.typeof(a)) != typ(b)]
+    assert not changed, f"init_data's leaves differ from a step's output: {changed}"
 
 
 def test_scene_cli(capsys):

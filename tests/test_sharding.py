@@ -15,7 +15,7 @@ import tempfile
 
 import numpy as np
 
-from tests.conftest import child
+from tests.conftest import child, child_xla_flags
 
 CHILD = r"""
 import json, sys, time
@@ -44,7 +44,7 @@ json.dump({"placed": placed, "fields": list(rollout.Trajectory._fields),
 def start_child():
     """The two-device child (started by conftest at collection, so its compile overlaps the other modules)."""
     out, err = tempfile.TemporaryFile(), tempfile.TemporaryFile()
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
+    env = {**os.environ, "XLA_FLAGS": child_xla_flags("--xla_force_host_platform_device_count=2"), "JAX_PLATFORMS": "cpu"}
     return subprocess.Popen([sys.executable, "-c", CHILD], env=env, stdout=out, stderr=err), out, err
 
 
