@@ -177,11 +177,11 @@ def step(state: SensingState, sp: SensingParams, scene: Scene, d, kin: Kinematic
     F_1e = F_1e.at[:3].set(-mm(kin.R, f_E))
     # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
     tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + mm(kin.J1[:3].T, d.xfrc_applied[ids.probe_body, :3])
-    obs = observer_estimate(state.obs, kin, d.qvel[:7], sp.observer_gain)
+    qd = d.qvel[:7]
+    obs = observer_estimate(state.obs, kin, qd, sp.observer_gain)
     tau_e = tau_e_true if ideal_tau_e else obs.r
     cam = camera_step(state.cam, camera_truth(kin, hum, neck_R), k, t, k_cam, sp.camera_noise, camera_period,
                       camera_latency)
-    qd = d.qvel[:7]
     qd_f = jnp.where(qd_tau > 0, state.qd + dt / (jnp.maximum(qd_tau, 0.0) + dt) * (qd - state.qd), qd)
     out = Sensed(f_E=f_E, F_1e=F_1e, f_z_true=f_z_true, tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0],
                  d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)

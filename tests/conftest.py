@@ -21,7 +21,6 @@ if FAST_COMPILE not in os.environ.get("XLA_FLAGS", "") and _xla_accepts(FAST_COM
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {FAST_COMPILE}".strip()
 
 
-
 def child_xla_flags(*flags: str) -> str:
     """XLA_FLAGS for a test's subprocess: ``flags`` and this suite's compile setting."""
     return " ".join(flags + ((FAST_COMPILE,) if FAST_COMPILE in os.environ.get("XLA_FLAGS", "") else ()))
