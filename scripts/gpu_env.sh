@@ -1,5 +1,6 @@
-# Sourced by the GPU scripts: MuJoCo's wheels (and cmaes) from .whl/ into /tmp/site, where the machine has
-# JAX with CUDA but no MuJoCo; the paths, the compilation cache and the card's name in $OUT/gpu.txt.
+# Sourced by the GPU scripts: MuJoCo's wheels (and cmaes) from .whl/ (bash scripts/gpu_wheels.sh fetches them)
+# into /tmp/site, where the machine has JAX with CUDA but no MuJoCo; the paths, the compilation cache and the
+# card's name in $OUT/gpu.txt.
 OUT=${OUT:-runs/gpu}
 mkdir -p "$OUT"
 if ! PYTHONPATH=/tmp/site python3 -c "import mujoco.mjx, cmaes" 2>/dev/null; then
