@@ -8,7 +8,7 @@ platforms=""
 for p in manylinux_2_28_x86_64 manylinux_2_27_x86_64 manylinux_2_17_x86_64 manylinux2014_x86_64 any; do
   platforms="$platforms --platform $p"
 done
-# the versions pyproject.toml pins (mujoco 4.0.x with mujoco-mjx 3.17)
+# the oldest versions pyproject.toml allows (mujoco 4.0.x with mujoco-mjx 3.17), the ones the tests validate
 python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp $platforms \
   -d .whl mujoco==4.0.1 mujoco-core==4.0.1 mujoco-mjx==3.17.0 cmaes glfw pyopengl trimesh
 ls -l .whl
