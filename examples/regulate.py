@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import hicjax
-from hicjax import config, controller, dynamics, plan
+from hicjax import config, controller, dynamics, plan, robot
 from hicjax.scene import mjx
 
 scene = hicjax.load_scene()
@@ -18,9 +18,9 @@ tau_max = jnp.asarray(scene.tau_max)
 
 def step(d, _):
     q, qd = d.qpos[:7], d.qvel[:7]
-    info = controller.torque(dynamics.decouple(scene, q, qd), qd, q[0], desired, params.K1g, params.K2g, params,
-                             tau_max=tau_max)
-    return mjx.step(scene.mx, d.replace(ctrl=info.tau)), info.x1_err
+    info = controller.torque(dynamics.decouple(scene, q, qd), qd, q[0], desired, params.K1g, params.K2g, params)
+    tau, _ = robot.saturate(info.tau_cmd, tau_max)  # the joints' torque limits
+    return mjx.step(scene.mx, d.replace(ctrl=tau)), info.x1_err
 
 
 _, err = jax.jit(lambda d: jax.lax.scan(step, d, None, length=2000))(hicjax.init_data(scene))

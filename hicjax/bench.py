@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import config, dynamics, objective, tables
+from hicjax import config, dynamics, objective, robot, tables
 from hicjax import controller as ctl
 from hicjax.plan import make_plan
 from hicjax.scene import init_data, load_scene, mjx
@@ -115,8 +115,8 @@ def programs(steps: int, overrides: dict | None = None):
         def one(acc, x):
             q, qd = x
             info = ctl.torque(dynamics.decouple(scene, q, qd), qd, q[0], des, params.K1g, params.K2g, params,
-                              tau_max=tau_max, inertia_damping=False)
-            return acc + info.tau, None
+                              inertia_damping=False)
+            return acc + robot.saturate(info.tau_cmd, tau_max)[0], None
         return jax.lax.scan(one, jnp.zeros(7), (qs, qds))[0]
 
     def closed(sc, var, k):

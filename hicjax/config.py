@@ -96,7 +96,7 @@ class ModesCfg:
                                                         "mode's after a change [s]; 0: switch at once (the paper)")
     stiffness_law: str = _field("default", choices=("default", "paper", "per_mode"), traced=True,
                                 doc="default: a_p gates modes only; paper: K1 also scaled by (1-a_p); per_mode: "
-                                    "fixed impedances switched with the mode (prior work's baseline, factors.mode_stiffness)")
+                                    "fixed impedances switched with the mode (prior work's baseline, stiffness.mode_stiffness)")
     an_compliance: bool = _field(True, traced=True, doc="K2 drops with a_n (contacting); false: K2 = (1-a_h) K2g")
     condition: str = _field("c_precedence", choices=("c_precedence", "or_grouped"), traced=True,
                             doc="Algorithm 1's task test: c_precedence reads (‖x̃‖<ε && a_p>a_pt || a_f>a_ft) as C does, "

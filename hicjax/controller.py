@@ -1,8 +1,8 @@
 """The unified interaction controller's torque law (paper §IV-A, eqs. controller, τ_d, τ1, τ2).
 
 The controller stage: no state.  Inputs per cycle: the decoupled dynamics (``dynamics.decouple``), q̇ (and its
-filtered value for the damping), the desired values, the applied stiffness, τ_e.  Output: ``TorqueInfo``, the
-raw command and its terms (the robot interface then limits it).
+filtered value for the damping), the desired values, the applied stiffness, τ_e.  Output: ``Signals.info``, a
+``TorqueInfo``: the raw command and its terms (the tank gates it, the robot interface then limits it).
 
     τ = g + B q̇ + τ_d + τ1 + τ2 [− τ_e]
     τ_d = J̄1ᵀ μ12 v2 + J̄2ᵀ μ21 v1                       (no power: τ_dᵀ q̇ = 0)
@@ -29,6 +29,7 @@ import jax.numpy as jnp
 
 from hicjax import linalg, so3
 from hicjax.dynamics import Decoupled
+from hicjax.signals import Context, Signals
 
 
 class ControllerParams(NamedTuple):
@@ -46,7 +47,7 @@ class ControllerParams(NamedTuple):
       kinematic_null: () 0 → the dynamically consistent law, 1 → kinematic null-space projection with
         C q̇ compensation instead of τ_d (ablation; see the module docstring).
       stiffness_filter: () time constant [s] of the first-order filter between the stiffness schedules and the
-        applied stiffness (``factors.filtered``); 0: none.  stiffness_rise: () [s] its time constant while
+        applied stiffness (``stiffness.filtered``); 0: none.  stiffness_rise: () [s] its time constant while
         the stiffness rises.
       velocity_filter: () time constant [s] of the first-order filter of the joint velocity the damping acts on
         (``sensing``); 0: none.
@@ -87,15 +88,13 @@ class Desired(NamedTuple):
 
 
 class TorqueInfo(NamedTuple):
-    """What the law computed, for the Trajectory and the tests.
+    """What the law computed: its raw command and the terms the tank and the record need.
 
     Attributes:
-      tau_cmd: (7,) torque before saturation.  tau: (7,) applied (saturated) torque [N m].
-      saturation: () largest |τ_cmd| − τ_max over the joints, 0 when no joint saturates [N m].
-      tau_d, tau1, tau2: (7,) the three terms, tau1 without its feed-forward part (in tau_ff); under
-        ``kinematic_null`` tau_d holds the full Coriolis compensation C q̇ that replaces the decoupling terms.  x1_err: (6,) x̃1.  x2_err: () x̃2.
-      D1: (6, 6), D2: () the damping used.
-      tau_ff: (7,) the feed-forward part of τ_cmd: τ_d (or C q̇) and J1ᵀ(Λ1 ẍ1d + μ11 ẋ1d + D1 ẋ1d).
+      tau_cmd: (7,) the law's raw command [N m] (the robot interface rate-limits and saturates it: ``robot``).
+      x1_err: (6,) x̃1.  x2_err: () x̃2.
+      tau_ff: (7,) the feed-forward part of τ_cmd: τ_d (or C q̇ under ``kinematic_null``) and
+        J1ᵀ(Λ1 ẍ1d + μ11 ẋ1d + D1 ẋ1d).
       tau_cp: (7,) J2ᵀ f2 + τ_lim − τ2, the torque that would turn the strictly projected null-space torque into
         the passive, unprojected J2ᵀ f2 + τ_lim (f2 = −K2 x̃2 − D2 q̇1, τ_lim the joint-limit torque); not part of
         τ_cmd (``gated``).
@@ -104,15 +103,8 @@ class TorqueInfo(NamedTuple):
     """
 
     tau_cmd: jax.Array
-    tau: jax.Array
-    saturation: jax.Array
-    tau_d: jax.Array
-    tau1: jax.Array
-    tau2: jax.Array
     x1_err: jax.Array
     x2_err: jax.Array
-    D1: jax.Array
-    D2: jax.Array
     tau_ff: jax.Array
     tau_cp: jax.Array
     tau_damp: jax.Array
@@ -163,7 +155,7 @@ def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerPara
 
 
 def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.Array, K2: jax.Array,
-           params: ControllerParams, *, tau_max: jax.Array, tau_e: jax.Array | None = None,
+           params: ControllerParams, *, tau_e: jax.Array | None = None,
            x1_err: jax.Array | None = None, qd_damping: jax.Array | None = None,
            inertia_damping: bool = True, q: jax.Array | None = None, q_range: tuple | None = None) -> TorqueInfo:
     """The control torque at one state.
@@ -172,7 +164,7 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
       dec: decoupled quantities at (q, q̇) (``dynamics.decouple``).
       qd: (7,) joint velocity [rad/s].  q1: () joint-1 angle x2 [rad].
       des: desired values.  K1: (6,) and K2: () current stiffness (after the factor schedules).
-      params: controller parameters.  tau_max: (7,) the joints' torque limits [N m] (``Scene.tau_max``).
+      params: controller parameters.
       tau_e: (7,) measured external torque, used only when ``params.cancel_external`` is nonzero.
       x1_err: (6,) x̃1 when the caller has it already (``pose_error``), else computed here.
       qd_damping: (7,) the joint velocity the damping terms and the friction compensation act on (a low-pass
@@ -210,12 +202,18 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd_damping + tau_ff + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e
-    tau = jnp.clip(tau_cmd, -tau_max, tau_max)
-    saturation = linalg.fold(jnp.maximum, jnp.maximum(jnp.abs(tau_cmd) - tau_max, 0.0))
     tau_damp = (mm(-mm(D1, x1_dot), J1)).at[0].add(-D2 * x2_dot)
-    return TorqueInfo(tau_cmd=tau_cmd, tau=tau, saturation=saturation, tau_d=tau_d, tau1=tau1, tau2=tau2,
-                      x1_err=x1_err, x2_err=x2_err, D1=D1, D2=D2, tau_ff=tau_ff, tau_cp=tau_cp,
+    return TorqueInfo(tau_cmd=tau_cmd, x1_err=x1_err, x2_err=x2_err, tau_ff=tau_ff, tau_cp=tau_cp,
                       tau_damp=tau_damp, V_lim=V_lim)
+
+
+def step(ctx: Context, state: None, sp, sig: Signals) -> tuple[None, Signals]:
+    """The law at the cycle's state with the applied stiffness and set-points (``Signals.des``, ``x1_err``)."""
+    y = sig.y
+    info = torque(sig.dec, sig.qd, sig.q[0], sig.des, sig.K1, sig.K2, sp.controller, tau_e=y.tau_e,
+                  x1_err=sig.x1_err, qd_damping=y.qd_f, inertia_damping=ctx.rs.inertia_damping, q=sig.q,
+                  q_range=(ctx.q_lo, ctx.q_hi))
+    return state, sig._replace(info=info)
 
 
 def gated(info: TorqueInfo, g: jax.Array) -> jax.Array:

@@ -2,7 +2,7 @@
 they exert on the robot.
 
 State: ``HumansState`` (where the doctor's grasp began).  Inputs per cycle: the scenario, the time, the arm's
-kinematics and joint velocity.  Outputs (``Humans``): the neck frame's origin, both hands, each hand's nearest
+kinematics and joint velocity.  Outputs (``Humans``): the patient (neck) frame's origin, both hands, each hand's nearest
 link surface, the force on the probe (the patient's push and the doctor's grasp, below the F/T sensor, which
 measures them as the real one would), its wrench at the probe's centre of mass, the joint torque of the hands'
 contacts with the links, and the grasp and link force magnitudes.
@@ -36,7 +36,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax import dynamics, linalg
+from hicjax.profiles import smoothstep
 from hicjax.scenario import ELBOW, Event, Geometry, Scenario, lateral
+from hicjax.signals import Context, Signals
 
 GRASP_K, GRASP_C = 300.0, 20.0  # hand–probe coupling [N/m], [N s/m]
 GRASP_OFFSET = 0.06  # [m] hand centre beside the TCP while holding it (hand radius + half the probe)
@@ -68,20 +70,22 @@ class Humans(NamedTuple):
     """The humans' stage outputs of one cycle.
 
     Attributes:
-      neck_p: (3,) neck frame origin [m] (the patient's, to which the scan path is attached).  neck_q: (3,) the
-        neck's displacement and neck_v: (3,) its rate, in the neck frame [m, m/s], which ``physics.step`` drives
-        the neck's joints with.  neck_at: (3,) where the neck is, world [m] (what the camera sees the probe on).
+      patient_p: (3,) the patient frame's origin [m] (to which the scan path is attached).  neck_q: (3,) the
+        neck's displacement and neck_v: (3,) its rate, in the patient frame [m, m/s], which ``physics.advance``
+        drives the neck's joints with.  neck_origin: (3,) where the neck is, world [m] (the patient frame's origin
+        moved by the neck's displacement: what the camera sees the probe on).
       hands: ((3,), (3,)) left and right hand centres [m].
       hand_links: (HandLink, HandLink) of the two hands.
       f_probe: (3,) force on the probe at the TCP [N].  xfrc: (6,) the same as a wrench at the probe's centre of
         mass (MuJoCo's xfrc_applied).  tau_link: (7,) joint torque of the link contacts [N m].
       f_grasp: () hand–probe coupling force [N].  f_link: () doctor–link contact force [N].
+      side: () ±1, the sign of Δ that turns joint 1 away from the nearer hand (``avoid_side``).
     """
 
-    neck_p: jax.Array
+    patient_p: jax.Array
     neck_q: jax.Array
     neck_v: jax.Array
-    neck_at: jax.Array
+    neck_origin: jax.Array
     hands: tuple
     hand_links: tuple
     f_probe: jax.Array
@@ -89,15 +93,7 @@ class Humans(NamedTuple):
     tau_link: jax.Array
     f_grasp: jax.Array
     f_link: jax.Array
-
-
-def init() -> HumansState:
-    return HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False))
-
-
-def _smoothstep(x):
-    x = jnp.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
+    side: jax.Array
 
 
 REACH = 0.4  # [m] the doctor's hand comes in toward the arm from this far out on its side
@@ -105,7 +101,7 @@ REACH = 0.4  # [m] the doctor's hand comes in toward the arm from this far out o
 
 def window(ev: Event, t, ramp):
     """0 before, 1 inside [t0, t0 + dur] (smooth ramps of ``ramp`` s at each end), 0 after; 0 if off."""
-    w = _smoothstep((t - ev.t0) / ramp) * _smoothstep((ev.t0 + ev.dur - t) / ramp)
+    w = smoothstep((t - ev.t0) / ramp) * smoothstep((ev.t0 + ev.dur - t) / ramp)
     return jnp.where(ev.on, w, 0.0)
 
 
@@ -136,12 +132,12 @@ def _grasping_hand(sc: Scenario, geo: Geometry, t, tcp, state: HumansState):
     beside = jnp.asarray(geo.lateral) * GRASP_OFFSET
     lead = sc.lead_dir * g.mag * jnp.sin(np.pi * jnp.clip((t_rel - hold_start) / g.dur, 0.0, 1.0))
     target = anchor + lead
-    reach = _smoothstep(t_rel / GRASP_REACH)
-    leave = _smoothstep((t_rel - hold_start - g.dur) / GRASP_REACH)
+    reach = smoothstep(t_rel / GRASP_REACH)
+    leave = smoothstep((t_rel - hold_start - g.dur) / GRASP_REACH)
     hand_free = jnp.where(t_rel < hold_start, park_l + (tcp + beside - park_l) * reach,
                           target + beside + (park_l - target - beside) * leave)
     left = jnp.where(g.on & (t_rel >= 0), jnp.where(hold, target + beside, hand_free), park_l)
-    w_g = jnp.where(hold, _smoothstep((t_rel - hold_start) / 0.1), 0.0)  # 0.1 s grip build-up
+    w_g = jnp.where(hold, smoothstep((t_rel - hold_start) / 0.1), 0.0)  # 0.1 s grip build-up
     return left, w_g, target, HumansState(anchor=anchor, grasped=grasped)
 
 
@@ -212,12 +208,23 @@ def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: ja
     return tau, f_link
 
 
-def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics, qd: jax.Array
+def init(ctx: Context, sp, sig: Signals) -> tuple[HumansState, Signals]:
+    """Nothing has begun; the humans parked (``parked``)."""
+    return HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False)), sig._replace(hum=parked(ctx.geo, sig.dec.kin))
+
+
+def step(ctx: Context, state: HumansState, sp, sig: Signals) -> tuple[HumansState, Signals]:
+    """The humans of the cycle's scenario and time (``move``)."""
+    state, hum = move(state, sig.sc, ctx.geo, sig.t, sig.dec.kin, sig.qd)
+    return state, sig._replace(hum=hum)
+
+
+def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics, qd: jax.Array
          ) -> tuple[HumansState, Humans]:
     """The humans at time t [s] against the arm's current kinematics and joint velocity qd (7,)."""
-    neck_R = jnp.asarray(geo.patient_R, float)
+    patient_R = jnp.asarray(geo.patient_R, float)
     (frame, neck_q), (_, neck_v) = jax.jvp(lambda s: patient_offset(sc, s), (t,), (jnp.ones_like(t),))
-    neck_p = jnp.asarray(geo.patient_p, float) + linalg.mm(neck_R, frame)
+    patient_p = jnp.asarray(geo.patient_p, float) + linalg.mm(patient_R, frame)
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
     right, push, push_at, pushing = _arm_hand(sc, geo, t, kin)
     hands = (left, right)
@@ -229,19 +236,20 @@ def step(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     f_probe = f_push + f_grasp
     com = kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
-    neck_at = jnp.asarray(geo.patient_p, float) + linalg.mm(neck_R, neck_q)
-    return state, Humans(neck_p=neck_p, neck_q=neck_q, neck_v=neck_v, neck_at=neck_at, hands=hands, hand_links=hand_links, f_probe=f_probe, xfrc=xfrc,
-                         tau_link=tau_link, f_grasp=linalg.safe_norm(f_grasp), f_link=f_link)
+    neck_origin = jnp.asarray(geo.patient_p, float) + linalg.mm(patient_R, neck_q)
+    return state, Humans(patient_p=patient_p, neck_q=neck_q, neck_v=neck_v, neck_origin=neck_origin, hands=hands,
+                         hand_links=hand_links, f_probe=f_probe, xfrc=xfrc, tau_link=tau_link,
+                         f_grasp=linalg.safe_norm(f_grasp), f_link=f_link, side=avoid_side(kin, hands))
 
 
 def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
     """The humans before anything happens: the neck at rest, both hands parked, no forces."""
     hands = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
     z3, z = jnp.zeros(3), jnp.zeros(())
-    return Humans(neck_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3,
-                  neck_at=jnp.asarray(geo.patient_p, float), hands=hands,
+    return Humans(patient_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3,
+                  neck_origin=jnp.asarray(geo.patient_p, float), hands=hands,
                   hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, xfrc=jnp.zeros(6),
-                  tau_link=jnp.zeros(7), f_grasp=z, f_link=z)
+                  tau_link=jnp.zeros(7), f_grasp=z, f_link=z, side=avoid_side(kin, hands))
 
 
 def avoid_side(kin: dynamics.Kinematics, hands) -> jax.Array:

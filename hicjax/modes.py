@@ -30,10 +30,11 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hicjax import so3
+from hicjax import profiles, so3
 from hicjax.controller import Desired
 from hicjax.factors import Factors, Thresholds
 from hicjax.linalg import mm, safe_norm
+from hicjax.signals import Context, Signals
 
 WAITING, SCANNING, RECOVERY, GUIDING, AVOIDING, CONTACTING = range(6)
 MODE_NAMES = ("waiting", "scanning", "recovery", "guiding", "avoiding", "contacting")
@@ -150,25 +151,20 @@ def path_point(path: ScanPath, t_p: jax.Array) -> jax.Array:
 def min_jerk(p0, R0, p1, R1, t, T):
     """Min-jerk from (p0, R0) to (p1, R1) over T [s], at time t (clipped to [0, T]).
 
-    Position p0 + (p1 − p0) s(τ), orientation R0 Exp(s(τ) Log(R0ᵀ R1)) (on SO(3)), s(τ) = 10τ³ − 15τ⁴ + 6τ⁵.
-    Returns (p (3,), R (3, 3), v (6,), a (6,)) with v, a = linear over angular, in the frame of p0, R0.
+    Position p0 + (p1 − p0) s(u), orientation R0 Exp(s(u) Log(R0ᵀ R1)) (on SO(3)), s = ``profiles.min_jerk``,
+    u = t / T.  Returns (p (3,), R (3, 3), v (6,), a (6,)) with v, a = linear over angular, in the frame of
+    p0, R0.
     """
-    tau = jnp.clip(t / T, 0.0, 1.0)
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    sd = 30.0 * tau**2 * (1.0 - tau) ** 2 / T
-    sdd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2
+    u = jnp.clip(t / T, 0.0, 1.0)
+    s = profiles.min_jerk(u)
+    sd = 30.0 * u**2 * (1.0 - u) ** 2 / T
+    sdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / T**2
     phi = so3.log(mm(R0.T, R1))  # body-frame rotation vector
     dp = p1 - p0
     omega_dir = mm(R0, phi)  # ω = R0 φ ṡ (R0 Exp(sφ) φ = R0 φ)
     v = jnp.concatenate([dp * sd, omega_dir * sd])
     a = jnp.concatenate([dp * sdd, omega_dir * sdd])
     return p0 + dp * s, mm(R0, so3.exp(s * phi)), v, a
-
-
-def _smooth(tau):
-    """The min-jerk profile s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on [0, 1]."""
-    tau = jnp.clip(tau, 0.0, 1.0)
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
 
 
 def handover(state: ModeState, entered: jax.Array, des: Desired, T_h: jax.Array, dt: float
@@ -185,7 +181,7 @@ def handover(state: ModeState, entered: jax.Array, des: Desired, T_h: jax.Array,
         (state.last_p, state.ho_p), (state.last_R, state.ho_R), (state.last_q1, state.ho_q1),
         (state.last_v, state.ho_v), (state.last_a, state.ho_a)))
     T = jnp.where(T_h > 0, T_h, 1.0)
-    s = _smooth(ho_t / T)
+    s = profiles.min_jerk(ho_t / T)
     blend = Desired(p=ho_p + s * (des.p - ho_p), R=mm(ho_R, so3.exp(s * so3.log(mm(ho_R.T, des.R)))),
                     v=ho_v + s * (des.v - ho_v), a=ho_a + s * (des.a - ho_a), q1=ho_q1 + s * (des.q1 - ho_q1))
     out = jax.tree_util.tree_map(lambda b, d: jnp.where(T_h > 0, b, d), blend, des)
@@ -214,19 +210,35 @@ def _x2d(state: ModeState, mode, cycle, f: Factors, mp: ModeParams, path: ScanPa
     return x2d_rec, jnp.where(((mode == RECOVERY) | (mode == GUIDING)) & (mp.handover_time > 0), held, task)
 
 
-def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,
-         neck_p, neck_R, t, side, dt) -> tuple[ModeState, Desired]:
+def init(ctx: Context, sp, sig: Signals) -> tuple[ModeState, Signals]:
+    """Waiting at the arm's pose before the first cycle."""
+    kin = sig.dec.kin
+    state = init_state(kin.p, kin.R, sig.q[0])
+    return state, sig._replace(mode=state.mode)
+
+
+def step(ctx: Context, state: ModeState, sp, sig: Signals) -> tuple[ModeState, Signals]:
+    """Algorithm 1 on the cycle's factors (``advance``): the mode, whether it changed, the desired values."""
+    kin, hum = sig.dec.kin, sig.hum
+    new, des = advance(state, sig.fa, sp.thresholds, sp.modes, sig.sc.path, p=kin.p, R=kin.R, q1=sig.q[0],
+                       patient_p=hum.patient_p, patient_R=ctx.patient_R, t=sig.t,
+                       side=hum.side, dt=ctx.dt)
+    return new, sig._replace(mode=new.mode, mode_changed=(new.mode != state.mode) & (sig.k > 0), des=des)
+
+
+def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,
+            patient_p, patient_R, t, side, dt) -> tuple[ModeState, Desired]:
     """One control cycle of Algorithm 1.
 
     Args:
       state: the mode state.  f: factors.  th: thresholds.  mp: mode parameters.  path: the scan.
       p (3,), R (3, 3), q1 (): current TCP pose (world) and joint-1 angle.
-      neck_p (3,), neck_R (3, 3): neck frame in world.  t: () time [s].
+      patient_p (3,), patient_R (3, 3): the patient (neck) frame in world.  t: () time [s].
       side: () ±1, the sign of Δ that moves the arm away from the nearest hand.  dt: control period [s].
     Returns:
       (new state, desired values; v and a are nonzero only in recovery, which uses the tracking form).
     """
-    to_world = lambda x: neck_p + mm(neck_R, x)
+    to_world = lambda x: patient_p + mm(patient_R, x)
     target_n = path_point(path, state.t_p)  # x_d(t_p), neck frame
     target_R_n = path.R
     err = safe_norm(p - to_world(target_n))
@@ -241,8 +253,8 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
 
     start_rec = entered & (mode == RECOVERY)
     rec_t = jnp.where(start_rec, 0.0, state.rec_t + dt)
-    rec_p0 = jnp.where(start_rec, mm(neck_R.T, p - neck_p), state.rec_p0)
-    rec_R0 = jnp.where(start_rec, mm(neck_R.T, R), state.rec_R0)
+    rec_p0 = jnp.where(start_rec, mm(patient_R.T, p - patient_p), state.rec_p0)
+    rec_R0 = jnp.where(start_rec, mm(patient_R.T, R), state.rec_R0)
     x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side, dt)
 
     main_task = (mode == SCANNING) | (mode == AVOIDING) | (mode == CONTACTING)
@@ -251,12 +263,12 @@ def step(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: Sca
     # desired values of each mode
     rp, rR, rv, ra = min_jerk(rec_p0, rec_R0, target_n, target_R_n, rec_t, mp.T_rec)
     zero6 = jnp.zeros(6, p.dtype)
-    task = (to_world(target_n), mm(neck_R, target_R_n), zero6, zero6, path.q1 + x2d_offset)
+    task = (to_world(target_n), mm(patient_R, target_R_n), zero6, zero6, path.q1 + x2d_offset)
     options = {
         WAITING: (hold_p, hold_R, zero6, zero6, hold_q1),
         SCANNING: task,
-        RECOVERY: (to_world(rp), mm(neck_R, rR), jnp.concatenate([mm(neck_R, rv[:3]), mm(neck_R, rv[3:])]),
-                   jnp.concatenate([mm(neck_R, ra[:3]), mm(neck_R, ra[3:])]), x2d_rec),
+        RECOVERY: (to_world(rp), mm(patient_R, rR), jnp.concatenate([mm(patient_R, rv[:3]), mm(patient_R, rv[3:])]),
+                   jnp.concatenate([mm(patient_R, ra[:3]), mm(patient_R, ra[3:])]), x2d_rec),
         GUIDING: (p, R, zero6, zero6, q1),
         AVOIDING: task,
         CONTACTING: task,

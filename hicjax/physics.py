@@ -1,8 +1,9 @@
 """The physics stage: the simulated world (MJX) — the arm under the commanded torque, the neck's tissue,
 the mocap bodies of the patient and the doctor's hands — advanced by one ``mjx.step``.
 
-State: ``mjx.Data``.  Inputs per cycle: the torque (7,), the humans' poses and forces.  Output: the next
-``mjx.Data`` and the mocap positions applied (recorded for replays).  The simulated model is the nominal one
+State: ``mjx.Data``.  Two calls per cycle: ``read`` at its start gives the arm's joint state and its decoupled
+dynamics (``Signals.q``, ``qd``, ``dec``); ``step`` applies the sent torque and the humans' poses and forces and
+advances the simulator (``Signals.d_next`` and the mocap positions applied, recorded for replays).  The simulated model is the nominal one
 with the rollout's ``ModelVariation`` applied (``simulated_model``); the controller keeps the nominal one.
 """
 
@@ -12,9 +13,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hicjax import dynamics
 from hicjax.humans import Humans
 from hicjax.scenario import Geometry, ModelVariation
 from hicjax.scene import Scene, init_data, mjx
+from hicjax.signals import Context, Signals
 
 
 def simulated_model(scene: Scene, var: ModelVariation):
@@ -30,19 +33,34 @@ def simulated_model(scene: Scene, var: ModelVariation):
     )
 
 
-def init(scene: Scene, geo: Geometry) -> mjx.Data:
-    """The arm at home, at rest, the patient at its place."""
-    d = init_data(scene)
-    return d.replace(mocap_pos=d.mocap_pos.at[scene.ids.patient_mocap].set(jnp.asarray(geo.patient_p, d.qpos.dtype)))
+def init(ctx: Context, sp, sig: Signals) -> tuple[mjx.Data, Signals]:
+    """The arm at home, at rest, the patient at its place; the signals of ``read``."""
+    d = init_data(ctx.scene)
+    d = d.replace(mocap_pos=d.mocap_pos.at[ctx.scene.ids.patient_mocap].set(jnp.asarray(ctx.geo.patient_p,
+                                                                                        d.qpos.dtype)))
+    return read(ctx, d, sp, sig)
 
 
-def step(scene: Scene, geo: Geometry, mx_sim, d: mjx.Data, tau: jax.Array, hum: Humans) -> tuple[mjx.Data, jax.Array]:
+def read(ctx: Context, d: mjx.Data, sp, sig: Signals) -> tuple[mjx.Data, Signals]:
+    """The cycle's start: the arm's q, q̇ (7,) and the decoupled dynamics at them, from the simulator's data."""
+    q, qd = d.qpos[:7], d.qvel[:7]
+    return d, sig._replace(d=d, q=q, qd=qd, dec=dynamics.decouple(ctx.scene, q, qd))
+
+
+def step(ctx: Context, d: mjx.Data, sp, sig: Signals) -> tuple[mjx.Data, Signals]:
+    """The simulator's step with the sent torque and the humans (``advance``) in the simulated model."""
+    d, mocap_pos = advance(ctx.scene, ctx.geo, sig.model, d, sig.sent.tau, sig.hum)
+    return d, sig._replace(d_next=d, mocap_pos=mocap_pos)
+
+
+def advance(scene: Scene, geo: Geometry, mx_sim, d: mjx.Data, tau: jax.Array, hum: Humans
+            ) -> tuple[mjx.Data, jax.Array]:
     """One simulator step with the torque τ (7,) [N m] and the humans' mocap poses and forces applied; the
     neck's driven joints get the patient's displacement and its rate (MJX does not move a mocap body's children).
     Returns (next data, the mocap positions applied (nmocap, 3))."""
     ids = scene.ids
     drive_q, drive_v = np.array(ids.patient_qpos), np.array(ids.patient_dof)
-    mocap_pos = d.mocap_pos.at[ids.patient_mocap].set(hum.neck_p)
+    mocap_pos = d.mocap_pos.at[ids.patient_mocap].set(hum.patient_p)
     mocap_pos = mocap_pos.at[ids.hand_mocap[0]].set(hum.hands[0]).at[ids.hand_mocap[1]].set(hum.hands[1])
     mocap_quat = d.mocap_quat.at[ids.patient_mocap].set(jnp.asarray(geo.patient_quat, float))
     d = d.replace(ctrl=tau, mocap_pos=mocap_pos, mocap_quat=mocap_quat, qpos=d.qpos.at[drive_q].set(hum.neck_q),

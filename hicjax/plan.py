@@ -18,7 +18,7 @@ import jax.numpy as jnp
 from hicjax import config as config_mod
 from hicjax.config import Config, ConfigError
 from hicjax.controller import ControllerParams
-from hicjax.factors import FactorParams, PerMode, Thresholds, mode_table
+from hicjax.factors import FactorParams, Thresholds
 from hicjax.scenario import scan_stiffness_scale
 from hicjax.modes import ModeParams
 from hicjax.robot import RobotParams
@@ -26,6 +26,7 @@ from hicjax.rollout import RolloutSpec, StudyParams, make_rollout
 from hicjax.scenario import Batch, Geometry, geometry, sample_batch
 from hicjax.scene import Scene, is_warp, load_scene
 from hicjax.sensing import SensingParams
+from hicjax.stiffness import PerMode, mode_table
 from hicjax.tank import TankParams
 
 AVOID_MARGIN = 0.1  # [rad] avoiding keeps q1 this far inside its limits

@@ -1,11 +1,13 @@
 """The closed loop: one control cycle as a pipeline of stages and a rollout of all cycles.
 
-    humans → sensing → factors → modes → tank → controller → robot interface → physics → (observer) → record
+    physics.read → humans → sensing → factors → modes → stiffness → tank.apply → controller → tank.inject
+    → robot → physics.step → sensing.observe → tank.settle → record
 
-Each stage is a module with its own state and ``step`` (``humans``, ``sensing``, ``factors`` (stateless),
-``modes``, ``tank``, ``controller`` (stateless), ``robot``, ``physics``); ``cycle`` calls them in that order and
-``initial`` is their ``init``s.  ``record.scan`` runs the cycles and folds each cycle's ``Trajectory`` record
-into windows of ``stride`` cycles.
+Every stage has one signature, ``state, sig = stage.step(ctx, state, sp, sig)`` (``signals``): its own state
+(``None`` for the stateless factors, stiffness and controller), the StudyParams, and the Signals record of what
+the stages before it computed in this cycle.  ``CYCLE`` lists them; ``initial`` is their ``init``s in the same
+order, and the cycle's ``Trajectory`` record is made from the new states and the signals.  ``record.scan`` runs
+the cycles and folds the records into windows of ``stride`` cycles.
 
 Timing of one cycle k (t = k dt): the arm state (q, q̇) is read from the simulator; the F/T reading and the
 simulator's constraint forces are those of the step just taken (one cycle old, as on a real 1 kHz loop);
@@ -21,10 +23,11 @@ import jax
 import jax.numpy as jnp
 
 from hicjax import controller as ctl
-from hicjax import dynamics, factors, humans, linalg, modes, physics, record, robot, scenario, sensing, tank
+from hicjax import factors, humans, linalg, modes, physics, record, robot, scenario, sensing, stiffness, tank
 from hicjax.record import Count, Last, Least, Mean, Peak
 from hicjax.scenario import Geometry, ModelVariation, Scenario
 from hicjax.scene import Scene, mjx
+from hicjax.signals import Context, Signals
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,18 +62,28 @@ class StudyParams(NamedTuple):
     an_compliance: jax.Array  # () 1: K2 drops with a_n (modes.an_compliance)
     design_force: jax.Array  # () [N] the scan path lies at the design depth for this force (scenario.design_depth,
     #                           from the rollout's own gains); 0: at scenario.path_depth as sampled
-    per_mode: factors.PerMode  # fixed impedances per mode (modes.stiffness_law = per_mode)
+    per_mode: stiffness.PerMode  # fixed impedances per mode (modes.stiffness_law = per_mode)
 
 
 class Carry(NamedTuple):
+    """The stages' states, carried from cycle to cycle (the stateless stages have none)."""
+
     d: mjx.Data
     humans: humans.HumansState
     sensing: sensing.SensingState
     mode: modes.ModeState
     tank: tank.TankState
     robot: robot.RobotState
-    E_port: jax.Array  # () ∫ q̇ᵀ τ_e dt so far [J]
-    W_c: jax.Array  # () work the law has delivered to the arm so far, Σ Δqᵀ τ_c [J] (tank.py)
+
+
+# The cycle: (stage, the Carry field of its state or None); each is called as state, sig = stage(ctx, state, sp, sig)
+CYCLE = ((physics.read, "d"), (humans.step, "humans"), (sensing.step, "sensing"), (factors.step, None),
+         (modes.step, "mode"), (stiffness.step, None), (tank.apply, "tank"), (ctl.step, None),
+         (tank.inject, "tank"), (robot.step, "robot"), (physics.step, "d"), (sensing.observe, "sensing"),
+         (tank.settle, "tank"))
+# The stages' inits in the same order: state, sig = init(ctx, sp, sig)
+INIT = ((physics.init, "d"), (humans.init, "humans"), (sensing.init, "sensing"), (factors.init, None),
+        (modes.init, "mode"), (stiffness.init, None), (tank.init, "tank"), (robot.init, "robot"))
 
 
 class Trajectory(NamedTuple):
@@ -126,49 +139,50 @@ def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
     return linalg.safe_norm(linalg.cho_solve(L, linalg.mm(J1, tau_e[:, None]))[:3, 0])
 
 
-def _record(rs: RolloutSpec, k, t, c: Carry, new: Carry, fa, des, info, sent: robot.Sent, y: sensing.Sensed,
-            hum: humans.Humans, dec, qd, q_lo, q_hi, V_c, H, mocap_pos) -> Trajectory:
-    """The cycle's record (before windowing)."""
-    kin = dec.kin
-    q = c.d.qpos[:7]
-    F1 = linalg.mm(dec.Z1, y.tau_e_true)  # the true external wrench's main-task part [N, N m]
-    leak = linalg.safe_norm(info.x1_err[:3] - F1[:3] / jnp.maximum(new.tank.K1[:3], 1.0))
-    tau_jump = linalg.fold(jnp.maximum, jnp.abs(sent.tau - c.robot.tau))  # [N m] in one cycle
-    changed = (new.mode.mode != c.mode.mode) & (k > 0)
+def _record(ctx: Context, c: Carry, sig: Signals) -> Trajectory:
+    """The cycle's record (before windowing) from the new states ``c`` and the cycle's signals."""
+    kin, y, info, sent, hum, q, k = sig.dec.kin, sig.y, sig.info, sig.sent, sig.hum, sig.q, sig.k
+    F1 = linalg.mm(sig.dec.Z1, y.tau_e_true)  # the true external wrench's main-task part [N, N m]
+    leak = linalg.safe_norm(info.x1_err[:3] - F1[:3] / jnp.maximum(c.tank.K1[:3], 1.0))
     raw_rate = jnp.where(k > 0, sent.raw_rate, 0.0)
+    excursion = jnp.maximum(jnp.maximum(ctx.q_lo - q, q - ctx.q_hi), 0.0)
     return Trajectory(
-        t=t, mode=new.mode.mode, a=jnp.stack(list(fa)), K1=new.tank.K1, K2=new.tank.K2, x1_err=info.x1_err,
-        x2_err=info.x2_err, p=kin.p, p_d=des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=new.mode.t_p,
-        tank=new.tank.energy, H=H, E_port=new.E_port, V_c=V_c, W_c=c.W_c, tau=sent.tau, q1=q[0], f_z_peak=y.f_z_true,
-        tau_rate_peak=jnp.where(k > 0, tau_jump / rs.dt, 0.0), tau_jump_peak=jnp.where(changed, tau_jump, 0.0),
-        link_force_peak=hum.f_link, leak=leak,
+        t=sig.t, mode=c.mode.mode, a=jnp.stack(list(sig.fa)), K1=c.tank.K1, K2=c.tank.K2, x1_err=info.x1_err,
+        x2_err=info.x2_err, p=kin.p, p_d=sig.des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=c.mode.t_p,
+        tank=c.tank.energy, H=sig.books.H, E_port=c.tank.E_port, V_c=sig.books.V_c, W_c=sig.books.W_c, tau=sent.tau,
+        q1=q[0], f_z_peak=y.f_z_true, tau_rate_peak=jnp.where(k > 0, sent.jump / ctx.dt, 0.0),
+        tau_jump_peak=jnp.where(sig.mode_changed, sent.jump, 0.0), link_force_peak=hum.f_link, leak=leak,
         clearance=linalg.fold(jnp.minimum, jnp.stack([hl.dist for hl in hum.hand_links])),
-        grasp_force=hum.f_grasp,
-        over_limit_cycles=(y.f_z_true > rs.force_limit).astype(jnp.int32),
-        sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=changed.astype(jnp.int32),
+        grasp_force=hum.f_grasp, over_limit_cycles=(y.f_z_true > ctx.rs.force_limit).astype(jnp.int32),
+        sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=sig.mode_changed.astype(jnp.int32),
         raw_rate_peak=raw_rate,
         would_stop_cycles=linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
-        dq_peak=jnp.abs(qd), q_excursion_peak=linalg.fold(jnp.maximum, jnp.maximum(jnp.maximum(q_lo - q, q - q_hi), 0.0)),
+        dq_peak=jnp.abs(sig.qd), q_excursion_peak=linalg.fold(jnp.maximum, excursion),
         tau_e_peak=jnp.abs(y.tau_e), f_ext_peak=_external_force(kin.J1, y.tau_e),
-        nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([new.d.qpos, new.d.qvel]))),
-        limit=linalg.fold(jnp.logical_or, (q < q_lo - 0.01) | (q > q_hi + 0.01)), qpos=c.d.qpos, mocap_pos=mocap_pos)
+        nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel]))),
+        limit=linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01)), qpos=sig.d.qpos,
+        mocap_pos=sig.mocap_pos)
 
 
-def initial(scene: Scene, geo: Geometry, sp: StudyParams) -> Carry:
+def _signals(k: jax.Array, dt: float, key: jax.Array, sc: Scenario, mx_sim) -> Signals:
+    return Signals(k=k, t=k.astype(float) * dt, key=key, sc=sc, model=mx_sim)
+
+
+def initial(ctx: Context, sp: StudyParams, sc: Scenario, mx_sim, key) -> Carry:
     """The stages' initial states: the arm at home at rest, the humans parked, waiting at the current pose."""
-    d = physics.init(scene, geo)
-    q, qd = d.qpos[:7], d.qvel[:7]
-    dec = dynamics.decouple(scene, q, qd)
-    kin = dec.kin
-    hum = humans.parked(geo, kin)
-    neck_R = jnp.asarray(geo.patient_R, float)
-    truth = sensing.camera_truth(kin, hum, neck_R)
-    fa = factors.factors(truth[0], truth[1], truth[2:], jnp.asarray(0.0, float), jnp.zeros(7), kin.J1,
-                         jnp.zeros(6), sp.factors)
-    K1, K2 = factors.stiffness(fa, sp.controller.K1g, sp.controller.K2g, sp.paper_law)
-    return Carry(d=d, humans=humans.init(), sensing=sensing.init(dec, qd, hum, neck_R),
-                 mode=modes.init_state(kin.p, kin.R, q[0]), tank=tank.init(sp.tank, K1, K2, kin.p, kin.R, q[0]),
-                 robot=robot.init(kin.g), E_port=jnp.zeros(()), W_c=jnp.zeros(()))
+    states, sig = {}, _signals(jnp.int32(0), ctx.dt, key, sc, mx_sim)
+    for init, part in INIT:
+        states[part], sig = init(ctx, sp, sig)
+    return Carry(**{f: states[f] for f in Carry._fields})
+
+
+def cycle(ctx: Context, c: Carry, sp: StudyParams, sc: Scenario, mx_sim, key, k) -> tuple[Carry, Trajectory]:
+    """One control cycle k: every stage of ``CYCLE`` in turn; returns the new states and the cycle's record."""
+    states, sig = c._asdict(), _signals(k, ctx.dt, key, sc, mx_sim)
+    for stage, part in CYCLE:
+        states[part], sig = stage(ctx, states.get(part), sp, sig)
+    new = Carry(**{f: states[f] for f in Carry._fields})
+    return new, _record(ctx, new, sig)
 
 
 def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
@@ -176,56 +190,12 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
 
     ``scene`` is the controller's (nominal) model; the simulated one is it with the ModelVariation applied.
     """
-    dt = rs.dt
-    q_lo, q_hi = (jnp.asarray(x) for x in scene.mj.jnt_range[:7].T)
-    tau_max = jnp.asarray(scene.tau_max)
-    neck_R = jnp.asarray(geo.patient_R, float)
-
-    def cycle(c: Carry, sp: StudyParams, sc: Scenario, mx_sim, key, k):
-        t = k.astype(float) * dt
-        q, qd = c.d.qpos[:7], c.d.qvel[:7]
-        dec = dynamics.decouple(scene, q, qd)
-        kin = dec.kin
-        hs, hum = humans.step(c.humans, sc, geo, t, kin, qd)
-        ss, y = sensing.step(c.sensing, sp.sensing, scene, c.d, kin, hum, neck_R, k, t, key,
-                             qd_tau=sp.controller.velocity_filter, dt=dt,
-                             ideal_tau_e=rs.ideal_tau_e, camera_period=rs.camera_period,
-                             camera_latency=rs.camera_latency)
-        fa = factors.factors(y.d_h, y.d_b, y.d_p, y.f_E[2], y.tau_e, kin.J1, y.F_1e, sp.factors)
-        ms, des = modes.step(c.mode, fa, sp.thresholds, sp.modes, sc.path, p=kin.p, R=kin.R, q1=q[0],
-                             neck_p=hum.neck_p, neck_R=neck_R, t=t, side=humans.avoid_side(kin, hum.hands), dt=dt)
-        K1_t, K2_t = factors.stiffness(factors.scheduled(fa, sp.thresholds, sp.hard_switch), sp.controller.K1g,
-                                       sp.controller.K2g, sp.paper_law, sp.an_compliance)
-        K1_m, K2_m = factors.mode_stiffness(ms.mode, sp.per_mode, sp.controller.K1g, sp.controller.K2g)
-        w = sp.per_mode.weight
-        K1_t = factors.filtered((1 - w) * K1_t + w * K1_m, c.tank.K1, sp.controller.stiffness_filter,
-                                sp.controller.stiffness_rise, dt)
-        K2_t = factors.filtered((1 - w) * K2_t + w * K2_m, c.tank.K2, sp.controller.stiffness_filter,
-                                sp.controller.stiffness_rise, dt)
-        ts, des, x1_err = tank.schedule(c.tank, sp.tank, K1_t, K2_t, des, kin.p, kin.R, q[0], dt)
-        info = ctl.torque(dec, qd, q[0], des, ts.K1, ts.K2, sp.controller, tau_max=tau_max, tau_e=y.tau_e,
-                          x1_err=x1_err, qd_damping=y.qd_f, inertia_damping=rs.inertia_damping, q=q,
-                          q_range=(q_lo, q_hi))
-        g_c = tank.inject_gate(ts, sp.tank, tank.injection_bound(dec, qd, info, y.tau_e, dt), dt)
-        ts = ts._replace(g_c=g_c)
-        rb, sent = robot.step(c.robot, ctl.gated(info, g_c), sp.robot, tau_max, dt)
-        d, mocap_pos = physics.step(scene, geo, mx_sim, c.d, sent.tau, hum)
-        ss = sensing.observe(ss, dec, qd, sent.tau, dt)
-
-        V_c = tank.storage(ts.K1, info.x1_err, ts.K2, info.x2_err, ts.energy, sp.tank.enabled) + info.V_lim
-        H = 0.5 * linalg.mm(qd, linalg.mm(kin.M, qd)) + V_c
-        dq = d.qpos[:7] - q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
-        ts = tank.settle(ts, sp.tank, linalg.mm(dq, sent.tau - ctl.passive_reference(info)),
-                         -linalg.mm(dq, info.tau_damp))
-        tau_c = sent.tau - kin.g - sp.controller.friction_comp * kin.B * y.qd_f  # the law beyond its model terms
-        new = Carry(d=d, humans=hs, sensing=ss, mode=ms, tank=ts, robot=rb,
-                    E_port=c.E_port + dt * linalg.mm(qd, y.tau_e_true), W_c=c.W_c + linalg.mm(dq, tau_c))
-        return new, _record(rs, k, t, c, new, fa, des, info, sent, y, hum, dec, qd, q_lo, q_hi, V_c, H, mocap_pos)
+    ctx = Context.make(scene, geo, rs)
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
         sc = scenario.at_depth(sc, scenario.design_depth(sp.design_force, geo.neck_k, sp.factors, sp.controller.K1g[2]))
         mx_sim = physics.simulated_model(scene, var)
-        return record.scan(lambda c, k: cycle(c, sp, sc, mx_sim, key, k), initial(scene, geo, sp), rs.steps, rs.stride,
-                           Trajectory, remat=rs.remat, grad_window=rs.grad_window)
+        return record.scan(lambda c, k: cycle(ctx, c, sp, sc, mx_sim, key, k), initial(ctx, sp, sc, mx_sim, key),
+                           rs.steps, rs.stride, Trajectory, remat=rs.remat, grad_window=rs.grad_window)
 
     return rollout

@@ -1,7 +1,8 @@
 """The sensing stage: the wrist F/T sensor, the external-torque observer and the camera distances.
 
 State: ``SensingState`` (the F/T low-pass filter, the observer, the camera's delay line).  Inputs per cycle:
-the simulator's data after the last step, the arm's kinematics, the humans.  Outputs (``Sensed``): what the
+the simulator's data after the last step, the arm's kinematics, the humans (``Signals.d``, ``dec``, ``hum``).
+Outputs (``Signals.y``, a ``Sensed``): what the
 controller may use (filtered F/T wrench, τ_e, camera distances d_h, d_b, d_p) and the truths the metrics use.
 ``observe`` integrates the observer with the torque applied in the cycle (after the controller).
 
@@ -34,6 +35,7 @@ from hicjax.dynamics import Decoupled, Kinematics
 from hicjax.linalg import fold, mm, safe_norm
 from hicjax.humans import Humans
 from hicjax.scene import Scene
+from hicjax.signals import Context, Signals
 
 
 class SensingParams(NamedTuple):
@@ -149,45 +151,52 @@ class Sensed(NamedTuple):
     qd_f: jax.Array
 
 
-def camera_truth(kin: Kinematics, hum: Humans, neck_R: jax.Array) -> jax.Array:
+def camera_truth(kin: Kinematics, hum: Humans, patient_R: jax.Array) -> jax.Array:
     """(5,) the true d_h, d_b and d_p (the probe against the neck where it is) the camera samples."""
     d_h = fold(jnp.minimum, jnp.stack([safe_norm(h - kin.p) for h in hum.hands]))
     d_b = fold(jnp.minimum, jnp.stack([hl.dist for hl in hum.hand_links]))
-    d_p = mm(neck_R.T, kin.p - hum.neck_at)
+    d_p = mm(patient_R.T, kin.p - hum.neck_origin)
     return jnp.concatenate([jnp.stack([d_h, d_b]), d_p])
 
 
-def init(dec: Decoupled, qd: jax.Array, hum: Humans, neck_R: jax.Array) -> SensingState:
-    return SensingState(ft=jnp.zeros(3), qd=qd, obs=observer_init(dec, qd),
-                        cam=camera_init(camera_truth(dec.kin, hum, neck_R)))
+def init(ctx: Context, sp, sig: Signals) -> tuple[SensingState, Signals]:
+    """The filters at rest, the observer at the arm's momentum, the camera holding the true distances; the
+    measurements before the first cycle (no force, no external torque)."""
+    dec, qd = sig.dec, sig.qd
+    truth = camera_truth(dec.kin, sig.hum, ctx.patient_R)
+    state = SensingState(ft=jnp.zeros(3), qd=qd, obs=observer_init(dec, qd), cam=camera_init(truth))
+    z = jnp.zeros((), qd.dtype)
+    y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7),
+               d_h=truth[0], d_b=truth[1], d_p=truth[2:], qd_f=qd)
+    return state, sig._replace(y=y)
 
 
-def step(state: SensingState, sp: SensingParams, scene: Scene, d, kin: Kinematics, hum: Humans, neck_R: jax.Array,
-         k: jax.Array, t: jax.Array, key: jax.Array, *, qd_tau: jax.Array, dt: float, ideal_tau_e: bool,
-         camera_period: int, camera_latency: float) -> tuple[SensingState, Sensed]:
-    """Cycle k at time t [s]: the F/T reading and the simulator's forces are those of the step just taken.
-    ``key``: the rollout's sensor-noise key; ``qd_tau``: () the velocity filter's time constant [s];
-    ``ideal_tau_e`` (static): τ_e from the simulator, not the observer."""
-    ids = scene.ids
-    k_ft, k_cam = jax.random.split(jax.random.fold_in(key, k))
+def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingState, Signals]:
+    """Cycle k at time t [s]: the F/T reading and the simulator's forces are those of the step just taken;
+    the rollout's sensor-noise key ``sig.key``; the velocity filter's time constant is
+    ``controller.velocity_filter``; ``RolloutSpec.ideal_tau_e``: τ_e from the simulator, not the observer."""
+    se, rs, dt, scene, d, kin = sp.sensing, ctx.rs, ctx.dt, ctx.scene, sig.d, sig.dec.kin
+    k_ft, k_cam = jax.random.split(jax.random.fold_in(sig.key, sig.k))
     f_E, F_1e = ft_wrench(scene, d.sensordata, kin.R, scene.probe_mass, jnp.asarray(scene.mj.opt.gravity, float))
     f_z_true = f_E[2]
-    alpha = dt / (dt + 1.0 / (2 * np.pi * sp.ft_cutoff))  # first-order low-pass, as F/T drivers do
-    f_E = state.ft + alpha * (f_E + sp.ft_noise * jax.random.normal(k_ft, (3,)) - state.ft)
+    alpha = dt / (dt + 1.0 / (2 * np.pi * se.ft_cutoff))  # first-order low-pass, as F/T drivers do
+    f_E = state.ft + alpha * (f_E + se.ft_noise * jax.random.normal(k_ft, (3,)) - state.ft)
     F_1e = F_1e.at[:3].set(-mm(kin.R, f_E))
     # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
-    tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + mm(kin.J1[:3].T, d.xfrc_applied[ids.probe_body, :3])
-    qd = d.qvel[:7]
-    obs = observer_estimate(state.obs, kin, qd, sp.observer_gain)
-    tau_e = tau_e_true if ideal_tau_e else obs.r
-    cam = camera_step(state.cam, camera_truth(kin, hum, neck_R), k, t, k_cam, sp.camera_noise, camera_period,
-                      camera_latency)
-    qd_f = jnp.where(qd_tau > 0, state.qd + dt / (jnp.maximum(qd_tau, 0.0) + dt) * (qd - state.qd), qd)
-    out = Sensed(f_E=f_E, F_1e=F_1e, f_z_true=f_z_true, tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0],
-                 d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
-    return state._replace(ft=f_E, qd=qd_f, obs=obs, cam=cam), out
+    tau_e_true = (d.qfrc_constraint[:7] + d.qfrc_applied[:7]
+                  + mm(kin.J1[:3].T, d.xfrc_applied[scene.ids.probe_body, :3]))
+    qd = sig.qd
+    obs = observer_estimate(state.obs, kin, qd, se.observer_gain)
+    tau_e = tau_e_true if rs.ideal_tau_e else obs.r
+    cam = camera_step(state.cam, camera_truth(kin, sig.hum, ctx.patient_R), sig.k, sig.t, k_cam, se.camera_noise,
+                      rs.camera_period, rs.camera_latency)
+    T_qd = sp.controller.velocity_filter
+    qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
+    y = Sensed(f_E=f_E, F_1e=F_1e, f_z_true=f_z_true, tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0],
+               d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
+    return state._replace(ft=f_E, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
 
 
-def observe(state: SensingState, dec: Decoupled, qd: jax.Array, tau: jax.Array, dt: float) -> SensingState:
-    """The observer's integral through the cycle, after its torque τ (7,) was applied (its estimate: ``step``)."""
-    return state._replace(obs=observer_integrate(state.obs, dec, qd, tau, dt))
+def observe(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingState, Signals]:
+    """The observer's integral through the cycle, after its sent torque was applied (its estimate: ``step``)."""
+    return state._replace(obs=observer_integrate(state.obs, sig.dec, sig.qd, sig.sent.tau, ctx.dt)), sig

@@ -1,9 +1,11 @@
 """Energy tank that makes the controller passive (after Ferraguti et al. 2015, Dietrich et al. 2017, Michel
 et al. 2022), and the passivity measures.
 
-The tank stage: state ``TankState`` (the tank's energy T and the stiffness and set-points as applied).  Each
-cycle it is called twice: ``schedule`` before the law (it applies the stiffness schedules and the modes'
-desired values) and ``inject`` after it (it pays for the law's non-passive torques).  docs/design.md §6 derives
+The tank stage: state ``TankState`` (the tank's energy T, the stiffness and set-points as applied, and the
+passivity books).  Each cycle it is called three times: ``apply`` before the law (it moves the applied stiffness
+toward the schedules' targets through ``stiffness.filtered`` and applies them and the modes' desired values),
+``inject`` after it (it gates the law's non-passive torques) and ``settle`` after the simulator's step (it books
+the work done and keeps the energy books the passivity measures read).  docs/design.md §6 derives
 the accounting; in short, with the controller's storage
 
     V_c = ½ x̃1ᵀ K1 x̃1 + ½ K2 x̃2² + T                                                   [J]
@@ -11,15 +13,17 @@ the accounting; in short, with the controller's storage
 and the power the law delivers to the arm on top of its model compensation, P_c = q̇ᵀ τ_c
 (τ_c = τ − g − B q̇_f), the law is passive when V̇_c ≤ −P_c.  Every way it can inject energy is paid from T:
 
-  * ``schedule``: moving a set-point or raising a stiffness changes the springs' energy at a fixed state by
+  * ``apply``: moving a set-point or raising a stiffness changes the springs' energy at a fixed state by
     ΔV = V(K_new, x_d,new) − V(K_old, x_d,old), evaluated exactly at the current (q, K, x_d).  Stiffness
     decreases are always applied (softening is the safe direction and returns energy to T); when T cannot pay
     for the rest, the set-point moves and stiffness rises are scaled by γ_s ∈ [0, 1] (they lag).
-  * ``inject_gate`` and ``settle``: the feed-forward torques (τ_d and the tracking terms Λ1 ẍ1d + μ11 ẋ1d + D1 ẋ1d) and the
+  * ``inject`` and ``settle``: the feed-forward torques (τ_d and the tracking terms Λ1 ẍ1d + μ11 ẋ1d + D1 ẋ1d)
+    and the
     hierarchy's coupling: the strictly projected null-space torque τ2 delivers f2 (q̇1 − J2 Z1ᵀ v1), not the
     f2 q̇1 that its spring V2 accounts for (f2 = −K2 x̃2 − D2 q̇1).  Their work is paid from T; when T is low the feed-forward is scaled by γ_c and the coupling torque
     τ_cp = J2ᵀ f2 − τ2 is added with weight 1 − γ_c (the hierarchy is relaxed toward the unprojected, passive
-    J2ᵀ f2).  γ_c is chosen from a bound on the step's injected work (``inject_gate``); after the step, ``settle`` books the work actually
+    J2ᵀ f2).  γ_c is chosen from a bound on the step's injected work (``inject_gate``); after the step, ``settle``
+    books the work actually
     done, Δqᵀ (τ_sent − τ_passive) over the step's joint displacement Δq, where τ_passive is the law with the
     feed-forward left out and the coupling compensated: the gated injection and whatever the robot interface's
     rate limiter and saturation changed.
@@ -47,8 +51,11 @@ import jax
 import jax.numpy as jnp
 
 from hicjax import linalg, so3
-from hicjax.controller import Desired, TorqueInfo, passive_reference, pose_error
+from hicjax.controller import Desired, TorqueInfo, gated, passive_reference, pose_error
 from hicjax.dynamics import Decoupled
+from hicjax.profiles import smoothstep
+from hicjax.signals import Context, Signals
+from hicjax.stiffness import filtered
 
 
 class TankParams(NamedTuple):
@@ -73,7 +80,9 @@ class TankParams(NamedTuple):
 
 class TankState(NamedTuple):
     """energy: () [J].  K1: (6,), K2: () the stiffness applied.  p_d: (3,), R_d: (3, 3), q1_d: () the
-    set-points applied [m, -, rad] (they lag the schedules and modes only while the tank is low)."""
+    set-points applied [m, -, rad] (they lag the schedules and modes only while the tank is low).  g_s, g_c: ()
+    the schedule's scale and the injection gate of the last cycle.  E_port: () ∫ q̇ᵀ τ_e dt so far [J].  W_c: ()
+    the work the law has delivered to the arm so far, Σ Δqᵀ τ_c [J]."""
 
     energy: jax.Array
     K1: jax.Array
@@ -81,14 +90,64 @@ class TankState(NamedTuple):
     p_d: jax.Array
     R_d: jax.Array
     q1_d: jax.Array
-    g_s: jax.Array  # () the schedule's scale of the last cycle
-    g_c: jax.Array  # () the injection gate of the last cycle
+    g_s: jax.Array
+    g_c: jax.Array
+    E_port: jax.Array
+    W_c: jax.Array
 
 
-def init(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, R_d: jax.Array, q1_d: jax.Array
-         ) -> TankState:
+class Books(NamedTuple):
+    """One cycle's energy books [J]: V_c the controller's storage (springs, joint-limit potential, the tank
+    when on), H = ½ q̇ᵀ M q̇ + V_c the closed loop's, W_c the law's work before this cycle."""
+
+    V_c: jax.Array
+    H: jax.Array
+    W_c: jax.Array
+
+
+def initial_state(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, R_d: jax.Array, q1_d: jax.Array
+                  ) -> TankState:
+    """The tank at T0 with the stiffness K1 (6,), K2 () and the set-points p_d (3,), R_d (3, 3), q1_d () applied."""
+    z = jnp.zeros((), K1.dtype)
     return TankState(energy=jnp.asarray(tp.T0, K1.dtype), K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d,
-                     g_s=jnp.ones((), K1.dtype), g_c=jnp.ones((), K1.dtype))
+                     g_s=jnp.ones((), K1.dtype), g_c=jnp.ones((), K1.dtype), E_port=z, W_c=z)
+
+
+def init(ctx: Context, sp, sig: Signals) -> tuple[TankState, Signals]:
+    """The schedules' first targets and the pose before the first cycle applied."""
+    kin = sig.dec.kin
+    return initial_state(sp.tank, sig.K1_target, sig.K2_target, kin.p, kin.R, sig.q[0]), sig
+
+
+def apply(ctx: Context, state: TankState, sp, sig: Signals) -> tuple[TankState, Signals]:
+    """The applied stiffness one filter step toward the schedules' targets, then applied with the modes'
+    set-points through the tank (``apply_targets``)."""
+    c, kin, dt = sp.controller, sig.dec.kin, ctx.dt
+    K1 = filtered(sig.K1_target, state.K1, c.stiffness_filter, c.stiffness_rise, dt)
+    K2 = filtered(sig.K2_target, state.K2, c.stiffness_filter, c.stiffness_rise, dt)
+    state, des, x1_err = apply_targets(state, sp.tank, K1, K2, sig.des, kin.p, kin.R, sig.q[0], dt)
+    return state, sig._replace(des=des, K1=state.K1, K2=state.K2, x1_err=x1_err)
+
+
+def inject(ctx: Context, state: TankState, sp, sig: Signals) -> tuple[TankState, Signals]:
+    """The injection gate γ_c of the coming step (``inject_gate``) and the law's command gated by it."""
+    bound = injection_bound(sig.dec, sig.qd, sig.info, sig.y.tau_e, ctx.dt)
+    g_c = inject_gate(state, sp.tank, bound, ctx.dt)
+    return state._replace(g_c=g_c), sig._replace(tau_raw=gated(sig.info, g_c))
+
+
+def settle(ctx: Context, state: TankState, sp, sig: Signals) -> tuple[TankState, Signals]:
+    """After the step: the work the sent torque did beyond the passive reference and the damping's refill
+    booked (``book``); the storages V_c, H of the cycle's state, the port energy and the law's work."""
+    kin, info, sent, qd, tp = sig.dec.kin, sig.info, sig.sent, sig.qd, sp.tank
+    V_c = storage(state.K1, info.x1_err, state.K2, info.x2_err, state.energy, tp.enabled) + info.V_lim
+    H = 0.5 * linalg.mm(qd, linalg.mm(kin.M, qd)) + V_c
+    dq = sig.d_next.qpos[:7] - sig.q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
+    new = book(state, tp, linalg.mm(dq, sent.tau - passive_reference(info)), -linalg.mm(dq, info.tau_damp))
+    tau_c = sent.tau - kin.g - sp.controller.friction_comp * kin.B * sig.y.qd_f  # the law beyond its model terms
+    new = new._replace(E_port=state.E_port + ctx.dt * linalg.mm(qd, sig.y.tau_e_true),
+                       W_c=state.W_c + linalg.mm(dq, tau_c))
+    return new, sig._replace(books=Books(V_c=V_c, H=H, W_c=state.W_c))
 
 
 def spring_energy(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array) -> jax.Array:
@@ -108,12 +167,19 @@ def gate(available: jax.Array, demand: jax.Array, band: jax.Array) -> jax.Array:
     command with it (an 11 N m step on joint 1, measured on the default mix)."""
     a = jnp.maximum(available, 0.0)
     r = a / jnp.where(demand > 0, demand, 1.0)
-    u = jnp.clip(a / band, 0.0, 1.0)
-    return u**2 * (3.0 - 2.0 * u) * jnp.where((demand > 0) & (r < 2.0), r - 0.25 * r**2, 1.0)
+    return smoothstep(a / band) * jnp.where((demand > 0) & (r < 2.0), r - 0.25 * r**2, 1.0)
 
 
-def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.Array, des: Desired,
-             p: jax.Array, R: jax.Array, q1: jax.Array, dt: float = 0.001) -> tuple[TankState, Desired, jax.Array]:
+def _gated_scale(state: TankState, tp: TankParams, demand: jax.Array, previous: jax.Array, dt: float) -> jax.Array:
+    """The tank's scale for a demand [J] (1 when the tank is off), whose rises from ``previous`` take at least
+    ``tp.rise`` (a lagging set-point or injection catches up over ``rise``, not in one cycle)."""
+    g = 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
+    return jnp.minimum(g, previous + dt / tp.rise)
+
+
+def apply_targets(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: jax.Array, des: Desired,
+                  p: jax.Array, R: jax.Array, q1: jax.Array, dt: float = 0.001
+                  ) -> tuple[TankState, Desired, jax.Array]:
     """Applies the stiffness schedules and the modes' set-points through the tank.
 
     Args:
@@ -125,8 +191,7 @@ def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: 
     V_old = spring_energy(state.K1, pose_error(p, R, state.p_d, state.R_d), state.K2, q1 - state.q1_d)
     dK1, dK2 = K1_target - state.K1, K2_target - state.K2
     demand = spring_energy(K1_target, pose_error(p, R, des.p, des.R), K2_target, q1 - des.q1) - V_old
-    g = 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
-    g = jnp.minimum(g, state.g_s + dt / tp.rise)  # a lagging set-point catches up over `rise`, not in one cycle
+    g = _gated_scale(state, tp, demand, state.g_s, dt)
     K1 = state.K1 + jnp.minimum(dK1, 0.0) + g * jnp.maximum(dK1, 0.0)
     K2 = state.K2 + jnp.minimum(dK2, 0.0) + g * jnp.maximum(dK2, 0.0)
     full = g >= 1.0
@@ -135,7 +200,7 @@ def schedule(state: TankState, tp: TankParams, K1_target: jax.Array, K2_target: 
     q1_d = jnp.where(full, des.q1, state.q1_d + g * (des.q1 - state.q1_d))
     x1_err = pose_error(p, R, p_d, R_d)
     paid = spring_energy(K1, x1_err, K2, q1 - q1_d) - V_old  # [J], exact at this state
-    new = TankState(energy=state.energy - paid, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d, g_s=g, g_c=state.g_c)
+    new = state._replace(energy=state.energy - paid, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d, g_s=g)
     return new, des._replace(p=p_d, R=R_d, q1=q1_d), x1_err
 
 
@@ -163,11 +228,10 @@ def injection_bound(dec: Decoupled, qd: jax.Array, info: TorqueInfo, tau_e: jax.
 def inject_gate(state: TankState, tp: TankParams, demand: jax.Array, dt: float = 0.001) -> jax.Array:
     """γ_c ∈ [0, 1], the weight of the feed-forward and strict-coupling torques (``controller.gated``), for the
     step's injection bound ``demand`` [J] (``injection_bound``); its rises take at least ``rise``."""
-    g = 1.0 - tp.enabled * (1.0 - gate(state.energy - tp.T_min, demand, tp.band))
-    return jnp.minimum(g, state.g_c + dt / tp.rise)
+    return _gated_scale(state, tp, demand, state.g_c, dt)
 
 
-def settle(state: TankState, tp: TankParams, W_inj: jax.Array, W_diss: jax.Array) -> TankState:
+def book(state: TankState, tp: TankParams, W_inj: jax.Array, W_diss: jax.Array) -> TankState:
     """Books the step just taken: the work W_inj [J] the sent torque did beyond the passive reference law (the
     gated injection and whatever the robot interface changed), and a fraction σ of the work W_diss [J] the
     damping dissipated; capped at T_max."""

@@ -10,7 +10,7 @@ import pytest
 
 import hicjax
 from hicjax import controller as ctl
-from hicjax import baselines, config, dynamics, plan, sensing
+from hicjax import baselines, config, dynamics, plan, robot, sensing
 from hicjax.scene import mjx
 from tests.conftest import random_arm_states
 
@@ -57,16 +57,17 @@ def closed_loop(scene):
         d, obs, params, tau_null = carry
         q, qd = d.qpos[:7], d.qvel[:7]
         dec = dynamics.decouple(scene, q, qd)
-        info = ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params, tau_max=jnp.asarray(scene.tau_max))
+        info = ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params)
+        tau, _ = robot.saturate(info.tau_cmd, jnp.asarray(scene.tau_max))
         tau_ext = dec.Jbar2[0] * jnp.where(k >= 500, tau_null, 0.0)
         obs = sensing.observer_estimate(obs, dec.kin, qd, OBSERVER_GAIN)  # τ_ext over the steps so far
-        obs = sensing.observer_integrate(obs, dec, qd, info.tau, dt)  # the torque applied over the coming step
-        d = mjx.step(scene.mx, d.replace(ctrl=info.tau, qfrc_applied=d.qfrc_applied.at[:7].set(tau_ext)))
+        obs = sensing.observer_integrate(obs, dec, qd, tau, dt)  # the torque applied over the coming step
+        d = mjx.step(scene.mx, d.replace(ctrl=tau, qfrc_applied=d.qfrc_applied.at[:7].set(tau_ext)))
         e = info.x1_err
         V = 0.5 * jnp.sum(params.K1g * e**2) + 0.5 * params.K2g * info.x2_err**2
-        W = (d.qpos[:7] - q) @ (info.tau - dec.kin.g - params.friction_comp * dec.kin.B * qd)
+        W = (d.qpos[:7] - q) @ (tau - dec.kin.g - params.friction_comp * dec.kin.B * qd)
         return (d, obs, params, tau_null), Loop(jnp.linalg.norm(e[:3]), jnp.linalg.norm(e[3:]), info.x2_err, q,
-                                                info.tau, V, W, obs.r, tau_ext)
+                                                tau, V, W, obs.r, tau_ext)
 
     def run(params, d0, tau_null):
         obs0 = sensing.observer_init(dynamics.decouple(scene, d0.qpos[:7], d0.qvel[:7]), d0.qvel[:7])
@@ -179,13 +180,11 @@ def law_at(scene):
 
     params = plan.study_params(config.Config(), scene).controller
     q_lo, q_hi = (jnp.asarray(x, jnp.float32) for x in scene.mj.jnt_range[:7].T)
-    tau_max = jnp.asarray(scene.tau_max)
 
     def law(q, qd):
         dec = dynamics.decouple(scene, q, qd)
         des = ctl.Desired(p=dec.kin.p, R=dec.kin.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=q[0])
-        torque = lambda **kw: ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params, tau_max=tau_max,
-                                         **kw).tau_cmd
+        torque = lambda **kw: ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params, **kw).tau_cmd
         return {"w": jnp.linalg.norm(linalg.cofactors(dec.kin.J1)), "dec": dec, "tau": torque(),
                 "tau_lim": torque(q=q, q_range=(q_lo, q_hi)),
                 "jl": ctl.joint_limit_torque(q, qd, q_lo, q_hi, params)}

@@ -135,10 +135,9 @@ def test_reference_law_matches_the_jax_law(x64):
     ref = baselines.Reference(scene.mj, scene.ids.tcp_site)
     from hicjax import config, plan
 
-    tau_max = jnp.asarray(scene.tau_max)
-    law = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p, tau_max=tau_max))
+    law = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p))
     # the rollouts' form under controller.damping: paper (Λ1^½ not computed at all)
-    law_paper = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p, tau_max=tau_max,
+    law_paper = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p,
                                                                         inertia_damping=False))
     r = np.random.default_rng(5)
     p = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), plan.study_params(config.Config(), scene).controller)

@@ -8,6 +8,7 @@ import pytest
 
 from hicjax import factors as fa
 from hicjax import modes, so3, tank
+from hicjax import stiffness as st
 
 FP = fa.FactorParams(p=jnp.float32(6.0), p_scale=jnp.ones(5, jnp.float32), r_h=jnp.float32(0.1), r_b=jnp.float32(0.15), r_p=jnp.float32(0.09),
                      x_top=jnp.float32(0.06), x_bottom=jnp.float32(-0.06), f_0=jnp.float32(12.0),
@@ -87,16 +88,16 @@ def test_factor_gradients_in_thresholds_and_p():
 def test_stiffness_laws():
     K1g, K2g = jnp.full(6, 1000.0), jnp.float32(50.0)
     at_neck = fa.Factors(a_h=0.0, a_p=1.0, a_f=0.25, a_n=0.0, a_b=0.0)
-    K1, K2 = fa.stiffness(at_neck, K1g, K2g, paper_law=0.0)
+    K1, K2 = st.schedule(at_neck, K1g, K2g, paper_law=0.0)
     np.testing.assert_allclose(K1, 750.0)
     assert float(K2) == 50.0
-    K1p, _ = fa.stiffness(at_neck, K1g, K2g, paper_law=1.0)
+    K1p, _ = st.schedule(at_neck, K1g, K2g, paper_law=1.0)
     np.testing.assert_allclose(K1p, 0.0, err_msg="the printed law is soft whenever the probe is at the neck")
     grasped = fa.Factors(a_h=1.0, a_p=1.0, a_f=0.0, a_n=1.0, a_b=1.0)
-    K1, K2 = fa.stiffness(grasped, K1g, K2g, 0.0)
+    K1, K2 = st.schedule(grasped, K1g, K2g, 0.0)
     np.testing.assert_allclose(K1, 0.0)
     np.testing.assert_allclose(K2, 0.0)
-    hard = fa.scheduled(fa.Factors(a_h=0.4, a_p=0.6, a_f=0.2, a_n=0.7, a_b=0.1), TH, 1.0)
+    hard = st.switched(fa.Factors(a_h=0.4, a_p=0.6, a_f=0.2, a_n=0.7, a_b=0.1), TH, 1.0)
     assert tuple(float(x) for x in hard) == (0.0, 1.0, 0.0, 1.0, 0.0)
 
 
@@ -150,16 +151,16 @@ def test_both_readings_of_the_task_test_on_a_truth_table():
 def test_per_mode_impedance_and_the_a_n_ablation():
     """The prior-work baseline's fixed impedance per mode, and K2 without the a_n drop."""
     K1g, K2g = jnp.array([1500.0] * 3 + [100.0] * 3), jnp.float32(50.0)
-    pm = fa.PerMode(jnp.float32(1.0), *(jnp.asarray(x, jnp.float32) for x in fa.mode_table(0.75)))
-    K1, K2 = fa.mode_stiffness(jnp.int32(modes.GUIDING), pm, K1g, K2g)
+    pm = st.PerMode(jnp.float32(1.0), *(jnp.asarray(x, jnp.float32) for x in st.mode_table(0.75)))
+    K1, K2 = st.mode_stiffness(jnp.int32(modes.GUIDING), pm, K1g, K2g)
     assert float(jnp.max(K1)) == 0.0 and float(K2) == 0.0, "guiding: free"
-    K1, K2 = fa.mode_stiffness(jnp.int32(modes.SCANNING), pm, K1g, K2g)
+    K1, K2 = st.mode_stiffness(jnp.int32(modes.SCANNING), pm, K1g, K2g)
     np.testing.assert_allclose(K1, [1500, 1500, 1125, 100, 100, 100])
     assert float(K2) == 50.0
-    assert float(fa.mode_stiffness(jnp.int32(modes.CONTACTING), pm, K1g, K2g)[1]) == 0.0, "contacting: null space free"
+    assert float(st.mode_stiffness(jnp.int32(modes.CONTACTING), pm, K1g, K2g)[1]) == 0.0, "contacting: null space free"
     f = _f(a_n=0.8)
-    assert float(fa.stiffness(f, K1g, K2g, 0.0)[1]) == pytest.approx(10.0)
-    assert float(fa.stiffness(f, K1g, K2g, 0.0, an_compliance=0.0)[1]) == pytest.approx(50.0)
+    assert float(st.schedule(f, K1g, K2g, 0.0)[1]) == pytest.approx(10.0)
+    assert float(st.schedule(f, K1g, K2g, 0.0, an_compliance=0.0)[1]) == pytest.approx(50.0)
 
 
 def test_min_jerk_boundaries_and_so3():
@@ -202,8 +203,8 @@ def test_mode_step_desired_values():
     p, R = jnp.array([0.5, -0.04, 0.25]), path.R
     neck_p, neck_R = jnp.zeros(3), jnp.eye(3)
     st = modes.init_state(p, R, jnp.float32(0.1))
-    kw = dict(p=p, R=R, q1=jnp.float32(0.1), neck_p=neck_p, neck_R=neck_R, side=jnp.float32(1.0))
-    step = jax.jit(lambda st, f, t, **kw: modes.step(st, f, TH, mp, path, t=t, dt=1e-3, **kw))  # one compile
+    kw = dict(p=p, R=R, q1=jnp.float32(0.1), patient_p=neck_p, patient_R=neck_R, side=jnp.float32(1.0))
+    step = jax.jit(lambda st, f, t, **kw: modes.advance(st, f, TH, mp, path, t=t, dt=1e-3, **kw))  # one compile
     st1, des = step(st, _f(a_p=1), jnp.float32(0.5), **kw)
     assert int(st1.mode) == modes.WAITING and float(des.q1) == pytest.approx(0.1)
     np.testing.assert_allclose(des.p, p)
@@ -241,8 +242,8 @@ def test_handover_keeps_the_q1_set_point_and_the_feed_forward_continuous():
                           x2d_return=jnp.float32(0.8))
     q1 = jnp.float32(0.3)
     start = path.p[0] + jnp.array([0.0, 0.0, 0.05])
-    step = jax.jit(modes.step)
-    kw = dict(R=path.R, q1=q1, neck_p=jnp.zeros(3), neck_R=jnp.eye(3), side=jnp.float32(1.0), t=jnp.float32(1.0), dt=1e-3)
+    step = jax.jit(modes.advance)
+    kw = dict(R=path.R, q1=q1, patient_p=jnp.zeros(3), patient_R=jnp.eye(3), side=jnp.float32(1.0), t=jnp.float32(1.0), dt=1e-3)
     st = modes.init_state(start, path.R, q1)
     for _ in range(1100):  # a whole recovery (1 s) toward the path start, ending on track
         st, des = step(st, _f(a_p=1), TH, mp, path, p=start, **kw)
@@ -285,7 +286,7 @@ def _point_mass(tp, K_of_k, pd_of_k, steps=1000, dt=1e-3, ff=0.0, x0=0.05):
         x, v, ts, W = c
         des = Desired(p=pd_of_k(k), R=R, v=jnp.zeros(6), a=jnp.zeros(6), q1=jnp.float32(0.0))
         K = K_of_k(k)
-        ts, des, e = tank.schedule(ts, tp, jnp.full(6, K).at[3:].set(0.0), jnp.float32(0.0), des, x, R,
+        ts, des, e = tank.apply_targets(ts, tp, jnp.full(6, K).at[3:].set(0.0), jnp.float32(0.0), des, x, R,
                                    jnp.float32(0.0))
         F_ff = jnp.zeros(3).at[0].set(ff)
         F_rest = -ts.K1[:3] * e[:3] - D * v
@@ -296,11 +297,11 @@ def _point_mass(tp, K_of_k, pd_of_k, steps=1000, dt=1e-3, ff=0.0, x0=0.05):
         x_new = x + dt * v_new
         dx = x_new - x
         E = ts.energy
-        ts = tank.settle(ts, tp, dx @ (g * F_ff), dx @ (D * v))
+        ts = tank.book(ts, tp, dx @ (g * F_ff), dx @ (D * v))
         return (x_new, v_new, ts, W + dx @ F), (Vc, W, E, ts.K1[0])
 
     x0 = jnp.array([x0, 0.0, 0.0])
-    ts0 = tank.init(tp, jnp.full(6, K_of_k(0)).at[3:].set(0.0), jnp.float32(0.0), jnp.zeros(3), R, jnp.float32(0.0))
+    ts0 = tank.initial_state(tp, jnp.full(6, K_of_k(0)).at[3:].set(0.0), jnp.float32(0.0), jnp.zeros(3), R, jnp.float32(0.0))
     _, (Vc, W, E, K) = jax.lax.scan(step, (x0, jnp.zeros(3), ts0, jnp.float32(0.0)), jnp.arange(steps))
     return tank.passivity_measure(Vc, -W), E, K
 
@@ -373,12 +374,12 @@ def test_rate_limiter_against_a_hand_computed_sequence():
     rate_expected = [0.0, 500.0, 2500.0, 0.0, 4000.0, 14500.0]
     on = robot.RobotParams(rate_limit=jnp.float32(1.0), tau_rate_max=jnp.float32(1000.0))
     off = on._replace(rate_limit=jnp.float32(0.0))
-    st_on = st_off = robot.init(jnp.zeros(7))
+    st_on = st_off = robot.RobotState(tau=jnp.zeros(7), tau_raw=jnp.zeros(7))
     for r, s_exp, rate_exp in zip(raw, sent_expected, rate_expected):
         cmd = jnp.zeros(7).at[4].set(r)
-        st_on, sent = robot.step(st_on, cmd, on, tau_max, 1e-3)
+        st_on, sent = robot.limit(st_on, cmd, on, tau_max, 1e-3)
         assert float(sent.tau[4]) == pytest.approx(s_exp, abs=1e-5)
         assert float(sent.raw_rate[4]) == pytest.approx(rate_exp, rel=1e-5, abs=1e-3)
-        st_off, sent_off = robot.step(st_off, cmd, off, tau_max, 1e-3)
+        st_off, sent_off = robot.limit(st_off, cmd, off, tau_max, 1e-3)
         assert float(sent_off.tau[4]) == pytest.approx(min(r, 12.0), abs=1e-6), "off: the command, saturated"
     assert float(sent_off.saturation) == pytest.approx(1.5, abs=1e-5)
