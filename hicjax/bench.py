@@ -36,6 +36,7 @@ import numpy as np
 
 from hicjax import config, dynamics, objective, robot, tables
 from hicjax import controller as ctl
+from hicjax.helpers import positive_int
 from hicjax.plan import make_plan
 from hicjax.scene import init_data, load_scene, mjx
 
@@ -231,14 +232,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="hicjax bench", description=__doc__.split("\n")[0])
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
                    help="config overrides of the measured rollouts, e.g. modes.switching=hard")
-    p.add_argument("--batch", type=int, nargs="+", default=None,
+    p.add_argument("--batch", type=positive_int, nargs="+", default=None,
                    help="batch sizes (default: 1 2 on a CPU, 1024 8192 32768 on a GPU)")
     p.add_argument("--steps", type=int, default=200, help="simulated steps per environment (1 ms each)")
     p.add_argument("--repeat", type=int, default=3, help="timed runs per figure (the median is reported)")
     p.add_argument("--strategy", nargs="+", choices=("vmap", "loop", "loop1"), default=None,
                    help="execution strategies (default: loop vmap on a CPU, vmap on a GPU)")
     p.add_argument("--kind", nargs="+", choices=KINDS, default=list(KINDS), help="what to measure")
-    p.add_argument("--grad-batch", type=int, nargs="+", default=None,
+    p.add_argument("--grad-batch", type=positive_int, nargs="+", default=None,
                    help="batch sizes for the gradient rows (default: the smallest two of --batch)")
     p.add_argument("--physics", nargs="+", choices=("jax", "warp"), default=["jax"],
                    help="MJX implementations for the bare and closed-loop rows (warp: MuJoCo Warp, needs warp-lang); "

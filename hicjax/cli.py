@@ -10,6 +10,8 @@ import json
 import os
 import sys
 
+from hicjax.helpers import positive_int
+
 
 def _cmd_scene(args: argparse.Namespace) -> int:
     from hicjax.scene import load_scene, summary
@@ -252,7 +254,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("items", nargs="*", metavar="[CONFIG] [KEY=VALUE ...]",
                    help="a YAML config (default: the embedded default), then overrides of its keys, e.g. "
                         "controller.K2g=80 modes.switching=hard 'controller.K1g=[1500,1500,1500,100,100,100]'")
-    p.add_argument("--rollouts", type=int, default=None, help="number of rollouts (overrides run.rollouts)")
+    p.add_argument("--rollouts", type=positive_int, default=None, help="number of rollouts (overrides run.rollouts)")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides run.seed)")
     p.add_argument("--out", default=None, help="run directory (default: runs/NAME-TIMESTAMP); must be new or empty")
     p.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing its run files")
@@ -264,8 +266,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="sweep directory (default: runs/sweep-NAME; rerun to resume)")
     p.add_argument("--force", action="store_true", help="replace the results of another sweep in a non-empty --out")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout (logs go to stderr)")
-    p.add_argument("--chunk", type=int, default=None, help="rollouts per compiled call and per file written")
-    p.add_argument("--rollouts", type=int, default=None, help="rollouts per point instead of the spec's")
+    p.add_argument("--chunk", type=positive_int, default=None, help="rollouts per compiled call and per file written")
+    p.add_argument("--rollouts", type=positive_int, default=None, help="rollouts per point instead of the spec's")
     p.add_argument("--strategy", choices=("auto", "vmap", "loop"), default=None,
                    help="batch execution (default: the base config's run.strategy)")
     p.set_defaults(func=_cmd_sweep)
@@ -281,10 +283,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune.yaml")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
     p.add_argument("--batches", default="16,64", help="comma-separated batch sizes (default 16,64)")
-    p.add_argument("--repeats", type=int, default=3, help="independent batches per size (default 3)")
+    p.add_argument("--repeats", type=positive_int, default=3, help="independent batches per size (default 3)")
     p.add_argument("--h", type=float, default=0.05, help="central-difference step in z (default 0.05)")
     p.add_argument("--params", default=None, help="comma-separated parameters to difference (default: all)")
-    p.add_argument("--per-call", type=int, default=None,
+    p.add_argument("--per-call", type=positive_int, default=None,
                    help="on a GPU, rollouts per compiled call of the finite differences (default 4096; more "
                         "candidates per call cost little more while the cycle's latency sets the time)")
     p.add_argument("--out", default=None, help="output directory (default runs/gradcheck-NAME)")
@@ -324,8 +326,8 @@ def _tool_commands(sub) -> None:
     p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
     p.add_argument("--out", default=None, help="the GIF (default: RUN_DIR/rolloutI.gif)")
     p.add_argument("--fps", type=float, default=20.0, help="frames per second of simulated time")
-    p.add_argument("--width", type=int, default=320)
-    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--width", type=positive_int, default=320)
+    p.add_argument("--height", type=positive_int, default=240)
     p.set_defaults(func=_cmd_render)
     p = sub.add_parser("view", help="replay a recorded rollout in MuJoCo's interactive viewer (needs a display)")
     p.add_argument("run_dir", help="a run directory written by hicjax run")

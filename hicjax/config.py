@@ -141,10 +141,12 @@ class SensingCfg:
     observer_gain: float = _field(100.0, positive=True, traced=True, doc="momentum observer gain [1/s]")
     camera_rate: float = _field(30.0, positive=True, doc="camera rate [Hz]",
                                 static="it fixes the camera's sampling period")
-    camera_latency: float = _field(0.02, doc="camera latency [s], below one camera period",
+    camera_latency: float = _field(0.02, doc="camera latency [s], below one camera period (counted in whole "
+                                   "control cycles: rounded to the timestep)",
                                    static="it fixes the camera's delay line")
     camera_noise: float = _field(0.003, traced=True, doc="camera distance noise std [m]")
     ft_noise: float = _field(0.2, traced=True, doc="F/T force noise std [N]")
+    ft_torque_noise: float = _field(0.005, traced=True, doc="F/T moment noise std [N m]")
     ft_cutoff: float = _field(30.0, positive=True, traced=True, doc="F/T first-order low-pass cut-off [Hz]")
 
 

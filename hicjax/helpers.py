@@ -4,6 +4,7 @@ suggesting close keys, digests, atomic writes, CSV tables and progress lines.  N
 
 from __future__ import annotations
 
+import argparse
 import csv
 import difflib
 import hashlib
@@ -141,14 +142,31 @@ def read_csv(path: str) -> list[dict]:
         return [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
-def progress_printer(label: str, stream=sys.stderr, unit: str = "rollouts"):
-    """A callback (done, total) that rewrites one progress line with the elapsed time and an ETA."""
-    t0 = time.perf_counter()
+def positive_int(text: str) -> int:
+    """An argparse type: an integer ≥ 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
+
+
+def progress_printer(label: str, stream=sys.stderr, unit: str = "rollouts", clock=time.perf_counter):
+    """A callback (done, total) that rewrites one progress line with the elapsed time and an ETA.  The ETA is
+    the rate since the first report (which includes the compile) applied to what is left; unknown until a
+    second report."""
+    t0 = clock()
+    first = []  # (time, done) of the first report
 
     def show(done: int, total: int) -> None:
-        el = time.perf_counter() - t0
-        eta = el / done * (total - done) if done else float("nan")
-        stream.write(f"\r{label}: {done}/{total} {unit}, {el:6.1f} s elapsed, ETA {eta:6.1f} s")
+        now = clock()
+        if not first:
+            first.append((now, done))
+        t1, d1 = first[0]
+        eta = (now - t1) / (done - d1) * (total - done) if done > d1 else float("nan")
+        stream.write(f"\r{label}: {done}/{total} {unit}, {now - t0:6.1f} s elapsed, ETA {eta:6.1f} s")
         if done == total:
             stream.write("\n")
         stream.flush()

@@ -21,16 +21,43 @@ from hicjax.signals import Context, Signals
 
 
 def simulated_model(scene: Scene, var: ModelVariation):
-    """The simulated mjx.Model: the nominal one with the variation's fields scaled."""
+    """The simulated mjx.Model: the nominal one with the variation's fields scaled, and the constants MuJoCo
+    derives from the masses at qpos0 (``mj_setConst``) that the constraint solver reads made anew for the arm
+    (``arm_invweights``): the contact rows' regularization uses body_invweight0, the joint limits'
+    dof_invweight0, and a heavier probe changes both."""
     mx, ids = scene.mx, scene.ids
     neck_j = int(scene.mj.dof_jntid[ids.neck_dof])
     arm = np.array(ids.arm_dof)
-    return mx.replace(
+    mx = mx.replace(
         jnt_stiffness=mx.jnt_stiffness.at[neck_j].multiply(var.neck_stiffness),
         body_mass=mx.body_mass.at[ids.probe_body].multiply(var.probe_mass),
         body_inertia=mx.body_inertia.at[ids.probe_body].multiply(var.probe_mass),
         dof_damping=mx.dof_damping.at[arm].multiply(var.joint_damping),
     )
+    bodies = np.array(arm_bodies(scene))
+    body_w, dof_w = arm_invweights(mx, bodies, arm)
+    return mx.replace(body_invweight0=mx.body_invweight0.at[bodies].set(body_w),
+                      dof_invweight0=mx.dof_invweight0.at[arm].set(dof_w))
+
+
+def arm_bodies(scene: Scene) -> tuple[int, ...]:
+    """The bodies the arm's joints move: link1..link7 and the probe."""
+    return (*scene.ids.link_bodies, scene.ids.probe_body)
+
+
+def arm_invweights(mx, bodies: np.ndarray, dofs: np.ndarray) -> tuple[jax.Array, jax.Array]:
+    """MuJoCo's inverse weights at qpos0 (as mj_setConst defines them): per body (len(bodies), 2) the mean of
+    the diagonals of J M⁻¹ Jᵀ for the translational and rotational Jacobians of its centre of mass, per dof
+    (len(dofs),) the diagonal of M⁻¹ (tests/test_scene.py checks both against native mj_setConst)."""
+    d = mjx.make_data(mx)
+    d = mjx.com_pos(mx, mjx.kinematics(mx, d))
+    d = mjx.crb(mx, d)
+    Minv = jnp.linalg.inv(mjx.full_m(mx, d))
+    rows = []
+    for b in bodies:
+        jacp, jacr = mjx.jac(mx, d, d.xipos[b], b)  # (nv, 3) each
+        rows.append(jnp.stack([jnp.trace(jacp.T @ Minv @ jacp), jnp.trace(jacr.T @ Minv @ jacr)]) / 3.0)
+    return jnp.stack(rows), jnp.diagonal(Minv)[dofs]
 
 
 def init(ctx: Context, sp, sig: Signals) -> tuple[mjx.Data, Signals]:

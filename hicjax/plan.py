@@ -30,6 +30,7 @@ from hicjax.stiffness import PerMode, mode_table
 from hicjax.tank import TankParams
 
 AVOID_MARGIN = 0.1  # [rad] avoiding keeps q1 this far inside its limits
+MAX_WINDOWS = 10**7  # records per rollout (~500 bytes each): beyond, one rollout's record outgrows a host's memory
 
 
 def as_float(x):
@@ -75,9 +76,17 @@ def rollout_spec(cfg: Config, scene: Scene) -> RolloutSpec:
     if steps == 0:
         raise ConfigError(f"scenario.duration {cfg.scenario.duration} s is shorter than one stride "
                           f"({stride} cycles of {dt} s)")
-    return RolloutSpec(steps=steps, stride=stride, dt=dt,
-                       camera_period=max(1, int(round(1.0 / (cfg.sensing.camera_rate * dt)))),
-                       camera_latency=cfg.sensing.camera_latency, ideal_tau_e=cfg.sensing.tau_e == "ideal",
+    if steps // stride > MAX_WINDOWS:
+        raise ConfigError(f"scenario.duration {cfg.scenario.duration} s at run.stride {stride} records "
+                          f"{steps // stride:.3g} windows per rollout (about {steps // stride * 500 / 1e9:.3g} GB); at "
+                          f"most {MAX_WINDOWS:.0e}: shorten the duration or raise run.stride")
+    period = max(1, int(round(1.0 / (cfg.sensing.camera_rate * dt))))
+    latency = int(round(cfg.sensing.camera_latency / dt))
+    if latency >= period:
+        raise ConfigError(f"sensing.camera_latency {cfg.sensing.camera_latency} s is {latency} control cycles, not "
+                          f"below the camera's period of {period} cycles: lower it or the camera rate")
+    return RolloutSpec(steps=steps, stride=stride, dt=dt, camera_period=period,
+                       camera_latency=latency, ideal_tau_e=cfg.sensing.tau_e == "ideal",
                        force_limit=cfg.scenario.force_limit, inertia_damping=cfg.controller.damping == "lambda")
 
 

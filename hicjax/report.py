@@ -151,8 +151,13 @@ def _section_run(d: str, out: str, name: str) -> str:
 
 
 def _section_bench(path: str) -> str:
-    with open(path) as fh:
-        rows = json.load(fh)
+    try:
+        with open(path) as fh:
+            rows = json.load(fh)
+        if not isinstance(rows, list) or not all(isinstance(r, dict) and "batch" in r for r in rows):
+            raise ValueError("it holds no list of bench rows")
+    except ValueError as e:  # json.JSONDecodeError is one
+        raise ValueError(f"{path}: not a bench JSON file as `hicjax bench --json` writes ({e})") from None
     dev = rows[0].get("device", "?") if rows else "?"
     return f"### Bench (`{path}`, {dev}, {rows[0].get('steps', '?')} steps)\n\n{tables.bench_table(rows)}\n"
 

@@ -38,7 +38,7 @@ class RolloutSpec:
     stride: int
     dt: float  # [s] control period = the scene's timestep
     camera_period: int  # cycles
-    camera_latency: float  # [s]
+    camera_latency: int  # cycles
     ideal_tau_e: bool
     force_limit: float  # [N]
     inertia_damping: bool = False  # controller.damping is "lambda": the law computes Λ1^½
@@ -125,6 +125,7 @@ class Trajectory(NamedTuple):
     dq_peak: Peak  # (T, 7) max |q̇| per joint [rad/s]
     q_excursion_peak: Peak  # (T,) largest excursion of a joint beyond its range [rad]
     tau_e_peak: Peak  # (T, 7) max |τ̂_e| per joint, the estimate the controller sees [N m]
+    tau_n_peak: Peak  # (T,) max ‖τ̂_e − J1ᵀ F_1e‖, the null-space torque a_n sees [N m]
     f_ext_peak: Peak  # (T,) max ‖F̂‖ of the external force estimated at the TCP from τ̂_e [N]
     nonfinite: Peak  # (T,) bool: NaN/inf in the state
     limit: Peak  # (T,) bool: a joint beyond its range by > 0.01 rad
@@ -158,7 +159,8 @@ def _record(ctx: Context, c: Carry, sig: Signals) -> Trajectory:
         raw_rate_peak=raw_rate,
         would_stop_cycles=linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
         dq_peak=jnp.abs(sig.qd), q_excursion_peak=linalg.fold(jnp.maximum, excursion),
-        tau_e_peak=jnp.abs(y.tau_e), f_ext_peak=_external_force(kin.J1, y.tau_e),
+        tau_e_peak=jnp.abs(y.tau_e), tau_n_peak=linalg.safe_norm(y.tau_e - linalg.mm(kin.J1.T, y.F_1e)),
+        f_ext_peak=_external_force(kin.J1, y.tau_e),
         nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel]))),
         limit=linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01)), qpos=sig.d.qpos,
         mocap_pos=sig.mocap_pos)

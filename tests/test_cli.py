@@ -51,6 +51,39 @@ def test_a_bad_override_stops_every_command_before_it_computes(capsys):
     assert "controller.K2g" in capsys.readouterr().err
 
 
+def test_impossible_sizes_and_bad_files_are_refused_with_what_to_do(tmp_path, capsys):
+    """Batch sizes below 1, a duration whose record no host holds, a latency of a whole camera period and a
+    report input that is no bench file: each an error that names the value or the file, before any compile."""
+    for bad in ("0", "-1"):
+        with pytest.raises(SystemExit) as e:
+            cli.main(["bench", "--batch", bad])
+        assert e.value.code == 2 and "must be at least 1" in capsys.readouterr().err
+    assert cli.main(["run", "scenario.duration=1.0e+12", "--out", str(tmp_path / "long")]) == 2
+    assert "raise run.stride" in capsys.readouterr().err
+    assert cli.main(["run", "sensing.camera_latency=0.0333", "--out", str(tmp_path / "late")]) == 2
+    assert "not below the camera's period of 33 cycles" in capsys.readouterr().err
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert cli.main(["report", str(bad), "--out", str(tmp_path / "rep")]) == 2
+    assert f"{bad}: not a bench JSON file" in capsys.readouterr().err
+
+
+def test_progress_eta_leaves_the_compile_out():
+    """A first rollout done after a 50 s compile, then one a second: the ETA after the second is the 8 s the
+    remaining 8 need (elapsed / done would say 204 s)."""
+    import io
+
+    from hicjax.helpers import progress_printer
+
+    times = iter([0.0, 50.0, 51.0])
+    out = io.StringIO()
+    show = progress_printer("run", stream=out, clock=lambda: next(times))
+    show(1, 10)
+    assert "ETA    nan s" in out.getvalue()
+    show(2, 10)
+    assert out.getvalue().endswith("51.0 s elapsed, ETA    8.0 s")
+
+
 def test_a_non_empty_out_is_refused_unless_forced(tmp_path, capsys):
     out = tmp_path / "old"
     out.mkdir()

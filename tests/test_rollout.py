@@ -117,6 +117,20 @@ def test_experiment2_ablations(experiment2):
     assert abs(m["avoid_clearance"] - m_still["avoid_clearance"]) < 0.005
 
 
+def test_a_sneeze_on_the_probe_gives_a_n_no_null_space_torque(sim, quiet):
+    """A sneeze throws the probe against the neck (contact force up to 26 N): the external torque is the
+    probe's wrench alone, so the null-space torque a_n sees, ‖τ̂_e − J1ᵀ F_1e‖, stays below τ_0 / 3 (a_n < 0.002)
+    because F_1e, moment included, goes through the observer's own lag.  Measured 0.74 N m; with the F/T
+    force at the sensor's cut-off and its moment raw, 1.39 N m.  What remains is the probe's inertia, which the
+    F/T sensor reads and the observer does not."""
+    tr = sim(scripted(sneeze=(3.0, 0.1, 0.02)))
+    event = (tr.t > 2.9) & (tr.t < 4.0)
+    assert tr.f_contact[event].max() > 20.0, "the sneeze presses the probe in"
+    assert tr.tau_n_peak[event].max() < config.load().factors.tau_0 / 3
+    assert tr.a[event, 3].max() < 0.002
+    assert quiet.tau_n_peak[quiet.t > 2.0].max() < 0.15, "steady scanning: noise only"
+
+
 def test_head_turn_loses_contact_and_recovers(sim):
     tr = sim(scripted(turn=(3.0, 0.8, 0.10)))
     assert modes.RECOVERY in mode_at(tr, 3.0, 4.5)

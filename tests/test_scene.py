@@ -208,3 +208,26 @@ def test_mjx_line_search_patch_is_still_needed(scene):
         patch_mjx_line_search(True)
     assert np.isfinite(float(grad())), "the patched line search gives a finite gradient"
     assert not np.isfinite(unpatched), "MJX no longer needs the line-search patch: remove patch_mjx_line_search"
+
+
+def test_simulated_model_rederives_the_inverse_weights_of_a_varied_probe(scene):
+    """A probe 10 % heavier: the simulated model's body_invweight0 (the contact rows' regularization) and
+    dof_invweight0 (the joint limits') equal native MuJoCo's mj_setConst of the same varied model; the nominal
+    variation leaves them at the compiled values."""
+    import copy
+
+    from hicjax import physics, scenario
+
+    var = scenario.nominal_variation()._replace(probe_mass=jnp.float32(1.1))
+    mx_sim = jax.jit(lambda v: physics.simulated_model(scene, v))(var)
+    mj = copy.deepcopy(scene.mj)
+    pb = scene.ids.probe_body
+    mj.body_mass[pb] *= 1.1
+    mj.body_inertia[pb] *= 1.1
+    mujoco.mj_setConst(mj, mujoco.MjData(mj))
+    bodies, arm = np.array(physics.arm_bodies(scene)), np.array(scene.ids.arm_dof)
+    assert abs(mj.body_invweight0[pb, 0] / scene.mj.body_invweight0[pb, 0] - 1) > 5e-3, "the variation matters"
+    np.testing.assert_allclose(mx_sim.body_invweight0, mj.body_invweight0, rtol=1e-4, atol=1e-7)
+    np.testing.assert_allclose(mx_sim.dof_invweight0[arm], mj.dof_invweight0[arm], rtol=1e-4)
+    w_nominal = physics.arm_invweights(scene.mx, bodies, arm)
+    np.testing.assert_allclose(w_nominal[0], scene.mj.body_invweight0[bodies], rtol=1e-4, atol=1e-7)
