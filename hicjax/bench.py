@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import config, dynamics, objective, robot, tables
+from hicjax import config, dynamics, engines, robot, tables, tunespec
 from hicjax import controller as ctl
 from hicjax.helpers import positive_int
 from hicjax.plan import make_plan
@@ -126,10 +126,10 @@ def programs(steps: int, overrides: dict | None = None):
     return pl, {"bare": bare, "controller": controller, "closed": closed}
 
 
-def _tune_spec(pl, overrides: dict | None = None) -> objective.Tune:
+def _tune_spec(pl, overrides: dict | None = None) -> tunespec.Tune:
     """A tuning objective over the default scenario mix for the gradient rows, of the plan's horizon."""
     over = {**(overrides or {}), "scenario.duration": pl.cfg.scenario.duration, "run.stride": 10}
-    return objective.Tune({"overrides": over,
+    return tunespec.Tune({"overrides": over,
                       "params": {"controller.K1g": {"bounds": [0.25, 4.0]}, "controller.K2g": {"bounds": [5.0, 500.0]}},
                       "weights": {"force_err": 1.0, "rate_margin": 1.0, "incomplete": 1.0}})
 
@@ -145,7 +145,7 @@ def _runner(kind: str, strategy: str, n: int, steps: int, pl, progs: dict, input
         return _Runner(lambda i: baselines.regulate(scene.mj, scene.ids.tcp_site, q0, steps, K1, K2,
                                                     q_target=np.array(scene.q_home)), (np.arange(n),), strategy, jit=False)
     if kind in ("grad_fwd", "grad_rev"):
-        grad, _ = objective.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",
+        grad, _ = engines.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",
                                         "vmap" if strategy == "vmap" else "loop")
         z = tu.z0()
         # the forward engine on the CPU is a host loop over jvps: not one jittable function

@@ -83,10 +83,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from hicjax import config, sweep, tables
+    from hicjax import config, sweep, sweepspec, tables
     from hicjax.helpers import progress_printer
 
-    sw = sweep.load(args.spec, chunk=args.chunk, rollouts=args.rollouts,
+    sw = sweepspec.load(args.spec, chunk=args.chunk, rollouts=args.rollouts,
                     overrides=config.parse_overrides(args.overrides))
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = _out(args, "sweep", name)
@@ -109,9 +109,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from hicjax import config, objective, tune
+    from hicjax import config, tune, tunespec
 
-    tu = objective.load(args.spec, overrides=config.parse_overrides(args.overrides))
+    tu = tunespec.load(args.spec, overrides=config.parse_overrides(args.overrides))
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = _out(args, "tune", name)
     try:
@@ -151,7 +151,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from hicjax import report
 
     print(report.report(args.dirs, args.out))
-    print(f"written: {os.path.join(args.out, 'results.md')} and its figures")
+    print(f"written: {os.path.join(args.out, 'report.md')} and its figures")
     return 0
 
 
@@ -234,6 +234,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def _spec_arguments(p: argparse.ArgumentParser, spec: str, out: str) -> None:
+    """A spec command's spec, its overrides, --out and --force."""
+    p.add_argument("spec", help=f"a {spec}")
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
+    p.add_argument("--out", default=None, help=out)
+    p.add_argument("--force", action="store_true", help="replace the results of another run in a non-empty --out")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hicjax", description=__doc__)
     parser.add_argument("--version", action=_Version, help="print the versions of hicjax, JAX, MuJoCo, MJX and the "
@@ -261,10 +269,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout (and nothing else)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("sweep", help="run a parameter sweep from a YAML spec (resumes an interrupted one)")
-    p.add_argument("spec", help="a sweep spec, e.g. sweeps/quick.yaml")
-    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
-    p.add_argument("--out", default=None, help="sweep directory (default: runs/sweep-NAME; rerun to resume)")
-    p.add_argument("--force", action="store_true", help="replace the results of another sweep in a non-empty --out")
+    _spec_arguments(p, "sweep spec, e.g. sweeps/quick.yaml", "sweep directory (default: runs/sweep-NAME; rerun to "
+                    "resume)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout (logs go to stderr)")
     p.add_argument("--chunk", type=positive_int, default=None, help="rollouts per compiled call and per file written")
     p.add_argument("--rollouts", type=positive_int, default=None, help="rollouts per point instead of the spec's")
@@ -272,10 +278,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="batch execution (default: the base config's run.strategy)")
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser("tune", help="tune traced parameters by gradients (optax); resumes from its checkpoint")
-    p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune.yaml")
-    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
-    p.add_argument("--out", default=None, help="tuning directory (default: runs/tune-NAME; rerun to resume)")
-    p.add_argument("--force", action="store_true", help="replace the results of another run in a non-empty --out")
+    _spec_arguments(p, "tuning spec, e.g. sweeps/tune.yaml", "tuning directory (default: runs/tune-NAME; rerun to "
+                    "resume)")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
     p.add_argument("--no-search", action="store_true", help="skip the random, grid and CMA-ES baselines")
     p.set_defaults(func=_cmd_tune)
@@ -296,15 +300,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_gradcheck(args: argparse.Namespace) -> int:
-    from hicjax import config, gradcheck, objective
+    from hicjax import config, gradcheck, tunespec
     from hicjax.batch import resolve_strategy
 
-    tu = objective.load(args.spec, overrides=config.parse_overrides(args.overrides))
+    tu = tunespec.load(args.spec, overrides=config.parse_overrides(args.overrides))
     try:
         batches = [int(x) for x in args.batches.split(",")]
     except ValueError:
         raise config.ConfigError(f"--batches: expected comma-separated integers, got {args.batches!r}") from None
-    per_call = objective.GROUP_ROLLOUTS if args.per_call is None else args.per_call
+    per_call = tunespec.GROUP_ROLLOUTS if args.per_call is None else args.per_call
     if args.repeats < 2 or min(batches) < 1 or not args.h > 0 or per_call < 1:
         raise config.ConfigError("gradcheck needs --repeats >= 2, batch sizes >= 1, --h > 0 and --per-call >= 1")
     keys = args.params.split(",") if args.params else None
@@ -336,7 +340,7 @@ def _tool_commands(sub) -> None:
     p.set_defaults(func=_cmd_view)
     p = sub.add_parser("report", help="the README's tables and figures from study, tune, run and bench results")
     p.add_argument("dirs", nargs="+", help="sweep (variants), tuning or run directories, or bench JSON files")
-    p.add_argument("--out", default="docs", help="where results.md and the figures go (default: docs)")
+    p.add_argument("--out", default="docs", help="where report.md and the figures go (default: docs)")
     p.set_defaults(func=_cmd_report)
     sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
 

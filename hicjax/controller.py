@@ -30,6 +30,7 @@ import jax.numpy as jnp
 from hicjax import linalg, so3
 from hicjax.dynamics import Decoupled
 from hicjax.signals import Context, Signals
+from hicjax.stiffness import root
 
 
 class ControllerParams(NamedTuple):
@@ -143,7 +144,7 @@ def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerPara
     skips Λ1^½ — an eigendecomposition, a fifth of the law's time on a GPU (bench notes) — and returns the
     paper's rule; the caller sets it False only where ``lambda_damping`` is 0.
     """
-    sK1, sK2 = jnp.sqrt(K1), jnp.sqrt(K2)
+    sK1, sK2 = root(K1), root(K2)  # √(K + ε): a finite derivative at K = 0
     D1_paper, D2_paper = jnp.diag(2.0 * sK1), 2.0 * sK2
     if not inertia_damping:
         return D1_paper, D2_paper

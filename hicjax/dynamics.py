@@ -234,15 +234,14 @@ def coriolis_matrix(scene: Scene, q: jax.Array, qd: jax.Array) -> jax.Array:
 
 
 def null_space_basis(J1: jax.Array) -> jax.Array:
-    """Z2: (1, 7) unit row spanning null(J1) for a full-rank (6, 7) J1.
+    """Z2: (1, 7) unit row spanning null(J1) for a full-rank (6, 7) J1 (damped at singularities: ``_unit``).
 
     The generalized cross product of J1's rows: z_i = (−1)^i det(J1 without column i)
     (``linalg.cofactors``).  Unlike the SVD's last right-singular vector it is a polynomial in J1, hence
     smooth, sign-continuous along any path on which J1 keeps full rank, and differentiable in forward and
     reverse mode.
     """
-    z = linalg.cofactors(J1)
-    return (z / jnp.linalg.norm(z))[None, :]
+    return _unit(linalg.cofactors(J1))[0][None, :]
 
 
 SINGULAR_W = 5e-3  # ‖z‖ = Π σ_i(J1) below which the decoupling is damped (sampled states: ≥ 0.026, home 0.074)
@@ -252,6 +251,15 @@ SINGULAR_DAMPING = 1e-2  # λ² added to J1 M⁻¹ J1ᵀ at a singularity (its e
 def singularity_gate(w: jax.Array) -> jax.Array:
     """(1 − w/w0)² for w = ‖z‖ < w0 = SINGULAR_W, else 0: zero (exactly) away from singularities, C¹ at w0."""
     return jnp.where(w < SINGULAR_W, (1.0 - w / SINGULAR_W) ** 2, 0.0)
+
+
+def _unit(z: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(Z2 = z / √(z·z + (g w0)²), that norm, the gate g = singularity_gate(‖z‖)) for the cofactors z (7,) of J1:
+    z/‖z‖ away from singularities, bounded where ‖z‖ → 0."""
+    zz = linalg.mm(z, z)
+    gate = jax.lax.stop_gradient(singularity_gate(jnp.sqrt(zz)))  # no gradient: √ at z = 0 has none
+    z_norm = jnp.sqrt(zz + (gate * SINGULAR_W) ** 2)
+    return z / z_norm, z_norm, gate
 
 
 class Decoupled(NamedTuple):
@@ -304,10 +312,7 @@ def decouple(scene: Scene, q: jax.Array, qd: jax.Array) -> Decoupled:
     M, J1 = kin.M, kin.J1
     Mdot = C + C.T
     z, zdot = jax.jvp(linalg.cofactors, (J1,), (J1dot,))  # z ∝ Z2, and its rate along q̇
-    zz = mm(z, z)
-    gate = jax.lax.stop_gradient(singularity_gate(jnp.sqrt(zz)))  # no gradient: √ at z = 0 has none
-    z_norm = jnp.sqrt(zz + (gate * SINGULAR_W) ** 2)
-    Z2 = z / z_norm  # (7,) = null_space_basis(J1) away from singularities
+    Z2, z_norm, gate = _unit(z)  # (7,) = null_space_basis(J1)
     Z2dot = (zdot - Z2 * mm(Z2, zdot)) / z_norm  # d/dt z/√(z·z + ε²) for a constant ε
     M_chol = linalg.cholesky(M)
     MinvJ1T = linalg.cho_solve(M_chol, J1.T)  # M⁻¹ J1ᵀ (7, 6)

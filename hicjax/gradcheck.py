@@ -23,7 +23,8 @@ import numpy as np
 from hicjax import plan
 from hicjax.batch import take
 from hicjax.helpers import atomic_write, write_csv
-from hicjax.objective import GROUP_ROLLOUTS, Tune, gradient_fn, over_batch, over_candidates, value_fn
+from hicjax.engines import gradient_fn, over_batch, over_candidates, value_fn
+from hicjax.tunespec import GROUP_ROLLOUTS, Tune
 from hicjax.scenario import Batch
 
 

@@ -6,7 +6,7 @@ Each DIR is recognized by what it holds:
   * a tuning directory (``hicjax tune``): evaluation.json → the held-out table;
   * a run directory (``hicjax run``): rollout0.png → copied as the run's figure;
   * a bench JSON file (``hicjax bench --json``) → its table.
-Writes ``OUT/results.md`` (all sections, each naming its source) and the figures beside it.
+Writes ``OUT/report.md`` (all sections, each naming its source) and the figures beside it.
 """
 
 from __future__ import annotations
@@ -163,7 +163,7 @@ def _section_bench(path: str) -> str:
 
 
 def report(dirs: list[str], out: str = "docs") -> str:
-    """Writes OUT/results.md and its figures; returns the Markdown."""
+    """Writes OUT/report.md and its figures; returns the Markdown."""
     os.makedirs(out, exist_ok=True)
     sections = []
     for d in dirs:
@@ -180,6 +180,6 @@ def report(dirs: list[str], out: str = "docs") -> str:
             raise FileNotFoundError(f"{d!r} is neither a study sweep (points.csv), a tuning directory "
                                     "(evaluation.json), a run directory (rollout0.png) nor a bench JSON file")
     text = "\n".join(sections)
-    with open(os.path.join(out, "results.md"), "w") as fh:
+    with open(os.path.join(out, "report.md"), "w") as fh:
         fh.write(f"<!-- written by: hicjax report {' '.join(dirs)} --out {out} -->\n\n{text}")
     return text

@@ -195,7 +195,8 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
     ctx = Context.make(scene, geo, rs)
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
-        sc = scenario.at_depth(sc, scenario.design_depth(sp.design_force, geo.neck_k, sp.factors, sp.controller.K1g[2]))
+        depth = scenario.design_depth(sp.design_force, geo.neck_k, sp.factors, sp.controller.K1g[2], rs.force_limit)
+        sc = scenario.at_depth(sc, depth)
         mx_sim = physics.simulated_model(scene, var)
         return record.scan(lambda c, k: cycle(ctx, c, sp, sc, mx_sim, key, k), initial(ctx, sp, sc, mx_sim, key),
                            rs.steps, rs.stride, Trajectory, remat=rs.remat, grad_window=rs.grad_window)

@@ -61,9 +61,3 @@ def paired_events(base, other) -> dict:
     p = float(st.binomtest(only_other, k, 0.5).pvalue) if k else 1.0
     return {"only_base": only_base, "only_other": only_other, "p": p}
 
-
-def event_summary(x, rollouts: int) -> dict:
-    """An event metric over ``rollouts`` rollouts that did not fail: the fraction with the event (a finite
-    value) and the conditional mean with its interval."""
-    s = mean_interval(x)
-    return {"fraction": s["n"] / rollouts if rollouts else float("nan"), **s}

@@ -67,6 +67,12 @@ def mode_stiffness(mode: jax.Array, pm: PerMode, K1g: jax.Array, K2g: jax.Array)
 SQRT_EPS = 1e-6  # [N/m] keeps √(k + ε) differentiable at k = 0 (a free axis)
 
 
+def root(K: jax.Array) -> jax.Array:
+    """√(K + ε): the square root of a stiffness that the damping rule and the √k filter take, with a finite
+    derivative 1/(2√ε) at K = 0 (a free axis, e.g. while guiding) instead of √'s infinite one."""
+    return jnp.sqrt(K + SQRT_EPS)
+
+
 def filtered(K_target: jax.Array, K: jax.Array, T_fall: jax.Array, T_rise: jax.Array, dt: float) -> jax.Array:
     """One step of a first-order filter from the applied stiffness K toward the schedule's K_target, time
     constant T_fall [s] while the stiffness falls and T_rise [s] while it rises (T_fall = 0: K_target itself),
@@ -77,7 +83,7 @@ def filtered(K_target: jax.Array, K: jax.Array, T_fall: jax.Array, T_rise: jax.A
     still moving at up to 1 m/s and an almost free main task, and the damping switched back on in one cycle
     stepped the torque by 3.5 N m (measured; 1 N m on √k with 30 ms, 0.4 N m with a 0.1 s rise).  Softening, the
     safe direction, stays fast."""
-    r, r_target = jnp.sqrt(K + SQRT_EPS), jnp.sqrt(K_target + SQRT_EPS)
+    r, r_target = root(K), root(K_target)
     T = jnp.maximum(jnp.where(r_target > r, T_rise, T_fall), 0.0)
     return jnp.where(T_fall > 0, (r + dt / (T + dt) * (r_target - r)) ** 2 - SQRT_EPS, K_target)
 

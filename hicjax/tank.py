@@ -166,8 +166,11 @@ def gate(available: jax.Array, demand: jax.Array, band: jax.Array) -> jax.Array:
     cycle to cycle (the coupling's power oscillating about 0) would otherwise toggle γ between 1 and s, and the
     command with it (an 11 N m step on joint 1, measured on the default mix)."""
     a = jnp.maximum(available, 0.0)
-    r = a / jnp.where(demand > 0, demand, 1.0)
-    return smoothstep(a / band) * jnp.where((demand > 0) & (r < 2.0), r - 0.25 * r**2, 1.0)
+    # r = a / demand < 2, tested without dividing: the division sees only the demands it is used for (a tiny
+    # demand's a / demand² would be inf in the untaken branch, and its derivative 0 · inf = NaN)
+    paying = (demand > 0) & (a < 2.0 * demand)
+    r = a / jnp.where(paying, demand, 1.0)
+    return smoothstep(a / band) * jnp.where(paying, r - 0.25 * r**2, 1.0)
 
 
 def _gated_scale(state: TankState, tp: TankParams, demand: jax.Array, previous: jax.Array, dt: float) -> jax.Array:

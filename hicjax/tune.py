@@ -27,50 +27,14 @@ from hicjax import config as config_mod
 from hicjax import plan
 from hicjax.batch import resolve_strategy
 from hicjax.helpers import atomic_write, claim_dir, write_csv
-from hicjax.objective import EVENTS, TERMS, Tune, TuneError, batch_estimator, batch_values, batch_values_many
+from hicjax.engines import batch_estimator, batch_values_many
+from hicjax.objective import EVENTS, TERMS
+from hicjax.selection import Validator, better, events_text
+from hicjax.tunespec import Tune
 from hicjax.statistics import mean_interval, paired, paired_events
 
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
 
-
-# ------------------------------------------------------------------------------------------- validation
-
-class Validator:
-    """Scores parameters z on the fixed validation batch: the mean objective, and per hard limit the rollouts
-    that cross it (``by_event``: each event of objective.EVENTS, a non-finite objective counting as
-    ev_nonfinite) and their union (``events``).  ``values`` replaces the per-rollout evaluation (tests)."""
-
-    def __init__(self, tu: Tune, strategy: str, values: Callable | None = None):
-        self.tu = tu
-        self.batch = tu.plan().batch(tu.val_rollouts, tu.val_seed)
-        self.values = values or (lambda z, b: batch_values(tu, z, b, strategy))
-
-    def __call__(self, z) -> dict:
-        v, aux = self.values(z, self.batch)
-        v = np.asarray(v, float)
-        crossed = {k: np.asarray(aux[k]) > 0 if k in aux else np.zeros(v.shape, bool) for k in EVENTS}
-        crossed["ev_nonfinite"] = crossed["ev_nonfinite"] | ~np.isfinite(v)
-        return {"objective": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("inf"),
-                "events": int(np.sum(np.any(list(crossed.values()), axis=0))),
-                "by_event": {k: int(np.sum(x)) for k, x in crossed.items()}}
-
-
-def feasible(cand: dict, base: dict) -> bool:
-    """No hard limit crossed in more validation rollouts than the base config crosses it (each limit apart:
-    fewer force-limit crossings do not buy a Franka stop)."""
-    if "by_event" not in cand or "by_event" not in base:
-        raise TuneError("a saved validation has no per-limit event counts (the tuning directory was written by an "
-                        "older hicjax): rerun it with --force")
-    return all(cand["by_event"][k] <= base["by_event"][k] for k in EVENTS)
-
-
-def better(cand: dict, best: dict | None, base: dict) -> bool:
-    """A validated candidate replaces the best one when it is feasible against the base config's validation
-    ``base`` and has a lower validation objective."""
-    return feasible(cand, base) and (best is None or cand["objective"] < best["objective"])
-
-
-# ------------------------------------------------------------------------------------------------ loop
 
 def _optimizer(tu: Tune):
     return optax.chain(optax.clip_by_global_norm(tu.clip),
@@ -122,11 +86,6 @@ def _validate(st: _State, validator: Validator, step: int, log) -> None:
         st.best = r
     log(f"  validation after step {step}: objective {r['objective']:.5g}, rollouts with a hard-limit event "
         f"{events_text(r)} (base {events_text(base)}){'  ← best' if st.best is r else ''}")
-
-
-def events_text(r: dict) -> str:
-    """'force/stop/joint/nonfinite' counts of a validation."""
-    return "/".join(str(r["by_event"][k]) for k in EVENTS)
 
 
 def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=None, values=None,
@@ -224,7 +183,7 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
     held = tu.plan().batch(tu.eval_rollouts, tu.eval_seed)
     zs = {name: {k: plan.as_float(x) for k, x in z.items()} for name, z in candidates.items()}
     t0 = time.perf_counter()
-    if values is None:  # every candidate in as few compiled calls as fit (objective.over_candidates)
+    if values is None:  # every candidate in as few compiled calls as fit (engines.over_candidates)
         results = dict(zip(zs, batch_values_many(tu, list(zs.values()), held, strategy)))
     else:
         results = {name: values(z, held) for name, z in zs.items()}

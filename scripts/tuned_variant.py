@@ -18,7 +18,7 @@ import sys
 
 import yaml
 
-from hicjax import objective, search
+from hicjax import objective, search, tunespec
 
 
 def pick(tune_dir: str) -> tuple[str, dict]:
@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     ap.add_argument("--study", help="a sweep spec whose `tuned` variant is to be replaced")
     ap.add_argument("--out", help="where the changed sweep spec goes (with --study)")
     a = ap.parse_args(argv)
-    tu = objective.load(a.spec)
+    tu = tunespec.load(a.spec)
     method, best = pick(a.tune_dir)
     over = tu.overrides_at(best["z"])
     print(f"{method}: validation objective {best['objective']:.5g} (events {best['by_event']})")

@@ -2,6 +2,7 @@
 # jointly (zip of independent draws), 8 randomized rollouts of 6 s each.  GPU-sized (384 rollouts);
 # on a 2-core CPU expect about 15 minutes.
 base: configs/default.yaml
+overrides: {scenario.duration: 6.0}
 axes:
   factors.r_h: {uniform: [0.05, 0.20], n: 48}      # hand-probe distance scale [m]
   factors.r_b: {uniform: [0.06, 0.24], n: 48}      # hand-arm distance scale [m]

@@ -244,3 +244,29 @@ def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene, l
     MinvJ1T = np.linalg.solve(M, np.swapaxes(J1, 1, 2))
     Z1 = np.linalg.solve(J1 @ MinvJ1T, np.swapaxes(MinvJ1T, 1, 2))
     np.testing.assert_allclose(far["dec"].Z1, Z1, rtol=1e-4, atol=5e-5)  # float32 rounding of the law's own solves
+
+
+def test_derivatives_are_finite_at_a_free_axis(scene):
+    """K1 = 0, K2 = 0 (guiding with no stiffness filter; the literal, hard-switching and per-mode variants reach
+    it): the law's derivatives in the stiffness are finite (the damping takes √(K + ε), not √K, whose
+    derivative is infinite at 0), for the paper's damping rule and the Λ-scaled one alike; so are the √k
+    filter's at K = 0."""
+    from hicjax import stiffness
+
+    params = default_params(scene)
+    q, qd = jnp.asarray(scene.q_home), jnp.full(7, 0.1)
+    dec = dynamics.decouple(scene, q, qd)
+    des = ctl.Desired(p=dec.kin.p + 0.01, R=dec.kin.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=q[0] + 0.1)
+
+    def total(K1, K2, lam):
+        p = params._replace(lambda_damping=lam)
+        return jnp.sum(ctl.torque(dec, qd, q[0], des, K1, K2, p, inertia_damping=True).tau_cmd ** 2)
+
+    grad = jax.jit(jax.grad(total, argnums=(0, 1)))
+    for lam in (0.0, 1.0):
+        g1, g2 = grad(jnp.zeros(6), jnp.float32(0.0), jnp.float32(lam))
+        assert np.all(np.isfinite(np.asarray(g1))) and np.isfinite(float(g2)), lam
+        assert float(jnp.max(jnp.abs(g1))) > 0.0, "the stiffness does enter"
+    dK = jax.grad(lambda K: stiffness.filtered(K, jnp.float32(0.0), jnp.float32(0.01), jnp.float32(0.1), 1e-3),
+                  argnums=0)
+    assert np.isfinite(float(dK(jnp.float32(0.0))))

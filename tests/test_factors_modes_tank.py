@@ -383,3 +383,15 @@ def test_rate_limiter_against_a_hand_computed_sequence():
         st_off, sent_off = robot.limit(st_off, cmd, off, tau_max, 1e-3)
         assert float(sent_off.tau[4]) == pytest.approx(min(r, 12.0), abs=1e-6), "off: the command, saturated"
     assert float(sent_off.saturation) == pytest.approx(1.5, abs=1e-5)
+
+
+def test_tank_gate_has_finite_derivatives_at_vanishing_demands():
+    """γ(available, demand, band) and its derivative in the demand at demands of 1e-30 … 1e-6 J, 0 and below 0:
+    finite (the untaken branch of the where no longer divides by the tiny demand); the value is 1 for a demand
+    the tank covers twice, and falls as the demand exceeds half of what is available."""
+    g = jax.jit(jax.value_and_grad(lambda d: tank.gate(jnp.float32(0.5), d, jnp.float32(0.2))))
+    for d in (1e-30, 1e-20, 1e-10, 1e-6, 0.0, -1e-20, -1.0):
+        v, dv = g(jnp.float32(d))
+        assert float(v) == 1.0 and float(dv) == 0.0, d
+    v_hi, dv_hi = g(jnp.float32(1.0))  # r = 0.5: φ = r − r²/4
+    assert float(v_hi) == pytest.approx(0.5 - 0.25 * 0.25, rel=1e-6) and float(dv_hi) < 0.0

@@ -45,25 +45,27 @@ CHILD = r"""
 import json, sys, tempfile
 import jax, jax.numpy as jnp, numpy as np
 jax.config.update("jax_enable_x64", True)
-from hicjax import batch, config, dynamics, factors, objective, plan, scenario, tune
+from hicjax import batch, config, dynamics, engines, factors, plan, scenario, tune, tunespec
 spec, tuning, target, h = json.loads(sys.argv[1])
 cfg0 = config.load(None, spec["overrides"])  # the path fixed at the base design's depth
-spec["overrides"]["scenario.path_depth"] = scenario.preload_depth(cfg0, plan.make_plan(cfg0).geometry.neck_k)
-tu = objective.Tune(spec)
+spec["overrides"]["scenario.path_depth"] = float(scenario.design_depth(
+    cfg0.scenario.target_force, plan.make_plan(cfg0).geometry.neck_k, scenario.factor_params(cfg0), cfg0.controller.K1g[2],
+    cfg0.scenario.force_limit))
+tu = tunespec.Tune(spec)
 pl = tu.plan()
 scene, geo = pl.scene, pl.geometry
 item = batch.take(pl.batch(1, tu.seed), 0)
 z = tu.z0()
-grad_f, jvp = objective.gradient_fn(tu, "forward", "loop")
+grad_f, jvp = engines.gradient_fn(tu, "forward", "loop")
 v_f, _, g_f = grad_f(z, *item)
-v_r, _, g_r = objective.gradient_fn(tu, "reverse", "loop")[0](z, *item)
+v_r, _, g_r = engines.gradient_fn(tu, "reverse", "loop")[0](z, *item)
 zero = {"controller.K1g": jnp.float64(0.0)}
 at = lambda dz: float(jvp({"controller.K1g": z["controller.K1g"] + dz}, zero, *item)[0])
 fd = (at(h) - at(-h)) / (2 * h)
 cfg = tu.base_cfg
 a_f = float(factors.a_f(jnp.float64(target), scenario.factor_params(cfg)))
 s_star = target / ((1.0 - a_f) * cfg.controller.K1g[2] * (cfg.scenario.path_depth - target / geo.neck_k))
-tu2 = objective.Tune({**spec, **tuning})
+tu2 = tunespec.Tune({**spec, **tuning})
 def values(z_, b):  # the validation through the compiled jvp (zero tangent): no float64 value program to compile
     out = [jvp(z_, zero, *batch.take(b, i))[:2] for i in range(b.keys.shape[0])]
     return (np.array([float(v) for v, _ in out]), {k: np.array([float(a[k]) for _, a in out]) for k in out[0][1]})

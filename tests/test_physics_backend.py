@@ -6,7 +6,7 @@ import jax
 import numpy as np
 import pytest
 
-from hicjax import config, objective, plan
+from hicjax import config, plan, tunespec
 from hicjax.batch import take
 from hicjax.config import ConfigError
 from hicjax.scene import is_warp
@@ -15,8 +15,8 @@ WARP = importlib.util.find_spec("warp") is not None
 
 
 def test_tuning_refuses_warp_with_a_clear_message():
-    with pytest.raises(objective.TuneError, match="no autodiff.*run.physics: jax"):
-        objective.Tune({"overrides": {"run.physics": "warp"}, "params": {"controller.K2g": {"bounds": [10.0, 200.0]}}})
+    with pytest.raises(tunespec.TuneError, match="no autodiff.*run.physics: jax"):
+        tunespec.Tune({"overrides": {"run.physics": "warp"}, "params": {"controller.K2g": {"bounds": [10.0, 200.0]}}})
 
 
 def test_an_unknown_physics_is_refused():

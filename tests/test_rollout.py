@@ -395,7 +395,10 @@ def test_experiment1_start_matches_the_numpy_reference(scene, exp1_literal):
     cfg, tr = exp1_literal
     pl = plan.make_plan(cfg, scene)
     geo = pl.geometry
-    sc = scenario.at_depth(batch.take(pl.batch(1), 0)[0], scenario.preload_depth(cfg, geo.neck_k))
+    depth = scenario.design_depth(cfg.scenario.target_force, geo.neck_k, scenario.factor_params(cfg),
+                                  cfg.controller.K1g[2], cfg.scenario.force_limit)  # as the rollout places it
+    assert cfg.scenario.path_depth == 0.0
+    sc = scenario.at_depth(batch.take(pl.batch(1), 0)[0], depth)
     neck_p, neck_R = np.asarray(geo.patient_p, float), np.asarray(geo.patient_R, float)
     d0 = mujoco.MjData(scene.mj)
     d0.qpos[:] = np.asarray(hicjax.init_data(scene).qpos)

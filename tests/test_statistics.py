@@ -24,12 +24,10 @@ def test_paired_interval_against_a_hand_computed_example():
     assert unpaired < 0
 
 
-def test_mean_interval_and_event_summary():
+def test_mean_interval():
     s = statistics.mean_interval([1.0, 2.0, 3.0, np.nan])
     assert s["n"] == 3 and s["mean"] == 2.0
     assert s["ci95"][1] - 2.0 == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-5)  # t(0.975, 2) s/√n
-    e = statistics.event_summary([np.nan, 0.2, np.nan, 0.4], rollouts=4)
-    assert e["fraction"] == 0.5 and e["mean"] == pytest.approx(0.3)
 
 
 def _modes(*spans, n=100):

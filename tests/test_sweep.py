@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hicjax import cli, experiment, metrics, plan, sweep
+from hicjax import cli, experiment, metrics, plan, sweep, sweepspec
 from hicjax.scene import load_scene
 from hicjax.config import ConfigError
 from hicjax.helpers import read_csv
@@ -24,46 +24,46 @@ GRID = {"overrides": QUIET, "axes": {"factors.f_0": [12.0, 20.0], "scenario.targ
 
 def test_spec_errors(tmp_path):
     with pytest.raises(ConfigError, match="did you mean axes"):
-        sweep.Sweep({**GRID, "axis": {}})
+        sweepspec.Sweep({**GRID, "axis": {}})
     with pytest.raises(ConfigError, match="did you mean factors.f_0"):
-        sweep.Sweep({**GRID, "axes": {"factors.f0": [1.0]}})
+        sweepspec.Sweep({**GRID, "axes": {"factors.f0": [1.0]}})
     with pytest.raises(ConfigError, match="expected a number"):
-        sweep.Sweep({**GRID, "axes": {"factors.f_0": ["high"]}})
+        sweepspec.Sweep({**GRID, "axes": {"factors.f_0": ["high"]}})
     with pytest.raises(ConfigError, match="rollouts: expected an integer"):
-        sweep.Sweep({**GRID, "rollouts": "four"})
+        sweepspec.Sweep({**GRID, "rollouts": "four"})
     with pytest.raises(ConfigError, match="the axis is empty"):
-        sweep.Sweep({**GRID, "axes": {"factors.f_0": []}})
+        sweepspec.Sweep({**GRID, "axes": {"factors.f_0": []}})
     with pytest.raises(ConfigError, match="at least one point"):
-        sweep.Sweep({**GRID, "axes": {"factors.f_0": {"linspace": [1.0, 2.0, 0]}}})
+        sweepspec.Sweep({**GRID, "axes": {"factors.f_0": {"linspace": [1.0, 2.0, 0]}}})
     with pytest.raises(ConfigError, match="must be > 0"):
-        sweep.Sweep({**GRID, "axes": {"factors.r_h": [0.1, -0.2]}})
+        sweepspec.Sweep({**GRID, "axes": {"factors.r_h": [0.1, -0.2]}})
     with pytest.raises(ConfigError, match="needs low > 0"):
-        sweep.Sweep({**GRID, "axes": {"factors.p": {"loguniform": [0.0, 4.0], "n": 3}}})
+        sweepspec.Sweep({**GRID, "axes": {"factors.p": {"loguniform": [0.0, 4.0], "n": 3}}})
     with pytest.raises(ConfigError, match="rollouts: must be >= 1"):
-        sweep.Sweep({**GRID, "rollouts": 0})
+        sweepspec.Sweep({**GRID, "rollouts": 0})
     with pytest.raises(ConfigError, match="zip needs axes of equal length"):
-        sweep.Sweep({**GRID, "combine": "zip"} | {"axes": {"factors.f_0": [1.0, 2.0], "factors.p": [4.0]}})
+        sweepspec.Sweep({**GRID, "combine": "zip"} | {"axes": {"factors.f_0": [1.0, 2.0], "factors.p": [4.0]}})
     with pytest.raises(ConfigError, match="run settings are not swept"):
-        sweep.Sweep({**GRID, "axes": {"run.seed": [1, 2]}})
+        sweepspec.Sweep({**GRID, "axes": {"run.seed": [1, 2]}})
     with pytest.raises(ConfigError, match="single value belongs in overrides"):
-        sweep.Sweep({**GRID, "axes": {"factors.f_0": 12.0}})
+        sweepspec.Sweep({**GRID, "axes": {"factors.f_0": 12.0}})
     with pytest.raises(ConfigError, match="objective.metric .* did you mean scan_force_rms_err"):
-        sweep.Sweep({**GRID, "objective": {"metric": "scan_force_rms"}})
+        sweepspec.Sweep({**GRID, "objective": {"metric": "scan_force_rms"}})
     with pytest.raises(ConfigError, match="does not exist"):
-        sweep.load(str(tmp_path / "missing.yaml"))
+        sweepspec.load(str(tmp_path / "missing.yaml"))
     with pytest.raises(ConfigError, match="base config .* does not exist"):
-        sweep.Sweep({**GRID, "base": "configs/nothing.yaml"})
+        sweepspec.Sweep({**GRID, "base": "configs/nothing.yaml"})
     assert cli.main(["sweep", str(tmp_path / "missing.yaml")]) == 2
 
 
 def test_axis_forms_and_grouping():
-    sw = sweep.Sweep({"axes": {"factors": {"p": {"logspace": [2.0, 8.0, 3]}, "r_h": {"uniform": [0.1, 0.2], "n": 2}},
+    sw = sweepspec.Sweep({"axes": {"factors": {"p": {"logspace": [2.0, 8.0, 3]}, "r_h": {"uniform": [0.1, 0.2], "n": 2}},
                                "scenario.duration": [1.0, 2.0]}, "seed": 1})
     np.testing.assert_allclose(sw.axes["factors.p"], [2.0, 4.0, 8.0])
     assert all(0.1 <= v <= 0.2 for v in sw.axes["factors.r_h"])
     assert len(sw.points) == 12 and sw.static_axes == ["scenario.duration"]
     assert len({plan.rollout_spec(c, load_scene()) for c in sw.configs}) == 2, "a static axis: one compile per value"
-    again = sweep.Sweep({"axes": {"factors": {"p": {"logspace": [2.0, 8.0, 3]}, "r_h": {"uniform": [0.1, 0.2], "n": 2}},
+    again = sweepspec.Sweep({"axes": {"factors": {"p": {"logspace": [2.0, 8.0, 3]}, "r_h": {"uniform": [0.1, 0.2], "n": 2}},
                                   "scenario.duration": [1.0, 2.0]}, "seed": 1})
     assert again.digest() == sw.digest(), "random draws are reproducible from the seed"
 
@@ -73,7 +73,7 @@ def test_memory_check_suggests_a_chunk(tmp_path):
         sweep.check_memory(traj_bytes=150_000, carry_bytes=20_000, chunk=1_000_000, strategy="loop",
                            available=24 * 2**30)
     sweep.check_memory(traj_bytes=150_000, carry_bytes=20_000, chunk=1000, strategy="loop", available=24 * 2**30)
-    sw = sweep.Sweep({**GRID, "rollouts": 2_000_000, "chunk": 2_000_000})
+    sw = sweepspec.Sweep({**GRID, "rollouts": 2_000_000, "chunk": 2_000_000})
     with pytest.raises(ConfigError, match=r"a chunk of 2000000 rollouts needs about .* GiB.*use --chunk \d+"):
         sweep.run(sw, str(tmp_path / "big"), log=lambda *_: None)
 
@@ -86,7 +86,7 @@ class Interrupt(Exception):
 def grid(tmp_path_factory):
     """The 2×2 grid, interrupted during its second chunk and then resumed."""
     out = str(tmp_path_factory.mktemp("sweep") / "grid")
-    sw = sweep.Sweep(GRID)
+    sw = sweepspec.Sweep(GRID)
 
     def stop(done, total):
         if done == 5:
@@ -108,7 +108,7 @@ def test_resume_loses_nothing_and_repeats_nothing(grid):
     again = sweep.run(sw, out, log=lambda *_: None)
     assert again["computed_now"] == 0, "a finished sweep recomputes nothing"
     with pytest.raises(FileExistsError, match="not this command's own directory"):
-        sweep.run(sweep.Sweep({**GRID, "seed": 6}), out, log=lambda *_: None)
+        sweep.run(sweepspec.Sweep({**GRID, "seed": 6}), out, log=lambda *_: None)
     for f in ("spec.yaml", "rollouts.csv", "points.csv", "best.yaml", "sweep.png", "summary.json"):
         assert os.path.getsize(os.path.join(out, f)) > 0
 
@@ -159,19 +159,19 @@ def test_best_yaml_is_a_config_hicjax_run_accepts(grid):
 def test_variants_are_named_points_of_a_sweep():
     spec = {"overrides": QUIET, "variants": {"default": {}, "hard": {"modes": {"switching": "hard"}},
                                              "no_tau_d": {"controller.tau_d": False}}, "rollouts": 2}
-    sw = sweep.Sweep(spec)
+    sw = sweepspec.Sweep(spec)
     assert sw.points == [{"variant": "default"}, {"variant": "hard"}, {"variant": "no_tau_d"}]
     assert [c.modes.switching for c in sw.configs] == ["smooth", "hard", "smooth"]
     assert [c.controller.tau_d for c in sw.configs] == [True, True, False]
     assert sw.configs[0].scenario.duration == 6.0, "the spec's overrides apply to every variant"
     assert len({plan.rollout_spec(c, load_scene()) for c in sw.configs}) == 1, "traced fields only: one compile"
     with pytest.raises(ConfigError, match="either axes or variants"):
-        sweep.Sweep({**spec, "axes": {"factors.f_0": [1.0]}})
+        sweepspec.Sweep({**spec, "axes": {"factors.f_0": [1.0]}})
     with pytest.raises(ConfigError, match=r"variants.hard: unknown config key 'modes.switch'.*modes.switching"):
-        sweep.Sweep({**spec, "variants": {"hard": {"modes.switch": "hard"}}})
+        sweepspec.Sweep({**spec, "variants": {"hard": {"modes.switch": "hard"}}})
     with pytest.raises(ConfigError, match="not one of"):
-        sweep.Sweep({**spec, "variants": {"hard": {"modes.switching": "abrupt"}}})
-    study = sweep.load(os.path.join(os.path.dirname(__file__), "..", "sweeps", "study.yaml"))
+        sweepspec.Sweep({**spec, "variants": {"hard": {"modes.switching": "abrupt"}}})
+    study = sweepspec.load(os.path.join(os.path.dirname(__file__), "..", "sweeps", "study.yaml"))
     assert study.points[0] == {"variant": "default"} and len(study.points) == 13
 
 
@@ -186,14 +186,14 @@ def test_a_study_of_variants_and_its_report(tmp_path):
                                                            "controller.stiffness_filter": 0.0}},  # as sweeps/study.yaml
             "rollouts": 1, "seed": 2}
     out = str(tmp_path / "study")
-    sweep.run(sweep.Sweep(spec), out, log=lambda *_: None)
+    sweep.run(sweepspec.Sweep(spec), out, log=lambda *_: None)
     text = report.report([out], str(tmp_path / "docs"))
     rows = [line for line in text.splitlines() if line.startswith(("| default", "| hard_switching"))]
     assert [r.split(" |")[0] for r in rows if r.endswith("0/1 |")] == ["| default", "| hard_switching"]
     assert "Paired differences to `default`" in text and len([r for r in rows if not r.endswith("0/1 |")]) == 1, \
         "one paired row (hard_switching − default); one scenario gives no interval"
     assert os.path.getsize(tmp_path / "docs" / "study.png") > 0
-    assert (tmp_path / "docs" / "results.md").read_text().startswith("<!-- written by: hicjax report")
+    assert (tmp_path / "docs" / "report.md").read_text().startswith("<!-- written by: hicjax report")
     with open(os.path.join(out, "points.csv"), newline="") as fh:
         pts = {r["variant"]: r for r in csv.DictReader(fh)}
     assert float(pts["hard_switching"]["tau_rate_peak_mean"]) > float(pts["default"]["tau_rate_peak_mean"])

@@ -9,9 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hicjax import objective, search, tune
+from hicjax import engines, objective, search, selection, tune, tunespec
 from hicjax.config import EVENTS, ConfigError
-from hicjax.objective import TuneError
+from hicjax.tunespec import TuneError
 
 
 def quiet(duration, **extra):
@@ -22,51 +22,51 @@ def quiet(duration, **extra):
 def test_spec_errors(tmp_path):
     base = {"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}}}
     with pytest.raises(ConfigError, match="did you mean params"):
-        objective.Tune({**base, "param": {}})
+        tunespec.Tune({**base, "param": {}})
     with pytest.raises(ConfigError, match="did you mean controller.K2g"):
-        objective.Tune({**base, "params": {"controller.K2": {"bounds": [1.0, 2.0]}}})
+        tunespec.Tune({**base, "params": {"controller.K2": {"bounds": [1.0, 2.0]}}})
     with pytest.raises(ConfigError, match="only continuous traced fields"):
-        objective.Tune({**base, "params": {"controller.damping": {"bounds": [0.0, 1.0]}}})
+        tunespec.Tune({**base, "params": {"controller.damping": {"bounds": [0.0, 1.0]}}})
     with pytest.raises(ConfigError, match="only continuous traced fields"):
-        objective.Tune({**base, "params": {"scenario.duration": {"bounds": [1.0, 2.0]}}})
+        tunespec.Tune({**base, "params": {"scenario.duration": {"bounds": [1.0, 2.0]}}})
     with pytest.raises(ConfigError, match="low < high"):
-        objective.Tune({**base, "params": {"controller.K2g": {"bounds": [100.0, 10.0]}}})
+        tunespec.Tune({**base, "params": {"controller.K2g": {"bounds": [100.0, 10.0]}}})
     with pytest.raises(ConfigError, match="strictly inside the bounds"):
-        objective.Tune({**base, "params": {"controller.K2g": {"bounds": [60.0, 100.0]}}})
+        tunespec.Tune({**base, "params": {"controller.K2g": {"bounds": [60.0, 100.0]}}})
     with pytest.raises(ConfigError, match="log scale needs low > 0"):
-        objective.Tune({**base, "params": {"factors.x_top": {"bounds": [-0.1, 0.2], "scale": "log"}}})
+        tunespec.Tune({**base, "params": {"factors.x_top": {"bounds": [-0.1, 0.2], "scale": "log"}}})
     with pytest.raises(ConfigError, match="did you mean force_err"):
-        objective.Tune({**base, "weights": {"force_error": 1.0}})
+        tunespec.Tune({**base, "weights": {"force_error": 1.0}})
     with pytest.raises(ConfigError, match="must differ"):
-        objective.Tune({**base, "seed": 3, "eval": {"seed": 3}})
+        tunespec.Tune({**base, "seed": 3, "eval": {"seed": 3}})
     with pytest.raises(ConfigError, match="must differ"):
-        objective.Tune({**base, "seed": 3, "validation": {"seed": 3}})
+        tunespec.Tune({**base, "seed": 3, "validation": {"seed": 3}})
     with pytest.raises(ConfigError, match="is a scalar"):
-        objective.Tune({**base, "params": {"controller.K2g[0]": {"bounds": [10.0, 100.0]}}})
+        tunespec.Tune({**base, "params": {"controller.K2g[0]": {"bounds": [10.0, 100.0]}}})
     with pytest.raises(ConfigError, match="must lie in"):
-        objective.Tune({**base, "params": {"controller.K1g[4:9]": {"bounds": [0.5, 2.0]}}})
+        tunespec.Tune({**base, "params": {"controller.K1g[4:9]": {"bounds": [0.5, 2.0]}}})
     with pytest.raises(ConfigError, match="overlaps"):
-        objective.Tune({**base, "params": {"controller.K1g[0:3]": {"bounds": [0.5, 2.0]},
+        tunespec.Tune({**base, "params": {"controller.K1g[0:3]": {"bounds": [0.5, 2.0]},
                                            "controller.K1g[2]": {"bounds": [0.5, 2.0]}}})
     with pytest.raises(ConfigError, match="estimator"):
-        objective.Tune({**base, "estimator": "sgd"})
+        tunespec.Tune({**base, "estimator": "sgd"})
     with pytest.raises(ConfigError, match="search.grid"):
-        objective.Tune({**base, "search": {"grid": ["factors.p"]}})
+        tunespec.Tune({**base, "search": {"grid": ["factors.p"]}})
     with pytest.raises(ConfigError, match="steps: must be >= 1"):
-        objective.Tune({**base, "steps": 0})
+        tunespec.Tune({**base, "steps": 0})
     with pytest.raises(ConfigError, match="does not exist"):
-        objective.load(str(tmp_path / "none.yaml"))
+        tunespec.load(str(tmp_path / "none.yaml"))
     bad = tmp_path / "exp.yaml"
     bad.write_text("params: {controller.K2g: {bounds: [10.0, 100.0]}}\nweights: {null_leakage: 1.0e5}\n")
     with pytest.raises(ConfigError, match=r"write 1.0e\+5"):  # YAML 1.1 reads 1.0e5 as a string
-        objective.load(str(bad))
+        tunespec.load(str(bad))
     here = os.path.dirname(os.path.abspath(__file__))
     for name in ("tune.yaml", "tune_cpu.yaml"):  # the shipped specs load
-        objective.load(os.path.join(here, "..", "sweeps", name))
+        tunespec.load(os.path.join(here, "..", "sweeps", name))
 
 
 def test_parameter_transforms_stay_in_bounds():
-    tu = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]},
+    tu = tunespec.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]},
                                                        "factors.p": {"bounds": [2.0, 12.0], "scale": "linear"},
                                                        "controller.K1g": {"bounds": [0.5, 2.0]}}})
     z0 = tu.z0()
@@ -81,7 +81,7 @@ def test_parameter_transforms_stay_in_bounds():
     assert cfg.controller.K1g[0] == pytest.approx(1500.0 * float(tu.values({k: jnp.float32(1.0) for k in z0})
                                                                  ["controller.K1g"]), rel=1e-5)
     assert tu.base_cfg.scenario.path_depth == 0, "the scan path's depth follows each candidate (not pinned)"
-    parts = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K1g[0:2]": {"bounds": [0.5, 2.0]},
+    parts = tunespec.Tune({"overrides": quiet(1.0), "params": {"controller.K1g[0:2]": {"bounds": [0.5, 2.0]},
                                                                "controller.K1g[2]": {"bounds": [0.5, 2.0]},
                                                                "factors.p_scale[3]": {"bounds": [0.5, 2.0]},
                                                                "thresholds.a_ft": {"bounds": [0.2, 0.8]}}})
@@ -97,7 +97,7 @@ def test_parameter_transforms_stay_in_bounds():
 
 def _fake_tune(tmp_path, name, steps=6, **extra):
     """A tuning run whose batch gradient is a quadratic bowl in z (the loop's logic, no simulation)."""
-    tu = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}},
+    tu = tunespec.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}},
                          "steps": steps, "batch": 1, "checkpoint_every": 1, "lr": 0.3,
                          "validation": {"rollouts": 2, "every": 2}, **extra})
     return tu, str(tmp_path / name)
@@ -138,7 +138,7 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     assert whole["best"]["objective"] == min(v["objective"] for v in whole["validations"]) < whole["validations"][0]["objective"]
     assert whole["env_steps"] == 6 * tu.rollout_steps()
     with pytest.raises(FileExistsError, match="not this command's own directory"):
-        tune.run(objective.Tune({"overrides": quiet(1.0), "params": {"factors.p": {"bounds": [2.0, 12.0]}}}), out2,
+        tune.run(tunespec.Tune({"overrides": quiet(1.0), "params": {"factors.p": {"bounds": [2.0, 12.0]}}}), out2,
                  gradient=bowl, values=bowl_values, log=lambda *_: None)
 
 
@@ -163,22 +163,22 @@ def test_diverging_run_is_reported_and_stops(tmp_path):
 def test_selection_refuses_candidates_with_more_hard_limit_events():
     ev = lambda force, stop=0: {"ev_force": force, "ev_stop": stop, "ev_joint": 0, "ev_nonfinite": 0}
     base = {"objective": 1.0, "by_event": ev(2)}
-    assert tune.better({"objective": 0.5, "by_event": ev(2)}, base, base)
-    assert not tune.better({"objective": 0.1, "by_event": ev(3)}, None, base), "a lower objective does not buy a crossing"
-    assert not tune.better({"objective": 0.1, "by_event": ev(0, 1)}, None, base), \
+    assert selection.better({"objective": 0.5, "by_event": ev(2)}, base, base)
+    assert not selection.better({"objective": 0.1, "by_event": ev(3)}, None, base), "a lower objective does not buy a crossing"
+    assert not selection.better({"objective": 0.1, "by_event": ev(0, 1)}, None, base), \
         "fewer force-limit crossings do not buy a Franka stop"
-    assert not tune.better({"objective": 1.5, "by_event": ev(0)}, base, base)
+    assert not selection.better({"objective": 1.5, "by_event": ev(0)}, base, base)
     with pytest.raises(TuneError, match="rerun it with --force"):
-        tune.better({"objective": 0.5, "events": 0}, None, base)  # a validation saved without per-limit counts
+        selection.better({"objective": 0.5, "events": 0}, None, base)  # a validation saved without per-limit counts
 
 
 def test_validator_counts_each_hard_limit_apart_and_a_nonfinite_rollout_as_one():
-    tu = objective.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 200.0]}},
+    tu = tunespec.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 200.0]}},
                          "validation": {"rollouts": 4}})
     values = lambda z, b: (np.array([1.0, np.nan, 2.0, 3.0]), {
         "ev_force": np.array([1.0, 0.0, 1.0, 0.0]), "ev_stop": np.array([1.0, 0.0, 0.0, 0.0]),
         "ev_joint": np.zeros(4), "ev_nonfinite": np.zeros(4)})
-    r = tune.Validator(tu, "loop", values)(tu.z0())
+    r = selection.Validator(tu, "loop", values)(tu.z0())
     assert r["by_event"] == {"ev_force": 2, "ev_stop": 1, "ev_joint": 0, "ev_nonfinite": 1}
     assert r["events"] == 3 and r["objective"] == 2.0
 
@@ -189,7 +189,7 @@ TARGET = {"controller.K1g[2]": 1.6, "controller.K2g": 80.0, "factors.f_0": 9.0}
 def _bowl_problem(tmp_path):
     """A constructed problem with a known optimum (TARGET, inside the boxes), the per-rollout value a quadratic
     in log-parameters plus a per-scenario offset, so candidates must be compared on the same scenarios."""
-    tu = objective.Tune({"overrides": quiet(1.0), "params": {
+    tu = tunespec.Tune({"overrides": quiet(1.0), "params": {
         "controller.K1g[2]": {"bounds": [0.4, 2.5]}, "controller.K2g": {"bounds": [10.0, 200.0]},
         "factors.f_0": {"bounds": [6.0, 30.0]}}, "steps": 10, "batch": 4, "validation": {"rollouts": 4, "every": 2}})
 
@@ -205,7 +205,7 @@ def _bowl_problem(tmp_path):
 def test_cmaes_and_random_search_approach_a_known_optimum(tmp_path):
     tu, values = _bowl_problem(tmp_path)
     score = lambda z, b: float(np.mean(values(z, b)[0]))
-    base_val = tune.Validator(tu, "loop", values)(tu.z0())
+    base_val = selection.Validator(tu, "loop", values)(tu.z0())
     out = {}
     for m in search.METHODS:
         out[m] = search.run(tu, m, str(tmp_path), budget_rollouts=4 * 60, checkpoints=5, base_validation=base_val,
@@ -267,15 +267,15 @@ def test_report_of_a_tuning_directory(tmp_path):
 
 
 def test_candidates_scored_together_match_one_at_a_time():
-    """objective.over_candidates on vmap: 5 parameter sets in groups of 2 (the last padded) give each set's
+    """engines.over_candidates on vmap: 5 parameter sets in groups of 2 (the last padded) give each set's
     per-rollout values on the same rollouts, as one over_batch per set does."""
     from hicjax.scenario import Batch
 
     fn = lambda z, sc, var, key: (z["a"] * sc + z["b"] * var + key[0], {"term": z["a"] * sc})
     b = Batch(scenarios=jnp.arange(3.0), variations=jnp.array([1.0, -1.0, 2.0]), keys=jnp.ones((3, 2)))
     zs = [{"a": jnp.float32(i), "b": jnp.float32(10.0 * i)} for i in range(5)]
-    together = objective.over_candidates(fn, zs, b, "vmap", group=2)
-    alone = [objective.over_batch(fn, z, b, "vmap") for z in zs]
+    together = engines.over_candidates(fn, zs, b, "vmap", group=2)
+    alone = [engines.over_batch(fn, z, b, "vmap") for z in zs]
     assert len(together) == 5
     for t, a in zip(together, alone):
         np.testing.assert_allclose(t[0], a[0])

@@ -1,0 +1,202 @@
+"""Estimators of the tuning objective's gradient through a rollout, and its values over batches and candidates:
+the pathwise engines (forward or reverse mode), the zeroth-order smoothing, their mix, and the dispatch of a
+batch (vmap on a GPU, a loop of one compiled rollout on a CPU)."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hicjax import plan
+from hicjax.batch import take
+from hicjax.objective import objective_terms
+from hicjax.scenario import Batch
+from hicjax.tunespec import Tune, TuneError, field_values
+
+
+def loss_fn(tu: Tune, pl: plan.Plan) -> Callable:
+    """(z, scenario, variation, key) -> (objective, {term or event: value}) for one rollout, differentiable in
+    z: the plan's parameters with the tuned leaves replaced."""
+    cfg = tu.base_cfg
+    win = pl.spec.stride * pl.spec.dt
+
+    def loss(z, sc, var, key):
+        values = {k: plan.as_float(v) for k, v in field_values(tu.params, tu.values(z)).items()}
+        tr = pl.rollout(plan.with_values(pl.params, values), sc, var, key)[1]
+        terms, events = objective_terms(tr, target_force=tu.target_force, force_limit=cfg.scenario.force_limit,
+                                        scan_T=cfg.scenario.scan_T, win=win, settle=tu.settle)
+        # only the weighted terms enter (0 · NaN would poison the sum where an unused term has no derivative)
+        return sum(w * terms[k] for k, w in tu.weights.items() if w), {**terms, **events}
+
+    return loss
+
+
+_ENGINES: dict = {}
+
+
+def gradient_fn(tu: Tune, engine: str | None = None, strategy: str = "loop") -> tuple[Callable, Callable]:
+    """(grad, jitted) where grad(z, scenario, variation, key) -> (objective, terms, dobjective/dz) for one
+    rollout and ``jitted`` is the compiled program it calls, by ``engine``:
+
+    "forward": forward-mode sensitivities, memory independent of the horizon.  On a GPU (strategy vmap)
+      jax.jacfwd, all tangents at once; on the CPU (loop) one jvp per parameter dispatched from the host,
+      because jacfwd vmaps the tangents and a vmapped mjx.step runs ~100× slower per environment there
+      (measured: 86 ms vs 0.7 ms per cycle for one parameter).
+    "reverse": value_and_grad through the scan, each cycle checkpointed (jax.checkpoint), optionally
+      truncated every ``window`` cycles; needs opt.iterations == 1 (the scene's setting).
+    """
+    engine = engine or tu.engine
+    if engine not in ("forward", "reverse"):
+        raise TuneError(f"engine: {engine!r} is not one of ['forward', 'reverse']")
+    pl = tu.plan(remat=True, grad_window=tu.window) if engine == "reverse" else tu.plan()
+    directional = engine == "forward" and strategy == "loop"
+    key = (pl.spec, engine, directional, tu.loss_digest(), jax.config.jax_enable_x64)
+    if key not in _ENGINES:
+        loss = loss_fn(tu, pl)
+        if engine == "reverse":
+            def f(z, sc, var, k):
+                (v, terms), g = jax.value_and_grad(loss, has_aux=True)(z, sc, var, k)
+                return v, terms, g
+            jitted = grad = jax.jit(f)
+        elif directional:
+            jitted = jax.jit(lambda z, dz, sc, var, k: (lambda o: (o[0][0], o[0][1], o[1][0]))(
+                jax.jvp(lambda z_: loss(z_, sc, var, k), (z,), (dz,))))
+
+            def grad(z, sc, var, k, names=None):
+                g = {}
+                for name in (z if names is None else names):
+                    dz = {n: jnp.asarray(n == name, jnp.result_type(z[n])) for n in z}
+                    v, terms, g[name] = jitted(z, dz, sc, var, k)
+                return v, terms, g
+        else:
+            def f(z, sc, var, k):
+                def value_and_aux(z_):
+                    v, terms = loss(z_, sc, var, k)
+                    return v, (v, terms)
+
+                g, (v, terms) = jax.jacfwd(value_and_aux, has_aux=True)(z)
+                return v, terms, g
+            jitted = grad = jax.jit(f)
+        _ENGINES[key] = (grad, jitted)
+    return _ENGINES[key]
+
+
+def value_fn(tu: Tune) -> Callable:
+    """A jitted (z, scenario, variation, key) -> (objective, terms) for one rollout (no gradient)."""
+    key = ("value", tu.loss_digest(), jax.config.jax_enable_x64)
+    if key not in _ENGINES:
+        _ENGINES[key] = jax.jit(loss_fn(tu, tu.plan()))
+    return _ENGINES[key]
+
+
+def over_batch(fn, z, batch: Batch, strategy: str):
+    """fn over every rollout of the batch (vmap, or on the CPU one compiled rollout from a thread per core);
+    per-rollout outputs stacked."""
+    n = batch.keys.shape[0]
+    if strategy == "vmap":
+        if ("vmap", fn) not in _ENGINES:
+            _ENGINES[("vmap", fn)] = jax.jit(jax.vmap(fn, in_axes=(None, 0, 0, 0)))
+        out = _ENGINES[("vmap", fn)](z, batch.scenarios, batch.variations, batch.keys)
+        return jax.tree_util.tree_map(np.asarray, out)
+    one = lambda i: jax.tree_util.tree_map(np.asarray, fn(z, *take(batch, i)))
+    outs = [one(0)]  # compiles once, before the threads start (as batch.run_items does)
+    with ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, n - 1))) as pool:
+        outs += list(pool.map(one, range(1, n)))
+    return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *outs)
+
+
+def over_candidates(fn, zs: list, batch: Batch, strategy: str, group: int = 1) -> list:
+    """fn over every rollout of the batch for each parameter set of ``zs``, one list entry per z (as over_batch
+    gives it).  On vmap, ``group`` candidates go into one compiled call of group × n rollouts (the last group
+    padded by repeating its last candidate, so one shape compiles): at a few hundred rollouts a GPU call costs
+    the cycles' latency, not their count, so this scores ``group`` candidates for about the price of one."""
+    if strategy != "vmap" or group <= 1:
+        return [over_batch(fn, z, batch, strategy) for z in zs]
+    n, out = batch.keys.shape[0], []
+    key = ("vmap_candidates", fn)
+    if key not in _ENGINES:
+        _ENGINES[key] = jax.jit(jax.vmap(fn, in_axes=(0, 0, 0, 0)))
+    inputs = jax.tree_util.tree_map(lambda x: jnp.tile(x, (group,) + (1,) * (x.ndim - 1)),
+                                    (batch.scenarios, batch.variations, batch.keys))
+    for i in range(0, len(zs), group):
+        part = zs[i:i + group]
+        part = part + [part[-1]] * (group - len(part))
+        Z = jax.tree_util.tree_map(lambda *x: jnp.repeat(jnp.stack(x), n, axis=0), *part)
+        res = jax.tree_util.tree_map(np.asarray, _ENGINES[key](Z, *inputs))
+        out += [jax.tree_util.tree_map(lambda x: x[j * n:(j + 1) * n], res) for j in range(min(group, len(zs) - i))]
+    return out
+
+
+def _finite_rows(v, g=None) -> np.ndarray:
+    """(n,) bool: rollouts whose value (n,) and gradient leaves (n, ...) are all finite."""
+    ok = np.isfinite(v)
+    for x in jax.tree_util.tree_leaves(g or {}):
+        ok &= np.all(np.isfinite(np.asarray(x).reshape(len(v), -1)), axis=1)
+    return ok
+
+
+def batch_estimator(tu: Tune, strategy: str) -> Callable:
+    """(z, batch, step) -> (mean objective, {term: mean}, gradient {key: mean} or None, rollouts without a
+    finite result, rollouts simulated) by ``tu.estimator``:
+
+    "pathwise": the derivative of the batch-mean objective through the rollouts (``gradient_fn``);
+    "zeroth": antithetic Gaussian smoothing in z on the same scenarios (common random numbers),
+      g = mean_j (F(z + σu_j) − F(z − σu_j)) / (2σ) u_j over ``directions`` draws u_j ~ N(0, I), the gradient
+      of F smoothed by N(0, σ²I) (2 × directions × batch rollouts);
+    "mixed": pathwise for every parameter except the switch-only ones (Algorithm 1's thresholds, which move
+      only the instant of a discrete mode change: their pathwise derivative is exactly 0), zeroth-order for those.
+    """
+    names = [p.key for p in tu.params]
+    zeroth = [p.key for p in tu.params if tu.estimator == "zeroth" or (tu.estimator == "mixed" and p.switch_only)]
+    pathwise = [k for k in names if k not in zeroth]
+    grad_one = gradient_fn(tu, strategy=strategy)[0] if pathwise else None
+    value_one = value_fn(tu)
+
+    def estimate(z, b, step):
+        n = int(b.keys.shape[0])
+        if pathwise:
+            if strategy == "loop" and tu.engine == "forward" and len(pathwise) < len(names):
+                one = lambda z_, sc, var, k: grad_one(z_, sc, var, k, names=pathwise)
+            else:
+                one = grad_one
+            v, aux, g = over_batch(one, z, b, strategy)
+            g = {k: g[k] for k in pathwise}
+            simulated = n
+        else:
+            v, aux = over_batch(value_one, z, b, strategy)
+            g, simulated = {}, n
+        ok = _finite_rows(v, g)
+        if zeroth:
+            rng = np.random.default_rng([tu.seed, step, 7])
+            us = rng.standard_normal((tu.directions, len(zeroth)))
+            shifted = [{**z, **{k: plan.as_float(z[k] + sgn * tu.sigma * u[i]) for i, k in enumerate(zeroth)}}
+                       for u in us for sgn in (1.0, -1.0)]
+            vals = [r[0] for r in over_candidates(value_one, shifted, b, strategy, tu.group_for(len(shifted)))]
+            diffs = np.stack([vals[2 * j] - vals[2 * j + 1] for j in range(tu.directions)])  # (directions, n)
+            simulated += 2 * tu.directions * n
+            ok &= np.all(np.isfinite(diffs), axis=0)
+            est = us.T @ np.mean(diffs[:, ok], axis=1) / (2.0 * tu.sigma * tu.directions) if np.any(ok) else None
+        n_bad = int(np.sum(~ok))
+        if not np.any(ok):
+            return float("nan"), {k: float("nan") for k in aux}, None, n_bad, simulated
+        mean = lambda x: float(np.mean(np.asarray(x)[ok]))
+        grad = {k: plan.as_float(np.mean(np.asarray(g[k])[ok])) for k in pathwise}
+        grad.update({k: plan.as_float(est[i]) for i, k in enumerate(zeroth)})
+        return mean(v), {k: mean(x) for k, x in aux.items()}, {k: grad[k] for k in names}, n_bad, simulated
+
+    return estimate
+
+
+def batch_values(tu: Tune, z, b: Batch, strategy: str) -> tuple[np.ndarray, dict]:
+    """Per-rollout objective (n,) and {term or event: (n,)} of the parameters z on the batch."""
+    return over_batch(value_fn(tu), z, b, strategy)
+
+
+def batch_values_many(tu: Tune, zs: list, b: Batch, strategy: str) -> list:
+    """batch_values for each parameter set of ``zs`` on the same batch, grouped (``over_candidates``)."""
+    return over_candidates(value_fn(tu), zs, b, strategy, tu.group_for(len(zs)))
