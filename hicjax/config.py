@@ -103,6 +103,9 @@ class ModesCfg:
                                 "(A∧B)∨C; or_grouped: A∧(B∨C) (docs/design.md §4)")
     switching: str = _field("smooth", choices=("smooth", "hard"), traced=True,
                             doc="smooth factors or steps at the thresholds (baseline)")
+    relax_temperature: float = _field(0.0, static="it compiles the mode selection's relaxed backward pass",
+                                      doc="> 0: the sigmoid temperature of Algorithm 1's tests in the backward pass "
+                                          "only (straight-through, modes.relaxed_weights); 0: none")
 
 
 @dataclasses.dataclass
@@ -330,14 +333,12 @@ def validate(cfg: Config) -> None:
     t = cfg.tank
     if not t.T_min < t.T0 <= t.T_max:
         raise ConfigError(f"tank: need T_min < T0 <= T_max, got {t.T_min}, {t.T0}, {t.T_max}")
-    if cfg.controller.stiffness_filter < 0:
-        raise ConfigError(f"controller.stiffness_filter must be >= 0 (0: none), got {cfg.controller.stiffness_filter}")
-    if cfg.controller.velocity_filter < 0:
-        raise ConfigError(f"controller.velocity_filter must be >= 0 (0: none), got {cfg.controller.velocity_filter}")
-    if cfg.modes.delta < 0:
-        raise ConfigError(f"modes.delta must be >= 0 (0: no avoiding motion), got {cfg.modes.delta}")
-    if cfg.modes.handover_time < 0:
-        raise ConfigError(f"modes.handover_time must be >= 0 (0: switch at once), got {cfg.modes.handover_time}")
+    for key, zero in (("controller.stiffness_filter", "none"), ("controller.velocity_filter", "none"),
+                      ("modes.delta", "no avoiding motion"), ("modes.handover_time", "switch at once"),
+                      ("modes.relax_temperature", "no relaxation")):
+        section, name = key.split(".")
+        if getattr(getattr(cfg, section), name) < 0:
+            raise ConfigError(f"{key} must be >= 0 (0: {zero}), got {getattr(getattr(cfg, section), name)}")
     s = cfg.sensing
     if not 0.0 <= s.camera_latency < 1.0 / s.camera_rate:
         raise ConfigError(f"sensing.camera_latency must lie in [0, 1/camera_rate = {1 / s.camera_rate:.4f}) s, "

@@ -140,20 +140,54 @@ def _finite_rows(v, g=None) -> np.ndarray:
     return ok
 
 
+def alpha_blend(g_path: np.ndarray, g_zero: np.ndarray, z: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """(the blended mean gradient (k,), α (k,)) from per-rollout pathwise and zeroth-order samples (n, k) on
+    the same scenarios: per parameter α ḡ_path + (1 − α) ḡ_zero with α = v_zero / (v_path + v_zero) from the
+    variances v of the two means (the blend of least variance), unless the two means disagree by more than z
+    standard errors, which the zeroth-order estimate's unbiasedness blames on the pathwise one (a jump or a
+    contact it does not see): then α = 0 (after Suh et al., ICML 2022, "Do differentiable simulators give
+    better policy gradients?", whose α-order estimator picks α by the same variance and bias reasoning)."""
+    g_path, g_zero = np.asarray(g_path, float), np.asarray(g_zero, float)
+    n = g_path.shape[0]
+    m_p, m_z = g_path.mean(axis=0), g_zero.mean(axis=0)
+    v_p = g_path.var(axis=0, ddof=1) / n if n > 1 else np.zeros_like(m_p)
+    v_z = g_zero.var(axis=0, ddof=1) / n if n > 1 else np.zeros_like(m_z)
+    total = v_p + v_z
+    agree = np.abs(m_p - m_z) <= z * np.sqrt(total)
+    alpha = np.where(agree, np.divide(v_z, total, out=np.ones_like(total), where=total > 0), 0.0)
+    return alpha * m_p + (1.0 - alpha) * m_z, alpha
+
+
+def _zeroth_samples(tu: Tune, value_one, z, b: Batch, keys: list, step: int, strategy: str) -> np.ndarray:
+    """(n, len(keys)) per-rollout antithetic Gaussian-smoothing gradients in the parameters ``keys``:
+    (1 / (2σD)) Σ_j (F(z + σu_j) − F(z − σu_j)) u_j over D = ``tu.directions`` draws u_j ~ N(0, I) (NaN where a
+    shifted rollout is not finite)."""
+    rng = np.random.default_rng([tu.seed, step, 7])
+    us = rng.standard_normal((tu.directions, len(keys)))
+    shifted = [{**z, **{k: plan.as_float(z[k] + sgn * tu.sigma * u[i]) for i, k in enumerate(keys)}}
+               for u in us for sgn in (1.0, -1.0)]
+    vals = [r[0] for r in over_candidates(value_one, shifted, b, strategy, tu.group_for(len(shifted)))]
+    diffs = np.stack([vals[2 * j] - vals[2 * j + 1] for j in range(tu.directions)])  # (directions, n)
+    return diffs.T @ us / (2.0 * tu.sigma * tu.directions)
+
+
 def batch_estimator(tu: Tune, strategy: str) -> Callable:
     """(z, batch, step) -> (mean objective, {term: mean}, gradient {key: mean} or None, rollouts without a
-    finite result, rollouts simulated) by ``tu.estimator``:
+    finite result, rollouts simulated, {extra history column: value}) by ``tu.estimator``:
 
     "pathwise": the derivative of the batch-mean objective through the rollouts (``gradient_fn``);
     "zeroth": antithetic Gaussian smoothing in z on the same scenarios (common random numbers),
       g = mean_j (F(z + σu_j) − F(z − σu_j)) / (2σ) u_j over ``directions`` draws u_j ~ N(0, I), the gradient
       of F smoothed by N(0, σ²I) (2 × directions × batch rollouts);
     "mixed": pathwise for every parameter except the switch-only ones (Algorithm 1's thresholds, which move
-      only the instant of a discrete mode change: their pathwise derivative is exactly 0), zeroth-order for those.
+      only the instant of a discrete mode change: their pathwise derivative is exactly 0), zeroth-order for those;
+    "alpha": both on the same scenarios for every parameter, blended per parameter by ``alpha_blend`` (the α of
+      each step returned in the sixth element, which the history records).
     """
     names = [p.key for p in tu.params]
-    zeroth = [p.key for p in tu.params if tu.estimator == "zeroth" or (tu.estimator == "mixed" and p.switch_only)]
-    pathwise = [k for k in names if k not in zeroth]
+    zeroth = [p.key for p in tu.params if tu.estimator in ("zeroth", "alpha")
+              or (tu.estimator == "mixed" and p.switch_only)]
+    pathwise = [k for k in names if k not in zeroth or tu.estimator == "alpha"]
     grad_one = gradient_fn(tu, strategy=strategy)[0] if pathwise else None
     value_one = value_fn(tu)
 
@@ -165,29 +199,28 @@ def batch_estimator(tu: Tune, strategy: str) -> Callable:
             else:
                 one = grad_one
             v, aux, g = over_batch(one, z, b, strategy)
-            g = {k: g[k] for k in pathwise}
-            simulated = n
+            g = {k: np.asarray(g[k]).reshape(n) for k in pathwise}
         else:
-            v, aux = over_batch(value_one, z, b, strategy)
-            g, simulated = {}, n
+            (v, aux), g = over_batch(value_one, z, b, strategy), {}
         ok = _finite_rows(v, g)
+        simulated, g_zero = n, None
         if zeroth:
-            rng = np.random.default_rng([tu.seed, step, 7])
-            us = rng.standard_normal((tu.directions, len(zeroth)))
-            shifted = [{**z, **{k: plan.as_float(z[k] + sgn * tu.sigma * u[i]) for i, k in enumerate(zeroth)}}
-                       for u in us for sgn in (1.0, -1.0)]
-            vals = [r[0] for r in over_candidates(value_one, shifted, b, strategy, tu.group_for(len(shifted)))]
-            diffs = np.stack([vals[2 * j] - vals[2 * j + 1] for j in range(tu.directions)])  # (directions, n)
+            g_zero = _zeroth_samples(tu, value_one, z, b, zeroth, step, strategy)
             simulated += 2 * tu.directions * n
-            ok &= np.all(np.isfinite(diffs), axis=0)
-            est = us.T @ np.mean(diffs[:, ok], axis=1) / (2.0 * tu.sigma * tu.directions) if np.any(ok) else None
+            ok &= np.all(np.isfinite(g_zero), axis=1)
         n_bad = int(np.sum(~ok))
         if not np.any(ok):
             return float("nan"), {k: float("nan") for k in aux}, None, n_bad, simulated
         mean = lambda x: float(np.mean(np.asarray(x)[ok]))
-        grad = {k: plan.as_float(np.mean(np.asarray(g[k])[ok])) for k in pathwise}
-        grad.update({k: plan.as_float(est[i]) for i, k in enumerate(zeroth)})
-        return mean(v), {k: mean(x) for k, x in aux.items()}, {k: grad[k] for k in names}, n_bad, simulated
+        grad, info = {k: g[k][ok].mean() for k in pathwise}, {}
+        if tu.estimator == "alpha":
+            blended, alpha = alpha_blend(np.stack([g[k][ok] for k in zeroth], axis=1), g_zero[ok])
+            grad = dict(zip(zeroth, blended))
+            info = {f"alpha[{k}]": float(a) for k, a in zip(zeroth, alpha)}
+        elif zeroth:
+            grad.update(zip(zeroth, g_zero[ok].mean(axis=0)))
+        grad = {k: plan.as_float(grad[k]) for k in names}
+        return mean(v), {k: mean(x) for k, x in aux.items()}, grad, n_bad, simulated, info
 
     return estimate
 

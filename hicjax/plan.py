@@ -87,7 +87,8 @@ def rollout_spec(cfg: Config, scene: Scene) -> RolloutSpec:
                           f"below the camera's period of {period} cycles: lower it or the camera rate")
     return RolloutSpec(steps=steps, stride=stride, dt=dt, camera_period=period,
                        camera_latency=latency, ideal_tau_e=cfg.sensing.tau_e == "ideal",
-                       force_limit=cfg.scenario.force_limit, inertia_damping=cfg.controller.damping == "lambda")
+                       force_limit=cfg.scenario.force_limit, inertia_damping=cfg.controller.damping == "lambda",
+                       relax_temperature=cfg.modes.relax_temperature)
 
 
 def param_path(key: str) -> tuple[str, str]:

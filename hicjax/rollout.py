@@ -44,6 +44,7 @@ class RolloutSpec:
     inertia_damping: bool = False  # controller.damping is "lambda": the law computes Λ1^½
     remat: bool = False  # jax.checkpoint each cycle (reverse-mode gradients: memory of one carry per cycle)
     grad_window: int = 0  # > 0: truncated backpropagation, the carry's gradient is cut every this many cycles
+    relax_temperature: float = 0.0  # > 0: the straight-through relaxation of the mode selection (modes.select)
 
 
 class StudyParams(NamedTuple):

@@ -20,21 +20,30 @@ import os
 import time
 from typing import Callable
 
+import jax.numpy as jnp
 import numpy as np
 
 from hicjax import plan
 from hicjax.helpers import atomic_write
-from hicjax.engines import batch_values_many
+from hicjax.engines import batch_estimator, batch_values_many
 from hicjax.tunespec import Tune
 from hicjax.selection import Validator, better, events_text
 
 METHODS = ("random", "grid", "cmaes")
+HYBRID = "cmaes_grad"  # CMA-ES with the gradient step injected (search.hybrid in the spec)
+INJECT_STEPS = (0.3, 1.0, 3.0)  # the injected steps' lengths in units of σ√d (the expected sample's)
 _U_EPS = 1e-4  # u stays in [ε, 1 − ε]: z = logit(u) finite
 
 
 def _z_of_u(tu: Tune, u) -> dict:
     u = np.clip(np.asarray(u, float), _U_EPS, 1 - _U_EPS)
     return {p.key: plan.as_float(np.log(x) - np.log1p(-x)) for p, x in zip(tu.params, u)}
+
+
+def _z_of_u_traced(tu: Tune, u) -> dict:
+    """``_z_of_u`` in JAX (differentiable in u (d,))."""
+    u = jnp.clip(u, _U_EPS, 1 - _U_EPS)
+    return {p.key: jnp.log(u[i]) - jnp.log1p(-u[i]) for i, p in enumerate(tu.params)}
 
 
 def _u0(tu: Tune) -> np.ndarray:
@@ -59,9 +68,17 @@ class _Proposals:
     points, or CMA-ES generations of λ (ask, then tell the generation's scores), and the incumbent: the best
     scored draw or point, or CMA-ES's mean.  Replaying the same scores gives the same candidates (resume)."""
 
-    def __init__(self, tu: Tune, method: str, n: int):
+    def __init__(self, tu: Tune, method: str, n: int, gradient: Callable | None = None):
         self.method, d = method, len(tu.params)
         self.block = n  # candidates scored on one training batch
+        if method == HYBRID:  # pycma, whose inject() is Hansen's (2011) injection of external solutions
+            import cma
+
+            self.block = tu.population or 4 + int(3 * np.log(d))
+            self.es = cma.CMAEvolutionStrategy(_u0(tu), 0.2, {"bounds": [_U_EPS, 1 - _U_EPS], "popsize": self.block,
+                                                              "seed": tu.seed + 1, "verbose": -9})
+            self.gradient, self.generation = gradient, 0
+            n = max(self.block, n - n % self.block)
         if method == "cmaes":
             import cmaes
 
@@ -73,7 +90,7 @@ class _Proposals:
         self.n = len(self.points) if method == "grid" else n
         if method == "grid":
             self.block = self.n
-        rng = np.random.default_rng([tu.seed, METHODS.index(method), 11])
+        rng = np.random.default_rng([tu.seed, METHODS.index("random"), 11])
         self.draws = rng.uniform(size=(self.n, d)) if method == "random" else None
         self.gen, self.told, self.best = [], [], None
 
@@ -83,11 +100,30 @@ class _Proposals:
         if self.method == "grid":
             return self.points[i]
         if not self.gen:
-            self.gen = [self.es.ask() for _ in range(self.block)]
+            if self.method == HYBRID:
+                if self.gradient is not None:
+                    self.es.inject(self._gradient_steps(), force=True)
+                self.gen = self.es.ask()
+            else:
+                self.gen = [self.es.ask() for _ in range(self.block)]
         return self.gen[i % self.block]
 
+    def _gradient_steps(self) -> list[np.ndarray]:
+        """Three solutions along the Newton-like direction −C ∇f at the mean (C the search's covariance), of
+        INJECT_STEPS × σ√d in its metric: a line search within one generation, which CMA-ES's own ranking then
+        judges with the sampled candidates."""
+        m, d = np.asarray(self.es.mean, float), len(self.es.mean)
+        g, C = np.asarray(self.gradient(m, self.generation), float), np.asarray(self.es.sm.C)
+        direction = -C @ g / np.sqrt(max(float(g @ C @ g), 1e-30))
+        return [np.clip(m + f * self.es.sigma * np.sqrt(d) * direction, _U_EPS, 1 - _U_EPS) for f in INJECT_STEPS]
+
     def tell(self, u: np.ndarray, s: float) -> None:
-        if self.method == "cmaes":
+        if self.method == HYBRID:
+            self.told.append((u, min(float(s), 1e30)))
+            if len(self.told) == self.block:
+                self.es.tell([x for x, _ in self.told], [v for _, v in self.told])
+                self.gen, self.told, self.generation = [], [], self.generation + 1
+        elif self.method == "cmaes":
             self.told.append((u, min(float(s), 1e30)))
             if len(self.told) == self.block:
                 self.es.tell(self.told)
@@ -96,6 +132,8 @@ class _Proposals:
             self.best = (u, s)
 
     def incumbent(self) -> np.ndarray:
+        if self.method == HYBRID:
+            return np.asarray(self.es.mean)
         return self.es.mean if self.method == "cmaes" else self.best[0]
 
 
@@ -106,32 +144,57 @@ def _load(path: str) -> dict:
         return json.load(fh)
 
 
-def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: int, base_validation: dict,
-        strategy: str, log=print, score: Callable | None = None, values: Callable | None = None) -> dict:
-    """One baseline at ``budget_rollouts`` training rollouts; its incumbent validated ``checkpoints`` times,
-    evenly over the budget.  ``score`` (z, batch) -> mean training objective and ``values`` (the validation's
-    per-rollout evaluation) replace the simulation (tests).  Writes and resumes out/search-METHOD.json."""
-    if method not in METHODS:
-        raise ValueError(f"unknown search method {method!r}; one of {METHODS}")
-    pl = tu.plan()
-    steps = pl.spec.steps
+def _scorer(tu: Tune, strategy: str, score: Callable | None) -> Callable:
+    """(zs, batch) -> the mean training objective of each parameter set (a non-finite rollout counts as inf)."""
+    if score is not None:
+        return lambda zs, b: [score(z, b) for z in zs]
     mean_of = lambda v: float(np.nanmean(np.where(np.isfinite(v), v, np.inf)))
-    if score is None:
-        score_many = lambda zs, b: [mean_of(r[0]) for r in batch_values_many(tu, zs, b, strategy)]
-    else:
-        score_many = lambda zs, b: [score(z, b) for z in zs]
-    validator = Validator(tu, strategy, values)
-    path = os.path.join(out, f"search-{method}.json")
+    return lambda zs, b: [mean_of(r[0]) for r in batch_values_many(tu, zs, b, strategy)]
+
+
+def _injection(tu: Tune, pl, saved: dict, estimator: Callable) -> tuple[Callable, list]:
+    """(gradient(u, generation) -> ∂F/∂u (d,) at the CMA-ES mean on that generation's training batch, the
+    list of {"g", "rollouts"} per generation, resumed from ``saved``).  The tuning's estimator gives ∂F/∂z;
+    u = σ(z) gives ∂F/∂u = ∂F/∂z / (u (1 − u))."""
+    grads = list(saved.get("grads", []))
+
+    def gradient(u, generation):
+        if generation < len(grads):
+            return np.array(grads[generation]["g"])
+        u = np.clip(np.asarray(u, float), _U_EPS, 1 - _U_EPS)
+        _, _, g, _, simulated, *_ = estimator(_z_of_u(tu, u), pl.batch(tu.batch, tu.seed, first=generation * tu.batch),
+                                              generation)
+        g_u = np.zeros(len(u)) if g is None else np.array([float(g[p.key]) for p in tu.params]) / (u * (1 - u))
+        grads.append({"g": g_u.tolist(), "rollouts": int(simulated)})
+        return g_u
+
+    return gradient, grads
+
+
+def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: int, base_validation: dict,
+        strategy: str, log=print, score: Callable | None = None, values: Callable | None = None,
+        estimator: Callable | None = None) -> dict:
+    """One baseline at ``budget_rollouts`` training rollouts; its incumbent validated ``checkpoints`` times,
+    evenly over the budget.  ``score`` (z, batch) -> mean training objective, ``values`` (the validation's
+    per-rollout evaluation) and ``estimator`` (the hybrid's gradient, as ``engines.batch_estimator``) replace the
+    simulation (tests).  The hybrid's gradient rollouts count in its env-steps.  Writes and resumes
+    out/search-METHOD.json."""
+    if method not in (*METHODS, HYBRID):
+        raise ValueError(f"unknown search method {method!r}; one of {(*METHODS, HYBRID)}")
+    pl, score_many, validator = tu.plan(), _scorer(tu, strategy, score), Validator(tu, strategy, values)
+    steps, path = pl.spec.steps, os.path.join(out, f"search-{method}.json")
     saved = _load(path)
     scores, validations = list(saved["scores"]), list(saved["validations"])
     t0, wall_before = time.perf_counter(), saved.get("wall_s", 0.0)  # [s] summed over the runs that resumed it
     wall = lambda: wall_before + time.perf_counter() - t0
-    prop = _Proposals(tu, method, max(1, budget_rollouts // tu.batch))
+    gradient, grads = _injection(tu, pl, saved, estimator or batch_estimator(tu, strategy)) if method == HYBRID \
+        else (None, [])
+    env_steps = lambda done: (done * tu.batch + sum(g["rollouts"] for g in grads)) * steps
+    prop = _Proposals(tu, method, max(1, budget_rollouts // tu.batch), gradient)
     n, every, best, ahead = prop.n, max(1, int(np.ceil(prop.n / checkpoints))), None, {}
     for r in validations:
-        if better(r, best, base_validation):
-            best = r
-    log(f"{method} search: {n} candidates × {tu.batch} rollouts ({n * tu.batch * steps:,} training "
+        best = r if better(r, best, base_validation) else best
+    log(f"{method} search: {n} candidates × {tu.batch} rollouts ({env_steps(n):,} training "
         f"env-steps){f', resuming at {len(scores)}' if scores else ''}")
     for i in range(n):
         u = prop.candidate(i)
@@ -150,7 +213,7 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
         done = i + 1
         if (done % every == 0 or done == n) and len(validations) < (done + every - 1) // every:
             z = _z_of_u(tu, prop.incumbent())
-            r = {"candidates": done, "env_steps": done * tu.batch * steps, **validator(z),
+            r = {"candidates": done, "env_steps": env_steps(done), **validator(z),
                  "z": {k: float(v) for k, v in z.items()}, "values": {k: float(v) for k, v in tu.values(z).items()}}
             validations.append(r)
             dirty = True
@@ -158,9 +221,10 @@ def run(tu: Tune, method: str, out: str, *, budget_rollouts: int, checkpoints: i
                 best = r
             log(f"  {method}: {done}/{n} candidates, validation {r['objective']:.5g} (events {events_text(r)})")
         if dirty:  # each new score or validation is saved at once: an interruption loses nothing
-            atomic_write(path, json.dumps({"scores": scores, "validations": validations, "wall_s": wall()}, indent=1))
-    result = {"method": method, "candidates": n, "env_steps": n * tu.batch * steps, "best": best,
+            atomic_write(path, json.dumps({"scores": scores, "validations": validations, "grads": grads,
+                                           "wall_s": wall()}, indent=1))
+    result = {"method": method, "candidates": n, "env_steps": env_steps(n), "best": best,
               "validations": validations, "wall_s": wall()}
-    atomic_write(path, json.dumps({"scores": scores, "validations": validations, "wall_s": result["wall_s"],
-                                   "result": result}, indent=1))
+    atomic_write(path, json.dumps({"scores": scores, "validations": validations, "grads": grads,
+                                   "wall_s": result["wall_s"], "result": result}, indent=1))
     return result

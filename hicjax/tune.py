@@ -114,12 +114,13 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
     status, bad_run = "done", 0
     for step in range(st.step, tu.steps):
         t0 = time.perf_counter()
-        v, terms, g, n_bad, simulated = gradient(st.z, pl.batch(tu.batch, tu.seed, first=step * tu.batch), step)
+        v, terms, g, n_bad, simulated, *extra = gradient(st.z, pl.batch(tu.batch, tu.seed, first=step * tu.batch),
+                                                         step)
         st.env_steps += simulated * steps_per_rollout
         vals = {k: float(x) for k, x in tu.values(st.z).items()}
         rec = {"step": step, "objective": v, **{f"term_{k}": x for k, x in terms.items()}, "bad_rollouts": n_bad,
                "grad_norm": float(optax.tree.norm(g)) if g is not None else float("nan"),
-               "env_steps": st.env_steps, "s": time.perf_counter() - t0, **vals}
+               "env_steps": st.env_steps, "s": time.perf_counter() - t0, **vals, **(extra[0] if extra else {})}
         st.history.append(rec)
         if g is None or not np.isfinite(rec["grad_norm"]):
             bad_run += 1
@@ -234,7 +235,7 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
     searches = {}
     if search:
         rollouts = res["env_steps"] // tu.rollout_steps()
-        for m in search_mod.METHODS:
+        for m in (*search_mod.METHODS, *([search_mod.HYBRID] if tu.hybrid else [])):
             searches[m] = search_mod.run(tu, m, out, budget_rollouts=rollouts, checkpoints=len(res["validations"]) - 1,
                                          base_validation=res["validations"][0], strategy=strategy, log=log)
             walls[m] = searches[m]["wall_s"]

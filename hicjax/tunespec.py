@@ -24,7 +24,8 @@ A spec::
     seed: 0
     validation: {rollouts: 16, seed: 500, every: 5}   # a fixed batch that picks the best step
     eval: {rollouts: 16, seed: 1000}                  # held-out scenarios (hicjax.compare)
-    search: {grid: [controller.K2g, factors.p], population: 0}   # baselines (hicjax.search)
+    search: {grid: [controller.K2g, factors.p], population: 0, hybrid: false}   # baselines (hicjax.search);
+                                                      # hybrid: also CMA-ES with the gradient steps injected
 
 Parameters live in an unconstrained z: value = low + (high − low) σ(z) (linear) or
 exp(log low + (log high − log low) σ(z)) (log), so every step stays inside the box.  The loss replaces the
@@ -51,7 +52,7 @@ from hicjax.objective import DEFAULT_WEIGHTS, TERMS
 
 SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle", "engine", "estimator", "smoothing",
              "window", "steps", "batch", "lr", "clip", "checkpoint_every", "seed", "validation", "eval", "search")
-ESTIMATORS = ("pathwise", "zeroth", "mixed")
+ESTIMATORS = ("pathwise", "zeroth", "mixed", "alpha")
 GROUP_ROLLOUTS = 4096  # rollouts per compiled call when candidates are scored together on a GPU
 
 
@@ -250,12 +251,15 @@ class Tune:
                             "must differ: training, validation and held-out scenarios are disjoint")
 
     def _read_search(self, spec: dict) -> None:
-        se = _sub(spec, "search", ("grid", "population", "group"))
+        se = _sub(spec, "search", ("grid", "population", "group", "hybrid"))
         keys = [p.key for p in self.params]
         self.grid = se.get("grid", keys[:2])
         if not isinstance(self.grid, list) or not self.grid or set(self.grid) - set(keys):
             raise TuneError(f"search.grid: expected a list of tuned parameters (of {keys}), got {self.grid!r}")
         self.population = _num(se, "population", 0, kind=int, minimum=0)  # CMA-ES λ (0: its default 4 + 3 ln d)
+        self.hybrid = se.get("hybrid", False)  # also CMA-ES with the gradient steps injected (search.HYBRID)
+        if not isinstance(self.hybrid, bool):
+            raise TuneError(f"search.hybrid: expected true or false, got {self.hybrid!r}")
         # candidates scored in one compiled call on vmap (engines.over_candidates); 0: as many as make
         # GROUP_ROLLOUTS rollouts
         self.group = _num(se, "group", 0, kind=int, minimum=0)

@@ -3,7 +3,10 @@
 #   bash scripts/gpu_tune.sh gradcheck   # pathwise vs finite-difference gradients at batches 16 … 4,096
 #     (GC_BATCHES=1024 GC_REPEATS=3 for one size per call; GC_PER_CALL rollouts per compiled FD call)
 #   bash scripts/gpu_tune.sh tune        # sweeps/tune.yaml: gradient, random, grid, CMA-ES; held-out on 1,024
-# The tuning directory goes back as $OUT/tune.tgz; a later call given it in runs/gpu-tune.tgz resumes it
+#     (TUNE_SPEC=sweeps/tune_gpu.yaml for the gradient's remedies; tune_quality.yaml, tune_comfort.yaml for
+#     the ends of the trade-off front; each its own tuning directory and tarball, TUNE_NAME)
+# The tuning directory goes back as $OUT/NAME.tgz (NAME: the spec's file name, e.g. tune); a later call given
+# it as runs/gpu-NAME.tgz resumes it
 # (every phase checkpoints); given $OUT/jax-cache.tgz as runs/gpu-jax-cache.tgz too, it skips the compiles
 # on the same card.  A call on the machine still warm from the last one resumes from what that left in /tmp.
 # Expects MuJoCo's wheels (and cmaes) in .whl/ on a machine with JAX+CUDA.
@@ -17,16 +20,18 @@ if [ "$part" = gradcheck ]; then
     --out "$OUT/gradcheck-${GC_BATCHES:-all}" 2>&1 | tee "$OUT/gradcheck.log"  # its CSV grows as it measures
 else
   # on a machine still warm from the last call, its tuning directory and compiled programs are still there
-  work=${TUNE_WORK:-/tmp/hicjax-tune-work}
+  spec=${TUNE_SPEC:-sweeps/tune.yaml}
+  name=${TUNE_NAME:-$(basename "$spec" .yaml)}
+  work=${TUNE_WORK:-/tmp/hicjax-tune-work/$name}
   mkdir -p "$work/tune"
-  if [ ! -f "$work/tune/checkpoint.json" ] && [ -f runs/gpu-tune.tgz ]; then tar -xzf runs/gpu-tune.tgz -C "$work/tune"; fi
+  if [ ! -f "$work/tune/checkpoint.json" ] && [ -f "runs/gpu-$name.tgz" ]; then tar -xzf "runs/gpu-$name.tgz" -C "$work/tune"; fi
   if [ -z "$(ls -A "$JAX_COMPILATION_CACHE_DIR" 2>/dev/null)" ] && [ -f runs/gpu-jax-cache.tgz ]; then
     mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar -xzf runs/gpu-jax-cache.tgz -C "$JAX_COMPILATION_CACHE_DIR"
   fi
   # stopped inside the call's limit so that the checkpointed directory still goes back (rerun to resume)
-  timeout -s INT "${TUNE_LIMIT:-540}" python3 -m hicjax.cli tune sweeps/tune.yaml --out "$work/tune" 2>&1 \
-    | tee "$OUT/tune.log" || true
-  tar -czf "$OUT/tune.tgz" -C "$work/tune" .
+  timeout -s INT "${TUNE_LIMIT:-540}" python3 -m hicjax.cli tune "$spec" --out "$work/tune" 2>&1 \
+    | tee "$OUT/$name.log" || true
+  tar -czf "$OUT/$name.tgz" -C "$work/tune" .
   # the compiled programs too, for a resume on a fresh machine of the same card (keys include the device)
   if [ -d "$JAX_COMPILATION_CACHE_DIR" ]; then tar -czf "$OUT/jax-cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" .; fi
 fi

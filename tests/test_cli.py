@@ -2,6 +2,7 @@
 never silently overwritten, --json summaries, --version, and the viewer's replay loop (headless).  The runs
 have the default 6 s spec, which test_rollout.py and test_sweep.py share: one compile in the session."""
 
+import csv
 import json
 import os
 
@@ -110,7 +111,9 @@ def test_run_with_overrides_prints_json_and_records_them(tmp_path, capsys):
                      "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["run_directory"] == out and printed["rollouts"] == 1 and printed["failed"] == 0
-    assert np.isfinite(printed["scan_force_mean"]["mean"])
+    row = [r for r in csv.DictReader(open(os.path.join(out, "metrics.csv")))][0]
+    assert printed["scan_force_mean"]["mean"] == pytest.approx(float(row["scan_force_mean"]), rel=1e-6)
+    assert abs(printed["scan_force_mean"]["mean"] - 10.0) < 2.0, "the scan presses at its 10 N target"
     text = open(os.path.join(out, "config.yaml")).read()
     assert text.startswith("# hicjax run (embedded default) controller.K2g=80 run.rollouts=1 scenario.duration=6 "
                            "run.seed=5")

@@ -14,6 +14,8 @@ from hicjax import baselines, config, dynamics, plan, robot, sensing
 from hicjax.scene import mjx
 from tests.conftest import random_arm_states
 
+pytestmark = pytest.mark.quick
+
 PERTURB = np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])  # [rad] start offset from home
 
 

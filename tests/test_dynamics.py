@@ -10,6 +10,8 @@ import hicjax
 from hicjax import dynamics
 from tests.conftest import random_arm_states
 
+pytestmark = pytest.mark.quick
+
 TOL = 1e-9  # float64 against float64 native MuJoCo
 TOL_FD = 1e-6  # against central finite differences with h = 1e-6
 

@@ -10,6 +10,8 @@ from hicjax import factors as fa
 from hicjax import modes, so3, tank
 from hicjax import stiffness as st
 
+pytestmark = pytest.mark.quick
+
 FP = fa.FactorParams(p=jnp.float32(6.0), p_scale=jnp.ones(5, jnp.float32), r_h=jnp.float32(0.1), r_b=jnp.float32(0.15), r_p=jnp.float32(0.09),
                      x_top=jnp.float32(0.06), x_bottom=jnp.float32(-0.06), f_0=jnp.float32(12.0),
                      tau_0=jnp.float32(4.0))
@@ -81,8 +83,13 @@ def test_factor_gradients_in_thresholds_and_p():
         return sum(f)
 
     g = jax.grad(total)(FP)
-    leaves = [np.asarray(x) for x in g]
-    assert all(np.all(np.isfinite(x)) for x in leaves) and any(np.any(x != 0) for x in leaves)
+    for name in ("f_0", "r_h", "tau_0", "p"):  # against central differences in float32 (h = 1e-3 relative)
+        x = float(getattr(FP, name))
+        h = 1e-3 * x
+        fd = (float(total(FP._replace(**{name: jnp.float32(x + h)})))
+              - float(total(FP._replace(**{name: jnp.float32(x - h)})))) / (2 * h)
+        assert float(getattr(g, name)) == pytest.approx(fd, rel=2e-2, abs=1e-3), name
+    assert abs(float(g.f_0)) > 1e-3 and abs(float(g.p)) > 1e-3, "the parameters do enter"
 
 
 def test_stiffness_laws():
@@ -395,3 +402,49 @@ def test_tank_gate_has_finite_derivatives_at_vanishing_demands():
         assert float(v) == 1.0 and float(dv) == 0.0, d
     v_hi, dv_hi = g(jnp.float32(1.0))  # r = 0.5: φ = r − r²/4
     assert float(v_hi) == pytest.approx(0.5 - 0.25 * 0.25, rel=1e-6) and float(dv_hi) < 0.0
+
+
+def test_straight_through_relaxation_keeps_the_forward_pass_and_gives_thresholds_a_derivative():
+    """Algorithm 1 with the relaxed backward pass (temperature 0.05): over 300 cycles of random factors and
+    poses the states and desired values are bitwise those of the discrete selection; the derivative of the
+    desired position in a_ft is exactly 0 without the relaxation and nonzero with it where a_f is near a_ft
+    (the task test decides between scanning and recovery there)."""
+    path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
+                          T=jnp.float32(8.0), known_at=jnp.float32(0.1), q1=jnp.float32(0.0))
+    mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(0.2), q1_min=jnp.float32(-2.8),
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.05), or_grouped=jnp.float32(0.0),
+                          x2d_return=jnp.float32(1.0))
+    th = fa.Thresholds(*(jnp.float32(x) for x in TH))
+
+    def run(relax):
+        def body(st, x):
+            f, p, t = x
+            st, des = modes.advance(st, fa.Factors(*f), th, mp, path, p=p, R=path.R, q1=jnp.float32(0.1),
+                                    patient_p=jnp.zeros(3), patient_R=jnp.eye(3), t=t, side=jnp.float32(1.0),
+                                    dt=1e-3, relax=relax)
+            return st, (st, des)
+        return jax.jit(lambda xs: jax.lax.scan(body, modes.init_state(path.p[0], path.R, jnp.float32(0.1)), xs)[1])
+
+    r = np.random.default_rng(0)
+    xs = (jnp.asarray(r.uniform(0, 1, (300, 5)) ** 3, jnp.float32),
+          jnp.asarray(path.p[0] + r.normal(0, 0.01, (300, 3)), jnp.float32), jnp.arange(300, dtype=jnp.float32) * 1e-3)
+    discrete, relaxed = run(0.0)(xs), run(0.05)(xs)
+    for a, b in zip(jax.tree_util.tree_leaves(discrete), jax.tree_util.tree_leaves(relaxed)):
+        np.testing.assert_array_equal(a, b)
+    assert len(set(np.asarray(discrete[0].mode).tolist())) >= 3, "the sequence visits several modes"
+
+    st0 = modes.init_state(path.p[0], path.R, jnp.float32(0.1))._replace(mode=jnp.int32(modes.SCANNING),
+                                                                         ho_t=jnp.float32(1.0))  # handed over
+    far = path.p[0] + jnp.array([0.0, 0.0, 0.05])  # off track: only a_f > a_ft keeps the task modes
+
+    def des_z(a_ft, relax):
+        f = _f(a_p=1, a_f=0.52)
+        _, des = modes.advance(st0, f, th._replace(a_ft=a_ft), mp, path, p=far, R=path.R, q1=jnp.float32(0.1),
+                               patient_p=jnp.zeros(3), patient_R=jnp.eye(3), t=jnp.float32(1.0),
+                               side=jnp.float32(1.0), dt=1e-3, relax=relax)
+        return des.p[2]
+
+    assert float(jax.grad(des_z)(jnp.float32(0.5), 0.0)) == 0.0
+    # a higher a_ft fails the task test sooner: the weight moves from scanning's set-point to recovery's, 4 cm
+    # lower (the min-jerk's start), by σ'(0.4)/T = 4.8 per unit of a_ft at most
+    assert -0.2 < float(jax.grad(des_z)(jnp.float32(0.5), 0.05)) < -0.05

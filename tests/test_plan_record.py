@@ -14,6 +14,8 @@ from hicjax import config, factors, plan, record, scenario
 from hicjax.config import ConfigError
 from hicjax.helpers import Counter, suggest
 
+pytestmark = pytest.mark.quick
+
 
 def test_every_continuous_traced_key_is_a_leaf_of_the_parameters(scene):
     cfg = config.Config()
@@ -39,10 +41,11 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     static = config.static_keys()
     assert set(static) == {"scenario.duration", "run.stride", "sensing.camera_rate", "sensing.camera_latency",
                            "sensing.tau_e", "scenario.force_limit", "controller.damping", "scenario.solver_iterations",
-                           "run.physics", "run.warp_graph"}
+                           "run.physics", "run.warp_graph", "modes.relax_temperature"}
     base = plan.rollout_spec(config.Config(), scene)
     changes = {"scenario.duration": 2.0, "run.stride": 20, "sensing.camera_rate": 15.0, "sensing.camera_latency": 0.01,
-               "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda"}
+               "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda",
+               "modes.relax_temperature": 0.05}
     for key, value in changes.items():
         assert plan.rollout_spec(config.load(overrides={key: value}), scene) != base, key
     for key in ("controller.K2g", "factors.p", "scenario.push.prob", "run.seed"):  # not static
@@ -123,13 +126,16 @@ class Rec(NamedTuple):
     peak: record.Peak
     count: record.Count
     mean: record.Mean
+    least: record.Least
 
 
 def test_record_windows_aggregate_as_declared():
-    """Cycle k records last = k, peak = (k·7) mod 5, count = 1 if k is odd, mean = k; 12 cycles in windows of 4."""
+    """Cycle k records last = k, peak = (k·7) mod 5, count = 1 if k is odd, mean = k, least = (k·5) mod 7;
+    12 cycles in windows of 4."""
     def cycle(c, k):
         kf = k.astype(jnp.float32)
-        return c + 1, Rec(last=kf, peak=jnp.mod(kf * 7, 5), count=(k % 2).astype(jnp.int32), mean=kf)
+        return c + 1, Rec(last=kf, peak=jnp.mod(kf * 7, 5), count=(k % 2).astype(jnp.int32), mean=kf,
+                          least=jnp.mod(kf * 5, 7))
 
     final, rec = jax.jit(lambda: record.scan(cycle, jnp.int32(0), 12, 4, Rec))()
     k = np.arange(12).reshape(3, 4)
@@ -138,7 +144,10 @@ def test_record_windows_aggregate_as_declared():
     np.testing.assert_array_equal(rec.peak, np.mod(k * 7, 5).max(axis=1))
     np.testing.assert_array_equal(rec.count, [2, 2, 2])
     np.testing.assert_allclose(rec.mean, k.mean(axis=1))
-    assert record.aggregation(Rec) == {"last": "last", "peak": "max", "count": "sum", "mean": "mean"}
+    np.testing.assert_array_equal(rec.least, np.mod(k * 5, 7).min(axis=1))
+    assert not np.array_equal(np.mod(k * 5, 7).min(axis=1), np.mod(k * 5, 7)[:, -1]), "least is not last"
+    assert record.aggregation(Rec) == {"last": "last", "peak": "max", "count": "sum", "mean": "mean",
+                                       "least": "min"}
 
     class NoAgg(NamedTuple):
         x: jax.Array

@@ -5,11 +5,12 @@ loop: tests/test_controller.py.)"""
 import json
 import os
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import hicjax
-from hicjax import batch, config, experiment, metrics, modes, plan, render, rollout, scenario
+from hicjax import batch, config, experiment, factors, metrics, modes, plan, render, rollout, scenario
 
 DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
 
@@ -57,9 +58,15 @@ def test_undisturbed_scan_waits_recovers_and_scans(quiet):
     assert modes.RECOVERY in mode_at(quiet, 0.3, 1.0)
     assert mode_at(quiet, 2.5, DURATION) == {modes.SCANNING}
     late = quiet.t > 2.5
-    assert 7.0 <= quiet.f_z[late].mean() <= 13.0, "steady scanning near the 10 N pre-load"
-    assert np.linalg.norm(quiet.x1_err[late, :3], axis=1).max() <= 0.04
-    assert quiet.a[late, 2].max() <= 0.5 and np.median(quiet.a[late, 2]) <= 0.3
+    # the path lies at the design depth (the nominal model: no variation), so the scan settles at the 10 N target
+    # (measured 9.93 N) and the probe sits above the path by the main task's compliant yield f / K1z (8.8 mm)
+    f = quiet.f_contact[late]
+    assert abs(f.mean() - 10.0) < 0.2 and np.ptp(f) < 0.5
+    yield_ = np.linalg.norm(quiet.x1_err[late, :3], axis=1)
+    np.testing.assert_allclose(yield_, f / quiet.K1[late, 2], atol=5e-4)
+    fp = scenario.factor_params(config.load())
+    a_f = np.array([float(factors.a_f(jnp.float32(x), fp)) for x in quiet.f_z[late][::50]])
+    np.testing.assert_allclose(quiet.a[late, 2][::50], a_f, atol=1e-5)  # a_f of the measured force
     assert np.all(np.diff(quiet.t_p[late]) > 0), "t_p advances while scanning"
 
 
@@ -211,7 +218,9 @@ def test_mode_changes_respect_the_torque_rate_limit_with_the_handover(sim, event
     assert default.transitions[late].sum() >= 2, "the event changes the mode"
     assert default.raw_rate_peak[late].max() < 1000.0 and default.would_stop_cycles.sum() == 0
     assert literal.raw_rate_peak[late].max() > 1000.0 and literal.would_stop_cycles.sum() > 0
-    assert default.tau_rate_peak.max() < 1000.0, "the torque sent (rate-limited) never exceeds the limit"
+    # a command within the limit passes the rate limiter unchanged: the sent torque's rate is the raw one's
+    np.testing.assert_allclose(default.tau_rate_peak[late], default.raw_rate_peak[late].max(axis=1), atol=0.05)
+    np.testing.assert_allclose(literal.tau_rate_peak[late], literal.raw_rate_peak[late].max(axis=1), atol=0.05)
 
 
 def test_tank_pays_for_the_literal_laws_set_point_switches(sim):
@@ -267,9 +276,11 @@ def test_randomized_batch_and_run_directory(tmp_path, run_dir):
     out, rows, summary = run_dir
     cfg = config.load(overrides=RUN)
     assert len(rows) == 4 and summary["failed"] == 0
-    for r in rows:
-        for k in ("scan_force_mean", "force_peak", "transitions", "passivity", "tau_rate_peak"):
-            assert np.isfinite(r[k]), (k, r)
+    z = np.load(os.path.join(out, "trajectories.npz"))
+    for i, r in enumerate(rows):  # the metrics are the recorded trajectories' (docs/metrics.md)
+        assert r["force_peak"] == pytest.approx(float(z["f_z_peak"][i].max()), rel=1e-5)
+        assert r["transitions"] == int(z["transitions"][i].sum())
+        assert r["tau_rate_peak"] == pytest.approx(float(z["tau_rate_peak"][i].max()), rel=1e-5)
     for f in ("config.yaml", "metrics.csv", "summary.json", "rollout0.png", "histograms.png", "trajectories.npz"):
         assert os.path.getsize(os.path.join(out, f)) > 0, f
     assert json.load(open(os.path.join(out, "summary.json")))["rollouts"] == 4

@@ -1,10 +1,14 @@
+
 """The camera's frame timing in whole control cycles, NumPy and JAX alike."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from hicjax import sensing
+
+pytestmark = pytest.mark.quick
 
 PERIOD, LATENCY = 33, 20  # cycles: the default 30 Hz camera and 20 ms latency at 1 ms
 

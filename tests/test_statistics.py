@@ -6,6 +6,8 @@ import pytest
 
 from hicjax import metrics, modes, statistics
 
+pytestmark = pytest.mark.quick
+
 
 def test_paired_interval_against_a_hand_computed_example():
     """Differences d = 1, 2, 3, 4: mean 2.5, s = 1.29099, t(0.975, 3) = 3.18245, half-width 2.05426."""

@@ -1,10 +1,15 @@
+
 """The package's shape: no import cycle between its modules (lazy imports inside functions included), no module
 over 400 lines, no function over 60."""
 
 import ast
 import pathlib
 
+import pytest
+
 import hicjax
+
+pytestmark = pytest.mark.quick
 
 PACKAGE = pathlib.Path(hicjax.__file__).parent
 

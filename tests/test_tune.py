@@ -8,6 +8,7 @@ import os
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import yaml
 
 from hicjax import engines, objective, search, selection, tune, tunespec
 from hicjax.config import EVENTS, ConfigError
@@ -156,8 +157,9 @@ def test_diverging_run_is_reported_and_stops(tmp_path):
     res = tune.run(tu, out, gradient=diverging, values=bowl_values, log=msgs.append)
     assert res["status"] == "diverged" and len(n) == 2 + tune.MAX_BAD_STEPS
     assert any("diverged" in m for m in msgs)
-    assert res["best"]["step"] == 2 and np.isfinite(res["final_z"]["controller.K2g"])
-    assert os.path.exists(os.path.join(out, "best.yaml")) and os.path.exists(os.path.join(out, "result.json"))
+    assert res["best"]["step"] == 2 and res["final_z"] == json.load(open(os.path.join(out, "result.json")))["final_z"]
+    best = yaml.safe_load(open(os.path.join(out, "best.yaml")))
+    assert best["controller"]["K2g"] == pytest.approx(res["best"]["values"]["controller.K2g"], rel=1e-5)
 
 
 def test_selection_refuses_candidates_with_more_hard_limit_events():
@@ -281,3 +283,53 @@ def test_candidates_scored_together_match_one_at_a_time():
         np.testing.assert_allclose(t[0], a[0])
         np.testing.assert_allclose(t[1]["term"], a[1]["term"])
     np.testing.assert_allclose(together[4][0], 4 * np.arange(3.0) + 40 * np.array([1.0, -1.0, 2.0]) + 1)
+
+
+def test_alpha_blend_picks_the_estimator_the_objective_deserves():
+    """A step objective F_i(x) = H(x − s_i) (s_i spread about x): the pathwise derivative is exactly 0 per
+    rollout and the smoothed one is the density of the jump, so the two disagree and α = 0 (zeroth order).  A
+    smooth one F_i(x) = (x − c_i)²: both are unbiased, the pathwise samples vary less, and α > 1/2 (α = 1 when
+    the rollouts agree exactly); the blend is then within the pathwise mean's error of the true gradient."""
+    r = np.random.default_rng(3)
+    n, x, sigma, D = 256, 0.0, 0.3, 8
+    u = r.standard_normal((n, D))
+    s = r.uniform(-0.5, 0.5, n)
+    step = lambda x_, s_: (x_ > s_).astype(float)
+    g_zero_step = np.mean((step(x + sigma * u, s[:, None]) - step(x - sigma * u, s[:, None])) * u, axis=1) / (2 * sigma)
+    g, alpha = engines.alpha_blend(np.zeros((n, 1)), g_zero_step[:, None])
+    assert alpha[0] == 0.0 and g[0] == pytest.approx(g_zero_step.mean()) and g[0] > 0.3
+    c = r.normal(0.0, 0.1, n)
+    quad = lambda x_, c_: (x_ - c_) ** 2
+    g_path = 2 * (x - c)
+    g_zero = np.mean((quad(x + sigma * u, c[:, None]) - quad(x - sigma * u, c[:, None])) * u, axis=1) / (2 * sigma)
+    g, alpha = engines.alpha_blend(g_path[:, None], g_zero[:, None])
+    assert alpha[0] > 0.5 and abs(g[0] - 2 * (x - c.mean())) < 3 * g_path.std() / np.sqrt(n)
+    _, alpha = engines.alpha_blend(np.full((n, 1), 0.4), g_zero[:, None] * 0 + 0.4 + 0.01 * u[:, :1])
+    assert alpha[0] == 1.0
+
+
+def test_cmaes_with_the_gradient_injected_reaches_the_optimum_in_fewer_evaluations(tmp_path):
+    """The bowl's three parameters: CMA-ES with three gradient steps injected each generation (pycma's inject,
+    Hansen 2011) needs fewer candidate evaluations to come within 1e-3 of the optimum than the same pycma
+    CMA-ES without them and than the cmaes package's, in the median of five seeds (measured 63, 133, 106)."""
+    import jax
+
+    def evaluations(method, seed, with_gradient):
+        tu, _ = _bowl_problem(tmp_path)
+        tu.seed = seed
+        F = lambda u: sum(jnp.log(v / TARGET[k]) ** 2 for k, v in tu.values(search._z_of_u_traced(tu, u)).items())
+        dF = jax.jit(jax.grad(F))
+        prop = search._Proposals(tu, method, 3000, (lambda u, g: np.asarray(dF(jnp.asarray(u)))) if with_gradient
+                                 else None)
+        for i in range(prop.n):
+            u = prop.candidate(i)
+            v = float(F(jnp.asarray(u)))
+            prop.tell(u, v)
+            if v < 1e-3:
+                return i + 1
+        return prop.n
+
+    hybrid = np.median([evaluations(search.HYBRID, s, True) for s in range(5)])
+    plain = np.median([evaluations(search.HYBRID, s, False) for s in range(5)])
+    cmaes = np.median([evaluations("cmaes", s, False) for s in range(5)])
+    assert hybrid < plain and hybrid < cmaes, (hybrid, plain, cmaes)
