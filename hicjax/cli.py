@@ -293,6 +293,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--per-call", type=positive_int, default=None,
                    help="on a GPU, rollouts per compiled call of the finite differences (default 4096; more "
                         "candidates per call cost little more while the cycle's latency sets the time)")
+    p.add_argument("--diagnose", action="store_true",
+                   help="per interaction type and objective term, pathwise against FD at h and h/4, and the tangent's "
+                        "growth over the horizon (hicjax/diagnose.py), on the first batch size")
     p.add_argument("--out", default=None, help="output directory (default runs/gradcheck-NAME)")
     p.set_defaults(func=_cmd_gradcheck)
     _tool_commands(sub)
@@ -309,6 +312,14 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
     except ValueError:
         raise config.ConfigError(f"--batches: expected comma-separated integers, got {args.batches!r}") from None
     per_call = tunespec.GROUP_ROLLOUTS if args.per_call is None else args.per_call
+    strategy = resolve_strategy(tu.base_cfg.run.strategy)
+    if args.diagnose:
+        from hicjax import diagnose
+
+        out = _out(args, "gradcheck", "diagnose-" + os.path.splitext(os.path.basename(args.spec))[0])
+        diagnose.run(tu, out, batches[0], args.h, strategy)
+        print(f"diagnosis directory: {out} (diagnosis.csv, diagnosis.md, diagnosis.png)")
+        return 0
     if args.repeats < 2 or min(batches) < 1 or not args.h > 0 or per_call < 1:
         raise config.ConfigError("gradcheck needs --repeats >= 2, batch sizes >= 1, --h > 0 and --per-call >= 1")
     keys = args.params.split(",") if args.params else None
@@ -317,8 +328,7 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
         raise config.ConfigError(f"--params: {sorted(unknown)} are not parameters of {args.spec} "
                                  f"({[p.key for p in tu.params]})")
     out = _out(args, "gradcheck", os.path.splitext(os.path.basename(args.spec))[0])
-    gradcheck.run(tu, out, batches, args.repeats, args.h, resolve_strategy(tu.base_cfg.run.strategy), keys=keys,
-                  per_call=per_call)
+    gradcheck.run(tu, out, batches, args.repeats, args.h, strategy, keys=keys, per_call=per_call)
     print(f"gradcheck directory: {out} (gradcheck.csv, gradcheck.md)")
     return 0
 

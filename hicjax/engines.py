@@ -19,15 +19,25 @@ from hicjax.scenario import Batch
 from hicjax.tunespec import Tune, TuneError, field_values
 
 
+def rollout_at(tu: Tune, pl: plan.Plan) -> Callable:
+    """(z, scenario, variation, key) -> the Trajectory of one rollout with the plan's parameters' tuned leaves
+    replaced by the values at z (differentiable in z)."""
+    def trajectory(z, sc, var, key):
+        values = {k: plan.as_float(v) for k, v in field_values(tu.params, tu.values(z)).items()}
+        return pl.rollout(plan.with_values(pl.params, values), sc, var, key)[1]
+
+    return trajectory
+
+
 def loss_fn(tu: Tune, pl: plan.Plan) -> Callable:
     """(z, scenario, variation, key) -> (objective, {term or event: value}) for one rollout, differentiable in
-    z: the plan's parameters with the tuned leaves replaced."""
+    z (``rollout_at``)."""
     cfg = tu.base_cfg
     win = pl.spec.stride * pl.spec.dt
+    rollout = rollout_at(tu, pl)
 
     def loss(z, sc, var, key):
-        values = {k: plan.as_float(v) for k, v in field_values(tu.params, tu.values(z)).items()}
-        tr = pl.rollout(plan.with_values(pl.params, values), sc, var, key)[1]
+        tr = rollout(z, sc, var, key)
         terms, events = objective_terms(tr, target_force=tu.target_force, force_limit=cfg.scenario.force_limit,
                                         scan_T=cfg.scenario.scan_T, win=win, settle=tu.settle)
         # only the weighted terms enter (0 · NaN would poison the sum where an unused term has no derivative)

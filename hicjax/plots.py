@@ -153,3 +153,30 @@ def tuning_figure(curves: dict, evaluation: list[dict], path: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def diagnosis_figure(table: list[dict], tangents: dict, keys: list[str], path: str) -> None:
+    """Left: cos(pathwise, FD) per interaction type and objective term (``diagnose.summary``); right: the TCP
+    tangent's norm ‖∂p_t/∂θ‖ over the horizon per interaction (the largest over the parameters), log scale."""
+    names = list(dict.fromkeys(r["interaction"] for r in table))
+    terms = list(dict.fromkeys(r["term"] for r in table))
+    grid = np.full((len(terms), len(names)), np.nan)
+    for r in table:
+        grid[terms.index(r["term"]), names.index(r["interaction"])] = r["cos_pathwise_fd"]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    im = a.imshow(grid, vmin=-1, vmax=1, cmap="RdBu", aspect="auto")
+    a.set_xticks(range(len(names)), names, fontsize=7, rotation=30)
+    a.set_yticks(range(len(terms)), terms, fontsize=7)
+    for j in range(len(terms)):
+        for i in range(len(names)):
+            if np.isfinite(grid[j, i]):
+                a.text(i, j, f"{grid[j, i]:.2f}", ha="center", va="center", fontsize=6)
+    fig.colorbar(im, ax=a, label="cos(pathwise, FD)")
+    for name in names:
+        b.semilogy(np.max(tangents[name], axis=0) + 1e-12, lw=1, label=name)
+    b.set_xlabel("window", fontsize=8)
+    b.set_ylabel(f"max over {len(keys)} parameters of ‖∂p_t/∂θ‖", fontsize=8)
+    b.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -2,6 +2,9 @@
 # Tuning measurements on one GPU, each part one 10-minute call:
 #   bash scripts/gpu_tune.sh gradcheck   # pathwise vs finite-difference gradients at batches 16 … 4,096
 #     (GC_BATCHES=1024 GC_REPEATS=3 for one size per call; GC_PER_CALL rollouts per compiled FD call)
+#   bash scripts/gpu_tune.sh diagnose    # where the bias comes from: per interaction type and term, pathwise vs FD
+#     at h and h/4 and the tangent's growth, 1,024 scenarios each, for sweeps/tune.yaml and sweeps/tune_gpu.yaml
+#     (the remedies); then gradcheck of tune_gpu.yaml at 1,024 × 3 (DIAG_BATCH sets the size)
 #   bash scripts/gpu_tune.sh tune        # sweeps/tune.yaml: gradient, random, grid, CMA-ES; held-out on 1,024
 #     (TUNE_SPEC=sweeps/tune_gpu.yaml for the gradient's remedies; tune_quality.yaml, tune_comfort.yaml for
 #     the ends of the trade-off front; each its own tuning directory and tarball, TUNE_NAME)
@@ -11,9 +14,16 @@
 # on the same card.  A call on the machine still warm from the last one resumes from what that left in /tmp.
 # Expects MuJoCo's wheels (and cmaes) in .whl/ on a machine with JAX+CUDA.
 set -euo pipefail
-part=${1:?usage: gpu_tune.sh gradcheck|tune}
+part=${1:?usage: gpu_tune.sh gradcheck|diagnose|tune}
 source scripts/gpu_env.sh
-if [ "$part" = gradcheck ]; then
+if [ "$part" = diagnose ]; then
+  for spec in tune tune_gpu; do
+    timeout "${DIAG_LIMIT:-200}" python3 -m hicjax.cli gradcheck "sweeps/$spec.yaml" --diagnose --batches "${DIAG_BATCH:-1024}" \
+      --out "$OUT/diagnose-$spec" 2>&1 | tail -30 | tee "$OUT/diagnose-$spec.log"
+  done
+  timeout "${DIAG_LIMIT:-200}" python3 -m hicjax.cli gradcheck sweeps/tune_gpu.yaml --batches "${DIAG_BATCH:-1024}" \
+    --repeats 3 --per-call 12288 --out "$OUT/gradcheck-tune_gpu" 2>&1 | tail -30 | tee "$OUT/gradcheck-tune_gpu.log"
+elif [ "$part" = gradcheck ]; then
   python3 -m hicjax.cli gradcheck sweeps/tune.yaml --batches "${GC_BATCHES:-16,256,1024,4096}" \
     --repeats "${GC_REPEATS:-3}" --per-call "${GC_PER_CALL:-12288}" \
     --params "controller.K1g[2],controller.K2g,factors.f_0,factors.p_scale[2],factors.r_h,thresholds.a_ft" \

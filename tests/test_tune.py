@@ -333,3 +333,43 @@ def test_cmaes_with_the_gradient_injected_reaches_the_optimum_in_fewer_evaluatio
     plain = np.median([evaluations(search.HYBRID, s, False) for s in range(5)])
     cmaes = np.median([evaluations("cmaes", s, False) for s in range(5)])
     assert hybrid < plain and hybrid < cmaes, (hybrid, plain, cmaes)
+
+
+def test_diagnosis_tells_a_smooth_term_from_a_jump(tmp_path):
+    """Two parameters, two terms: force_err smooth, (a − 1)² + (b − 2)² plus a rollout's own offset, and
+    incomplete a jump H(a − s_i) at a rollout's own s_i.  Per interaction set the diagnosis finds the pathwise
+    and FD gradients of force_err aligned (cos 1) and the FD consistent with itself; for incomplete the pathwise
+    derivative is 0 while the FD sees the jump (no alignment); the tangent's growth is what the tangent says."""
+    from hicjax import diagnose
+
+    tu = tunespec.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]},
+                        "factors.f_0": {"bounds": [6.0, 30.0]}}, "weights": {"force_err": 1.0, "incomplete": 1.0}})
+    a0, b0 = (float(tu.z0()[k]) for k in ("controller.K2g", "factors.f_0"))
+    s_of = lambda key: a0 - 0.2 + 0.4 * (int(np.asarray(key)[-1]) % 97) / 97.0  # each rollout's jump
+
+    def value(z, sc, var, key):
+        a, b = float(z["controller.K2g"]), float(z["factors.f_0"])
+        terms = {t: 0.0 for t in objective.TERMS}
+        terms["force_err"] = (a - 1) ** 2 + (b - 2) ** 2 + int(np.asarray(key)[-1]) % 5
+        terms["incomplete"] = float(a > s_of(key))
+        return terms["force_err"] + terms["incomplete"], terms
+
+    def jvp(zdz, sc, var, key):
+        z, dz = zdz
+        v, terms = value(z, sc, var, key)
+        da, db = float(dz["controller.K2g"]), float(dz["factors.f_0"])
+        dterms = {t: 0.0 for t in objective.TERMS}
+        dterms["force_err"] = 2 * (float(z["controller.K2g"]) - 1) * da + 2 * (float(z["factors.f_0"]) - 2) * db
+        return v, terms, dterms["force_err"], dterms
+
+    tangent = lambda zdz, sc, var, key: np.array([1.0, 10.0, 1000.0])
+    rows, tangents = diagnose.measure(tu, 64, 0.05, "loop", {"scan": (), "push": ("push",)}, log=lambda *_: None,
+                                      fns=(jvp, value, tangent))
+    table = {(r["interaction"], r["term"]): r for r in diagnose.summary(rows, tangents, tu.weights)}
+    for name in ("scan", "push"):
+        assert table[(name, "force_err")]["cos_pathwise_fd"] == pytest.approx(1.0, abs=1e-6)
+        assert table[(name, "force_err")]["cos_fd_fd"] == pytest.approx(1.0, abs=1e-6)
+        assert not table[(name, "incomplete")]["cos_pathwise_fd"] > 0.5, "pathwise 0 against the jump's slope"
+        assert table[(name, "objective")]["tangent_growth"] == pytest.approx(1000.0)
+    fd_jump = [r["fd_h"] for r in rows if r["term"] == "incomplete" and r["key"] == "controller.K2g"]
+    assert min(fd_jump) > 0.5, "the FD sees the jump's density (about 1 / 0.4 per unit of z)"
