@@ -180,3 +180,44 @@ def diagnosis_figure(table: list[dict], tangents: dict, keys: list[str], path: s
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def pareto(points: np.ndarray) -> np.ndarray:
+    """(n,) bool: the points (n, 2) that no other point is at least as good as in both coordinates and better in
+    one (both minimized)."""
+    p = np.asarray(points, float)
+    better_eq = (p[None, :, :] <= p[:, None, :]).all(axis=2) & (p[None, :, :] < p[:, None, :]).any(axis=2)
+    return ~better_eq.any(axis=1)
+
+
+def front_figure(fronts: dict, path: str) -> None:
+    """The held-out candidates of several tunings (``fronts``: {tuning: its evaluation rows}) as a trade-off:
+    RMS scan-force error [N] against guiding effort [N] (from the terms: 2 N √force_err, 10 N guiding_effort),
+    null-space leakage as colour (5 mm null_leakage), a candidate with more hard-limit events than its base
+    config crossed out, and the front of the others drawn through."""
+    pts, marks = [], ("o", "s", "^", "D", "v", "P")
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for j, (name, rows) in enumerate(fronts.items()):
+        base = rows[0]
+        for r in rows:
+            x, y = 2.0 * np.sqrt(r["term_force_err"]), 10.0 * r["term_guiding_effort"]
+            worse = any(r[k] > base[k] for k in ("ev_force", "ev_stop", "ev_joint", "ev_nonfinite"))
+            sc = ax.scatter(x, y, c=[5.0 * r["term_null_leakage"]], cmap="viridis", vmin=0, vmax=5,
+                            marker=marks[j % len(marks)], edgecolors="r" if worse else "k", s=40)
+            if worse:
+                ax.plot(x, y, "rx", ms=10)
+            else:
+                pts.append((x, y))
+            ax.annotate(f"{name}: {r['candidate']}", (x, y), fontsize=5, xytext=(3, 3), textcoords="offset points")
+    if pts:
+        p = np.array(pts)
+        front = p[pareto(p)]
+        front = front[np.argsort(front[:, 0])]
+        ax.plot(front[:, 0], front[:, 1], "k--", lw=0.8, label="front (no more hard-limit events than the base)")
+        ax.legend(fontsize=7)
+    fig.colorbar(sc, ax=ax, label="null-space leakage [mm]")
+    ax.set_xlabel("RMS scan-force error, held out [N]", fontsize=8)
+    ax.set_ylabel("guiding effort, held out [N]", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

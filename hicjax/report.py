@@ -162,10 +162,24 @@ def _section_bench(path: str) -> str:
     return f"### Bench (`{path}`, {dev}, {rows[0].get('steps', '?')} steps)\n\n{tables.bench_table(rows)}\n"
 
 
+def _section_front(tunings: list[str], out: str) -> str:
+    """The held-out candidates of several tuning directories (weightings of one problem) as one trade-off."""
+    fronts = {}
+    for d in tunings:
+        with open(os.path.join(d, "evaluation.json")) as fh:
+            fronts[os.path.basename(os.path.normpath(d))] = json.load(fh)["rows"]
+    plots.front_figure(fronts, os.path.join(out, "front.png"))
+    return (f"### The trade-off front ({', '.join(f'`{d}`' for d in tunings)})\n\nEvery method's held-out candidate "
+            "of each tuning: RMS scan-force error against guiding effort, leakage as colour; a candidate with more "
+            "hard-limit events than its base config is crossed out.\n\n![front](front.png)\n")
+
+
 def report(dirs: list[str], out: str = "docs") -> str:
-    """Writes OUT/report.md and its figures; returns the Markdown."""
+    """Writes OUT/report.md and its figures; returns the Markdown.  Several tuning directories also give the
+    trade-off front of their held-out candidates."""
     os.makedirs(out, exist_ok=True)
     sections = []
+    tunings = [d for d in dirs if os.path.isfile(os.path.join(d, "evaluation.json"))]
     for d in dirs:
         name = os.path.basename(os.path.normpath(d)).replace(".json", "")
         if os.path.isfile(d) and d.endswith(".json"):
@@ -179,6 +193,8 @@ def report(dirs: list[str], out: str = "docs") -> str:
         else:
             raise FileNotFoundError(f"{d!r} is neither a study sweep (points.csv), a tuning directory "
                                     "(evaluation.json), a run directory (rollout0.png) nor a bench JSON file")
+    if len(tunings) > 1:
+        sections.append(_section_front(tunings, out))
     text = "\n".join(sections)
     with open(os.path.join(out, "report.md"), "w") as fh:
         fh.write(f"<!-- written by: hicjax report {' '.join(dirs)} --out {out} -->\n\n{text}")

@@ -373,3 +373,27 @@ def test_diagnosis_tells_a_smooth_term_from_a_jump(tmp_path):
         assert table[(name, "objective")]["tangent_growth"] == pytest.approx(1000.0)
     fd_jump = [r["fd_h"] for r in rows if r["term"] == "incomplete" and r["key"] == "controller.K2g"]
     assert min(fd_jump) > 0.5, "the FD sees the jump's density (about 1 / 0.4 per unit of z)"
+
+
+def test_the_front_of_several_tunings(tmp_path):
+    """The Pareto test on hand-made points, and hicjax report on two tuning directories (two weightings): a
+    trade-off section whose front leaves out the candidate with more force-limit crossings than its base."""
+    from hicjax import plots, report
+
+    pts = np.array([[1.0, 5.0], [2.0, 2.0], [3.0, 1.0], [2.5, 2.5], [1.0, 6.0]])
+    np.testing.assert_array_equal(plots.pareto(pts), [True, True, True, False, False])
+    ev0 = {k: 0 for k in objective.EVENTS}
+    dirs = []
+    for name, cands in (("quality", (("base config", 0.2, 0.3, 0), ("cmaes search", 0.1, 0.4, 0))),
+                        ("comfort", (("base config", 0.2, 0.3, 0), ("cmaes search", 0.3, 0.1, 3)))):
+        d = tmp_path / name
+        d.mkdir()
+        rows = [{"candidate": c, "objective_mean": 1.0, "objective_ci95": [0.9, 1.1], "diff_mean": 0.0,
+                 "diff_ci95": [-0.1, 0.1], "d_z": 0.0, "p": 1.0, "excludes_zero": False, "n": 8, "nonfinite": 0,
+                 **ev0, "ev_force": ev, "term_force_err": f, "term_guiding_effort": g, "term_null_leakage": 0.2}
+                for c, f, g, ev in cands]
+        (d / "evaluation.json").write_text(json.dumps({"rows": rows, "curves": {"gradient": [[0, 1.0]]},
+                                           "half_gain": {}, "wall_s": {}, "eval_rollouts": 8, "budget_env_steps": 1}))
+        dirs.append(str(d))
+    text = report.report(dirs, str(tmp_path / "docs"))
+    assert "### The trade-off front" in text and os.path.getsize(tmp_path / "docs" / "front.png") > 0
