@@ -168,8 +168,10 @@ def test_sway_is_followed_while_scanning(sim):
     tr = sim(scripted(sway=(2.5, 3.0, 0.01)))
     sel = (tr.t > 2.8) & (tr.t < 5.5)
     assert mode_at(tr, 2.8, 5.5) == {modes.SCANNING}
-    assert np.ptp(tr.p[sel, 0]) > 0.01, "the probe sways with the neck (neck y = world −x)"
-    assert 5.0 < tr.f_z[sel].mean() < 15.0
+    # the neck sways ±10 mm: the probe follows it over its whole 20 mm (measured 20.9 mm, with the scan's own
+    # motion) and keeps its 10 N (measured 9.57-9.99 N)
+    assert abs(np.ptp(tr.p[sel, 0]) - 0.02) < 0.002, "the probe sways with the neck (neck y = world −x)"
+    assert abs(tr.f_contact[sel].mean() - 10.0) < 0.3 and tr.f_contact[sel].min() > 9.3
 
 
 def test_sneeze_shows_as_a_force_peak(sim):

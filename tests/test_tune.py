@@ -2,6 +2,7 @@
 constructed problem, the held-out evaluation's pairing (the engines against float64 finite differences and a
 problem with a known optimum are in test_gradients.py)."""
 
+import csv
 import json
 import os
 
@@ -158,6 +159,8 @@ def test_diverging_run_is_reported_and_stops(tmp_path):
     assert res["status"] == "diverged" and len(n) == 2 + tune.MAX_BAD_STEPS
     assert any("diverged" in m for m in msgs)
     assert res["best"]["step"] == 2 and res["final_z"] == json.load(open(os.path.join(out, "result.json")))["final_z"]
+    history = list(csv.DictReader(open(os.path.join(out, "history.csv"))))  # the rollouts dropped, per step
+    assert [int(r["bad_rollouts"]) for r in history] == [0, 0] + [1] * tune.MAX_BAD_STEPS
     best = yaml.safe_load(open(os.path.join(out, "best.yaml")))
     assert best["controller"]["K2g"] == pytest.approx(res["best"]["values"]["controller.K2g"], rel=1e-5)
 
