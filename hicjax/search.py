@@ -109,13 +109,14 @@ class _Proposals:
         return self.gen[i % self.block]
 
     def _gradient_steps(self) -> list[np.ndarray]:
-        """Three solutions along the Newton-like direction −C ∇f at the mean (C the search's covariance), of
-        INJECT_STEPS × σ√d in its metric: a line search within one generation, which CMA-ES's own ranking then
-        judges with the sampled candidates."""
+        """Up to three solutions (half the generation at most) along the Newton-like direction −C ∇f at the mean
+        (C the search's covariance), of INJECT_STEPS × σ√d in its metric: a line search within one generation,
+        which CMA-ES's own ranking then judges with the sampled candidates."""
         m, d = np.asarray(self.es.mean, float), len(self.es.mean)
         g, C = np.asarray(self.gradient(m, self.generation), float), np.asarray(self.es.sm.C)
         direction = -C @ g / np.sqrt(max(float(g @ C @ g), 1e-30))
-        return [np.clip(m + f * self.es.sigma * np.sqrt(d) * direction, _U_EPS, 1 - _U_EPS) for f in INJECT_STEPS]
+        steps = INJECT_STEPS[:max(1, self.block // 2)]  # at most half the generation: the rest is CMA-ES's own
+        return [np.clip(m + f * self.es.sigma * np.sqrt(d) * direction, _U_EPS, 1 - _U_EPS) for f in steps]
 
     def tell(self, u: np.ndarray, s: float) -> None:
         if self.method == HYBRID:

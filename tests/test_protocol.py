@@ -1,0 +1,51 @@
+"""The GPU tuning protocol of sweeps/tune_gpu.yaml at a size the CPU finishes in a few minutes, with real
+rollouts: Algorithm 1 relaxed in the backward pass, the α-blended estimator, and every search method including
+CMA-ES with the gradient steps injected, then the held-out paired evaluation of every candidate."""
+
+import csv
+import json
+import os
+
+import numpy as np
+import pytest
+
+from hicjax import search, tune, tunespec
+from hicjax.config import EVENTS
+
+TINY = {"overrides": {"scenario.duration": 1.0, "scenario.known_at": [0.02, 0.02], "scenario.randomize_model": False,
+                      "modes.T_rec": 0.3, "run.stride": 5, "modes.relax_temperature": 0.05,
+                      **{f"scenario.{e}.prob": 0.0 for e in EVENTS}},
+        "params": {"controller.K1g[2]": {"bounds": [0.4, 2.5]}, "thresholds.a_ft": {"bounds": [0.2, 0.8]}},
+        "weights": {"force_err": 1.0, "incomplete": 1.0}, "target_force": 11.0, "settle": 0.7,
+        "estimator": "alpha", "smoothing": {"sigma": 0.3, "directions": 1}, "steps": 2, "batch": 1, "lr": 0.1,
+        "validation": {"rollouts": 1, "every": 1}, "eval": {"rollouts": 2},
+        "search": {"grid": ["controller.K1g[2]"], "population": 4, "hybrid": True}}
+
+
+@pytest.fixture(scope="module")
+def protocol(tmp_path_factory):
+    tu = tunespec.Tune(TINY)
+    out = str(tmp_path_factory.mktemp("protocol") / "tune")
+    return tu, out, tune.tune_and_compare(tu, out, strategy="loop", log=lambda *_: None)
+
+
+def test_the_protocol_end_to_end_with_the_remedies(protocol):
+    """Every step has a finite blended gradient with its α per parameter in history.csv; every method, the
+    hybrid included, has validated candidates and env-steps (the hybrid's count its gradient's rollouts); the
+    held-out table pairs all six candidates on the same scenarios."""
+    tu, out, res = protocol
+    history = list(csv.DictReader(open(os.path.join(out, "history.csv"))))
+    assert len(history) == 2
+    for r in history:
+        assert int(r["bad_rollouts"]) == 0 and np.isfinite(float(r["grad_norm"])) and float(r["grad_norm"]) > 0
+        for k in TINY["params"]:
+            assert 0.0 <= float(r[f"alpha[{k}]"]) <= 1.0
+    assert set(res["searches"]) == {*search.METHODS, search.HYBRID}
+    steps = tu.rollout_steps()
+    hybrid = res["searches"][search.HYBRID]
+    assert hybrid["validations"] and hybrid["env_steps"] > hybrid["candidates"] * tu.batch * steps, \
+        "the injected gradients' rollouts count"
+    rows = json.load(open(os.path.join(out, "evaluation.json")))["rows"]
+    assert [r["candidate"] for r in rows][0] == "base config" and len(rows) == 6
+    assert all(r["n"] == 2 for r in rows)
+    assert os.path.getsize(os.path.join(out, "evaluation.png")) > 0
