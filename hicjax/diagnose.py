@@ -26,6 +26,7 @@ import numpy as np
 from hicjax import config as config_mod
 from hicjax import plan
 from hicjax.engines import loss_fn, over_batch, over_candidates, rollout_at, value_fn
+from hicjax.gradcheck import cosine
 from hicjax.helpers import atomic_write, write_csv
 from hicjax.objective import TERMS
 from hicjax.tunespec import Tune
@@ -34,11 +35,6 @@ from hicjax.tunespec import Tune
 INTERACTIONS = {"scan": (), "push": ("push",), "turn": ("turn",), "sneeze": ("sneeze",), "grasp": ("grasp",),
                 "approach": ("approach",), "contact": ("contact",)}
 _FNS: dict = {}
-
-
-def _cos(a, b) -> float:
-    na, nb = np.linalg.norm(a), np.linalg.norm(b)
-    return float(a @ b / (na * nb)) if na > 0 and nb > 0 else float("nan")
 
 
 def term_jvp(tu: Tune) -> Callable:
@@ -55,7 +51,8 @@ def term_jvp(tu: Tune) -> Callable:
 
 
 def tangent_norms(tu: Tune) -> Callable:
-    """((z, dz), scenario, variation, key) -> (T,) ‖∂p_t/∂θ · dz‖ of the TCP position per window [m per unit z]."""
+    """((z, dz), scenario, variation, key) -> (T,) ‖∂p_t/∂θ · dz‖ of the TCP position per window
+    [m per unit z]."""
     key = ("tangent", tu.loss_digest(), jax.config.jax_enable_x64)
     if key not in _FNS:
         traj = rollout_at(tu, tu.plan())
@@ -85,7 +82,7 @@ def measure(tu: Tune, n: int, h: float, strategy: str, interactions: dict = INTE
         fd = {}
         for step in (h, h / 4):
             shifted = [{**z0, k: plan.as_float(z0[k] + s * step)} for k in keys for s in (1.0, -1.0)]
-            vals = over_candidates(value_f, shifted, b, strategy, max(1, min(len(shifted), tu.group_for(len(shifted)))))
+            vals = over_candidates(value_f, shifted, b, strategy, tu.group_for(len(shifted)))
             fd[step] = {k: (vals[2 * i], vals[2 * i + 1]) for i, k in enumerate(keys)}
         for k in keys:
             for term in ("objective", *TERMS):
@@ -112,7 +109,7 @@ def summary(rows: list[dict], tangents: dict, weights: dict) -> list[dict]:
             pw, f1, f4 = (np.array([r[c] for r in sel]) for c in ("pathwise", "fd_h", "fd_h4"))
             tn = tangents[name]
             growth = float(np.max(tn) / max(float(np.max(tn[:, : max(1, tn.shape[1] // 20)])), 1e-12))
-            out.append({"interaction": name, "term": term, "cos_pathwise_fd": _cos(pw, f1), "cos_fd_fd": _cos(f1, f4),
+            out.append({"interaction": name, "term": term, "cos_pathwise_fd": cosine(pw, f1), "cos_fd_fd": cosine(f1, f4),
                         "tangent_growth": growth if term == "objective" else float("nan")})
     return out
 
@@ -126,7 +123,8 @@ def run(tu: Tune, out: str, n: int, h: float, strategy: str, log=print) -> list[
     table = summary(rows, tangents, tu.weights)
     lines = [f"Pathwise against central FD (h = {h:g} and h/4 in z) per interaction type ({n} scenarios each, "
              f"the spec's initial z), cosines over the {len(tu.params)} parameters:", "",
-             "| interaction | term | cos(pathwise, FD h) | cos(FD h, FD h/4) | tangent growth |", "|---|---|---|---|---|"]
+             "| interaction | term | cos(pathwise, FD h) | cos(FD h, FD h/4) | tangent growth |",
+             "|---|---|---|---|---|"]
     lines += [f"| {r['interaction']} | {r['term']} | {r['cos_pathwise_fd']:.3f} | {r['cos_fd_fd']:.3f} | "
               f"{r['tangent_growth']:.3g} |" for r in table]
     atomic_write(os.path.join(out, "diagnosis.md"), "\n".join(lines) + "\n")

@@ -31,7 +31,8 @@ from hicjax.scenario import Batch
 GRAD_CHUNK = 1024  # rollouts per compiled pathwise call on vmap: larger batches reuse the same program
 
 
-def _cos(a, b) -> float:
+def cosine(a, b) -> float:
+    """The cosine of two vectors; NaN when either is zero."""
     na, nb = np.linalg.norm(a), np.linalg.norm(b)
     return float(a @ b / (na * nb)) if na > 0 and nb > 0 else float("nan")
 
@@ -77,9 +78,9 @@ def measure(tu: Tune, batches: list[int], repeats: int, h: float, strategy: str,
         pw = np.array([[x["pathwise"] for x in sel if x["repeat"] == r] for r in range(repeats)])  # (R, P)
         fd = np.array([[x["fd"] for x in sel if x["repeat"] == r] for r in range(repeats)])
         pairs = list(itertools.combinations(range(repeats), 2))
-        vec = {"n": n, "key": "(all)", "cos_pathwise_fd": float(np.nanmean([_cos(pw[r], fd[r]) for r in range(repeats)])),
-               "cos_between_batches_pathwise": float(np.nanmean([_cos(pw[a], pw[b]) for a, b in pairs])) if pairs else float("nan"),
-               "cos_between_batches_fd": float(np.nanmean([_cos(fd[a], fd[b]) for a, b in pairs])) if pairs else float("nan")}
+        vec = {"n": n, "key": "(all)", "cos_pathwise_fd": float(np.nanmean([cosine(pw[r], fd[r]) for r in range(repeats)])),
+               "cos_between_batches_pathwise": float(np.nanmean([cosine(pw[a], pw[b]) for a, b in pairs])) if pairs else float("nan"),
+               "cos_between_batches_fd": float(np.nanmean([cosine(fd[a], fd[b]) for a, b in pairs])) if pairs else float("nan")}
         summary.append(vec)
         for i, k in enumerate(keys):
             a, b = pw[:, i], fd[:, i]

@@ -3,8 +3,9 @@ the mocap bodies of the patient and the doctor's hands — advanced by one ``mjx
 
 State: ``mjx.Data``.  Two calls per cycle: ``read`` at its start gives the arm's joint state and its decoupled
 dynamics (``Signals.q``, ``qd``, ``dec``); ``step`` applies the sent torque and the humans' poses and forces and
-advances the simulator (``Signals.d_next`` and the mocap positions applied, recorded for replays).  The simulated model is the nominal one
-with the rollout's ``ModelVariation`` applied (``simulated_model``); the controller keeps the nominal one.
+advances the simulator (``Signals.d_next`` and the mocap positions applied, recorded for replays).  The
+simulated model is the nominal one with the rollout's ``ModelVariation`` applied (``simulated_model``); the
+controller keeps the nominal one.
 """
 
 from __future__ import annotations

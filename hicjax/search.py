@@ -20,7 +20,6 @@ import os
 import time
 from typing import Callable
 
-import jax.numpy as jnp
 import numpy as np
 
 from hicjax import plan
@@ -38,12 +37,6 @@ _U_EPS = 1e-4  # u stays in [ε, 1 − ε]: z = logit(u) finite
 def _z_of_u(tu: Tune, u) -> dict:
     u = np.clip(np.asarray(u, float), _U_EPS, 1 - _U_EPS)
     return {p.key: plan.as_float(np.log(x) - np.log1p(-x)) for p, x in zip(tu.params, u)}
-
-
-def _z_of_u_traced(tu: Tune, u) -> dict:
-    """``_z_of_u`` in JAX (differentiable in u (d,))."""
-    u = jnp.clip(u, _U_EPS, 1 - _U_EPS)
-    return {p.key: jnp.log(u[i]) - jnp.log1p(-u[i]) for i, p in enumerate(tu.params)}
 
 
 def _u0(tu: Tune) -> np.ndarray:

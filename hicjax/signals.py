@@ -71,7 +71,8 @@ class Signals(NamedTuple):
       mode: () int32 the mode of Algorithm 1, des: the desired values as the modes ask for them, mode_changed:
         () bool, the mode changed in this cycle (``modes``); des then as the tank applies them (``tank.apply``).
       K1_target: (6,), K2_target: () the stiffness schedules' targets (``stiffness``).
-      K1: (6,), K2: () the stiffness applied, x1_err: (6,) x̃1 to the applied set-point (``tank.apply``).  info: the law's terms (``controller``).
+      K1: (6,), K2: () the stiffness applied, x1_err: (6,) x̃1 to the applied set-point (``tank.apply``).
+      info: the law's terms (``controller``).
       tau_raw: (7,) the law's command after the tank's injection gate (``tank.inject``).
       sent: what the robot interface sends (``robot``).  d_next: the simulator's data after the step,
         mocap_pos: (nmocap, 3) the mocap positions applied (``physics.step``).

@@ -320,7 +320,8 @@ def test_cmaes_with_the_gradient_injected_reaches_the_optimum_in_fewer_evaluatio
     def evaluations(method, seed, with_gradient):
         tu, _ = _bowl_problem(tmp_path)
         tu.seed = seed
-        F = lambda u: sum(jnp.log(v / TARGET[k]) ** 2 for k, v in tu.values(search._z_of_u_traced(tu, u)).items())
+        z_of = lambda u: {p.key: jnp.log(u[i]) - jnp.log1p(-u[i]) for i, p in enumerate(tu.params)}  # u = σ(z)
+        F = lambda u: sum(jnp.log(v / TARGET[k]) ** 2 for k, v in tu.values(z_of(u)).items())
         dF = jax.jit(jax.grad(F))
         prop = search._Proposals(tu, method, 3000, (lambda u, g: np.asarray(dF(jnp.asarray(u)))) if with_gradient
                                  else None)
