@@ -5,8 +5,8 @@ State: ``RobotState`` (the last torque sent and the law's last raw command).  In
 command τ_raw (7,) (``Signals.tau_raw``).  Output (``Signals.sent``, a ``Sent``): the torque sent to the
 motors — rate-limited per 1 ms cycle to |Δτ| ≤ τ̇_max dt as libfranka's ``limitRate`` does (kMaxTorqueRate =
 1000 − 1e-3 N m/s; rate_limiting.h), then saturated at the joints' torque limits — and the raw command's own
-rate |τ_raw(k) − τ_raw(k−1)|/dt per joint: above 1000 N m/s a real Panda without the limiter stops with ``controller_torque_discontinuity`` (Franka
-Control Interface documentation), which the metrics report as a ``would_stop`` event.
+rate |τ_raw(k) − τ_raw(k−1)|/dt per joint: above 1000 N m/s a real Panda without the limiter stops with
+``controller_torque_discontinuity`` (Franka Control Interface documentation), which the metrics report as a ``would_stop`` event.
 """
 
 from __future__ import annotations
