@@ -17,7 +17,7 @@ import numpy as np
 from hicjax import dynamics
 from hicjax.humans import Humans
 from hicjax.scenario import Geometry, ModelVariation
-from hicjax.scene import Scene, init_data, mjx
+from hicjax.scene import Scene, init_data, is_warp, mjx
 from hicjax.signals import Context, Signals
 
 
@@ -26,19 +26,35 @@ def simulated_model(scene: Scene, var: ModelVariation):
     derives from the masses at qpos0 (``mj_setConst``) that the constraint solver reads made anew for the arm
     (``arm_invweights``): the contact rows' regularization uses body_invweight0, the joint limits'
     dof_invweight0, and a heavier probe changes both."""
-    mx, ids = scene.mx, scene.ids
+    ids = scene.ids
     neck_j = int(scene.mj.dof_jntid[ids.neck_dof])
     arm = np.array(ids.arm_dof)
-    mx = mx.replace(
-        jnt_stiffness=mx.jnt_stiffness.at[neck_j].multiply(var.neck_stiffness),
-        body_mass=mx.body_mass.at[ids.probe_body].multiply(var.probe_mass),
-        body_inertia=mx.body_inertia.at[ids.probe_body].multiply(var.probe_mass),
-        dof_damping=mx.dof_damping.at[arm].multiply(var.joint_damping),
-    )
+
+    def varied(mx):
+        return mx.replace(
+            jnt_stiffness=mx.jnt_stiffness.at[neck_j].multiply(var.neck_stiffness),
+            body_mass=mx.body_mass.at[ids.probe_body].multiply(var.probe_mass),
+            body_inertia=mx.body_inertia.at[ids.probe_body].multiply(var.probe_mass),
+            dof_damping=mx.dof_damping.at[arm].multiply(var.joint_damping),
+        )
+
+    mx = varied(scene.mx)
+    # the weights come from MJX's JAX kinematics, also when the physics runs on MuJoCo Warp
     bodies = np.array(arm_bodies(scene))
-    body_w, dof_w = arm_invweights(mx, bodies, arm)
+    body_w, dof_w = arm_invweights(varied(_jax_model(scene)) if is_warp(scene) else mx, bodies, arm)
     return mx.replace(body_invweight0=mx.body_invweight0.at[bodies].set(body_w),
                       dof_invweight0=mx.dof_invweight0.at[arm].set(dof_w))
+
+
+_JAX_MODELS: dict = {}  # id(native model) -> its mjx.Model on MJX's JAX implementation
+
+
+def _jax_model(scene: Scene):
+    """The scene's model on MJX's JAX implementation (for a scene whose physics runs on MuJoCo Warp)."""
+    key = id(scene.mj)
+    if key not in _JAX_MODELS:
+        _JAX_MODELS[key] = (scene.mj, mjx.put_model(scene.mj))  # the native model kept alive with its id
+    return _JAX_MODELS[key][1]
 
 
 def arm_bodies(scene: Scene) -> tuple[int, ...]:

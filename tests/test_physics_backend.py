@@ -9,6 +9,7 @@ import pytest
 from hicjax import config, plan, tunespec
 from hicjax.batch import take
 from hicjax.config import ConfigError
+from hicjax import scene as scene_mod
 from hicjax.scene import is_warp
 
 WARP = importlib.util.find_spec("warp") is not None
@@ -28,8 +29,14 @@ def test_the_default_plan_simulates_with_jax():
     assert not is_warp(plan.make_plan(config.load()).scene)
 
 
-@pytest.mark.skipif(WARP, reason="warp-lang is installed")
-def test_warp_without_warp_lang_says_what_to_install():
+def test_warp_without_warp_lang_says_what_to_install(monkeypatch):
+    """Without warp-lang (simulated where it is installed: MJX's own flag says it is absent, and no scene is
+    cached) the option names the extra to install."""
+    if WARP:
+        from mujoco.mjx import warp as mjx_warp
+
+        monkeypatch.setattr(mjx_warp, "WARP_INSTALLED", False)
+    monkeypatch.setattr(scene_mod, "_PACKAGED", {})
     with pytest.raises(ConfigError, match=r"pip install 'hicjax\[warp\]'"):
         plan.make_plan(config.load(overrides={"run.physics": "warp"}))
 
