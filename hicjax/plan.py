@@ -19,7 +19,6 @@ from hicjax import config as config_mod
 from hicjax.config import Config, ConfigError
 from hicjax.controller import ControllerParams
 from hicjax.factors import FactorParams, Thresholds
-from hicjax.scenario import scan_stiffness_scale
 from hicjax.modes import ModeParams
 from hicjax.robot import RobotParams
 from hicjax.rollout import RolloutSpec, StudyParams, make_rollout
@@ -63,7 +62,8 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
         paper_law=f(mo.stiffness_law == "paper"), hard_switch=f(mo.switching == "hard"),
         an_compliance=f(mo.an_compliance),
         design_force=f(cfg.scenario.target_force if cfg.scenario.path_depth == 0 else 0.0),
-        per_mode=PerMode(f(mo.stiffness_law == "per_mode"), *(f(x) for x in mode_table(scan_stiffness_scale(cfg)))),
+        per_mode=PerMode(f(mo.stiffness_law == "per_mode"), *(f(x) for x in mode_table()),
+                         f_scan=f(cfg.scenario.target_force)),
     )
 
 

@@ -131,12 +131,6 @@ def at_depth(sc: "Scenario", depth) -> "Scenario":
     return sc._replace(path=sc.path._replace(p=sc.path.p.at[..., 2].add(-depth)))
 
 
-def scan_stiffness_scale(cfg: Config) -> float:
-    """1 − a_f(f_target): the factor the default stiffness law scales K1z by when the probe presses with the
-    target force."""
-    return 1.0 - float(factors.a_f(jnp.asarray(cfg.scenario.target_force, float), factor_params(cfg)))
-
-
 def _side(u: jax.Array) -> jax.Array:
     """±1 from a uniform draw u, in u's dtype and not weakly typed: a scenario that went through the host (a
     sweep's stacked scenarios) must trace to the same program as one drawn on the device."""

@@ -49,7 +49,20 @@ def better(cand: dict, best: dict | None, base: dict) -> bool:
     return feasible(cand, base) and (best is None or cand["objective"] < best["objective"])
 
 
-# ------------------------------------------------------------------------------------------------ loop
+def best_of(records: list[dict], base: dict) -> dict:
+    """What a method ships: the validation record with the lowest objective among the base config's ``base`` and
+    the method's own ``records`` that are feasible against it (``better``); the base itself when none beats it.
+    One rule for every method, the gradient's and the searches'."""
+    best = base
+    for r in records:
+        if r is not base and better(r, best, base):
+            best = r
+    return best
+
+
+def shipped(best: dict) -> bool:
+    """Whether a method's best is a candidate of its own (not the base config's validation)."""
+    return not best.get("base", False)
 
 
 def events_text(r: dict) -> str:

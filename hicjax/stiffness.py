@@ -13,7 +13,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hicjax.factors import Factors, Thresholds
+from hicjax.factors import FactorParams, Factors, Thresholds, a_f
 from hicjax.signals import Context, Signals
 
 
@@ -44,24 +44,31 @@ def schedule(f: Factors, K1g: jax.Array, K2g: jax.Array, paper_law: jax.Array, a
 class PerMode(NamedTuple):
     """Fixed impedances per mode (the prior-work baseline: one separately tuned impedance controller per mode,
     switched with the mode).  weight: () 1 → used instead of the factor schedules.  K1_scale: (6 modes, 6),
-    K2_scale: (6 modes,) multiples of K1g, K2g (``mode_table``)."""
+    K2_scale: (6 modes,) multiples of K1g, K2g; scan: (6 modes,) 1 for the modes that press on the neck, whose K1
+    is further scaled by 1 − a_f(f_scan) on every axis; f_scan: () [N] the scan's target force (``mode_table``)."""
 
     weight: jax.Array
     K1_scale: jax.Array
     K2_scale: jax.Array
+    scan: jax.Array
+    f_scan: jax.Array
 
 
-def mode_table(K1z_scan: float) -> tuple[list, list]:
-    """(K1 scales (6, 6), K2 scales (6,)) per mode, in modes.MODE_NAMES order: waiting and recovery stiff;
-    scanning, avoiding and contacting stiff with the probe axis at K1z_scan (the scale the factor schedule
-    settles at on the target force, so both laws scan alike); guiding free; contacting's null space free."""
-    stiff, scan = [1.0] * 6, [1.0, 1.0, K1z_scan, 1.0, 1.0, 1.0]
-    return [stiff, scan, stiff, [0.0] * 6, scan, scan], [1.0, 1.0, 1.0, 0.0, 1.0, 0.0]
+def mode_table() -> tuple[list, list, list]:
+    """(K1 scales (6, 6), K2 scales (6,), scan (6,)) per mode, in modes.MODE_NAMES order: waiting and recovery
+    stiff; scanning, avoiding and contacting stiff and scaled by the pressing modes' 1 − a_f(f_scan), the scale the
+    default law settles at on the target force (on all six axes, as the default law's (1 − a_f) K1g), so both
+    laws scan alike; guiding free; contacting's null space free."""
+    stiff, free = [1.0] * 6, [0.0] * 6
+    return [stiff, stiff, stiff, free, stiff, stiff], [1.0, 1.0, 1.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0, 1.0, 1.0]
 
 
-def mode_stiffness(mode: jax.Array, pm: PerMode, K1g: jax.Array, K2g: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """K1 (6,), K2 () of the per-mode impedance for the mode (int32)."""
-    return pm.K1_scale[mode] * K1g, pm.K2_scale[mode] * K2g
+def mode_stiffness(mode: jax.Array, pm: PerMode, K1g: jax.Array, K2g: jax.Array, fp: FactorParams
+                   ) -> tuple[jax.Array, jax.Array]:
+    """K1 (6,), K2 () of the per-mode impedance for the mode (int32), its pressing modes scaled by
+    1 − a_f(f_scan) with the rollout's own factor parameters ``fp`` (a tuned f_0 or a_f exponent moves it)."""
+    soft = 1.0 - pm.scan[mode] * a_f(pm.f_scan, fp)
+    return soft * pm.K1_scale[mode] * K1g, pm.K2_scale[mode] * K2g
 
 
 SQRT_EPS = 1e-6  # [N/m] keeps √(k + ε) differentiable at k = 0 (a free axis)
@@ -94,7 +101,7 @@ def step(ctx: Context, state: None, sp, sig: Signals) -> tuple[None, Signals]:
     c = sp.controller
     K1, K2 = schedule(switched(sig.fa, sp.thresholds, sp.hard_switch), c.K1g, c.K2g, sp.paper_law,
                       sp.an_compliance)
-    K1_m, K2_m = mode_stiffness(sig.mode, sp.per_mode, c.K1g, c.K2g)
+    K1_m, K2_m = mode_stiffness(sig.mode, sp.per_mode, c.K1g, c.K2g, sp.factors)
     w = sp.per_mode.weight
     return state, sig._replace(K1_target=(1 - w) * K1 + w * K1_m, K2_target=(1 - w) * K2 + w * K2_m)
 

@@ -4,10 +4,11 @@ of ``hicjax.search``; then all candidates on the same held-out scenarios, paired
 
 The protocol, shared by every method: training batches of ``batch`` scenarios (seed), a fixed validation
 batch (validation.seed) on which the incumbent is scored at checkpoints spread evenly over the training budget,
-and the candidate each method returns is its best validated one among the feasible ones: those that cross no
-hard limit (``objective.EVENTS``, each apart) in more validation rollouts than the base config.  Validation
-costs the same for every method and is reported beside the training env-steps.  Everything is checkpointed:
-rerunning resumes.
+and the candidate each method ships is its best validated one among the feasible ones, the base config included
+(``selection.best_of``): those that cross no hard limit (``objective.EVENTS``, each apart) in more validation
+rollouts than the base config.  Every method gets the same training env-steps (the searches within one of their
+generations: ``search.plan_candidates``); validation costs the same for every method and is reported beside the
+training env-steps.  Everything is checkpointed: rerunning resumes.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from hicjax.batch import resolve_strategy
 from hicjax.helpers import atomic_write, claim_dir, write_csv
 from hicjax.engines import batch_estimator, batch_values_many
 from hicjax.objective import EVENTS, TERMS
-from hicjax.selection import Validator, better, events_text
+from hicjax.selection import Validator, best_of, events_text, shipped
 from hicjax.tunespec import Tune
 from hicjax.statistics import mean_interval, paired, paired_events
 
@@ -79,13 +80,12 @@ class _State:
 def _validate(st: _State, validator: Validator, step: int, log) -> None:
     z = {k: float(v) for k, v in st.z.items()}
     r = {"step": step, "env_steps": st.env_steps, **validator(st.z), "z": z,
-         "values": {k: float(x) for k, x in st.tu.values(st.z).items()}}
+         "values": {k: float(x) for k, x in st.tu.values(st.z).items()}, **({} if st.validations else {"base": True})}
     st.validations.append(r)
     base = st.validations[0]
-    if better(r, st.best, base):
-        st.best = r
+    st.best = best_of(st.validations[1:], base)
     log(f"  validation after step {step}: objective {r['objective']:.5g}, rollouts with a hard-limit event "
-        f"{events_text(r)} (base {events_text(base)}){'  ← best' if st.best is r else ''}")
+        f"{events_text(r)} (base {events_text(base)}){'  ← best' if st.best is r and step else ''}")
 
 
 def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=None, values=None,
@@ -153,7 +153,7 @@ def _write_result(tu: Tune, out: str, st: _State, status: str, wall: float) -> d
               "final_z": {k: float(v) for k, v in st.z.items()}, "best": st.best, "engine": tu.engine,
               "estimator": tu.estimator, "env_steps": st.env_steps, "history": st.history,
               "validations": st.validations}
-    if st.best is not None:
+    if st.best is not None and shipped(st.best):
         write_config(tu, st.best["z"], os.path.join(out, "best.yaml"),
                      f"tuned by hicjax tune ({out}): validation objective {st.best['objective']:.5g} at step "
                      f"{st.best['step']}")
@@ -169,7 +169,7 @@ def write_config(tu: Tune, z: dict, path: str, note: str) -> None:
 
 
 OUTPUTS = ("checkpoint.json", "history.csv", "best.yaml", "result.json", "evaluation.md", "evaluation.json",
-           "evaluation.png", "search-random.json", "search-grid.json", "search-cmaes.json")
+           "evaluation.png", "search-random.json", "search-grid.json", "search-cmaes.json", "search-cmaes_grad.json")
 
 
 # ---------------------------------------------------------------------------------- held-out evaluation
@@ -247,24 +247,31 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
     out_d = {"result": res, "searches": searches, "half_gain": half, "wall_s": walls, "rows": None}
     if not evaluate_:
         return out_d
-    cands = {"base config": {k: float(v) for k, v in tu.z0().items()}}
-    cands["gradient (" + tu.estimator + ")"] = (res["best"] or res["validations"][0])["z"]
-    for m, s in searches.items():
-        cands[f"{m} search"] = (s["best"] or res["validations"][0])["z"]
-    rows = evaluate(tu, cands, strategy=strategy, log=log)
-    units = tu.column_units()
+    bests = {f"gradient ({tu.estimator})": ("gradient", res["best"]),
+             **{f"{m} search": (m, s["best"]) for m, s in searches.items()}}
+    cands = {"base config": {k: float(v) for k, v in tu.z0().items()},
+             **{name: b["z"] for name, (_, b) in bests.items() if shipped(b)}}
+    by_name = {r["candidate"]: r for r in evaluate(tu, cands, strategy=strategy, log=log)}
+    train = {"gradient": res["env_steps"], **{m: s["env_steps"] for m, s in searches.items()}}
+    rows = [{**by_name["base config"], "shipped": False, "train_env_steps": 0}]
+    for name, (m, b) in bests.items():  # a method that ships nothing stands at the base config's numbers
+        r = by_name.get(name) or {**by_name["base config"], "candidate": f"{name} (= base config)"}
+        rows.append({**r, "shipped": shipped(b), "train_env_steps": train[m]})
+    units = {**tu.column_units(), "train_env_steps": "env-steps"}
     table = tables.evaluation_table(rows, units)
     budget = res["env_steps"]
     lines = [f"Held-out evaluation: {tu.eval_rollouts} scenarios (seed {tu.eval_seed}), every candidate on the same "
              f"ones; paired difference to the base config with its paired-t 95 % interval.  Training budget "
-             f"{budget:,} simulated env-steps per method ({tu.steps} steps × {tu.batch} scenarios for the gradient), "
-             f"validation on {tu.val_rollouts} scenarios (seed {tu.val_seed}) at {len(res['validations']) - 1} "
-             f"checkpoints.\n", table, "", "| method | wall [s] | env-steps to half the best gain |", "|---|---|---|"]
+             f"{budget:,} simulated env-steps, the gradient's ({tu.steps} steps × {tu.batch} scenarios), and every "
+             f"other method's within one of its generations (train_env_steps); each method ships its best candidate "
+             f"on validation ({tu.val_rollouts} scenarios, seed {tu.val_seed}, {len(res['validations']) - 1} "
+             f"checkpoints), the base config included: shipped = false where none beat it.\n", table, "",
+             "| method | wall [s] | env-steps to half the best gain |", "|---|---|---|"]
     lines += [f"| {m} | {walls.get(m, float('nan')):.1f} | {half[m] if half[m] is not None else 'never'} |" for m in curves]
     atomic_write(os.path.join(out, "evaluation.md"), "\n".join(lines) + "\n")
     atomic_write(os.path.join(out, "evaluation.json"), json.dumps(
         {"rows": rows, "units": units, "curves": curves, "half_gain": half, "wall_s": walls,
-         "eval_rollouts": tu.eval_rollouts, "budget_env_steps": budget}, indent=1))
+         "eval_rollouts": tu.eval_rollouts, "budget_env_steps": budget, "train_env_steps": train}, indent=1))
     plots.tuning_figure(curves, rows, os.path.join(out, "evaluation.png"))
     out_d["rows"] = rows
     log("\n".join(lines))

@@ -13,7 +13,8 @@ A spec::
     weights: {force_err: 1.0, over_force: 10.0}         # the objective (TERMS); default DEFAULT_WEIGHTS
     settle: 0.0                           # [s] scanning windows before this are left out
     engine: forward                       # pathwise engine: forward (jacfwd/jvp) or reverse (checkpointed scan)
-    estimator: pathwise                   # pathwise | zeroth | mixed (zeroth-order for the switch-only parameters)
+    estimator: mixed                      # pathwise | zeroth | mixed (zeroth-order for the switch-only parameters)
+                                          # | alpha (pathwise and zeroth-order blended; switch-only: zeroth-order)
     smoothing: {sigma: 0.1, directions: 8}   # the zeroth-order estimator's Gaussian smoothing in z
     window: 0                             # reverse: truncate backpropagation every this many cycles (0: never)
     steps: 20                             # optimizer steps, each on a fresh batch of training scenarios
@@ -87,8 +88,10 @@ class Param:
 
 
 _KEY = re.compile(r"^([a-z_0-9]+\.[A-Za-z_0-9]+)(?:\[(\d+)(?::(\d+))?\])?$")
+# read only by comparisons: Algorithm 1's mode tests and, under modes.switching = hard, the steps of the stiffness
+# schedule at the same thresholds (a comparison's derivative in its threshold is exactly 0 either way)
 SWITCH_ONLY = ("thresholds.a_ht", "thresholds.a_pt", "thresholds.a_ft", "thresholds.a_nt", "thresholds.a_bt",
-               "thresholds.eps")  # read only by the mode tests (with modes.switching = smooth)
+               "thresholds.eps")
 
 
 def _params(spec_params, cfg) -> list[Param]:
@@ -131,13 +134,26 @@ def _params(spec_params, cfg) -> list[Param]:
             raise TuneError(f"params.{key}.scale: {scale!r} is not one of ['log', 'linear']")
         if scale == "log" and b[0] <= 0:
             raise TuneError(f"params.{key}: a log scale needs low > 0, got {b[0]}")
+        _check_bounds(cfg, str(key), field, base, comps, b)
         init = p.get("init", 1.0 if isinstance(base, list) else base)
         if isinstance(init, bool) or not isinstance(init, (int, float)) or not b[0] < init < b[1]:
             raise TuneError(f"params.{key}: the initial value {init} must lie strictly inside the bounds {b} "
                             f"({'a scale on ' + str(base) if isinstance(base, list) else 'the base config value'})")
         out.append(Param(str(key), field, index, float(b[0]), float(b[1]), scale == "log", base, float(init),
-                         field in SWITCH_ONLY and cfg.modes.switching == "smooth"))
+                         field in SWITCH_ONLY))
     return out
+
+
+def _check_bounds(cfg, key: str, field: str, base, comps: set, bounds: list) -> None:
+    """Each end of a parameter's box must be a value its config field accepts (with the rest of the base config):
+    checked at load, not when the result is written after the whole tuning."""
+    for bound in bounds:
+        value = [x * bound if i in comps else x for i, x in enumerate(base)] if isinstance(base, list) else bound
+        try:
+            config_mod.apply_overrides(copy.deepcopy(cfg), {field: value})
+        except ConfigError as e:
+            raise TuneError(f"params.{key}.bounds: the end {bound} gives {field} a value the config refuses ({e}); "
+                            f"narrow the bounds") from None
 
 
 def field_values(params: list[Param], values: dict) -> dict:
@@ -205,7 +221,9 @@ class Tune:
             "estimator": self.estimator, "smoothing": {"sigma": self.sigma, "directions": self.directions},
             "window": self.window, "steps": self.steps, "batch": self.batch, "lr": self.lr, "clip": self.clip,
             "seed": self.seed, "validation": {"rollouts": self.val_rollouts, "seed": self.val_seed,
-                                              "every": self.val_every}}
+                                              "every": self.val_every},
+            "eval": {"rollouts": self.eval_rollouts, "seed": self.eval_seed},
+            "search": {"grid": self.grid, "population": self.population, "hybrid": self.hybrid}}
 
     def _read_objective(self, spec: dict, cfg: config_mod.Config) -> None:
         w = spec.get("weights", DEFAULT_WEIGHTS)
@@ -226,6 +244,11 @@ class Tune:
         self.estimator = spec.get("estimator", "pathwise")
         if self.estimator not in ESTIMATORS:
             raise TuneError(f"estimator: {self.estimator!r} is not one of {list(ESTIMATORS)}")
+        still = [p.key for p in self.params if p.switch_only]
+        if self.estimator == "pathwise" and still:
+            raise TuneError(f"estimator: pathwise cannot move {', '.join(still)}: a threshold acts only through "
+                            "Algorithm 1's comparisons, so its pathwise derivative is exactly 0; use estimator mixed "
+                            "(zeroth-order for the thresholds), alpha or zeroth")
         sm = _sub(spec, "smoothing", ("sigma", "directions"))
         self.sigma = _num(sm, "sigma", 0.1, positive=True)
         self.directions = _num(sm, "directions", 8, kind=int, minimum=1)

@@ -18,23 +18,25 @@ import sys
 
 import yaml
 
-from hicjax import objective, search, tunespec
+from hicjax import objective, search, selection, tunespec
 
 
 def pick(tune_dir: str) -> tuple[str, dict]:
-    """(method, its best validation record) with the lowest validation objective."""
+    """(method, its best validation record) with the lowest validation objective among the methods that ship a
+    candidate of their own (``selection.shipped``: one that beat the base config on validation), the gradient,
+    every search and CMA-ES with the gradient injected alike."""
     bests = {}
     with open(os.path.join(tune_dir, "result.json")) as fh:
         bests["gradient"] = json.load(fh)["best"]
-    for m in search.METHODS:
+    for m in (*search.METHODS, search.HYBRID):
         path = os.path.join(tune_dir, f"search-{m}.json")
         if os.path.exists(path):
             with open(path) as fh:
                 bests[m] = json.load(fh).get("result", {}).get("best")
-    bests = {m: b for m, b in bests.items() if b is not None}
+    bests = {m: b for m, b in bests.items() if b is not None and selection.shipped(b)}
     if not bests:
-        sys.exit(f"{tune_dir}: no method has a validated candidate no worse than the base config in every "
-                 f"hard-limit count; nothing to ship")
+        sys.exit(f"{tune_dir}: no method has a validated candidate that beats the base config without crossing a "
+                 f"hard limit more often; nothing to ship")
     method = min(bests, key=lambda m: bests[m]["objective"])
     return method, bests[method]
 
@@ -54,7 +56,8 @@ def main(argv=None) -> int:
     if os.path.exists(ev_path):
         with open(ev_path) as fh:
             rows = {r["candidate"]: r for r in json.load(fh)["rows"]}
-        name = next((n for n in rows if n.startswith(method)), None)
+        name = next((n for n in rows if n == f"{method} search" or (method == "gradient" and n.startswith("gradient"))),
+                    None)
         if name:
             r = rows[name]
             print(f"held-out: objective {r['objective_mean']:.5g}, paired difference {r['diff_mean']:+.4g} "

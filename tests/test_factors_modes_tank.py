@@ -156,15 +156,23 @@ def test_both_readings_of_the_task_test_on_a_truth_table():
 
 
 def test_per_mode_impedance_and_the_a_n_ablation():
-    """The prior-work baseline's fixed impedance per mode, and K2 without the a_n drop."""
+    """The prior-work baseline's fixed impedance per mode: its scanning modes soften every axis of K1 by the
+    1 − a_f(f*) the default law settles at on the target force f*, from the rollout's own factor parameters (a
+    tuned f_0 moves it); and K2 without the a_n drop."""
     K1g, K2g = jnp.array([1500.0] * 3 + [100.0] * 3), jnp.float32(50.0)
-    pm = st.PerMode(jnp.float32(1.0), *(jnp.asarray(x, jnp.float32) for x in st.mode_table(0.75)))
-    K1, K2 = st.mode_stiffness(jnp.int32(modes.GUIDING), pm, K1g, K2g)
+    pm = st.PerMode(jnp.float32(1.0), *(jnp.asarray(x, jnp.float32) for x in st.mode_table()), f_scan=jnp.float32(10.0))
+    K1, K2 = st.mode_stiffness(jnp.int32(modes.GUIDING), pm, K1g, K2g, FP)
     assert float(jnp.max(K1)) == 0.0 and float(K2) == 0.0, "guiding: free"
-    K1, K2 = st.mode_stiffness(jnp.int32(modes.SCANNING), pm, K1g, K2g)
-    np.testing.assert_allclose(K1, [1500, 1500, 1125, 100, 100, 100])
-    assert float(K2) == 50.0
-    assert float(st.mode_stiffness(jnp.int32(modes.CONTACTING), pm, K1g, K2g)[1]) == 0.0, "contacting: null space free"
+    for fp in (FP, FP._replace(f_0=jnp.float32(9.0))):
+        scale = 1.0 - float(fa.a_f(jnp.float32(10.0), fp))
+        K1_law = st.schedule(_f(a_f=1.0 - scale), K1g, K2g, 0.0)[0]  # the default law pressing with f*
+        for m in (modes.SCANNING, modes.AVOIDING, modes.CONTACTING):
+            K1, K2 = st.mode_stiffness(jnp.int32(m), pm, K1g, K2g, fp)
+            np.testing.assert_allclose(K1, K1_law, rtol=1e-6)
+        np.testing.assert_allclose(st.mode_stiffness(jnp.int32(modes.RECOVERY), pm, K1g, K2g, fp)[0], K1g)
+    assert 0.5 < 1.0 - float(fa.a_f(jnp.float32(10.0), FP)) < 0.95, "a real softening at the default f_0"
+    assert float(st.mode_stiffness(jnp.int32(modes.SCANNING), pm, K1g, K2g, FP)[1]) == 50.0
+    assert float(st.mode_stiffness(jnp.int32(modes.CONTACTING), pm, K1g, K2g, FP)[1]) == 0.0, "contacting: null space free"
     f = _f(a_n=0.8)
     assert float(st.schedule(f, K1g, K2g, 0.0)[1]) == pytest.approx(10.0)
     assert float(st.schedule(f, K1g, K2g, 0.0, an_compliance=0.0)[1]) == pytest.approx(50.0)

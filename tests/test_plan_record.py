@@ -74,7 +74,7 @@ def test_the_scan_path_depth_follows_each_candidates_gains(scene):
     K1z = cfg.controller.K1g[2]
     f_max = cfg.scenario.force_limit
     depth = lambda K: scenario.design_depth(f, k, fp, K, f_max)
-    scale = scenario.scan_stiffness_scale(cfg)
+    scale = 1.0 - float(factors.a_f(jnp.float32(f), fp))  # the default law's K1 scale at the target force
     assert float(depth(K1z)) == pytest.approx(f / k + f / (scale * K1z), rel=1e-6)
     assert float(jax.grad(depth)(jnp.float32(K1z))) == pytest.approx(-f / (scale * K1z ** 2), rel=1e-4)
     assert float(depth(2 * K1z)) < float(depth(K1z)), "a stiffer main task presses from a shallower path"

@@ -52,6 +52,21 @@ def test_spec_errors(tmp_path):
                                            "controller.K1g[2]": {"bounds": [0.5, 2.0]}}})
     with pytest.raises(ConfigError, match="estimator"):
         tunespec.Tune({**base, "estimator": "sgd"})
+    # each end of a box must be a value its field accepts, checked at load (not after the tuning)
+    with pytest.raises(TuneError, match=r"params.thresholds.a_ft.bounds: the end 1.5 .*must lie in \[0, 1\]"):
+        tunespec.Tune({**base, "estimator": "mixed", "params": {"thresholds.a_ft": {"bounds": [0.2, 1.5]}}})
+    with pytest.raises(TuneError, match=r"params.controller.K2g.bounds: the end -10.*must be > 0"):
+        tunespec.Tune({**base, "params": {"controller.K2g": {"bounds": [-10.0, 200.0], "scale": "linear"}}})
+    with pytest.raises(TuneError, match=r"params.tank.T0.bounds: the end 20.*T0 <= T_max"):
+        tunespec.Tune({**base, "params": {"tank.T0": {"bounds": [1.0, 20.0]}}})
+    with pytest.raises(TuneError, match=r"params.factors.x_top.bounds: the end -0.1 .*greater than factors.x_bottom"):
+        tunespec.Tune({**base, "params": {"factors.x_top": {"bounds": [-0.1, 0.2]}}})
+    with pytest.raises(TuneError, match="pathwise cannot move thresholds.a_ft.*exactly 0"):
+        tunespec.Tune({**base, "params": {"thresholds.a_ft": {"bounds": [0.2, 0.8]}}})
+    for switching in ("smooth", "hard"):  # under hard switching the schedule's steps compare with them too
+        tu = tunespec.Tune({**base, "overrides": quiet(1.0, **{"modes.switching": switching}), "estimator": "mixed",
+                            "params": {"thresholds.a_ft": {"bounds": [0.2, 0.8]}, "controller.K2g": {"bounds": [10, 99]}}})
+        assert [p.switch_only for p in tu.params] == [True, False], switching
     with pytest.raises(ConfigError, match="search.grid"):
         tunespec.Tune({**base, "search": {"grid": ["factors.p"]}})
     with pytest.raises(ConfigError, match="steps: must be >= 1"):
@@ -63,7 +78,7 @@ def test_spec_errors(tmp_path):
     with pytest.raises(ConfigError, match=r"write 1.0e\+5"):  # YAML 1.1 reads 1.0e5 as a string
         tunespec.load(str(bad))
     here = os.path.dirname(os.path.abspath(__file__))
-    for name in ("tune.yaml", "tune_cpu.yaml"):  # the shipped specs load
+    for name in ("tune.yaml", "tune_cpu.yaml", "tune_gpu.yaml", "tune_quality.yaml", "tune_comfort.yaml"):  # they load
         tunespec.load(os.path.join(here, "..", "sweeps", name))
 
 
@@ -83,7 +98,8 @@ def test_parameter_transforms_stay_in_bounds():
     assert cfg.controller.K1g[0] == pytest.approx(1500.0 * float(tu.values({k: jnp.float32(1.0) for k in z0})
                                                                  ["controller.K1g"]), rel=1e-5)
     assert tu.base_cfg.scenario.path_depth == 0, "the scan path's depth follows each candidate (not pinned)"
-    parts = tunespec.Tune({"overrides": quiet(1.0), "params": {"controller.K1g[0:2]": {"bounds": [0.5, 2.0]},
+    parts = tunespec.Tune({"overrides": quiet(1.0), "estimator": "mixed", "params": {
+                                                               "controller.K1g[0:2]": {"bounds": [0.5, 2.0]},
                                                                "controller.K1g[2]": {"bounds": [0.5, 2.0]},
                                                                "factors.p_scale[3]": {"bounds": [0.5, 2.0]},
                                                                "thresholds.a_ft": {"bounds": [0.2, 0.8]}}})
@@ -288,43 +304,116 @@ def test_candidates_scored_together_match_one_at_a_time():
     np.testing.assert_allclose(together[4][0], 4 * np.arange(3.0) + 40 * np.array([1.0, -1.0, 2.0]) + 1)
 
 
-def test_alpha_blend_picks_the_estimator_the_objective_deserves():
-    """A step objective F_i(x) = H(x − s_i) (s_i spread about x): the pathwise derivative is exactly 0 per
-    rollout and the smoothed one is the density of the jump, so the two disagree and α = 0 (zeroth order).  A
-    smooth one F_i(x) = (x − c_i)²: both are unbiased, the pathwise samples vary less, and α > 1/2 (α = 1 when
-    the rollouts agree exactly); the blend is then within the pathwise mean's error of the true gradient."""
-    r = np.random.default_rng(3)
-    n, x, sigma, D = 256, 0.0, 0.3, 8
-    u = r.standard_normal((n, D))
-    s = r.uniform(-0.5, 0.5, n)
-    step = lambda x_, s_: (x_ > s_).astype(float)
-    g_zero_step = np.mean((step(x + sigma * u, s[:, None]) - step(x - sigma * u, s[:, None])) * u, axis=1) / (2 * sigma)
-    g, alpha = engines.alpha_blend(np.zeros((n, 1)), g_zero_step[:, None])
-    assert alpha[0] == 0.0 and g[0] == pytest.approx(g_zero_step.mean()) and g[0] > 0.3
-    c = r.normal(0.0, 0.1, n)
-    quad = lambda x_, c_: (x_ - c_) ** 2
-    g_path = 2 * (x - c)
-    g_zero = np.mean((quad(x + sigma * u, c[:, None]) - quad(x - sigma * u, c[:, None])) * u, axis=1) / (2 * sigma)
-    g, alpha = engines.alpha_blend(g_path[:, None], g_zero[:, None])
-    assert alpha[0] > 0.5 and abs(g[0] - 2 * (x - c.mean())) < 3 * g_path.std() / np.sqrt(n)
-    _, alpha = engines.alpha_blend(np.full((n, 1), 0.4), g_zero[:, None] * 0 + 0.4 + 0.01 * u[:, :1])
-    assert alpha[0] == 1.0
+SLOPE = {"controller.K2g": 1.0, "factors.f_0": -0.5, "thresholds.a_ft": 0.8}  # of the constructed objective in z
+
+
+def _constructed(tu):
+    """Per-rollout functions of a constructed objective, as the rollout's would be called by the estimator:
+    F_i(z) = Σ_k (s_k + e_ik) z_k (linear in K2g, f_0 and a_ft, each rollout its own slopes e_ik ~ N(0, 0.3²))
+    + H(z_K1z − c_i), a jump at a rollout's own c_i ~ U(±0.5) about z0.  The exact pathwise derivative of the
+    linear part, 0 for the jump, and a made-up 123 for the threshold (which the estimator must not use)."""
+    z0 = float(tu.z0()["controller.K1g[2]"])
+
+    def parts(key):
+        r = np.random.default_rng(int(np.asarray(key)[-1]))
+        return {k: s + 0.3 * r.standard_normal() for k, s in SLOPE.items()}, z0 + r.uniform(-0.5, 0.5)
+
+    def value(z, sc, var, key):
+        slopes, c = parts(key)
+        v = sum(slopes[k] * float(z[k]) for k in SLOPE) + float(float(z["controller.K1g[2]"]) > c)
+        return v, {"force_err": v}
+
+    def grad(z, sc, var, key, names=None):
+        v, terms = value(z, sc, var, key)
+        slopes = parts(key)[0]
+        return v, terms, {**slopes, "controller.K1g[2]": 0.0, "thresholds.a_ft": 123.0}
+
+    return value, grad, parts
+
+
+def test_alpha_blend_on_the_production_path_picks_what_each_parameter_deserves():
+    """engines.batch_estimator with estimator alpha (256 scenarios, D = 2 directions per rollout) on a constructed
+    objective: for the linear parameters, whose pathwise derivative is exact and unbiased, α ≈ 1 and the blended
+    gradient is as good as the pathwise mean (the zeroth-order variance includes its direction sampling, so it is
+    not mistaken for the better estimate); for the jump, whose pathwise derivative is 0, α = 0 and the estimate is
+    the smoothed slope; the threshold gets the zeroth-order estimate alone, whatever its pathwise value."""
+    tu = tunespec.Tune({"overrides": quiet(1.0), "estimator": "alpha", "batch": 256,
+                        "smoothing": {"sigma": 0.3, "directions": 2},
+                        "params": {"controller.K2g": {"bounds": [10.0, 100.0]}, "factors.f_0": {"bounds": [6.0, 30.0]},
+                                   "controller.K1g[2]": {"bounds": [0.4, 2.5]},
+                                   "thresholds.a_ft": {"bounds": [0.2, 0.8]}}})
+    value, grad, parts = _constructed(tu)
+    estimate = engines.batch_estimator(tu, "loop", grad_one=grad, value_one=value)
+    b = tu.plan().batch(256, 3)
+    slopes = [parts(k)[0] for k in np.asarray(b.keys)]
+    errors = {"blend": [], "pathwise": []}
+    for step in range(4):
+        v, terms, g, n_bad, simulated, info = estimate(tu.z0(), b, step)
+        assert n_bad == 0 and simulated == 256 * (1 + 2 * 2)
+        assert set(info) == {"alpha[controller.K2g]", "alpha[factors.f_0]", "alpha[controller.K1g[2]]"}, \
+            "no α for the switch-only threshold"
+        for k in ("controller.K2g", "factors.f_0"):
+            assert info[f"alpha[{k}]"] > 0.9, (k, info)
+            truth, path_mean = SLOPE[k], np.mean([x[k] for x in slopes])
+            errors["blend"].append(abs(float(g[k]) - truth))
+            errors["pathwise"].append(abs(path_mean - truth))
+        assert info["alpha[controller.K1g[2]]"] == 0.0 and float(g["controller.K1g[2]"]) > 0.5, \
+            "the jump's smoothed slope (about the density of the c_i, 1 per unit of z)"
+        assert abs(float(g["thresholds.a_ft"]) - SLOPE["thresholds.a_ft"]) < 0.5, "zeroth order, not the made-up 123"
+    assert np.median(errors["blend"]) < 1.5 * np.median(errors["pathwise"]) + 0.01, errors
+
+
+def test_alpha_blend_weighs_by_variance_and_covariance_and_tests_the_paired_difference():
+    """engines.alpha_blend on constructed samples: identical estimates → α from the variances; a zeroth-order
+    sample that is the pathwise one plus independent noise (positively correlated) → α = 1; a pathwise estimate
+    biased by 0.5 against an unbiased zeroth-order one with small paired noise → α = 0."""
+    r = np.random.default_rng(0)
+    n = 400
+    g = r.normal(1.0, 0.1, (n, 1))
+    noisy = g + r.normal(0.0, 1.0, (n, 1))
+    blend, alpha = engines.alpha_blend(g, noisy)
+    assert alpha[0] == pytest.approx(1.0, abs=0.02) and blend[0] == pytest.approx(g.mean(), abs=0.01)
+    blend, alpha = engines.alpha_blend(g + 0.5, g + r.normal(0.0, 0.05, (n, 1)))
+    assert alpha[0] == 0.0 and blend[0] == pytest.approx(1.0, abs=0.02)
+    two = r.normal(0.0, 1.0, (n, 2))
+    two -= two.mean(axis=0)  # two independent, agreeing estimates of equal variance: about half each
+    _, alpha = engines.alpha_blend(two[:, :1], two[:, 1:])
+    assert 0.35 < alpha[0] < 0.65, alpha
+
+
+def test_every_method_gets_the_gradients_budget():
+    """sweeps/tune_gpu.yaml's protocol: the gradient's training rollouts (5 steps × 256 scenarios × (1 + 2 × 2)
+    for the α-blend's zeroth-order directions) and each search's, planned without simulating: random and grid
+    exactly, CMA-ES and CMA-ES with the gradient injected (its estimates counted) within one of their
+    generations."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    tu = tunespec.load(os.path.join(here, "..", "sweeps", "tune_gpu.yaml"))
+    budget = tu.steps * engines.rollouts_per_estimate(tu, tu.batch)
+    assert budget == 5 * 256 * 5
+    lam = search.population(tu)
+    generation = {"random": tu.batch, "grid": tu.batch, "cmaes": lam * tu.batch,
+                  search.HYBRID: lam * tu.batch + engines.rollouts_per_estimate(tu, tu.batch)}
+    for m, gen in generation.items():
+        n = search.plan_candidates(tu, m, budget)
+        cost = n * tu.batch + (n // lam) * engines.rollouts_per_estimate(tu, tu.batch) * (m == search.HYBRID)
+        assert abs(cost - budget) <= gen / 2 if m in ("cmaes", search.HYBRID) else cost == budget, (m, n, cost, budget)
+    assert search.grid_levels(30, 2) == [6, 5] and search.grid_levels(25, 2) == [5, 5]
+    assert search.grid_levels(7, 3) == [2, 2, 1]
 
 
 def test_cmaes_with_the_gradient_injected_reaches_the_optimum_in_fewer_evaluations(tmp_path):
     """The bowl's three parameters: CMA-ES with three gradient steps injected each generation (pycma's inject,
-    Hansen 2011) needs fewer candidate evaluations to come within 1e-3 of the optimum than the same pycma
-    CMA-ES without them and than the cmaes package's, in the median of five seeds (measured 63, 133, 106)."""
+    Hansen 2011) needs fewer candidate evaluations to come within 1e-3 of the optimum than the same CMA-ES (the
+    same library, seed and population) without them, in the median of five seeds."""
     import jax
 
-    def evaluations(method, seed, with_gradient):
+    def evaluations(method, seed):
         tu, _ = _bowl_problem(tmp_path)
         tu.seed = seed
         z_of = lambda u: {p.key: jnp.log(u[i]) - jnp.log1p(-u[i]) for i, p in enumerate(tu.params)}  # u = σ(z)
         F = lambda u: sum(jnp.log(v / TARGET[k]) ** 2 for k, v in tu.values(z_of(u)).items())
         dF = jax.jit(jax.grad(F))
-        prop = search._Proposals(tu, method, 3000, (lambda u, g: np.asarray(dF(jnp.asarray(u)))) if with_gradient
-                                 else None)
+        prop = search._Proposals(tu, method, 3000, lambda u, g: np.asarray(dF(jnp.asarray(u))))
         for i in range(prop.n):
             u = prop.candidate(i)
             v = float(F(jnp.asarray(u)))
@@ -333,10 +422,63 @@ def test_cmaes_with_the_gradient_injected_reaches_the_optimum_in_fewer_evaluatio
                 return i + 1
         return prop.n
 
-    hybrid = np.median([evaluations(search.HYBRID, s, True) for s in range(5)])
-    plain = np.median([evaluations(search.HYBRID, s, False) for s in range(5)])
-    cmaes = np.median([evaluations("cmaes", s, False) for s in range(5)])
-    assert hybrid < plain and hybrid < cmaes, (hybrid, plain, cmaes)
+    hybrid = np.median([evaluations(search.HYBRID, s) for s in range(5)])
+    plain = np.median([evaluations("cmaes", s) for s in range(5)])
+    assert hybrid < plain, (hybrid, plain)
+
+
+def test_every_method_ships_the_base_config_when_nothing_beats_it(tmp_path):
+    """One rule for the gradient and every search: the shipped candidate is the best on validation among
+    everything the method evaluated, the base config included.  On a bowl whose optimum is the base config, no
+    search ships a candidate of its own (its best is the base's validation) and the gradient run writes no
+    best.yaml; on the bowl of TARGET they ship their own."""
+    tu, values = _bowl_problem(tmp_path)
+    at_base = lambda z, b: (values(z, b)[0] * 0 + sum(float(np.log(tu.values(z)[k] / tu.values(tu.z0())[k])) ** 2
+                                                      for k in TARGET), values(z, b)[1])
+    score = lambda z, b: float(np.mean(at_base(z, b)[0]))
+    base_val = {**selection.Validator(tu, "loop", at_base)(tu.z0()), "base": True,
+                "z": {k: float(v) for k, v in tu.z0().items()}}
+    (tmp_path / "flat").mkdir()
+    (tmp_path / "bowl").mkdir()
+    for m in (*search.METHODS, search.HYBRID):
+        r = search.run(tu, m, str(tmp_path / "flat"), budget_rollouts=4 * 30, checkpoints=3, base_validation=base_val,
+                       strategy="loop", log=lambda *_: None, score=score, values=at_base,
+                       estimator=lambda z, b, step: (0.0, {}, {k: 0.0 for k in z}, 0, 4))
+        assert r["best"] is base_val and not selection.shipped(r["best"]), m
+        assert len(r["validations"]) == 3
+    gt, out = _fake_tune(tmp_path, "g", steps=4)
+    res = tune.run(gt, out, log=lambda *_: None, gradient=lambda z, b, step: (*bowl(z, b)[:2], {
+        "controller.K2g": jnp.float32(0.0)}, 0, 1), values=lambda z, b: (np.full(b.keys.shape[0], 1.0),
+                                                             {k: np.zeros(b.keys.shape[0]) for k in objective.EVENTS}))
+    assert res["best"]["step"] == 0 and not selection.shipped(res["best"])
+    assert not os.path.exists(os.path.join(out, "best.yaml")), "nothing better than the base: nothing shipped"
+    base_bowl = {**selection.Validator(tu, "loop", values)(tu.z0()), "base": True}
+    better = search.run(tu, "cmaes", str(tmp_path / "bowl"), budget_rollouts=4 * 30, checkpoints=3,
+                        base_validation=base_bowl, strategy="loop", log=lambda *_: None,
+                        score=lambda z, b: float(np.mean(values(z, b)[0])), values=values)
+    assert selection.shipped(better["best"]) and better["best"]["objective"] < base_bowl["objective"]
+
+
+def test_a_resumed_search_refuses_scores_of_other_candidates(tmp_path):
+    """The search's saved scores replay by index only onto the same candidates; the tuning directory's digest
+    covers the search and held-out settings, so a changed spec is refused rather than resumed."""
+    tu, values = _bowl_problem(tmp_path)
+    score = lambda z, b: float(np.mean(values(z, b)[0]))
+    base_val = {**selection.Validator(tu, "loop", values)(tu.z0()), "base": True}
+    kw = dict(budget_rollouts=4 * 12, checkpoints=2, base_validation=base_val, strategy="loop", log=lambda *_: None,
+              score=score, values=values)
+    search.run(tu, "random", str(tmp_path), **kw)
+    path = tmp_path / "search-random.json"
+    saved = json.loads(path.read_text())
+    saved["scores"][3]["u"][0] += 0.25
+    saved.pop("result")
+    path.write_text(json.dumps(saved))
+    with pytest.raises(TuneError, match="saved score 3 is of another candidate.*--force"):
+        search.run(tu, "random", str(tmp_path), **kw)
+    spec = {"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]}}}
+    digests = {tunespec.Tune({**spec, **extra}).digest() for extra in (
+        {}, {"search": {"population": 6}}, {"search": {"hybrid": True}}, {"eval": {"rollouts": 32}})}
+    assert len(digests) == 4
 
 
 def test_diagnosis_tells_a_smooth_term_from_a_jump(tmp_path):
