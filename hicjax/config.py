@@ -103,9 +103,6 @@ class ModesCfg:
                                 "(A∧B)∨C; or_grouped: A∧(B∨C) (docs/design.md §4)")
     switching: str = _field("smooth", choices=("smooth", "hard"), traced=True,
                             doc="smooth factors or steps at the thresholds (baseline)")
-    relax_temperature: float = _field(0.0, static="it compiles the mode selection's relaxed backward pass",
-                                      doc="> 0: the sigmoid temperature of Algorithm 1's tests in the backward pass "
-                                          "only (straight-through, modes.relaxed_weights); 0: none")
 
 
 @dataclasses.dataclass
@@ -117,13 +114,14 @@ class RobotCfg:
                                                     "limitRate does (off: the law's command goes to the motors)")
     tau_rate_max: float = _field(999.999, positive=True, traced=True,
                                  doc="torque-rate limit [N m/s] (libfranka kMaxTorqueRate = 1000 - 1e-3)")
-    dq_max: list = _field([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61], positive=True,
+    dq_max: list = _field([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61], positive=True, traced=True,
                           doc="joint velocity limits [rad/s], reported as excursions")
-    reflex_tau: list = _field([20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0], positive=True,
+    reflex_tau: list = _field([20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0], positive=True, traced=True,
                               doc="collision-reflex thresholds on the estimated external joint torque [N m] "
                                   "(franka_ros defaults), reported, not failures")
-    reflex_force: float = _field(20.0, positive=True, doc="collision-reflex threshold on the estimated external "
-                                                          "Cartesian force [N] (franka_ros default), reported")
+    reflex_force: float = _field(20.0, positive=True, traced=True,
+                                 doc="collision-reflex threshold on the estimated external Cartesian force [N] "
+                                     "(franka_ros default), reported")
 
 
 @dataclasses.dataclass
@@ -334,8 +332,7 @@ def validate(cfg: Config) -> None:
     if not t.T_min < t.T0 <= t.T_max:
         raise ConfigError(f"tank: need T_min < T0 <= T_max, got {t.T_min}, {t.T0}, {t.T_max}")
     for key, zero in (("controller.stiffness_filter", "none"), ("controller.velocity_filter", "none"),
-                      ("modes.delta", "no avoiding motion"), ("modes.handover_time", "switch at once"),
-                      ("modes.relax_temperature", "no relaxation")):
+                      ("modes.delta", "no avoiding motion"), ("modes.handover_time", "switch at once")):
         section, name = key.split(".")
         if getattr(getattr(cfg, section), name) < 0:
             raise ConfigError(f"{key} must be >= 0 (0: {zero}), got {getattr(getattr(cfg, section), name)}")

@@ -226,9 +226,8 @@ def batch_estimator(tu: Tune, strategy: str, *, grad_one: Callable | None = None
       (the α of each step returned in the sixth element, which the history records); the switch-only ones
       zeroth-order alone, as under "mixed".
 
-    ``grad_one`` (z, scenario, variation, key[, names]) -> (objective, terms, {key: derivative}) and ``value_one``
-    (z, scenario, variation, key) -> (objective, terms) replace the rollout's (tests: a constructed objective
-    through this same code).
+    ``grad_one`` (z, sc, var, key[, names]) -> (objective, terms, {key: derivative}) and ``value_one``
+    (z, sc, var, key) -> (objective, terms) replace the rollout's (tests: a constructed objective, this code).
     """
     names = [p.key for p in tu.params]
     zeroth = zeroth_keys(tu)

@@ -72,12 +72,13 @@ class Humans(NamedTuple):
     Attributes:
       patient_p: (3,) the patient frame's origin [m] (to which the scan path is attached).  neck_q: (3,) the
         neck's displacement and neck_v: (3,) its rate, in the patient frame [m, m/s], which ``physics.advance``
-        drives the neck's joints with.  neck_origin: (3,) where the neck is, world [m] (the patient frame's origin
+        drives the neck's joints with; neck_a: (3,) its acceleration [m/s²].  neck_origin: (3,) where the neck is, world [m] (the patient frame's origin
         moved by the neck's displacement: what the camera sees the probe on).
       hands: ((3,), (3,)) left and right hand centres [m].
       hand_links: (HandLink, HandLink) of the two hands.
-      f_probe: (3,) force on the probe at the TCP [N].  xfrc: (6,) the same as a wrench at the probe's centre of
-        mass (MuJoCo's xfrc_applied).  tau_link: (7,) joint torque of the link contacts [N m].
+      f_probe: (3,) force on the probe at the TCP [N], of which f_push (3,) is the patient's push (the rest is
+        the doctor's grasp).  xfrc: (6,) the same as a wrench at the probe's centre of mass (MuJoCo's
+        xfrc_applied).  tau_link: (7,) joint torque of the link contacts [N m].
       f_grasp: () hand–probe coupling force [N].  f_link: () doctor–link contact force [N].
       side: () ±1, the sign of Δ that turns joint 1 away from the nearer hand (``avoid_side``).
     """
@@ -85,10 +86,12 @@ class Humans(NamedTuple):
     patient_p: jax.Array
     neck_q: jax.Array
     neck_v: jax.Array
+    neck_a: jax.Array
     neck_origin: jax.Array
     hands: tuple
     hand_links: tuple
     f_probe: jax.Array
+    f_push: jax.Array
     xfrc: jax.Array
     tau_link: jax.Array
     f_grasp: jax.Array
@@ -97,6 +100,14 @@ class Humans(NamedTuple):
 
 
 REACH = 0.4  # [m] the doctor's hand comes in toward the arm from this far out on its side
+
+
+def grasp_nearby(sc: Scenario, t, margin: float) -> jax.Array:
+    """() bool: the doctor's hand is on its way to the probe, holding it or leaving it (the grasp's reach, hold
+    and leave), or within ``margin`` [s] of that: it passes the arm on the way, which the null-space metrics
+    must not count as a null-space event."""
+    g = sc.events["grasp"]
+    return g.on & (t > g.t0 - margin) & (t < g.t0 + 2 * GRASP_REACH + g.dur + margin)
 
 
 def window(ev: Event, t, ramp):
@@ -223,7 +234,9 @@ def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
          ) -> tuple[HumansState, Humans]:
     """The humans at time t [s] against the arm's current kinematics and joint velocity qd (7,)."""
     patient_R = jnp.asarray(geo.patient_R, float)
-    (frame, neck_q), (_, neck_v) = jax.jvp(lambda s: patient_offset(sc, s), (t,), (jnp.ones_like(t),))
+    one = jnp.ones_like(t)
+    rate = lambda s: jax.jvp(lambda s_: patient_offset(sc, s_), (s,), (one,))
+    ((frame, neck_q), (_, neck_v)), (_, (_, neck_a)) = jax.jvp(rate, (t,), (one,))
     patient_p = jnp.asarray(geo.patient_p, float) + linalg.mm(patient_R, frame)
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
     right, push, push_at, pushing = _arm_hand(sc, geo, t, kin)
@@ -237,8 +250,8 @@ def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     com = kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
     neck_origin = jnp.asarray(geo.patient_p, float) + linalg.mm(patient_R, neck_q)
-    return state, Humans(patient_p=patient_p, neck_q=neck_q, neck_v=neck_v, neck_origin=neck_origin, hands=hands,
-                         hand_links=hand_links, f_probe=f_probe, xfrc=xfrc, tau_link=tau_link,
+    return state, Humans(patient_p=patient_p, neck_q=neck_q, neck_v=neck_v, neck_a=neck_a, neck_origin=neck_origin,
+                         hands=hands, hand_links=hand_links, f_probe=f_probe, f_push=f_push, xfrc=xfrc, tau_link=tau_link,
                          f_grasp=linalg.safe_norm(f_grasp), f_link=f_link, side=avoid_side(kin, hands))
 
 
@@ -246,9 +259,9 @@ def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
     """The humans before anything happens: the neck at rest, both hands parked, no forces."""
     hands = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
     z3, z = jnp.zeros(3), jnp.zeros(())
-    return Humans(patient_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3,
+    return Humans(patient_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3, neck_a=z3,
                   neck_origin=jnp.asarray(geo.patient_p, float), hands=hands,
-                  hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, xfrc=jnp.zeros(6),
+                  hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, f_push=z3, xfrc=jnp.zeros(6),
                   tau_link=jnp.zeros(7), f_grasp=z, f_link=z, side=avoid_side(kin, hands))
 
 

@@ -133,3 +133,14 @@ def cho_solve(L: jax.Array, B: jax.Array) -> jax.Array:
             r = r - L[j, i] * x[j]
         x[i] = r / L[i, i]
     return jnp.stack(x)
+
+
+def compensated_add(s: jax.Array, c: jax.Array, x: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(s, c) + x in compensated arithmetic (Neumaier's summation, renormalized): the running sum s rounded to
+    the float width and the rounding c (|c| ≤ ½ ulp(s)) that float addition left out, so that a sum of N terms
+    carries an error of a few ulps of its value rather than one that grows with N."""
+    t = s + x
+    err = jnp.where(jnp.abs(s) >= jnp.abs(x), (s - t) + x, (x - t) + s)  # exact: t + err = s + x
+    c = c + err
+    s_new = t + c
+    return s_new, c - (s_new - t)

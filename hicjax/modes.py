@@ -139,30 +139,6 @@ def select(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array, reco
     return jnp.where(f.a_h >= th.a_ht, GUIDING, mode).astype(jnp.int32)
 
 
-def relaxed_weights(f: Factors, th: Thresholds, err: jax.Array, has_traj: jax.Array, recovering, or_grouped,
-                    T: float) -> jax.Array:
-    """(6,) a soft version of ``select``'s choice, in MODE_NAMES order, summing to 1: each test becomes a
-    sigmoid of temperature T (factor tests σ((a − a_t)/T), the error test σ((ε − ‖x̃‖)/(T ε))), ∧ a product and
-    ∨ a probabilistic sum; whether a trajectory is known and a recovery still running stay discrete."""
-    sig = lambda x: jax.nn.sigmoid(x / T)
-    A, B, C = sig((th.eps - err) / th.eps), sig(f.a_p - th.a_pt), sig(f.a_f - th.a_ft)
-    either = lambda x, y: x + y - x * y
-    test = jnp.where(jnp.asarray(or_grouped) > 0.5, A * either(B, C), either(A * B, C))
-    on_task = test * (1.0 - jnp.asarray(recovering, test.dtype))
-    near, touch = sig(f.a_b - th.a_bt), sig(f.a_n - th.a_nt)
-    guide = sig(f.a_h - th.a_ht)
-    known = jnp.asarray(has_traj, test.dtype)
-    rest = (1.0 - guide) * known
-    return jnp.stack([(1.0 - guide) * (1.0 - known), rest * on_task * (1.0 - near), rest * (1.0 - on_task), guide,
-                      rest * on_task * near * (1.0 - touch), rest * on_task * near * touch])
-
-
-def straight_through(mode: jax.Array, soft: jax.Array) -> jax.Array:
-    """(6,) weights equal to the one-hot of ``mode`` in the forward pass and with the derivative of ``soft``:
-    onehot + (soft − stop_gradient(soft))."""
-    return jax.nn.one_hot(mode, 6, dtype=soft.dtype) + (soft - jax.lax.stop_gradient(soft))
-
-
 def path_point(path: ScanPath, t_p: jax.Array) -> jax.Array:
     """x_d(t_p) (3,) in the neck frame, linear between the N points spread over [0, T]."""
     n = path.p.shape[0]
@@ -246,12 +222,12 @@ def step(ctx: Context, state: ModeState, sp, sig: Signals) -> tuple[ModeState, S
     kin, hum = sig.dec.kin, sig.hum
     new, des = advance(state, sig.fa, sp.thresholds, sp.modes, sig.sc.path, p=kin.p, R=kin.R, q1=sig.q[0],
                        patient_p=hum.patient_p, patient_R=ctx.patient_R, t=sig.t,
-                       side=hum.side, dt=ctx.dt, relax=ctx.rs.relax_temperature)
+                       side=hum.side, dt=ctx.dt)
     return new, sig._replace(mode=new.mode, mode_changed=(new.mode != state.mode) & (sig.k > 0), des=des)
 
 
 def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,
-            patient_p, patient_R, t, side, dt, relax: float = 0.0) -> tuple[ModeState, Desired]:
+            patient_p, patient_R, t, side, dt) -> tuple[ModeState, Desired]:
     """One control cycle of Algorithm 1.
 
     Args:
@@ -259,8 +235,6 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
       p (3,), R (3, 3), q1 (): current TCP pose (world) and joint-1 angle.
       patient_p (3,), patient_R (3, 3): the patient (neck) frame in world.  t: () time [s].
       side: () ±1, the sign of Δ that moves the arm away from the nearest hand.  dt: control period [s].
-      relax: static; > 0 picks the desired values with ``straight_through`` weights of ``relaxed_weights`` at
-        this temperature (the same values; their derivative reaches the thresholds), 0 with a select.
     Returns:
       (new state, desired values; v and a are nonzero only in recovery, which uses the tracking form).
     """
@@ -299,12 +273,7 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
         AVOIDING: task,
         CONTACTING: task,
     }
-    if relax > 0:
-        w = straight_through(mode, relaxed_weights(f, th, err, t >= path.known_at, recovering, mp.or_grouped, relax))
-        pick = lambda *xs: sum(w[m] * x for m, x in enumerate(xs))
-    else:
-        pick = lambda *xs: jax.lax.select_n(mode, *xs)
-    des = Desired(*[pick(*[options[m][k] for m in range(6)]) for k in range(5)])
+    des = Desired(*[jax.lax.select_n(mode, *[options[m][k] for m in range(6)]) for k in range(5)])
     new = state._replace(mode=mode, t_p=t_p, cycle=cycle, hold_p=hold_p, hold_R=hold_R, hold_q1=hold_q1,
                          rec_t=rec_t, rec_p0=rec_p0, rec_R0=rec_R0, x2d_rec=x2d_rec, x2d_offset=x2d_offset)
     return handover(new, entered, des, mp.handover_time, dt)

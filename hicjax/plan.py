@@ -58,7 +58,7 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
                          or_grouped=f(mo.condition == "or_grouped"), x2d_return=f(mo.x2d_return)),
         tank=TankParams(**{k: f(getattr(ta, k)) for k in TankParams._fields}),
         sensing=SensingParams(**{k: f(getattr(se, k)) for k in SensingParams._fields}),
-        robot=RobotParams(rate_limit=f(cfg.robot.rate_limit), tau_rate_max=f(cfg.robot.tau_rate_max)),
+        robot=RobotParams(**{k: f(getattr(cfg.robot, k)) for k in RobotParams._fields}),
         paper_law=f(mo.stiffness_law == "paper"), hard_switch=f(mo.switching == "hard"),
         an_compliance=f(mo.an_compliance),
         design_force=f(cfg.scenario.target_force if cfg.scenario.path_depth == 0 else 0.0),
@@ -87,8 +87,7 @@ def rollout_spec(cfg: Config, scene: Scene) -> RolloutSpec:
                           f"below the camera's period of {period} cycles: lower it or the camera rate")
     return RolloutSpec(steps=steps, stride=stride, dt=dt, camera_period=period,
                        camera_latency=latency, ideal_tau_e=cfg.sensing.tau_e == "ideal",
-                       force_limit=cfg.scenario.force_limit, inertia_damping=cfg.controller.damping == "lambda",
-                       relax_temperature=cfg.modes.relax_temperature)
+                       force_limit=cfg.scenario.force_limit, inertia_damping=cfg.controller.damping == "lambda")
 
 
 def param_path(key: str) -> tuple[str, str]:

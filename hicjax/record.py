@@ -2,7 +2,7 @@
 
 A record type is a NamedTuple whose fields declare their window aggregation in their annotation:
 ``Last`` (the value at the window's last cycle), ``Peak`` (the window's maximum), ``Least`` (its minimum),
-``Count`` (the window's sum: counts of events) and ``Mean`` (the window's mean).  ``scan`` runs a cycle function over all cycles
+``Count`` and ``Sum`` (the window's sum: counts of events, sums of a quantity) and ``Mean`` (the window's mean).  ``scan`` runs a cycle function over all cycles
 and returns the final carry and one record per window, shapes (T, ...) with T = cycles / stride.
 
 The buffers of the whole record live in the scan's carry and each cycle writes its window's row: nested
@@ -20,7 +20,8 @@ import jax.numpy as jnp
 
 Last = Annotated[jax.Array, "last"]
 Peak = Annotated[jax.Array, "max"]
-Count = Annotated[jax.Array, "sum"]
+Count = Annotated[jax.Array, "sum"]  # counts of events
+Sum = Annotated[jax.Array, "sum"]  # sums of a quantity (a mean is a Sum over a Count)
 Least = Annotated[jax.Array, "min"]
 Mean = Annotated[jax.Array, "mean"]
 

@@ -155,7 +155,9 @@ class Sensed(NamedTuple):
     Attributes:
       f_E: (3,) filtered probe force in {E} [N].  F_1e: (6,) the external wrench at the TCP, world frame
         (``tcp_wrench``), through the same first-order lag as the observer's τ̂_e (a_n compares the two).
-      f_z_true: () the unfiltered, noise-free ᴱf_z [N].
+      f_z_true: () the unfiltered, noise-free ᴱf_z [N] (the sensor's: the patient's and the doctor's forces on the
+        probe and its inertia are in it).  f_neck: () the probe–neck contact force along the probe axis [N], > 0
+        pressing: what the patient's neck feels (``neck_force``).
       tau_e: (7,) external torque the controller sees (observer or ideal) [N m].  tau_e_true: (7,) the simulator's.
       d_h, d_b: () camera distances hand–probe and hand–arm [m].  d_p: (3,) probe in the neck frame [m].
       qd_f: (7,) the low-pass filtered joint velocity [rad/s] (``controller.velocity_filter``).
@@ -164,12 +166,22 @@ class Sensed(NamedTuple):
     f_E: jax.Array
     F_1e: jax.Array
     f_z_true: jax.Array
+    f_neck: jax.Array
     tau_e: jax.Array
     tau_e_true: jax.Array
     d_h: jax.Array
     d_b: jax.Array
     d_p: jax.Array
     qd_f: jax.Array
+
+
+def neck_force(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array, z_E: jax.Array) -> jax.Array:
+    """() [N] the contact force of the probe on the neck along the probe axis z_E (3,) (world), > 0 pressing.
+    The probe–neck pair is the neck's only contact, so the constraint force on the neck's slide joints (along
+    the patient frame's x, y and, for the tissue, z) is that contact's force on the neck, in the patient frame."""
+    ids = scene.ids
+    f_patient = qfrc_constraint[jnp.array([ids.patient_dof[0], ids.patient_dof[1], ids.neck_dof])]
+    return mm(mm(patient_R, f_patient), z_E)
 
 
 def camera_truth(kin: Kinematics, hum: Humans, patient_R: jax.Array) -> jax.Array:
@@ -188,7 +200,7 @@ def init(ctx: Context, sp, sig: Signals) -> tuple[SensingState, Signals]:
     state = SensingState(ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
                          cam=camera_init(truth))
     z = jnp.zeros((), qd.dtype)
-    y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7),
+    y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7),
                d_h=truth[0], d_b=truth[1], d_p=truth[2:], qd_f=qd)
     return state, sig._replace(y=y)
 
@@ -219,8 +231,9 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
                       rs.camera_period, rs.camera_latency)
     T_qd = sp.controller.velocity_filter
     qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
-    y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0],
-               d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
+    y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=neck_force(scene, d.qfrc_constraint, ctx.patient_R,
+                                                                         kin.R[:, 2]),
+               tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0], d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
     return state._replace(ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
 
 

@@ -82,7 +82,9 @@ class TankState(NamedTuple):
     """energy: () [J].  K1: (6,), K2: () the stiffness applied.  p_d: (3,), R_d: (3, 3), q1_d: () the
     set-points applied [m, -, rad] (they lag the schedules and modes only while the tank is low).  g_s, g_c: ()
     the schedule's scale and the injection gate of the last cycle.  E_port: () ∫ q̇ᵀ τ_e dt so far [J].  W_c: ()
-    the work the law has delivered to the arm so far, Σ Δqᵀ τ_c [J]."""
+    the work the law has delivered to the arm so far, Σ Δqᵀ τ_c [J].  energy_c, E_port_c, W_c_c: () the rounding
+    the float sums of the three left out (``linalg.compensated_add``: the books of a long rollout stay exact to a
+    few ulps).  V0, H0: () the storages V_c and H of cycle 0 [J], which the passivity measures start from."""
 
     energy: jax.Array
     K1: jax.Array
@@ -94,15 +96,27 @@ class TankState(NamedTuple):
     g_c: jax.Array
     E_port: jax.Array
     W_c: jax.Array
+    energy_c: jax.Array
+    E_port_c: jax.Array
+    W_c_c: jax.Array
+    V0: jax.Array
+    H0: jax.Array
 
 
 class Books(NamedTuple):
     """One cycle's energy books [J]: V_c the controller's storage (springs, joint-limit potential, the tank
-    when on), H = ½ q̇ᵀ M q̇ + V_c the closed loop's, W_c the law's work before this cycle."""
+    when on), H = ½ q̇ᵀ M q̇ + V_c the closed loop's, W_c the law's work before this cycle; the two passivity
+    measures at this cycle, passivity = V_c − V_c(0) + W_c and passivity_loop = H − H(0) − E_port (the port's
+    energy before this cycle); scale = |V_c| + |W_c| + |H| + |E_port|, the magnitude the float books carry; and
+    zoh, the step's sampled-spring error that the damping did not cover (``integration_error``)."""
 
     V_c: jax.Array
     H: jax.Array
     W_c: jax.Array
+    passivity: jax.Array
+    passivity_loop: jax.Array
+    scale: jax.Array
+    zoh: jax.Array
 
 
 def initial_state(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, R_d: jax.Array, q1_d: jax.Array
@@ -110,7 +124,8 @@ def initial_state(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, 
     """The tank at T0 with the stiffness K1 (6,), K2 () and the set-points p_d (3,), R_d (3, 3), q1_d () applied."""
     z = jnp.zeros((), K1.dtype)
     return TankState(energy=jnp.asarray(tp.T0, K1.dtype), K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d,
-                     g_s=jnp.ones((), K1.dtype), g_c=jnp.ones((), K1.dtype), E_port=z, W_c=z)
+                     g_s=jnp.ones((), K1.dtype), g_c=jnp.ones((), K1.dtype), E_port=z, W_c=z, energy_c=z, E_port_c=z,
+                     W_c_c=z, V0=z, H0=z)
 
 
 def init(ctx: Context, sp, sig: Signals) -> tuple[TankState, Signals]:
@@ -137,17 +152,39 @@ def inject(ctx: Context, state: TankState, sp, sig: Signals) -> tuple[TankState,
 
 
 def settle(ctx: Context, state: TankState, sp, sig: Signals) -> tuple[TankState, Signals]:
-    """After the step: the work the sent torque did beyond the passive reference and the damping's refill
-    booked (``book``); the storages V_c, H of the cycle's state, the port energy and the law's work."""
+    """After the step: the work the sent torque did beyond the passive reference and the damping's work
+    booked (``book``); the storages V_c, H of the cycle's state, the port energy and the law's work, and the
+    passivity measures at this cycle (``Books``)."""
     kin, info, sent, qd, tp = sig.dec.kin, sig.info, sig.sent, sig.qd, sp.tank
     V_c = storage(state.K1, info.x1_err, state.K2, info.x2_err, state.energy, tp.enabled) + info.V_lim
     H = 0.5 * linalg.mm(qd, linalg.mm(kin.M, qd)) + V_c
     dq = sig.d_next.qpos[:7] - sig.q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
-    new = book(state, tp, linalg.mm(dq, sent.tau - passive_reference(info)), -linalg.mm(dq, info.tau_damp))
+    W_diss = -linalg.mm(dq, info.tau_damp)
+    new = book(state, tp, linalg.mm(dq, sent.tau - passive_reference(info)), W_diss)
     tau_c = sent.tau - kin.g - sp.controller.friction_comp * kin.B * sig.y.qd_f  # the law beyond its model terms
-    new = new._replace(E_port=state.E_port + ctx.dt * linalg.mm(qd, sig.y.tau_e_true),
-                       W_c=state.W_c + linalg.mm(dq, tau_c))
-    return new, sig._replace(books=Books(V_c=V_c, H=H, W_c=state.W_c))
+    E_port, E_port_c = linalg.compensated_add(state.E_port, state.E_port_c, ctx.dt * linalg.mm(qd, sig.y.tau_e_true))
+    W_c, W_c_c = linalg.compensated_add(state.W_c, state.W_c_c, linalg.mm(dq, tau_c))
+    first = sig.k == 0
+    V0, H0 = jnp.where(first, V_c, state.V0), jnp.where(first, H, state.H0)
+    new = new._replace(E_port=E_port, E_port_c=E_port_c, W_c=W_c, W_c_c=W_c_c, V0=V0, H0=H0)
+    zoh = integration_error(state, tp, kin.J1, dq, W_diss, sp.controller.limit_stiffness * (info.V_lim > 0))
+    books = Books(V_c=V_c, H=H, W_c=state.W_c, passivity=V_c - V0 + state.W_c, passivity_loop=H - H0 - state.E_port,
+                  scale=jnp.abs(V_c) + jnp.abs(state.W_c) + jnp.abs(H) + jnp.abs(state.E_port), zoh=zoh)
+    return new, sig._replace(books=books)
+
+
+def integration_error(state: TankState, tp: TankParams, J1: jax.Array, dq: jax.Array, W_diss: jax.Array,
+                      k_lim: jax.Array) -> jax.Array:
+    """[J] the step's error of the sampled springs that the damping did not cover: max(Z − c W⁺, 0), with
+    Z = ½ (J1Δq)ᵀ K1 (J1Δq) + ½ K2 Δq1² + ½ k_lim ‖Δq‖² the energy a spring held over the step gains against its
+    continuous counterpart (the zero-order hold: the held force −K x̃ does the work −K x̃ Δx̃, the storage changes
+    by that plus ½ Δx̃ᵀ K Δx̃; k_lim: the joint-limit spring where it acts), W⁺ the damping's dissipated work
+    when positive and c = 1 − σ·enabled its share the tank does not take back.  In exact arithmetic every
+    other energy flow is booked by the tank, so the passivity measure's excess is at most the sum of these
+    (metrics: the tolerance ``passivity_tol``).  J1 (6, 7), Δq (7,)."""
+    dx = linalg.mm(J1, dq)
+    Z = 0.5 * (linalg.fold(jnp.add, state.K1 * dx**2) + state.K2 * dq[0] ** 2 + k_lim * linalg.fold(jnp.add, dq**2))
+    return jnp.maximum(Z - (1.0 - tp.sigma * tp.enabled) * jnp.maximum(W_diss, 0.0), 0.0)
 
 
 def spring_energy(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array) -> jax.Array:
@@ -203,7 +240,8 @@ def apply_targets(state: TankState, tp: TankParams, K1_target: jax.Array, K2_tar
     q1_d = jnp.where(full, des.q1, state.q1_d + g * (des.q1 - state.q1_d))
     x1_err = pose_error(p, R, p_d, R_d)
     paid = spring_energy(K1, x1_err, K2, q1 - q1_d) - V_old  # [J], exact at this state
-    new = state._replace(energy=state.energy - paid, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d, g_s=g)
+    energy, energy_c = linalg.compensated_add(state.energy, state.energy_c, -paid)
+    new = state._replace(energy=energy, energy_c=energy_c, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d, g_s=g)
     return new, des._replace(p=p_d, R=R_d, q1=q1_d), x1_err
 
 
@@ -236,9 +274,14 @@ def inject_gate(state: TankState, tp: TankParams, demand: jax.Array, dt: float =
 
 def book(state: TankState, tp: TankParams, W_inj: jax.Array, W_diss: jax.Array) -> TankState:
     """Books the step just taken: the work W_inj [J] the sent torque did beyond the passive reference law (the
-    gated injection and whatever the robot interface changed), and a fraction σ of the work W_diss [J] the
-    damping dissipated; capped at T_max."""
-    return state._replace(energy=jnp.minimum(state.energy - W_inj + tp.sigma * jnp.maximum(W_diss, 0.0), tp.T_max))
+    gated injection and whatever the robot interface changed), and the damping's work W_diss [J]: a fraction σ
+    of it when it dissipates, all of it when it injects (W_diss < 0: the damping acts on a filtered velocity, so at
+    a velocity reversal its force can do positive work on the arm, which the passive reference does not pay for
+    itself); capped at T_max."""
+    energy, c = linalg.compensated_add(state.energy, state.energy_c,
+                                       -W_inj + tp.sigma * jnp.maximum(W_diss, 0.0) + jnp.minimum(W_diss, 0.0))
+    capped = energy > tp.T_max
+    return state._replace(energy=jnp.where(capped, tp.T_max, energy), energy_c=jnp.where(capped, 0.0, c))
 
 
 def storage(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array, tank_energy: jax.Array,

@@ -1,16 +1,16 @@
-# The gradient's remedies on one GPU: sweeps/tune.yaml's problem with Algorithm 1 relaxed in the backward pass
-# (modes.relax_temperature: the threshold a_ft gets a pathwise derivative), every parameter's gradient the
+# The gradient's remedies on one GPU: sweeps/tune.yaml's problem with every continuous parameter's gradient the
 # α-blend of the pathwise and the zeroth-order estimate on the same scenarios (estimator: alpha; α logged per
-# step in history.csv), and CMA-ES with three gradient steps injected per generation beside plain CMA-ES,
-# random and grid search at the same env-steps (search.hybrid).  5 steps of 256 scenarios, validated on 512
-# after each, held out on 1,024.  bash scripts/gpu_tune.sh tune with TUNE_SPEC=sweeps/tune_gpu.yaml, resumed
-# over up to three 10-minute calls.  The weightings of the trade-off front: tune_quality.yaml, tune_comfort.yaml.
+# step in history.csv; the threshold a_ft, which acts only through Algorithm 1's comparisons, zeroth-order
+# alone), and CMA-ES with three gradient steps injected per generation beside plain CMA-ES (the same pycma and
+# seed), random and grid search, each at the gradient's training env-steps (search.hybrid).  5 steps of 256
+# scenarios, validated on 512 after each, held out on 1,024.  bash scripts/gpu_tune.sh tune with
+# TUNE_SPEC=sweeps/tune_gpu.yaml, resumed over up to three 10-minute calls.  The weightings of the trade-off
+# front: tune_quality.yaml, tune_comfort.yaml.
 base: configs/default.yaml
 overrides:
   scenario.duration: 8.0
   scenario.scan_T: 5.0
   scenario.scan_length: 0.0375
-  modes.relax_temperature: 0.05   # the straight-through relaxation: a_ft gets a pathwise derivative
 params:
   controller.K1g[2]: {bounds: [0.4, 2.5]}     # scale on 1500 N/m (z, the probe axis)
   controller.K2g: {bounds: [10.0, 200.0]}     # [N m/rad]

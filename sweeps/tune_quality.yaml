@@ -6,7 +6,6 @@ overrides:
   scenario.duration: 8.0
   scenario.scan_T: 5.0
   scenario.scan_length: 0.0375
-  modes.relax_temperature: 0.05   # the straight-through relaxation: a_ft gets a pathwise derivative
 params:
   controller.K1g[2]: {bounds: [0.4, 2.5]}     # scale on 1500 N/m (z, the probe axis)
   controller.K2g: {bounds: [10.0, 200.0]}     # [N m/rad]

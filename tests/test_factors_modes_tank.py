@@ -379,23 +379,31 @@ def test_tank_gate_and_feed_forward_injection():
 
 
 def test_rate_limiter_against_a_hand_computed_sequence():
-    """libfranka's limitRate: each cycle the sent torque moves at most τ̇_max dt toward the command; then the
-    torque limits.  τ̇_max = 1000 N m/s, dt = 1 ms: at most 1 N m per cycle."""
+    """libfranka's limitRate: each cycle the user command (the law's torque without gravity, as a Franka user
+    sends it) moves at most τ̇_max dt toward the new one; the robot adds gravity; then the torque limits.  τ̇_max =
+    1000 N m/s, dt = 1 ms: at most 1 N m per cycle.  On joint 1 the gravity torque changes by 3 N m per cycle (a
+    fast motion) under a constant user command: nothing is limited and its rate is 0, where a check on the
+    torque with gravity would read 3,000 N m/s and stop."""
     from hicjax import robot
 
     tau_max = jnp.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
-    raw = [0.0, 0.5, 3.0, 3.0, -1.0, 13.5]  # on joint 5 (limit 12 N m)
+    raw = [0.0, 0.5, 3.0, 3.0, -1.0, 13.5]  # on joint 5 (limit 12 N m), no gravity there
     sent_expected = [0.0, 0.5, 1.5, 2.5, 1.5, 2.5]
     rate_expected = [0.0, 500.0, 2500.0, 0.0, 4000.0, 14500.0]
-    on = robot.RobotParams(rate_limit=jnp.float32(1.0), tau_rate_max=jnp.float32(1000.0))
+    on = robot.RobotParams(rate_limit=jnp.float32(1.0), tau_rate_max=jnp.float32(1000.0), dq_max=jnp.ones(7),
+                           reflex_tau=jnp.ones(7), reflex_force=jnp.float32(20.0))
     off = on._replace(rate_limit=jnp.float32(0.0))
-    st_on = st_off = robot.RobotState(tau=jnp.zeros(7), tau_raw=jnp.zeros(7))
-    for r, s_exp, rate_exp in zip(raw, sent_expected, rate_expected):
-        cmd = jnp.zeros(7).at[4].set(r)
-        st_on, sent = robot.limit(st_on, cmd, on, tau_max, 1e-3)
+    g0 = jnp.zeros(7).at[0].set(20.0)
+    st_on = st_off = robot.RobotState(tau=g0 + jnp.zeros(7).at[0].set(5.0), tau_d=jnp.zeros(7).at[0].set(5.0),
+                                      tau_d_raw=jnp.zeros(7).at[0].set(5.0))
+    for k, (r, s_exp, rate_exp) in enumerate(zip(raw, sent_expected, rate_expected)):
+        g = g0.at[0].add(3.0 * (k + 1))
+        cmd = g + jnp.zeros(7).at[4].set(r).at[0].set(5.0)
+        st_on, sent = robot.limit(st_on, cmd, g, on, tau_max, 1e-3)
         assert float(sent.tau[4]) == pytest.approx(s_exp, abs=1e-5)
         assert float(sent.raw_rate[4]) == pytest.approx(rate_exp, rel=1e-5, abs=1e-3)
-        st_off, sent_off = robot.limit(st_off, cmd, off, tau_max, 1e-3)
+        assert float(sent.tau[0]) == pytest.approx(float(cmd[0]), abs=1e-5) and float(sent.raw_rate[0]) == 0.0
+        st_off, sent_off = robot.limit(st_off, cmd, g, off, tau_max, 1e-3)
         assert float(sent_off.tau[4]) == pytest.approx(min(r, 12.0), abs=1e-6), "off: the command, saturated"
     assert float(sent_off.saturation) == pytest.approx(1.5, abs=1e-5)
 
@@ -412,47 +420,27 @@ def test_tank_gate_has_finite_derivatives_at_vanishing_demands():
     assert float(v_hi) == pytest.approx(0.5 - 0.25 * 0.25, rel=1e-6) and float(dv_hi) < 0.0
 
 
-def test_straight_through_relaxation_keeps_the_forward_pass_and_gives_thresholds_a_derivative():
-    """Algorithm 1 with the relaxed backward pass (temperature 0.05): over 300 cycles of random factors and
-    poses the states and desired values are bitwise those of the discrete selection; the derivative of the
-    desired position in a_ft is exactly 0 without the relaxation and nonzero with it where a_f is near a_ft
-    (the task test decides between scanning and recovery there)."""
+def test_a_thresholds_pathwise_derivative_is_exactly_zero():
+    """Algorithm 1's thresholds enter only comparisons: at a state where a_f is near a_ft (the task test decides
+    between scanning and recovery there) the derivative of the desired values in a_ft is exactly 0, while the
+    desired pose itself jumps (recovery's set-point, not the scan's) when a_ft crosses a_f — the discontinuity
+    that only a zeroth-order estimate sees (tunespec.SWITCH_ONLY, engines.batch_estimator)."""
     path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
                           T=jnp.float32(8.0), known_at=jnp.float32(0.1), q1=jnp.float32(0.0))
     mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(0.2), q1_min=jnp.float32(-2.8),
-                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.05), or_grouped=jnp.float32(0.0),
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0), or_grouped=jnp.float32(0.0),
                           x2d_return=jnp.float32(1.0))
     th = fa.Thresholds(*(jnp.float32(x) for x in TH))
-
-    def run(relax):
-        def body(st, x):
-            f, p, t = x
-            st, des = modes.advance(st, fa.Factors(*f), th, mp, path, p=p, R=path.R, q1=jnp.float32(0.1),
-                                    patient_p=jnp.zeros(3), patient_R=jnp.eye(3), t=t, side=jnp.float32(1.0),
-                                    dt=1e-3, relax=relax)
-            return st, (st, des)
-        return jax.jit(lambda xs: jax.lax.scan(body, modes.init_state(path.p[0], path.R, jnp.float32(0.1)), xs)[1])
-
-    r = np.random.default_rng(0)
-    xs = (jnp.asarray(r.uniform(0, 1, (300, 5)) ** 3, jnp.float32),
-          jnp.asarray(path.p[0] + r.normal(0, 0.01, (300, 3)), jnp.float32), jnp.arange(300, dtype=jnp.float32) * 1e-3)
-    discrete, relaxed = run(0.0)(xs), run(0.05)(xs)
-    for a, b in zip(jax.tree_util.tree_leaves(discrete), jax.tree_util.tree_leaves(relaxed)):
-        np.testing.assert_array_equal(a, b)
-    assert len(set(np.asarray(discrete[0].mode).tolist())) >= 3, "the sequence visits several modes"
-
-    st0 = modes.init_state(path.p[0], path.R, jnp.float32(0.1))._replace(mode=jnp.int32(modes.SCANNING),
-                                                                         ho_t=jnp.float32(1.0))  # handed over
+    st0 = modes.init_state(path.p[0], path.R, jnp.float32(0.1))._replace(mode=jnp.int32(modes.SCANNING))
     far = path.p[0] + jnp.array([0.0, 0.0, 0.05])  # off track: only a_f > a_ft keeps the task modes
 
-    def des_z(a_ft, relax):
-        f = _f(a_p=1, a_f=0.52)
-        _, des = modes.advance(st0, f, th._replace(a_ft=a_ft), mp, path, p=far, R=path.R, q1=jnp.float32(0.1),
-                               patient_p=jnp.zeros(3), patient_R=jnp.eye(3), t=jnp.float32(1.0),
-                               side=jnp.float32(1.0), dt=1e-3, relax=relax)
-        return des.p[2]
+    def des(a_ft):
+        _, d = modes.advance(st0, _f(a_p=1, a_f=0.52), th._replace(a_ft=a_ft), mp, path, p=far, R=path.R,
+                             q1=jnp.float32(0.1), patient_p=jnp.zeros(3), patient_R=jnp.eye(3), t=jnp.float32(1.0),
+                             side=jnp.float32(1.0), dt=1e-3)
+        return d.p
 
-    assert float(jax.grad(des_z)(jnp.float32(0.5), 0.0)) == 0.0
-    # a higher a_ft fails the task test sooner: the weight moves from scanning's set-point to recovery's, 4 cm
-    # lower (the min-jerk's start), by σ'(0.4)/T = 4.8 per unit of a_ft at most
-    assert -0.2 < float(jax.grad(des_z)(jnp.float32(0.5), 0.05)) < -0.05
+    for a_ft in (0.3, 0.5, 0.51, 0.53, 0.7):
+        np.testing.assert_array_equal(jax.jacfwd(des)(jnp.float32(a_ft)), np.zeros(3))
+    jump = float(jnp.linalg.norm(des(jnp.float32(0.53)) - des(jnp.float32(0.51))))
+    assert jump > 0.04, "recovery starts at the current pose, 5 cm from the scan's set-point"

@@ -41,11 +41,10 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     static = config.static_keys()
     assert set(static) == {"scenario.duration", "run.stride", "sensing.camera_rate", "sensing.camera_latency",
                            "sensing.tau_e", "scenario.force_limit", "controller.damping", "scenario.solver_iterations",
-                           "run.physics", "run.warp_graph", "modes.relax_temperature"}
+                           "run.physics", "run.warp_graph"}
     base = plan.rollout_spec(config.Config(), scene)
     changes = {"scenario.duration": 2.0, "run.stride": 20, "sensing.camera_rate": 15.0, "sensing.camera_latency": 0.01,
-               "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda",
-               "modes.relax_temperature": 0.05}
+               "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda"}
     for key, value in changes.items():
         assert plan.rollout_spec(config.load(overrides={key: value}), scene) != base, key
     for key in ("controller.K2g", "factors.p", "scenario.push.prob", "run.seed"):  # not static

@@ -1,6 +1,7 @@
 """The GPU tuning protocol of sweeps/tune_gpu.yaml at a size the CPU finishes in a few minutes, with real
-rollouts: Algorithm 1 relaxed in the backward pass, the α-blended estimator, and every search method including
-CMA-ES with the gradient steps injected, then the held-out paired evaluation of every candidate."""
+rollouts: the α-blended estimator (the threshold zeroth-order alone), every search method including CMA-ES with
+the gradient steps injected at the gradient's training budget, then the held-out paired evaluation of every
+method's shipped candidate."""
 
 import csv
 import json
@@ -13,7 +14,7 @@ from hicjax import search, tune, tunespec
 from hicjax.config import EVENTS
 
 TINY = {"overrides": {"scenario.duration": 1.0, "scenario.known_at": [0.02, 0.02], "scenario.randomize_model": False,
-                      "modes.T_rec": 0.3, "run.stride": 5, "modes.relax_temperature": 0.05,
+                      "modes.T_rec": 0.3, "run.stride": 5,
                       **{f"scenario.{e}.prob": 0.0 for e in EVENTS}},
         "params": {"controller.K1g[2]": {"bounds": [0.4, 2.5]}, "thresholds.a_ft": {"bounds": [0.2, 0.8]}},
         "weights": {"force_err": 1.0, "incomplete": 1.0}, "target_force": 11.0, "settle": 0.7,
@@ -30,22 +31,31 @@ def protocol(tmp_path_factory):
 
 
 def test_the_protocol_end_to_end_with_the_remedies(protocol):
-    """Every step has a finite blended gradient with its α per parameter in history.csv; every method, the
-    hybrid included, has validated candidates and env-steps (the hybrid's count its gradient's rollouts); the
-    held-out table pairs all six candidates on the same scenarios."""
+    """Every step has a finite blended gradient with its α for the continuous parameter in history.csv (none for
+    the threshold); every method, the hybrid included, has validated candidates and the gradient's training
+    env-steps to within one of its generations (the hybrid's count its gradient's rollouts), as evaluation.json
+    reports them; the held-out table has every method's row, the ones that ship nothing at the base's numbers."""
     tu, out, res = protocol
     history = list(csv.DictReader(open(os.path.join(out, "history.csv"))))
     assert len(history) == 2
     for r in history:
         assert int(r["bad_rollouts"]) == 0 and np.isfinite(float(r["grad_norm"])) and float(r["grad_norm"]) > 0
-        for k in TINY["params"]:
-            assert 0.0 <= float(r[f"alpha[{k}]"]) <= 1.0
+        assert 0.0 <= float(r["alpha[controller.K1g[2]]"]) <= 1.0 and "alpha[thresholds.a_ft]" not in r
     assert set(res["searches"]) == {*search.METHODS, search.HYBRID}
     steps = tu.rollout_steps()
+    budget = res["result"]["env_steps"]
+    assert budget == 2 * 1 * (1 + 2 * 1) * steps
+    lam = search.population(tu)
+    evaluation = json.load(open(os.path.join(out, "evaluation.json")))
+    generation = {"random": 1, "grid": 1, "cmaes": lam, search.HYBRID: lam + 3}  # rollouts of one generation
+    for m, s in res["searches"].items():
+        assert s["validations"] and abs(s["env_steps"] - budget) <= generation[m] * steps, (m, s["env_steps"], budget)
+        assert evaluation["train_env_steps"][m] == s["env_steps"]
     hybrid = res["searches"][search.HYBRID]
-    assert hybrid["validations"] and hybrid["env_steps"] > hybrid["candidates"] * tu.batch * steps, \
-        "the injected gradients' rollouts count"
-    rows = json.load(open(os.path.join(out, "evaluation.json")))["rows"]
+    assert hybrid["env_steps"] > hybrid["candidates"] * tu.batch * steps, "the injected gradients' rollouts count"
+    rows = evaluation["rows"]
     assert [r["candidate"] for r in rows][0] == "base config" and len(rows) == 6
     assert all(r["n"] == 2 for r in rows)
+    for r in rows[1:]:
+        assert r["train_env_steps"] > 0 and (r["shipped"] or r["diff_mean"] == 0.0)
     assert os.path.getsize(os.path.join(out, "evaluation.png")) > 0

@@ -227,19 +227,42 @@ def test_mode_changes_respect_the_torque_rate_limit_with_the_handover(sim, event
 
 def test_tank_pays_for_the_literal_laws_set_point_switches(sim):
     """A push ends scanning and recovery starts; under the literal law the set-points switch at once.  The
-    controller-port passivity measure (tank.py) stays within the integrator's error with the tank on — full,
-    or nearly empty so that its gates act — and shows the injected energy with the tank off."""
-    from hicjax import tank
+    controller-port passivity measure (tank.py, every cycle) stays within the rollout's derived tolerance (the
+    sampled springs' uncovered error and the float books' rounding) with the tank on — full, or nearly empty so
+    that its gates act — and with the tank off the injected energy fails it by orders of magnitude."""
+    cfg = lambda over: config.apply_overrides(config.apply_overrides(
+        scripted(push=(3.0, 0.5, 12.0), grasp=(4.5, 1.0, 0.06)), LITERAL), over)
+    m = {}
+    for name, over in {"on": {}, "off": {"tank.enabled": False}, "low": {"tank.T0": 0.15, "tank.T_min": 0.1}}.items():
+        m[name] = metrics.rollout_metrics(sim(cfg(over)), cfg(over), 1e-3)
+    print({k: (r["passivity"], r["passivity_tol"], r["tank_min"]) for k, r in m.items()})
+    assert m["on"]["passive"] and m["low"]["passive"] and not m["off"]["passive"]
+    assert m["on"]["passivity_tol"] < 1e-4 and m["off"]["passivity"] > 1000 * m["off"]["passivity_tol"]
+    assert m["low"]["tank_min"] >= 0.1 - 1e-3, "the gates keep the tank at its floor"
+    assert m["low"]["transitions"] >= 2
 
-    cfg = lambda: config.apply_overrides(scripted(push=(3.0, 0.5, 12.0), grasp=(4.5, 1.0, 0.06)), LITERAL)
-    runs = {name: sim(config.apply_overrides(cfg(), over)) for name, over in {
-        "on": {}, "off": {"tank.enabled": False}, "low": {"tank.T0": 0.15, "tank.T_min": 0.1}}.items()}
-    measure = {k: float(tank.passivity_measure(tr.V_c, -tr.W_c)) for k, tr in runs.items()}
-    print("controller-port passivity measure [J]:", measure, "lowest tank [J]:", float(runs["low"].tank.min()))
-    assert measure["off"] > 0.05
-    assert measure["on"] <= metrics.PASSIVITY_TOL and measure["low"] <= metrics.PASSIVITY_TOL
-    assert float(runs["low"].tank.min()) >= 0.1 - 1e-3, "the gates keep the tank at its floor"
-    assert runs["low"].transitions.sum() >= 2
+
+def test_every_metric_is_the_same_for_any_stride(sim):
+    """The default mix's events in one 6 s rollout (the doctor approaches, touches the elbow, grasps the probe;
+    the patient pushes and leans: avoiding, contacting, recovery and guiding in turn) recorded every cycle and in
+    windows of 100: every metric agrees (the float sums to 1e-5), passivity and the tank's minimum exactly."""
+    events = dict(approach=(1.9, 0.8, 0.02), contact=(2.8, 0.6, 30.0), push=(3.5, 0.4, 15.0), lean=(5.3, 0.6, 0.015),
+                  grasp=(4.3, 0.6, 0.05))
+    out = {}
+    for stride in (1, 100):
+        cfg = config.apply_overrides(scripted(**events), {"run.stride": stride})
+        pl = plan.make_plan(cfg)
+        tr = batch.run_batch(pl.rollout, pl.params, pl.batch(1), strategy="loop")
+        out[stride] = metrics.rollout_metrics(rollout.Trajectory(*(np.asarray(x[0]) for x in tr)), cfg, 1e-3)
+    fine, coarse = out[1], out[100]
+    assert min(fine[f"time_{m}"] for m in ("avoiding", "contacting", "recovery", "guiding", "scanning")) > 0.2
+    assert np.isfinite(fine["null_leakage"]) and fine["force_peak"] > 15.0
+    for k in metrics.METRIC_NAMES:
+        if isinstance(fine[k], float):
+            np.testing.assert_allclose(coarse[k], fine[k], rtol=1e-5, atol=1e-9, err_msg=k)
+        else:
+            assert coarse[k] == fine[k], k
+    assert coarse["passivity"] == fine["passivity"] and coarse["tank_min"] == fine["tank_min"]
 
 
 def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, quiet):
@@ -325,8 +348,7 @@ def test_render_gif(tmp_path, run_dir):
 
 
 def test_failed_rollout_is_flagged_not_raised(quiet):
-    bad = quiet._replace(nonfinite=quiet.nonfinite.copy())
-    bad.nonfinite[100:] = True
+    bad = quiet._replace(nonfinite_t=np.where(quiet.t >= 1.0, quiet.t, np.inf))
     m = metrics.rollout_metrics(bad, scripted(), 1e-3)
     assert m["failed"] and m["failure"].startswith("NaN/inf state at t = 1.0")
     assert np.isnan(m["scan_force_mean"])
@@ -334,31 +356,51 @@ def test_failed_rollout_is_flagged_not_raised(quiet):
 
 def test_robot_interface_metrics_on_a_constructed_record(quiet):
     """would_stop, its time and joint, joint-velocity and reflex excursions, ISO margins: values planted in the
-    quiet scan's record (windows of 10 ms) come out as constructed; a failed rollout keeps its events."""
+    quiet scan's every-cycle record (windows of 10 ms) come out as constructed; a failed rollout keeps its
+    events."""
+    n = len(quiet.t)
+    at = lambda i, v, empty=0.0: np.where(np.arange(n) == i, v, empty)
     raw = np.zeros_like(quiet.raw_rate_peak)
     raw[250, 3], raw[251, 5] = 1500.0, 1200.0  # windows at 2.50 s and 2.51 s, joints 4 and 6
-    stops = np.zeros_like(quiet.would_stop_cycles)
-    stops[250], stops[251] = 2, 1
-    dq = np.zeros_like(quiet.dq_peak)
-    dq[10:13, 5] = 3.0  # joint 6 at 3 rad/s (limit 2.61) for 3 windows
-    tau_e = np.zeros_like(quiet.tau_e_peak)
-    tau_e[40, 6] = 18.0  # joint 7 at 1.5× its 12 N m reflex threshold
-    tr = quiet._replace(raw_rate_peak=raw, would_stop_cycles=stops, dq_peak=dq, tau_e_peak=tau_e,
-                        f_ext_peak=np.where(np.arange(len(quiet.t)) < 5, 25.0, 0.0),
-                        link_force_peak=np.where(np.arange(len(quiet.t)) == 7, 150.0, 0.0))
+    tr = quiet._replace(raw_rate_peak=raw, would_stop_cycles=at(250, 2) + at(251, 1),
+                        stop_t=np.minimum(at(250, 2.5031, np.inf), at(251, 2.5102, np.inf)),
+                        dq_ratio_peak=np.where((np.arange(n) >= 10) & (np.arange(n) < 13), 3.0 / 2.61, 0.1),
+                        dq_over_cycles=np.where((np.arange(n) >= 10) & (np.arange(n) < 13), 10, 0),
+                        reflex_tau_peak=at(40, 1.5), reflex_tau_cycles=at(40, 4),
+                        f_ext_peak=np.where(np.arange(n) < 5, 25.0, 0.0),
+                        reflex_force_cycles=np.where(np.arange(n) < 5, 10, 0), link_force_peak=at(7, 150.0))
     m = metrics.rollout_metrics(tr, scripted(), 1e-3)
     assert m["would_stop"] and m["would_stop_cycles"] == 3 and m["raw_rate_peak"] == 1500.0
-    assert m["would_stop_time"] == pytest.approx(float(quiet.t[250])) and m["would_stop_joint"] == 4
+    assert m["would_stop_time"] == pytest.approx(2.5031) and m["would_stop_joint"] == 4
     assert m["dq_ratio_peak"] == pytest.approx(3.0 / 2.61) and m["dq_over_time"] == pytest.approx(0.03)
-    assert m["reflex_tau_ratio_peak"] == pytest.approx(1.5) and m["reflex_tau_time"] == pytest.approx(0.01)
+    assert m["reflex_tau_ratio_peak"] == pytest.approx(1.5) and m["reflex_tau_time"] == pytest.approx(0.004)
     assert m["reflex_force_peak"] == 25.0 and m["reflex_force_time"] == pytest.approx(0.05)
     assert m["iso_hand_margin"] == pytest.approx(-10.0), "150 N on a hand: 10 N over ISO/TS 15066's 140 N"
     quiet_m = metrics.rollout_metrics(quiet, scripted(), 1e-3)
     assert not quiet_m["would_stop"] and np.isnan(quiet_m["would_stop_time"]) and quiet_m["dq_over_time"] == 0.0
-    failed = tr._replace(limit=np.where(np.arange(len(quiet.t)) > 300, True, False))
+    failed = tr._replace(limit_t=np.where(quiet.t > 3.0, quiet.t, np.inf))
     mf = metrics.rollout_metrics(failed, scripted(), 1e-3)
     assert mf["failed"] and mf["would_stop"] and mf["would_stop_joint"] == 4, "events are kept when a rollout fails"
-    assert np.isnan(mf["scan_force_mean"])
+    assert mf["failure"].startswith("joint limit at t = 3.0") and np.isnan(mf["scan_force_mean"])
+
+
+def test_null_leakage_and_force_change_on_constructed_events(quiet):
+    """A contacting event whose leak peaks 3 mm over a scanning mean of 1 mm scores 2 mm, and its true ᴱf_z
+    range [6, 13] N about a scanning mean of 10 N a change of 4 N; without null-space event cycles both are NaN
+    (the grasp's reach, hold and leave are left out in the record: rollout._masked)."""
+    n = len(quiet.t)
+    event = (np.arange(n) >= 300) & (np.arange(n) < 320)
+    modes_ = np.zeros((n, 6), np.int32)
+    modes_[:, modes.SCANNING] = np.where(event, 0, 10)
+    modes_[:, modes.CONTACTING] = np.where(event, 10, 0)
+    tr = quiet._replace(mode_cycles=modes_, null_cycles=np.where(event, 10, 0), scan_leak=np.where(event, 0.0, 0.01),
+                        null_leak_peak=np.where(event, 3e-3, -np.inf), scan_true_f=np.where(event, 0.0, 100.0),
+                        null_f_peak=np.where(event, 13.0, -np.inf), null_f_least=np.where(event, 6.0, np.inf))
+    m = metrics.rollout_metrics(tr, scripted(), 1e-3)
+    assert m["null_leakage"] == pytest.approx(2e-3) and m["null_force_change"] == pytest.approx(4.0)
+    assert m["time_contacting"] == pytest.approx(0.2)
+    none = metrics.rollout_metrics(tr._replace(null_cycles=np.zeros(n, np.int32)), scripted(), 1e-3)
+    assert np.isnan(none["null_leakage"]) and np.isnan(none["null_force_change"])
 
 
 def test_config_errors():

@@ -1,10 +1,10 @@
-"""Paired comparisons and intervals (hicjax.statistics) against hand-computed examples, and the study's
-metrics that isolate what they claim (null-space leakage) on constructed records."""
+"""Paired comparisons and intervals (hicjax.statistics) against hand-computed examples (the study's metrics on
+constructed records: tests/test_rollout.py)."""
 
 import numpy as np
 import pytest
 
-from hicjax import metrics, modes, statistics
+from hicjax import statistics
 
 pytestmark = pytest.mark.quick
 
@@ -30,30 +30,6 @@ def test_mean_interval():
     s = statistics.mean_interval([1.0, 2.0, 3.0, np.nan])
     assert s["n"] == 3 and s["mean"] == 2.0
     assert s["ci95"][1] - 2.0 == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-5)  # t(0.975, 2) s/√n
-
-
-def _modes(*spans, n=100):
-    m = np.full(n, modes.SCANNING)
-    for mode, a, b in spans:
-        m[a:b] = mode
-    return m
-
-
-def test_null_leakage_on_constructed_events():
-    """win = 10 ms.  A contacting event with a known extra displacement of 3 mm over a 1 mm scanning baseline
-    scores 2 mm; an avoiding episode right after guiding (the hand leaving the probe) scores NaN (no event);
-    a hand on the probe is excluded; no event at all is NaN."""
-    win = 0.01
-    leak = np.full(100, 1e-3)
-    leak[40:60] = 3e-3
-    m = _modes((modes.CONTACTING, 40, 60))
-    assert metrics.null_leakage(m, leak, np.zeros(100), win) == pytest.approx(2e-3)
-    m = _modes((modes.GUIDING, 10, 40), (modes.AVOIDING, 40, 44))
-    assert np.isnan(metrics.null_leakage(m, leak, np.zeros(100), win)), "the guiding exit is not a null-space event"
-    grasp = np.zeros(100)
-    grasp[40:60] = 5.0
-    assert np.isnan(metrics.null_leakage(_modes((modes.CONTACTING, 40, 60)), leak, grasp, win))
-    assert np.isnan(metrics.null_leakage(_modes(), leak, np.zeros(100), win))
 
 
 def test_paired_events_count_the_discordant_scenarios():

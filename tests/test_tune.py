@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import yaml
+from scipy.stats import norm
 
 from hicjax import engines, objective, search, selection, tune, tunespec
 from hicjax.config import EVENTS, ConfigError
@@ -346,6 +347,7 @@ def test_alpha_blend_on_the_production_path_picks_what_each_parameter_deserves()
     estimate = engines.batch_estimator(tu, "loop", grad_one=grad, value_one=value)
     b = tu.plan().batch(256, 3)
     slopes = [parts(k)[0] for k in np.asarray(b.keys)]
+    z_jump = float(tu.z0()["controller.K1g[2]"])
     errors = {"blend": [], "pathwise": []}
     for step in range(4):
         v, terms, g, n_bad, simulated, info = estimate(tu.z0(), b, step)
@@ -357,8 +359,9 @@ def test_alpha_blend_on_the_production_path_picks_what_each_parameter_deserves()
             truth, path_mean = SLOPE[k], np.mean([x[k] for x in slopes])
             errors["blend"].append(abs(float(g[k]) - truth))
             errors["pathwise"].append(abs(path_mean - truth))
-        assert info["alpha[controller.K1g[2]]"] == 0.0 and float(g["controller.K1g[2]"]) > 0.5, \
-            "the jump's smoothed slope (about the density of the c_i, 1 per unit of z)"
+        smoothed = np.mean([norm.pdf(z_jump - parts(k)[1], scale=0.3) for k in np.asarray(b.keys)])
+        assert info["alpha[controller.K1g[2]]"] == 0.0 and abs(float(g["controller.K1g[2]"]) - smoothed) < 0.25, \
+            "the slope of the objective smoothed by N(0, σ²): the mean Gaussian density at the rollouts' jumps"
         assert abs(float(g["thresholds.a_ft"]) - SLOPE["thresholds.a_ft"]) < 0.5, "zeroth order, not the made-up 123"
     assert np.median(errors["blend"]) < 1.5 * np.median(errors["pathwise"]) + 0.01, errors
 
