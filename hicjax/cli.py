@@ -10,7 +10,7 @@ import json
 import os
 import sys
 
-from hicjax.helpers import positive_int
+from hicjax.helpers import positive_float, positive_int
 
 
 def _cmd_scene(args: argparse.Namespace) -> int:
@@ -210,18 +210,18 @@ def main(argv: list[str] | None = None) -> int:
     if argv is None:
         argv = sys.argv[1:]
     compilation_cache()
-    if argv[:1] == ["render"] and "MUJOCO_GL" not in os.environ:
+    if argv[:1] == ["bench"]:  # its own argument parser (also `python -m hicjax.bench`)
+        from hicjax import bench
+
+        return bench.main(argv[1:])
+    args = _parser().parse_args(argv)  # bad arguments end here, before anything starts
+    if args.command == "render" and "MUJOCO_GL" not in os.environ:
         # mujoco fixes its GL backend when imported (hicjax imports it): start again with the backend chosen
         from hicjax.render import default_backend
 
         gl = default_backend()
         os.execve(sys.executable, [sys.executable, "-c", _RENDER_CHILD, *argv],
                   {**os.environ, "MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl})
-    if argv[:1] == ["bench"]:  # its own argument parser (also `python -m hicjax.bench`)
-        from hicjax import bench
-
-        return bench.main(argv[1:])
-    args = _parser().parse_args(argv)
     if args.distributed:
         import jax
 
@@ -288,7 +288,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")
     p.add_argument("--batches", default="16,64", help="comma-separated batch sizes (default 16,64)")
     p.add_argument("--repeats", type=positive_int, default=3, help="independent batches per size (default 3)")
-    p.add_argument("--h", type=float, default=0.05, help="central-difference step in z (default 0.05)")
+    p.add_argument("--h", type=positive_float, default=0.05, help="central-difference step in z (default 0.05)")
     p.add_argument("--params", default=None, help="comma-separated parameters to difference (default: all)")
     p.add_argument("--per-call", type=positive_int, default=None,
                    help="on a GPU, rollouts per compiled call of the finite differences (default 4096; more "
@@ -311,6 +311,8 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
         batches = [int(x) for x in args.batches.split(",")]
     except ValueError:
         raise config.ConfigError(f"--batches: expected comma-separated integers, got {args.batches!r}") from None
+    if min(batches) < 1:
+        raise config.ConfigError(f"--batches: every batch size must be >= 1, got {args.batches!r}")
     per_call = tunespec.GROUP_ROLLOUTS if args.per_call is None else args.per_call
     strategy = resolve_strategy(tu.base_cfg.run.strategy)
     if args.diagnose:
@@ -320,8 +322,8 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
         diagnose.run(tu, out, batches[0], args.h, strategy)
         print(f"diagnosis directory: {out} (diagnosis.csv, diagnosis.md, diagnosis.png)")
         return 0
-    if args.repeats < 2 or min(batches) < 1 or not args.h > 0 or per_call < 1:
-        raise config.ConfigError("gradcheck needs --repeats >= 2, batch sizes >= 1, --h > 0 and --per-call >= 1")
+    if args.repeats < 2:
+        raise config.ConfigError("gradcheck needs --repeats >= 2 (the spread between independent batches)")
     keys = args.params.split(",") if args.params else None
     unknown = set(keys or []) - {p.key for p in tu.params}
     if unknown:
@@ -339,7 +341,7 @@ def _tool_commands(sub) -> None:
     p.add_argument("run_dir", help="a run directory written by hicjax run")
     p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
     p.add_argument("--out", default=None, help="the GIF (default: RUN_DIR/rolloutI.gif)")
-    p.add_argument("--fps", type=float, default=20.0, help="frames per second of simulated time")
+    p.add_argument("--fps", type=positive_float, default=20.0, help="frames per second of simulated time")
     p.add_argument("--width", type=positive_int, default=320)
     p.add_argument("--height", type=positive_int, default=240)
     p.set_defaults(func=_cmd_render)

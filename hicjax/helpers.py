@@ -10,6 +10,7 @@ import difflib
 import hashlib
 import io
 import json
+import math
 import os
 import shutil
 import sys
@@ -151,6 +152,17 @@ def positive_int(text: str) -> int:
     if n < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
     return n
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return x
 
 
 def progress_printer(label: str, stream=sys.stderr, unit: str = "rollouts", clock=time.perf_counter):

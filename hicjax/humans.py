@@ -50,10 +50,14 @@ SWAY_HZ = 0.4
 
 
 class HumansState(NamedTuple):
-    """anchor: (3,) TCP position when the grasp began; grasped: () whether it has begun."""
+    """anchor: (3,) TCP position when the grasp began; grasped: () whether it has begun.  cf_u: () [m], cf_v: ()
+    [m/s]: the tissue's compression and the probe's velocity along the probe axis (toward the arm) of a perfectly
+    compliant arm resting on the neck (``compliant_probe``)."""
 
     anchor: jax.Array
     grasped: jax.Array
+    cf_u: jax.Array
+    cf_v: jax.Array
 
 
 class HandLink(NamedTuple):
@@ -72,7 +76,7 @@ class Humans(NamedTuple):
     Attributes:
       patient_p: (3,) the patient frame's origin [m] (to which the scan path is attached).  neck_q: (3,) the
         neck's displacement and neck_v: (3,) its rate, in the patient frame [m, m/s], which ``physics.advance``
-        drives the neck's joints with; neck_a: (3,) its acceleration [m/s²].  neck_origin: (3,) where the neck is, world [m] (the patient frame's origin
+        drives the neck's joints with.  neck_origin: (3,) where the neck is, world [m] (the patient frame's origin
         moved by the neck's displacement: what the camera sees the probe on).
       hands: ((3,), (3,)) left and right hand centres [m].
       hand_links: (HandLink, HandLink) of the two hands.
@@ -81,12 +85,13 @@ class Humans(NamedTuple):
         xfrc_applied).  tau_link: (7,) joint torque of the link contacts [N m].
       f_grasp: () hand–probe coupling force [N].  f_link: () doctor–link contact force [N].
       side: () ±1, the sign of Δ that turns joint 1 away from the nearer hand (``avoid_side``).
+      f_patient: () [N] the force the patient's motion alone would put on the neck under a perfectly compliant
+        arm (``compliant_probe``).
     """
 
     patient_p: jax.Array
     neck_q: jax.Array
     neck_v: jax.Array
-    neck_a: jax.Array
     neck_origin: jax.Array
     hands: tuple
     hand_links: tuple
@@ -97,6 +102,7 @@ class Humans(NamedTuple):
     f_grasp: jax.Array
     f_link: jax.Array
     side: jax.Array
+    f_patient: jax.Array
 
 
 REACH = 0.4  # [m] the doctor's hand comes in toward the arm from this far out on its side
@@ -149,7 +155,7 @@ def _grasping_hand(sc: Scenario, geo: Geometry, t, tcp, state: HumansState):
                           target + beside + (park_l - target - beside) * leave)
     left = jnp.where(g.on & (t_rel >= 0), jnp.where(hold, target + beside, hand_free), park_l)
     w_g = jnp.where(hold, smoothstep((t_rel - hold_start) / 0.1), 0.0)  # 0.1 s grip build-up
-    return left, w_g, target, HumansState(anchor=anchor, grasped=grasped)
+    return left, w_g, target, state._replace(anchor=anchor, grasped=grasped)
 
 
 def _arm_hand(sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics):
@@ -221,22 +227,50 @@ def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: ja
 
 def init(ctx: Context, sp, sig: Signals) -> tuple[HumansState, Signals]:
     """Nothing has begun; the humans parked (``parked``)."""
-    return HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False)), sig._replace(hum=parked(ctx.geo, sig.dec.kin))
+    z = jnp.zeros(())
+    return (HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False), cf_u=z, cf_v=z),
+            sig._replace(hum=parked(ctx.geo, sig.dec.kin)))
 
 
 def step(ctx: Context, state: HumansState, sp, sig: Signals) -> tuple[HumansState, Signals]:
-    """The humans of the cycle's scenario and time (``move``)."""
+    """The humans of the cycle's scenario and time (``move``), and the compliant counterfactual of the patient's
+    motion (``compliant_probe``) with the simulated tissue."""
     state, hum = move(state, sig.sc, ctx.geo, sig.t, sig.dec.kin, sig.qd)
-    return state, sig._replace(hum=hum)
+    neck_j = int(ctx.scene.mj.dof_jntid[ctx.scene.ids.neck_dof])
+    z_E = sig.dec.kin.R[:, 2]
+    v_in = -linalg.mm(linalg.mm(ctx.patient_R, hum.neck_v), z_E)  # the neck's velocity into the probe [m/s]
+    state, f_patient = compliant_probe(state, v_in, axis_mass(sig.dec, z_E), sig.model.jnt_stiffness[neck_j],
+                                       sig.model.dof_damping[ctx.scene.ids.neck_dof], ctx.dt)
+    return state, sig._replace(hum=hum._replace(f_patient=f_patient))
+
+
+def axis_mass(dec: dynamics.Decoupled, axis: jax.Array) -> jax.Array:
+    """[kg] the arm's apparent mass at the TCP along a unit axis (3,) with every other direction free,
+    1 / (aᵀ J_v M⁻¹ J_vᵀ a): the inertia a perfectly compliant arm still opposes to a push along it."""
+    Jz = linalg.mm(dec.kin.J1[:3].T, axis)
+    return 1.0 / jnp.maximum(linalg.mm(Jz, linalg.cho_solve(dec.M_chol, Jz[:, None])[:, 0]), 1e-9)
+
+
+def compliant_probe(state: HumansState, v_in: jax.Array, m: jax.Array, k: jax.Array, c: jax.Array, dt: float
+                    ) -> tuple[HumansState, jax.Array]:
+    """One step of a perfectly compliant arm (no stiffness, no damping; its apparent mass m [kg] along the probe
+    axis) resting on the neck's tissue (k [N/m], c [N s/m]) whose surface moves into the probe at v_in [m/s]:
+    the tissue's compression u and the probe's velocity v, semi-implicit Euler.  Returns (state, the tissue's
+    force on it [N] ≥ 0): what the patient's motion alone would press the neck with, which a real arm's
+    impedance adds to.  Left behind by a neck that moves away (u < 0), the probe is taken to rest on it again
+    (u = 0, v = v_in): the counterfactual carries no force without the patient's motion into it."""
+    f = jnp.maximum(k * state.cf_u + c * (v_in - state.cf_v), 0.0) * (state.cf_u > 0)
+    v = state.cf_v + dt * f / m
+    u = state.cf_u + dt * (v_in - v)
+    rest = u <= 0
+    return state._replace(cf_u=jnp.where(rest, 0.0, u), cf_v=jnp.where(rest, v_in, v)), f
 
 
 def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics, qd: jax.Array
          ) -> tuple[HumansState, Humans]:
     """The humans at time t [s] against the arm's current kinematics and joint velocity qd (7,)."""
     patient_R = jnp.asarray(geo.patient_R, float)
-    one = jnp.ones_like(t)
-    rate = lambda s: jax.jvp(lambda s_: patient_offset(sc, s_), (s,), (one,))
-    ((frame, neck_q), (_, neck_v)), (_, (_, neck_a)) = jax.jvp(rate, (t,), (one,))
+    (frame, neck_q), (_, neck_v) = jax.jvp(lambda s: patient_offset(sc, s), (t,), (jnp.ones_like(t),))
     patient_p = jnp.asarray(geo.patient_p, float) + linalg.mm(patient_R, frame)
     left, w_g, grasp_target, state = _grasping_hand(sc, geo, t, kin.p, state)
     right, push, push_at, pushing = _arm_hand(sc, geo, t, kin)
@@ -250,19 +284,20 @@ def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     com = kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
     neck_origin = jnp.asarray(geo.patient_p, float) + linalg.mm(patient_R, neck_q)
-    return state, Humans(patient_p=patient_p, neck_q=neck_q, neck_v=neck_v, neck_a=neck_a, neck_origin=neck_origin,
+    return state, Humans(patient_p=patient_p, neck_q=neck_q, neck_v=neck_v, neck_origin=neck_origin,
                          hands=hands, hand_links=hand_links, f_probe=f_probe, f_push=f_push, xfrc=xfrc, tau_link=tau_link,
-                         f_grasp=linalg.safe_norm(f_grasp), f_link=f_link, side=avoid_side(kin, hands))
+                         f_grasp=linalg.safe_norm(f_grasp), f_link=f_link, side=avoid_side(kin, hands),
+                         f_patient=jnp.zeros(()))
 
 
 def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
     """The humans before anything happens: the neck at rest, both hands parked, no forces."""
     hands = (jnp.asarray(geo.park[0]), jnp.asarray(geo.park[1]))
     z3, z = jnp.zeros(3), jnp.zeros(())
-    return Humans(patient_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3, neck_a=z3,
+    return Humans(patient_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3,
                   neck_origin=jnp.asarray(geo.patient_p, float), hands=hands,
                   hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, f_push=z3, xfrc=jnp.zeros(6),
-                  tau_link=jnp.zeros(7), f_grasp=z, f_link=z, side=avoid_side(kin, hands))
+                  tau_link=jnp.zeros(7), f_grasp=z, f_link=z, side=avoid_side(kin, hands), f_patient=z)
 
 
 def avoid_side(kin: dynamics.Kinematics, hands) -> jax.Array:

@@ -22,7 +22,8 @@ from hicjax import plots, tables
 from hicjax.helpers import read_csv
 
 STUDY_METRICS = (  # (metric, label, scale, unit)
-    ("force_peak", "peak ᴱf_z", 1.0, "N"),
+    ("force_peak", "peak ᴱf_z (F/T)", 1.0, "N"),
+    ("neck_force_peak", "peak probe–neck force", 1.0, "N"),
     ("scan_force_rms_err", "RMS ᴱf_z error scanning", 1.0, "N"),
     ("time_over_force_limit", "time over 20 N", 1.0, "s"),
     ("transition_tau_jump", "τ step at a mode change", 1.0, "N m"),
@@ -34,7 +35,7 @@ STUDY_METRICS = (  # (metric, label, scale, unit)
     ("link_force_peak", "doctor–link peak force", 1.0, "N"),
     ("guiding_effort", "guiding effort", 1.0, "N"),
     ("passivity", "passivity measure, controller port", 1.0, "J"),
-    ("passive", "passivity ≤ 10 mJ", 100.0, "% of rollouts"),
+    ("passive", "passivity within its tolerance", 100.0, "% of rollouts"),
     ("passivity_loop", "passivity measure, closed loop", 1.0, "J"),
     ("tank_min", "lowest tank energy", 1.0, "J"),
     ("raw_rate_peak", "peak raw τ̇ of the law", 1e-3, "kN m/s"),
@@ -108,6 +109,26 @@ def study_figure(points: list[dict], path: str,
     plots.plt.close(fig)
 
 
+def crossings_table(rows: list[dict], limit: float) -> str:
+    """Per variant: the rollouts whose F/T reading crossed the force limit, those whose probe–neck contact force
+    did, and of the latter the rollouts with over-limit time attributed to each cause (metrics.FORCE_CAUSES; a
+    rollout can count under several), from a sweep's rollouts.csv rows."""
+    from hicjax.metrics import FORCE_CAUSES
+
+    by = {}
+    for r in rows:
+        by.setdefault(r.get("variant", r.get("point")), []).append(r)
+    pos = lambda rs, k: sum(1 for r in rs if float(r[k] or 0.0) > 0.0)
+    head = (f"| variant | rollouts | F/T reading > {limit:g} N | neck contact > {limit:g} N | "
+            + " | ".join(f"of which {c}" for c in FORCE_CAUSES) + " | reading only (a push on the probe) |")
+    out = [head, "|---" * (5 + len(FORCE_CAUSES)) + "|"]
+    for v, rs in by.items():
+        out.append(f"| {v} | {len(rs)} | {pos(rs, 'time_over_force_limit')} | {pos(rs, 'time_neck_over_limit')} | "
+                   + " | ".join(str(pos(rs, f"neck_over_{c}")) for c in FORCE_CAUSES)
+                   + f" | {pos(rs, 'time_reading_only_over')} |")
+    return "\n".join(out)
+
+
 def _section_study(d: str, out: str, name: str) -> str:
     with open(os.path.join(d, "spec.yaml")) as fh:
         spec = yaml.safe_load(fh)
@@ -125,6 +146,11 @@ def _section_study(d: str, out: str, name: str) -> str:
     text = (f"### Study: {name} (`{d}`)\n\n{where}; mean ± half the 95 % interval over the rollouts that did not "
             f"fail (event metrics: over the rollouts with the event, their number in brackets).\n\n"
             f"{study_table(points, spec['rollouts'])}\n\n![{name}]({fig})\n")
+    if os.path.isfile(os.path.join(d, "rollouts.csv")):
+        limit = spec["base_config"]["scenario"]["force_limit"]
+        text += (f"\nRollouts crossing the {limit:g} N force limit, in the F/T reading and in the probe–neck contact, "
+                 f"the latter by cause (rollout.neck_force_causes):\n\n"
+                 f"{crossings_table(read_csv(os.path.join(d, 'rollouts.csv')), limit)}\n")
     if os.path.isfile(os.path.join(d, "paired.csv")):
         text += (f"\nPaired differences to `{points[0]['variant']}` on the same scenarios (mean [95 % interval], "
                  f"paired t; d = d_z effect size; n = pairs; bold: the interval excludes zero):\n\n"

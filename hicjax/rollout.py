@@ -176,24 +176,20 @@ def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
     return linalg.safe_norm(linalg.cho_solve(L, linalg.mm(J1, tau_e[:, None]))[:3, 0])
 
 
-def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float, patient_R: jax.Array) -> jax.Array:
+def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float) -> jax.Array:
     """(3,) bool, one cause set for a cycle whose probe–neck force f_neck [N] exceeds ``limit``: the patient, the
     doctor or the controller (``metrics.FORCE_CAUSES`` order).  Shares along the probe axis z_E: the patient's,
-    the force a perfectly compliant arm would still feel as the neck accelerates into the probe, its inertia
-    m_n = 1 / (z_Eᵀ J_v M⁻¹ J_vᵀ z_E) times that acceleration; the doctor's, the grasp's push on the probe into the
-    neck and the main-task part Z1 τ_link of a push on a link; the controller's, the rest.  The cycle is the
-    controller's when its share alone exceeds the limit, else the larger human share's."""
-    kin = dec.kin
-    z_E = kin.R[:, 2]
-    Minv_Jz = linalg.cho_solve(dec.M_chol, linalg.mm(kin.J1[:3].T, z_E)[:, None])[:, 0]
-    m_n = 1.0 / jnp.maximum(linalg.mm(linalg.mm(kin.J1[:3].T, z_E), Minv_Jz), 1e-9)  # [kg]
-    patient = m_n * jnp.maximum(-linalg.mm(linalg.mm(patient_R, hum.neck_a), z_E), 0.0)
+    the force the patient's motion alone would press the neck with under a perfectly compliant arm (its inertia
+    against the tissue: ``humans.compliant_probe``); the doctor's, the grasp's push on the probe into the neck and
+    the main-task part Z1 τ_link of a push on a link; the controller's, the rest.  The cycle is the controller's
+    when its share alone exceeds the limit, else the larger human share's."""
+    z_E = dec.kin.R[:, 2]
     doctor = jnp.maximum(linalg.mm(hum.f_probe - hum.f_push, z_E) + linalg.mm(linalg.mm(dec.Z1, hum.tau_link)[:3], z_E),
                          0.0)
-    controller = f_neck - patient - doctor
+    controller = f_neck - hum.f_patient - doctor
     over = f_neck > limit
     ctrl = over & (controller > limit)
-    return jnp.stack([over & ~ctrl & (patient >= doctor), over & ~ctrl & (patient < doctor), ctrl])
+    return jnp.stack([over & ~ctrl & (hum.f_patient >= doctor), over & ~ctrl & (hum.f_patient < doctor), ctrl])
 
 
 def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory:
@@ -235,7 +231,7 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
     reflex = linalg.fold(jnp.maximum, jnp.abs(y.tau_e) / rp.reflex_tau)
     bad_q = linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01))
     finite = linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel])))
-    neck_over = neck_force_causes(sig.dec, hum, y.f_neck, ctx.rs.force_limit, ctx.patient_R)
+    neck_over = neck_force_causes(sig.dec, hum, y.f_neck, ctx.rs.force_limit)
     count = lambda m: m.astype(jnp.int32)
     return dict(
         mode_cycles=count(jnp.arange(6) == mode), scan_f=where(scan, y.f_E[2], 0.0),

@@ -234,6 +234,9 @@ class Tune:
                 raise TuneError(f"weights: unknown term {k!r}; {suggest(k, TERMS, 2)}")
             _num(w, k, None, minimum=0.0)
         self.weights = {k: float(v) for k, v in w.items()}
+        if not any(self.weights.values()):
+            raise TuneError(f"weights: every weight is 0, so the objective would be identically 0; give at least one "
+                            f"of {list(TERMS)} a positive weight")
         self.target_force = _num(spec, "target_force", cfg.scenario.target_force, positive=True)
         self.settle = _num(spec, "settle", 0.0, minimum=0.0)
 
@@ -277,7 +280,8 @@ class Tune:
         se = _sub(spec, "search", ("grid", "population", "group", "hybrid"))
         keys = [p.key for p in self.params]
         self.grid = se.get("grid", keys[:2])
-        if not isinstance(self.grid, list) or not self.grid or set(self.grid) - set(keys):
+        if (not isinstance(self.grid, list) or not self.grid or not all(isinstance(k, str) for k in self.grid)
+                or set(self.grid) - set(keys)):
             raise TuneError(f"search.grid: expected a list of tuned parameters (of {keys}), got {self.grid!r}")
         self.population = _num(se, "population", 0, kind=int, minimum=0)  # CMA-ES λ (0: its default 4 + 3 ln d)
         self.hybrid = se.get("hybrid", False)  # also CMA-ES with the gradient steps injected (search.HYBRID)

@@ -53,8 +53,9 @@ def test_a_bad_override_stops_every_command_before_it_computes(capsys):
 
 
 def test_impossible_sizes_and_bad_files_are_refused_with_what_to_do(tmp_path, capsys):
-    """Batch sizes below 1, a duration whose record no host holds, a latency of a whole camera period and a
-    report input that is no bench file: each an error that names the value or the file, before any compile."""
+    """Batch sizes below 1, a duration whose record no host holds, a latency of a whole camera period, a report
+    input that is no bench file, a frame rate or FD step of 0 or below: each an error that names the value or the
+    file, before any compile."""
     for bad in ("0", "-1"):
         with pytest.raises(SystemExit) as e:
             cli.main(["bench", "--batch", bad])
@@ -67,6 +68,13 @@ def test_impossible_sizes_and_bad_files_are_refused_with_what_to_do(tmp_path, ca
     bad.write_text("{not json")
     assert cli.main(["report", str(bad), "--out", str(tmp_path / "rep")]) == 2
     assert f"{bad}: not a bench JSON file" in capsys.readouterr().err
+    # a frame rate or a difference step that is no positive number: argparse's one line, nothing written
+    for argv in (["render", str(tmp_path), "--fps", "0"], ["render", str(tmp_path), "--fps", "-5"],
+                 ["gradcheck", "sweeps/tune_cpu.yaml", "--diagnose", "--h", "0", "--out", str(tmp_path / "gc")]):
+        with pytest.raises(SystemExit) as e:
+            cli.main(argv)
+        assert e.value.code == 2 and "must be a finite number > 0" in capsys.readouterr().err, argv
+    assert not (tmp_path / "gc").exists()
 
 
 def test_progress_eta_leaves_the_compile_out():

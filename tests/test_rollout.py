@@ -130,12 +130,18 @@ def test_a_sneeze_on_the_probe_gives_a_n_no_null_space_torque(sim, quiet):
     because F_1e, moment included, goes through the observer's own lag.  Measured 0.74 N m; with the F/T
     force at the sensor's cut-off and its moment raw, 1.39 N m.  What remains is the probe's inertia, which the
     F/T sensor reads and the observer does not."""
-    tr = sim(scripted(sneeze=(3.0, 0.1, 0.02)))
+    cfg = scripted(sneeze=(3.0, 0.1, 0.02))
+    tr = sim(cfg)
     event = (tr.t > 2.9) & (tr.t < 4.0)
     assert tr.f_contact[event].max() > 20.0, "the sneeze presses the probe in"
     assert tr.tau_n_peak[event].max() < config.load().factors.tau_0 / 3
     assert tr.a[event, 3].max() < 0.002
     assert quiet.tau_n_peak[quiet.t > 2.0].max() < 0.15, "steady scanning: noise only"
+    # the neck, thrown 2 cm in 0.1 s into the probe, feels more than 20 N, and what crosses the limit is the force a
+    # perfectly compliant arm would still feel as its inertia is accelerated with the neck: the patient's
+    m = metrics.rollout_metrics(tr, cfg, 1e-3)
+    assert m["neck_force_peak"] > 20.0 and m["neck_over_patient"] > 0.0
+    assert m["neck_over_controller"] == 0.0 and m["neck_over_doctor"] == 0.0
 
 
 def test_head_turn_loses_contact_and_recovers(sim):
@@ -146,10 +152,16 @@ def test_head_turn_loses_contact_and_recovers(sim):
 
 
 def test_patient_push_raises_a_f_and_lowers_k1(sim, quiet):
+    """The patient pushes the probe back with 12 N: the F/T sensor, between flange and probe, reads the push on top
+    of the contact, which the probe–neck contact force does not carry (steady scanning: the two agree)."""
     tr = sim(scripted(push=(3.0, 0.5, 12.0)))
     sel = (tr.t > 3.1) & (tr.t < 3.5)
     assert tr.f_z[sel].max() > 15.0, "the F/T sensor feels the push"
     assert tr.a[sel, 2].max() > 0.8 and tr.K1[sel, 0].min() < 0.3 * 1500, "a_f attenuates k_d1"
+    hold = (tr.t > 3.2) & (tr.t < 3.3)
+    np.testing.assert_allclose(tr.f_z_peak[hold] - tr.neck_f_peak[hold], 12.0, atol=1.0)
+    steady = quiet.t > 2.5
+    np.testing.assert_allclose(quiet.neck_f_peak[steady], quiet.f_z_peak[steady], atol=0.3)
 
 
 def test_patient_lean_is_followed(sim):
@@ -242,6 +254,22 @@ def test_tank_pays_for_the_literal_laws_set_point_switches(sim):
     assert m["low"]["transitions"] >= 2
 
 
+def test_neck_force_causes_on_constructed_shares(scene):
+    """At the home pose, a 25 N probe–neck force: the patient's when the compliant counterfactual carries 10 N of
+    it (the controller's share, 15 N, alone stays under 20 N); the controller's when the patient's motion carries
+    only 2 N; the doctor's when the grasp pushes the probe 8 N into the neck; nothing below the limit."""
+    from hicjax import dynamics, humans
+
+    dec = dynamics.decouple(scene, jnp.asarray(scene.q_home), jnp.zeros(7))
+    hum = humans.parked(plan.make_plan(config.Config(), scene).geometry, dec.kin)
+    z_E = dec.kin.R[:, 2]
+    cause = lambda f, h: tuple(bool(x) for x in rollout.neck_force_causes(dec, h, jnp.float32(f), 20.0))
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(10.0))) == (True, False, False)
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0))) == (False, False, True)
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0), f_probe=8.0 * z_E)) == (False, True, False)
+    assert cause(15.0, hum._replace(f_patient=jnp.float32(10.0))) == (False, False, False)
+
+
 def test_every_metric_is_the_same_for_any_stride(sim):
     """The default mix's events in one 6 s rollout (the doctor approaches, touches the elbow, grasps the probe;
     the patient pushes and leans: avoiding, contacting, recovery and guiding in turn) recorded every cycle and in
@@ -275,6 +303,7 @@ def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, qui
     assert paper.K1[late, 2].mean() < 0.2 * quiet.K1[late, 2].mean()
     assert paper.f_z[late].mean() < 0.5 * quiet.f_z[late].mean()
     assert cancel.f_z[late].mean() > 1.5 * quiet.f_z[late].mean()
+
 
 
 def test_metrics_of_the_undisturbed_scan(quiet):

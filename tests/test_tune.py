@@ -70,6 +70,10 @@ def test_spec_errors(tmp_path):
         assert [p.switch_only for p in tu.params] == [True, False], switching
     with pytest.raises(ConfigError, match="search.grid"):
         tunespec.Tune({**base, "search": {"grid": ["factors.p"]}})
+    with pytest.raises(ConfigError, match="search.grid: expected a list of tuned parameters"):
+        tunespec.Tune({**base, "search": {"grid": [["controller.K2g"]]}})
+    with pytest.raises(ConfigError, match="every weight is 0"):
+        tunespec.Tune({**base, "weights": {"force_err": 0.0, "over_force": 0}})
     with pytest.raises(ConfigError, match="steps: must be >= 1"):
         tunespec.Tune({**base, "steps": 0})
     with pytest.raises(ConfigError, match="does not exist"):
