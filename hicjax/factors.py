@@ -126,3 +126,6 @@ class Thresholds(NamedTuple):
     eps: jax.Array
 
 
+def factor_params(cfg) -> FactorParams:
+    """The factor parameters of a config ``cfg`` as arrays."""
+    return FactorParams(**{k: jnp.asarray(getattr(cfg.factors, k), float) for k in FactorParams._fields})

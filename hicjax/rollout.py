@@ -62,7 +62,7 @@ class StudyParams(NamedTuple):
     paper_law: jax.Array  # () 1: the printed stiffness law (modes.stiffness_law)
     hard_switch: jax.Array  # () 1: thresholded factors in the stiffness schedule (modes.switching)
     an_compliance: jax.Array  # () 1: K2 drops with a_n (modes.an_compliance)
-    design_force: jax.Array  # () [N] the scan path lies at the design depth for this force (scenario.design_depth,
+    design_force: jax.Array  # () [N] the scan path lies at the design depth for this force (stiffness.design_depth,
     #                           from the rollout's own gains); 0: at scenario.path_depth as sampled
     per_mode: stiffness.PerMode  # fixed impedances per mode (modes.stiffness_law = per_mode)
 
@@ -283,7 +283,7 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
     ctx = Context.make(scene, geo, rs)
 
     def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
-        depth = scenario.design_depth(sp.design_force, geo.neck_k, sp.factors, sp.controller.K1g[2], rs.force_limit)
+        depth = stiffness.design_depth(sp.design_force, geo.neck_k, sp.factors, sp.controller.K1g[2], rs.force_limit)
         sc = scenario.at_depth(sc, depth)
         mx_sim = physics.simulated_model(scene, var)
         return record.scan(lambda c, k: cycle(ctx, c, sp, sc, mx_sim, key, k), initial(ctx, sp, sc, mx_sim, key),

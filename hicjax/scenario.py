@@ -90,41 +90,6 @@ def geometry(scene: Scene) -> Geometry:
         R_scan_n=R.T @ np.asarray(kin.R), link_geoms=tuple(links))
 
 
-def factor_params(cfg: Config) -> factors.FactorParams:
-    """The factor parameters of ``cfg`` as arrays."""
-    return factors.FactorParams(**{k: jnp.asarray(getattr(cfg.factors, k), float) for k in factors.FactorParams._fields})
-
-
-DESIGN_KNEE = 0.75  # the design depth is exact up to this fraction of its bound (depth_bound)
-
-
-def depth_bound(neck_k: float, K1z, force_limit: float):
-    """f_max (1/k_neck + 1/K1z) [m]: the path depth at which the main task at its full stiffness K1z [N/m]
-    (a_f = 0: the probe just back on the neck after losing contact) settles against the neck's spring k_neck
-    [N/m] at the patient's force limit f_max [N]."""
-    return force_limit * (1.0 / neck_k + 1.0 / K1z)
-
-
-def design_depth(f, neck_k: float, fp: factors.FactorParams, K1z, force_limit: float):
-    """Depth [m] of the scan path below the neck surface at which the default stiffness law settles at the
-    force f [N]: f = (1 − a_f(f)) K1z (δ − f/k_neck)  ⇒  δ = f/k_neck + f / ((1 − a_f(f)) K1z).  Traced in the
-    factor parameters and K1z [N/m] (the rollout applies it to each candidate's own gains, so the target does
-    not favour the defaults).
-
-    Bounded: a candidate whose a_f nearly vanishes the stiffness at the target force (a low f_0, a steep
-    exponent) would put the path metres inside the patient, and on a loss of contact the arm would drive
-    there.  δ is exact up to the knee h = DESIGN_KNEE · B of B = ``depth_bound`` and above it approaches B
-    smoothly (C¹: δ' = B − (B − h)² / (δ − 2h + B)), so the full-stiffness equilibrium never exceeds the force
-    limit; such a candidate then presses less than f, which the objective's force term sees.  The defaults
-    (18.9 mm against a knee of 25 mm at k_neck = 1000 N/m) are unchanged."""
-    raw = f / neck_k + f / ((1.0 - factors.a_f(jnp.asarray(f, float), fp)) * K1z)
-    B = depth_bound(neck_k, K1z, force_limit)
-    h = DESIGN_KNEE * B
-    over = raw > h
-    x = jnp.where(over, raw, h)  # the capped branch's derivative stays finite where it is not taken
-    return jnp.where(over, B - (B - h) ** 2 / (x - 2.0 * h + B), raw)
-
-
 def at_depth(sc: "Scenario", depth) -> "Scenario":
     """The scenario with its scan path lowered by ``depth`` [m] (sample_scenario draws it at the surface minus
     scenario.path_depth)."""
@@ -149,7 +114,7 @@ def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
         u = lambda kk, lohi: jax.random.uniform(kk, (), minval=lohi[0], maxval=lohi[1])  # U(low, high)
         events[name] = Event(on=jax.random.uniform(k_on) < ev.prob, t0=u(k_t0, ev.onset), dur=u(k_d, ev.duration),
                              mag=u(k_m, ev.magnitude), side=_side(jax.random.uniform(k_s)))
-    depth = sc.path_depth  # 0: the rollout sets the designed depth from its own parameters (design_depth)
+    depth = sc.path_depth  # 0: the rollout sets the designed depth from its own parameters (stiffness.design_depth)
     n = 21
     x = jnp.linspace(-0.5 * sc.scan_length, 0.5 * sc.scan_length, n)
     p_path = jnp.stack([x, jnp.zeros(n), jnp.full(n, geo.neck_radius - depth)], axis=1)

@@ -31,7 +31,7 @@ A spec::
 Parameters live in an unconstrained z: value = low + (high − low) σ(z) (linear) or
 exp(log low + (log high − log low) σ(z)) (log), so every step stays inside the box.  The loss replaces the
 tuned leaves of the plan's parameter pytree (``plan.with_values``).  The scan path's depth follows each
-candidate's own gains and a_f (``scenario.design_depth``, in the rollout) unless the base config fixes
+candidate's own gains and a_f (``stiffness.design_depth``, in the rollout) unless the base config fixes
 scenario.path_depth, so the defaults are not optimal by construction.
 """
 

@@ -45,11 +45,11 @@ CHILD = r"""
 import json, sys, tempfile
 import jax, jax.numpy as jnp, numpy as np
 jax.config.update("jax_enable_x64", True)
-from hicjax import batch, config, dynamics, engines, factors, plan, scenario, tune, tunespec
+from hicjax import batch, config, dynamics, engines, factors, plan, scenario, stiffness, tune, tunespec
 spec, tuning, target, h = json.loads(sys.argv[1])
 cfg0 = config.load(None, spec["overrides"])  # the path fixed at the base design's depth
-spec["overrides"]["scenario.path_depth"] = float(scenario.design_depth(
-    cfg0.scenario.target_force, plan.make_plan(cfg0).geometry.neck_k, scenario.factor_params(cfg0), cfg0.controller.K1g[2],
+spec["overrides"]["scenario.path_depth"] = float(stiffness.design_depth(
+    cfg0.scenario.target_force, plan.make_plan(cfg0).geometry.neck_k, factors.factor_params(cfg0), cfg0.controller.K1g[2],
     cfg0.scenario.force_limit))
 tu = tunespec.Tune(spec)
 pl = tu.plan()
@@ -63,7 +63,7 @@ zero = {"controller.K1g": jnp.float64(0.0)}
 at = lambda dz: float(jvp({"controller.K1g": z["controller.K1g"] + dz}, zero, *item)[0])
 fd = (at(h) - at(-h)) / (2 * h)
 cfg = tu.base_cfg
-a_f = float(factors.a_f(jnp.float64(target), scenario.factor_params(cfg)))
+a_f = float(factors.a_f(jnp.float64(target), factors.factor_params(cfg)))
 s_star = target / ((1.0 - a_f) * cfg.controller.K1g[2] * (cfg.scenario.path_depth - target / geo.neck_k))
 tu2 = tunespec.Tune({**spec, **tuning})
 def values(z_, b):  # the validation through the compiled jvp (zero tangent): no float64 value program to compile

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from typing import NamedTuple
 
-from hicjax import config, factors, plan, record, scenario
+from hicjax import config, factors, plan, record, scenario, stiffness
 from hicjax.config import ConfigError
 from hicjax.helpers import Counter, suggest
 
@@ -68,20 +68,20 @@ def test_the_scan_path_depth_follows_each_candidates_gains(scene):
     cfg = config.Config()
     pl = plan.make_plan(cfg, scene)
     assert float(pl.params.design_force) == cfg.scenario.target_force
-    fp = scenario.factor_params(cfg)
+    fp = factors.factor_params(cfg)
     f, k = cfg.scenario.target_force, pl.geometry.neck_k
     K1z = cfg.controller.K1g[2]
     f_max = cfg.scenario.force_limit
-    depth = lambda K: scenario.design_depth(f, k, fp, K, f_max)
+    depth = lambda K: stiffness.design_depth(f, k, fp, K, f_max)
     scale = 1.0 - float(factors.a_f(jnp.float32(f), fp))  # the default law's K1 scale at the target force
     assert float(depth(K1z)) == pytest.approx(f / k + f / (scale * K1z), rel=1e-6)
     assert float(jax.grad(depth)(jnp.float32(K1z))) == pytest.approx(-f / (scale * K1z ** 2), rel=1e-4)
     assert float(depth(2 * K1z)) < float(depth(K1z)), "a stiffer main task presses from a shallower path"
-    g_f0 = jax.grad(lambda f0: scenario.design_depth(f, k, fp._replace(f_0=f0), K1z, f_max))(fp.f_0)
+    g_f0 = jax.grad(lambda f0: stiffness.design_depth(f, k, fp._replace(f_0=f0), K1z, f_max))(fp.f_0)
     assert float(g_f0) < 0, "a higher f_0 keeps K1z stiffer at the target force, so the path lies shallower"
     fixed = plan.make_plan(config.load(overrides={"scenario.path_depth": 0.012}), scene)
     assert float(fixed.params.design_force) == 0.0
-    assert float(scenario.design_depth(0.0, k, fp, K1z, f_max)) == 0.0, "no design force: the sampled depth stays"
+    assert float(stiffness.design_depth(0.0, k, fp, K1z, f_max)) == 0.0, "no design force: the sampled depth stays"
     assert float(fixed.batch(1, 0).scenarios.path.p[0, :, 2].max()) == pytest.approx(pl.geometry.neck_radius - 0.012)
     assert float(pl.batch(1, 0).scenarios.path.p[0, :, 2].max()) == pytest.approx(pl.geometry.neck_radius)
 
@@ -95,11 +95,11 @@ def test_the_design_depth_is_bounded_smoothly_with_finite_derivatives_at_every_b
 
     cfg = config.Config()
     k, f, f_max = plan.make_plan(cfg, scene).geometry.neck_k, cfg.scenario.target_force, cfg.scenario.force_limit
-    fp0 = scenario.factor_params(cfg)
+    fp0 = factors.factor_params(cfg)
 
     def depth(K1z, f_0, p_scale_f):
         fp = fp0._replace(f_0=f_0, p_scale=fp0.p_scale.at[2].set(p_scale_f))
-        return scenario.design_depth(f, k, fp, K1z, f_max)
+        return stiffness.design_depth(f, k, fp, K1z, f_max)
 
     raw = lambda K1z, f_0, ps: f / k + f / (float(1.0 - factors.a_f(jnp.float32(f), fp0._replace(
         f_0=jnp.float32(f_0), p_scale=fp0.p_scale.at[2].set(ps)))) * K1z)
@@ -109,12 +109,12 @@ def test_the_design_depth_is_bounded_smoothly_with_finite_derivatives_at_every_b
     grad = jax.jit(jax.grad(depth, argnums=(0, 1, 2)))
     for K1z, f_0, ps in itertools.product((600.0, 3750.0), (6.0, 30.0), (0.4, 2.0)):
         args = tuple(jnp.float32(x) for x in (K1z, f_0, ps))
-        B = scenario.depth_bound(k, K1z, f_max)
+        B = stiffness.depth_bound(k, K1z, f_max)
         assert 0.0 < float(depth(*args)) < B
         assert all(np.isfinite(float(g)) for g in grad(*args)), (K1z, f_0, ps)
     # continuous and C¹ at the knee: just below and above it the value and slope agree
-    B = scenario.depth_bound(k, 1500.0, f_max)
-    h = scenario.DESIGN_KNEE * B
+    B = stiffness.depth_bound(k, 1500.0, f_max)
+    h = stiffness.DESIGN_KNEE * B
     f0_knee = [x for x in np.linspace(6.0, 12.0, 601) if raw(1500.0, x, 1.0) <= h][0]
     lo, hi = (float(depth(jnp.float32(1500.0), jnp.float32(x), jnp.float32(1.0))) for x in (f0_knee - 0.01, f0_knee))
     assert abs(hi - lo) < 1e-4

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import batch, config, experiment, factors, metrics, modes, plan, render, rollout, scenario
+from hicjax import batch, config, experiment, factors, metrics, modes, plan, render, rollout, scenario, stiffness
 
 DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
 
@@ -64,7 +64,7 @@ def test_undisturbed_scan_waits_recovers_and_scans(quiet):
     assert abs(f.mean() - 10.0) < 0.2 and np.ptp(f) < 0.5
     yield_ = np.linalg.norm(quiet.x1_err[late, :3], axis=1)
     np.testing.assert_allclose(yield_, f / quiet.K1[late, 2], atol=5e-4)
-    fp = scenario.factor_params(config.load())
+    fp = factors.factor_params(config.load())
     a_f = np.array([float(factors.a_f(jnp.float32(x), fp)) for x in quiet.f_z[late][::50]])
     np.testing.assert_allclose(quiet.a[late, 2][::50], a_f, atol=1e-5)  # a_f of the measured force
     assert np.all(np.diff(quiet.t_p[late]) > 0), "t_p advances while scanning"
@@ -479,7 +479,7 @@ def test_experiment1_start_matches_the_numpy_reference(scene, exp1_literal):
     cfg, tr = exp1_literal
     pl = plan.make_plan(cfg, scene)
     geo = pl.geometry
-    depth = scenario.design_depth(cfg.scenario.target_force, geo.neck_k, scenario.factor_params(cfg),
+    depth = stiffness.design_depth(cfg.scenario.target_force, geo.neck_k, factors.factor_params(cfg),
                                   cfg.controller.K1g[2], cfg.scenario.force_limit)  # as the rollout places it
     assert cfg.scenario.path_depth == 0.0
     sc = scenario.at_depth(batch.take(pl.batch(1), 0)[0], depth)
