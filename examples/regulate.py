@@ -5,8 +5,11 @@ import jax.numpy as jnp
 import numpy as np
 
 import hicjax
-from hicjax import config, controller, dynamics, plan, robot
-from hicjax.scene import mjx
+from hicjax.core import config
+from hicjax.sim import dynamics
+from hicjax.sim.scene import mjx
+from hicjax.control import controller, robot
+from hicjax.cycle import plan
 
 scene = hicjax.load_scene()
 home = dynamics.kinematics(scene, jnp.asarray(scene.q_home))

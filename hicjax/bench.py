@@ -7,7 +7,7 @@ In one process, for each batch size and execution strategy, it measures env-step
   (c) ``closed``     the full closed-loop cycle of a rollout (sensing, factors, modes, tank, law, mjx.step),
   (d) ``grad_fwd``, ``grad_rev``  one gradient of a tuning objective (two parameters, K1g and K2g) through a
                      rollout of the same horizon, forward and reverse engine, per simulated step,
-and, on a CPU, (e) ``reference``: the float64 NumPy law on native MuJoCo (hicjax.baselines.regulate: the law
+and, on a CPU, (e) ``reference``: the float64 NumPy law on native MuJoCo (hicjax.control.reference.regulate: the law
 regulating a pose, mj_step at 1 kHz), one environment per core — the alternative a CPU user would pick; it
 runs the law and the physics only, no sensing, factors or modes, so it flatters the reference.  Each figure is the median of ``--repeat`` timed
 runs after a warm-up (the warm-up's extra time is the compile time, reported apart), synchronized with
@@ -34,11 +34,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hicjax import config, dynamics, engines, robot, tables, tunespec
-from hicjax import controller as ctl
-from hicjax.helpers import positive_int
-from hicjax.plan import make_plan
-from hicjax.scene import init_data, load_scene, mjx
+from hicjax.core import config
+from hicjax.core.helpers import positive_int
+from hicjax.sim import dynamics
+from hicjax.sim.scene import init_data, load_scene, mjx
+from hicjax.control import controller as ctl, robot
+from hicjax.cycle.plan import make_plan
+from hicjax.study import tables
+from hicjax.tuning import engines, tunespec
 
 KINDS = ("bare", "controller", "closed", "grad_fwd", "grad_rev", "reference")
 
@@ -138,11 +141,11 @@ def _runner(kind: str, strategy: str, n: int, steps: int, pl, progs: dict, input
     """The runner of one kind at batch n; the reference is NumPy (not jitted), as is the CPU forward engine."""
     scene = pl.scene
     if kind == "reference":
-        from hicjax import baselines
+        from hicjax.control import reference
 
         K1, K2 = np.asarray(pl.params.controller.K1g, float), float(pl.params.controller.K2g)
         q0 = np.array(scene.q_home) + 0.1
-        return _Runner(lambda i: baselines.regulate(scene.mj, scene.ids.tcp_site, q0, steps, K1, K2,
+        return _Runner(lambda i: reference.regulate(scene.mj, scene.ids.tcp_site, q0, steps, K1, K2,
                                                     q_target=np.array(scene.q_home)), (np.arange(n),), strategy, jit=False)
     if kind in ("grad_fwd", "grad_rev"):
         grad, _ = engines.gradient_fn(tu, "forward" if kind == "grad_fwd" else "reverse",

@@ -10,11 +10,11 @@ import json
 import os
 import sys
 
-from hicjax.helpers import positive_float, positive_int
+from hicjax.core.helpers import positive_float, positive_int
 
 
 def _cmd_scene(args: argparse.Namespace) -> int:
-    from hicjax.scene import load_scene, summary
+    from hicjax.sim.scene import load_scene, summary
 
     info = summary(load_scene(args.scene))
     if args.json:
@@ -37,7 +37,7 @@ def _out(args, command: str, name: str) -> str:
     sweep or a tuning run, which rerunning the same command resumes."""
     import datetime
 
-    from hicjax.helpers import unique_path
+    from hicjax.core.helpers import unique_path
 
     if args.out:
         return args.out
@@ -49,15 +49,16 @@ def _out(args, command: str, name: str) -> str:
 def _split_config(items: list[str]) -> tuple[str | None, dict]:
     """`hicjax run [CONFIG] [KEY=VALUE ...]`: the config file (the first item, if it has no '=') and the
     overrides."""
-    from hicjax import config
+    from hicjax.core import config
 
     path = items[0] if items and "=" not in items[0] else None
     return path, config.parse_overrides(items[1:] if path else items)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from hicjax import config, experiment, tables
-    from hicjax.helpers import progress_printer
+    from hicjax.core import config
+    from hicjax.study import experiment, tables
+    from hicjax.core.helpers import Progress
 
     path, overrides = _split_config(args.items)
     if args.rollouts is not None:
@@ -69,7 +70,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = _out(args, "run", name)
     figure = "experiment2" if name == "experiment2" else "experiment1"
     note = f"hicjax run {path or '(embedded default)'}" + "".join(f" {k}={v!r}" for k, v in overrides.items())
-    rows, summary = experiment.run(cfg, out, progress=progress_printer(f"hicjax run {name}"), figure=figure,
+    progress = None if args.json else Progress(f"hicjax run {name}")  # quiet under --json and off a terminal
+    rows, summary = experiment.run(cfg, out, progress=progress, figure=figure,
                                    force=args.force, note=note)
     if args.json:
         print(json.dumps({"run_directory": out, **summary}, indent=2))
@@ -83,16 +85,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from hicjax import config, sweep, sweepspec, tables
-    from hicjax.helpers import progress_printer
+    from hicjax.core import config
+    from hicjax.study import sweep, sweepspec, tables
+    from hicjax.core.helpers import Progress
 
     sw = sweepspec.load(args.spec, chunk=args.chunk, rollouts=args.rollouts,
-                    overrides=config.parse_overrides(args.overrides))
+                        overrides=config.parse_overrides(args.overrides))
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = _out(args, "sweep", name)
     log = (lambda m: print(m, file=sys.stderr)) if args.json else print
     try:
-        summary = sweep.run(sw, out, progress=progress_printer(f"hicjax sweep {name}"), strategy=args.strategy,
+        progress = None if args.json else Progress(f"hicjax sweep {name}")
+        summary = sweep.run(sw, out, progress=progress, strategy=args.strategy,
                             force=args.force, log=log)
     except KeyboardInterrupt:
         print(f"\ninterrupted: the finished chunks are kept in {out}; rerun the same command to resume",
@@ -109,7 +113,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from hicjax import config, tune, tunespec
+    from hicjax.core import config
+    from hicjax.tuning import tune, tunespec
 
     tu = tunespec.load(args.spec, overrides=config.parse_overrides(args.overrides))
     name = os.path.splitext(os.path.basename(args.spec))[0]
@@ -130,11 +135,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     from hicjax import render
-    from hicjax.helpers import progress_printer
+    from hicjax.core.helpers import Progress
 
     out = args.out or os.path.join(args.run_dir, f"rollout{args.rollout}.gif")
     n = render.render(args.run_dir, args.rollout, out, fps=args.fps, width=args.width, height=args.height,
-                      progress=progress_printer("hicjax render", unit="frames"))
+                      progress=Progress("hicjax render", unit="frames", waiting="loading the run"))
     print(f"{n} frames ({n / args.fps:.1f} s at {args.fps:g} fps) written to {out}")
     return 0
 
@@ -295,7 +300,7 @@ def _parser() -> argparse.ArgumentParser:
                         "candidates per call cost little more while the cycle's latency sets the time)")
     p.add_argument("--diagnose", action="store_true",
                    help="per interaction type and objective term, pathwise against FD at h and h/4, and the tangent's "
-                        "growth over the horizon (hicjax/diagnose.py), on the first batch size")
+                        "growth over the horizon (hicjax/tuning/diagnose.py), on the first batch size")
     p.add_argument("--out", default=None, help="output directory (default runs/gradcheck-NAME)")
     p.set_defaults(func=_cmd_gradcheck)
     _tool_commands(sub)
@@ -303,8 +308,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_gradcheck(args: argparse.Namespace) -> int:
-    from hicjax import config, gradcheck, tunespec
-    from hicjax.batch import resolve_strategy
+    from hicjax.core import config
+    from hicjax.tuning import gradcheck, tunespec
+    from hicjax.cycle.batch import resolve_strategy
 
     tu = tunespec.load(args.spec, overrides=config.parse_overrides(args.overrides))
     try:
@@ -316,7 +322,7 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
     per_call = tunespec.GROUP_ROLLOUTS if args.per_call is None else args.per_call
     strategy = resolve_strategy(tu.base_cfg.run.strategy)
     if args.diagnose:
-        from hicjax import diagnose
+        from hicjax.tuning import diagnose
 
         out = _out(args, "gradcheck", "diagnose-" + os.path.splitext(os.path.basename(args.spec))[0])
         diagnose.run(tu, out, batches[0], args.h, strategy)

@@ -48,7 +48,7 @@ class SceneRenderer:
     def __init__(self, width: int, height: int, mocap_pos: np.ndarray):
         import mujoco
 
-        from hicjax.scene import load_scene
+        from hicjax.sim.scene import load_scene
 
         self.mujoco = mujoco
         scene = load_scene()

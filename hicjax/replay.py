@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from hicjax import modes
+from hicjax.control import modes
 
 
 def load_rollout(run_dir: str, rollout: int) -> dict:

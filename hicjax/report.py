@@ -18,8 +18,8 @@ import shutil
 import numpy as np
 import yaml
 
-from hicjax import plots, tables
-from hicjax.helpers import read_csv
+from hicjax.core.helpers import read_csv
+from hicjax.study import plots, tables
 
 STUDY_METRICS = (  # (metric, label, scale, unit)
     ("force_peak", "peak ᴱf_z (F/T)", 1.0, "N"),
@@ -113,7 +113,7 @@ def crossings_table(rows: list[dict], limit: float) -> str:
     """Per variant: the rollouts whose F/T reading crossed the force limit, those whose probe–neck contact force
     did, and of the latter the rollouts with over-limit time attributed to each cause (metrics.FORCE_CAUSES; a
     rollout can count under several), from a sweep's rollouts.csv rows."""
-    from hicjax.metrics import FORCE_CAUSES
+    from hicjax.study.metrics import FORCE_CAUSES
 
     by = {}
     for r in rows:

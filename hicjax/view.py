@@ -55,7 +55,7 @@ def view(run_dir: str, rollout: int = 0, *, speed: float = 1.0) -> int:
     import mujoco
     import mujoco.viewer
 
-    from hicjax.scene import load_scene
+    from hicjax.sim.scene import load_scene
 
     m = load_scene().mj
     d = mujoco.MjData(m)

@@ -18,7 +18,7 @@ import sys
 
 import yaml
 
-from hicjax import objective, search, selection, tunespec
+from hicjax.tuning import objective, search, selection, tunespec
 
 
 def pick(tune_dir: str) -> tuple[str, dict]:

@@ -5,7 +5,7 @@
 # of a_f (how sharply the main task softens under force), the hand-probe distance scale r_h (how early guiding
 # softens), pathwise (forward mode); Algorithm 1's force threshold a_ft, which moves only discrete mode
 # switches, zeroth-order (estimator: mixed).  The objective is the normalized safety-quality trade-off of
-# hicjax/objective.py (TERM_DOCS): each term its metric over a tolerance, hard limits (patient force limit,
+# hicjax/tuning/objective.py (TERM_DOCS): each term its metric over a tolerance, hard limits (patient force limit,
 # Franka's stop rate, joint limits) weigh 10, and the selection counts each one's events: a candidate that
 # crosses one in more validation rollouts than the defaults is never picked.
 #   hicjax tune sweeps/tune.yaml          # gradient, then random, grid and CMA-ES at the same env-steps

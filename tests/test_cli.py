@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 import yaml
 
-from hicjax import cli, config, view
-from hicjax.config import ConfigError
-from hicjax.helpers import claim_dir
+from hicjax.core import config
+from hicjax.core.config import ConfigError
+from hicjax.core.helpers import claim_dir
+from hicjax import cli, view
 
 
 def test_overrides_are_typed_as_yaml_and_validated_like_yaml_keys():
@@ -77,20 +78,32 @@ def test_impossible_sizes_and_bad_files_are_refused_with_what_to_do(tmp_path, ca
     assert not (tmp_path / "gc").exists()
 
 
-def test_progress_eta_leaves_the_compile_out():
-    """A first rollout done after a 50 s compile, then one a second: the ETA after the second is the 8 s the
-    remaining 8 need (elapsed / done would say 204 s)."""
+def test_progress_shows_the_compile_then_the_rollouts_and_never_nan():
+    """On a terminal: the wait is named before the first rollout ("compiling the rollout"), then the rollouts with
+    their count and rate; the ETA is unknown ("?") rather than NaN while it cannot be estimated; its rate counts
+    from the first rollout (the compile left out: tqdm's initial).  Not on a terminal (a log, CI): nothing."""
     import io
 
-    from hicjax.helpers import progress_printer
+    from hicjax.core.helpers import Progress
 
-    times = iter([0.0, 50.0, 51.0])
-    out = io.StringIO()
-    show = progress_printer("run", stream=out, clock=lambda: next(times))
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    out = Terminal()
+    show = Progress("hicjax run default", stream=out)
+    assert "hicjax run default: compiling the rollout…" in out.getvalue()
     show(1, 10)
-    assert "ETA    nan s" in out.getvalue()
-    show(2, 10)
-    assert out.getvalue().endswith("51.0 s elapsed, ETA    8.0 s")
+    assert show.bar.initial == 1, "the rate starts after the first rollout, which carried the compile"
+    for k in range(2, 11):
+        show(k, 10)
+    text = out.getvalue()
+    assert "10/10" in text and "nan" not in text.lower() and "rollout/s" in text
+    quiet = io.StringIO()
+    show = Progress("hicjax run default", stream=quiet)
+    show(1, 2)
+    show(2, 2)
+    assert quiet.getvalue() == ""
 
 
 def test_a_non_empty_out_is_refused_unless_forced(tmp_path, capsys):

@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import controller as ctl
-from hicjax import baselines, config, dynamics, plan, robot, sensing
-from hicjax.scene import mjx
+from hicjax.core import config
+from hicjax.sim import dynamics, sensing
+from hicjax.sim.scene import mjx
+from hicjax.control import controller as ctl, reference, robot
+from hicjax.cycle import plan
 from tests.conftest import random_arm_states
 
 pytestmark = pytest.mark.quick
@@ -105,11 +107,11 @@ def test_constant_gain_regulation_is_passive_at_the_controller_port(regulation):
 
 
 def test_reference_law_in_closed_loop_on_native_mujoco(scene, regulation):
-    """The float64 NumPy law on native MuJoCo (hicjax.baselines) from the same start: the joint trajectory
+    """The float64 NumPy law on native MuJoCo (hicjax.control.reference) from the same start: the joint trajectory
     of the JAX law on MJX (float32) follows it to 2e-3 rad over the first second, the torques to 0.5 N m."""
     q_jax, tau_jax = np.asarray(regulation.q), np.asarray(regulation.tau)
     p = default_params(scene)
-    q_ref, tau_ref = baselines.regulate(scene.mj, scene.ids.tcp_site, np.array(scene.q_home) + PERTURB, 1000,
+    q_ref, tau_ref = reference.regulate(scene.mj, scene.ids.tcp_site, np.array(scene.q_home) + PERTURB, 1000,
                                         np.asarray(p.K1g, float), float(p.K2g), q_target=np.array(scene.q_home))
     dq, dtau = np.abs(q_ref - q_jax[:1000]).max(), np.abs(tau_ref - tau_jax[:1000]).max()
     print(f"JAX/MJX vs NumPy/native over 1 s: max |Δq| {dq:.2e} rad, max |Δτ| {dtau:.2e} N m")
@@ -178,7 +180,7 @@ def law_at(scene):
     w = ‖cofactors(J1)‖ (the singularity measure), the Decoupled terms, and the commanded torque with the
     desired pose at the current one (no spring force), without (tau) and with (tau_lim) the joint-limit
     push-back, and the push-back itself (jl: τ_lim (7,), its potential V [J])."""
-    from hicjax import linalg
+    from hicjax.core import linalg
 
     params = plan.study_params(config.Config(), scene).controller
     q_lo, q_hi = (jnp.asarray(x, jnp.float32) for x in scene.mj.jnt_range[:7].T)
@@ -253,7 +255,7 @@ def test_derivatives_are_finite_at_a_free_axis(scene):
     it): the law's derivatives in the stiffness are finite (the damping takes √(K + ε), not √K, whose
     derivative is infinite at 0), for the paper's damping rule and the Λ-scaled one alike; so are the √k
     filter's at K = 0."""
-    from hicjax import stiffness
+    from hicjax.control import stiffness
 
     params = default_params(scene)
     q, qd = jnp.asarray(scene.q_home), jnp.full(7, 0.1)

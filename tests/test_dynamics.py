@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import dynamics
+from hicjax.sim import dynamics
 from tests.conftest import random_arm_states
 
 pytestmark = pytest.mark.quick
@@ -126,16 +126,17 @@ def test_null_space_basis_is_sign_continuous(x64):
 
 
 def test_reference_law_matches_the_jax_law(x64):
-    """hicjax.baselines (NumPy, mj_fullM / mj_jacSite, finite-difference ∂M/∂q and J̇1) against
+    """hicjax.control.reference (NumPy, mj_fullM / mj_jacSite, finite-difference ∂M/∂q and J̇1) against
     dynamics.decouple + controller.torque in float64 on random states and desired values: Λ, μ to 1e-5
     relative to their scale, τ to 1e-5 N m (the FD steps' truncation error); both damping rules, and the
     kinematic null-space ablation on the last two states."""
-    from hicjax import baselines
-    from hicjax import controller as ctl
+    from hicjax.control import reference
+    from hicjax.control import controller as ctl
 
     scene, decouple = x64
-    ref = baselines.Reference(scene.mj, scene.ids.tcp_site)
-    from hicjax import config, plan
+    ref = reference.Reference(scene.mj, scene.ids.tcp_site)
+    from hicjax.core import config
+    from hicjax.cycle import plan
 
     law = jax.jit(lambda dec, qd, q1, des, K1, K2, p: ctl.torque(dec, qd, q1, des, K1, K2, p))
     # the rollouts' form under controller.damping: paper (Λ1^½ not computed at all)
@@ -173,8 +174,8 @@ def _rot(w):
 
 
 def test_linalg_forms_match_lapack(x64):
-    """The fused small-matrix forms the decoupling uses (hicjax.linalg) against NumPy's LAPACK and einsum."""
-    from hicjax import linalg
+    """The fused small-matrix forms the decoupling uses (hicjax.core.linalg) against NumPy's LAPACK and einsum."""
+    from hicjax.core import linalg
 
     r = np.random.default_rng(7)
     for _ in range(3):

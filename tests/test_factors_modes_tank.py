@@ -6,9 +6,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hicjax import factors as fa
-from hicjax import modes, so3, tank
-from hicjax import stiffness as st
+from hicjax.core import so3
+from hicjax.control import factors as fa, modes, stiffness as st, tank
 
 pytestmark = pytest.mark.quick
 
@@ -293,7 +292,7 @@ def _point_mass(tp, K_of_k, pd_of_k, steps=1000, dt=1e-3, ff=0.0, x0=0.05):
     damping D = 2√10 and a feed-forward force ff [N] along x gated by the tank; semi-implicit Euler
     as MuJoCo's.  Returns the controller-port measure max_t [V_c − V_c(0) + Σ Δxᵀ F], the tank energy (steps,)
     and the applied K (steps,)."""
-    from hicjax.controller import Desired
+    from hicjax.core.signals import Desired
 
     D, R = 2.0 * jnp.sqrt(10.0), jnp.eye(3)
 
@@ -384,7 +383,7 @@ def test_rate_limiter_against_a_hand_computed_sequence():
     1000 N m/s, dt = 1 ms: at most 1 N m per cycle.  On joint 1 the gravity torque changes by 3 N m per cycle (a
     fast motion) under a constant user command: nothing is limited and its rate is 0, where a check on the
     torque with gravity would read 3,000 N m/s and stop."""
-    from hicjax import robot
+    from hicjax.control import robot
 
     tau_max = jnp.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
     raw = [0.0, 0.5, 3.0, 3.0, -1.0, 13.5]  # on joint 5 (limit 12 N m), no gravity there

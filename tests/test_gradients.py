@@ -22,7 +22,7 @@ import tempfile
 
 import pytest
 
-from hicjax.config import EVENTS
+from hicjax.core.config import EVENTS
 from tests.conftest import child
 
 DURATION, SETTLE, TARGET = 1.0, 0.7, 11.0  # [s], [s], [N]

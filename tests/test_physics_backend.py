@@ -6,11 +6,13 @@ import jax
 import numpy as np
 import pytest
 
-from hicjax import config, plan, tunespec
-from hicjax.batch import take
-from hicjax.config import ConfigError
-from hicjax import scene as scene_mod
-from hicjax.scene import is_warp
+from hicjax.core import config
+from hicjax.core.config import ConfigError
+from hicjax.sim import scene as scene_mod
+from hicjax.sim.scene import is_warp
+from hicjax.cycle import plan
+from hicjax.cycle.batch import take
+from hicjax.tuning import tunespec
 
 WARP = importlib.util.find_spec("warp") is not None
 

@@ -1,4 +1,4 @@
-"""Compiling a config (hicjax.plan), the windowed record (hicjax.record) and the shared helpers: what is static
+"""Compiling a config (hicjax.cycle.plan), the windowed record (hicjax.core.record) and the shared helpers: what is static
 and what is traced comes from the config's metadata; a tuned key replaces exactly its leaf; each record field
 is aggregated as it declares; the progress counter counts every item once under threads."""
 
@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 from typing import NamedTuple
 
-from hicjax import config, factors, plan, record, scenario, stiffness
-from hicjax.config import ConfigError
-from hicjax.helpers import Counter, suggest
+from hicjax.core import config, record
+from hicjax.core.config import ConfigError
+from hicjax.core.helpers import Counter, suggest
+from hicjax.control import factors, stiffness
+from hicjax.cycle import plan
 
 pytestmark = pytest.mark.quick
 
@@ -174,11 +176,11 @@ def test_suggest_names_close_keys_or_lists_the_valid_ones():
 def test_metrics_reference_and_tables_carry_units():
     import os
 
-    from hicjax import metrics, tables
+    from hicjax.study import metrics, tables
 
     here = os.path.dirname(os.path.abspath(__file__))
     with open(os.path.join(here, "..", "docs", "metrics.md")) as fh:
-        assert fh.read() == metrics.reference_markdown(), "docs/metrics.md is stale: python -m hicjax.metrics"
+        assert fh.read() == metrics.reference_markdown(), "docs/metrics.md is stale: python -m hicjax.study.metrics"
     s = {"n": 2, "mean": 1.0, "min": 0.5, "max": 1.5}
     text = tables.summary_table({**{k: s for k in tables.SUMMARY}, "rollouts": 2, "failed": 0, "wall_time_s": 1.0})
     for label in ("force_peak [N]", "scan_tracking_err [m]", "tau_rate_peak [N m/s]", "passivity [J]"):

@@ -10,8 +10,8 @@ import os
 import numpy as np
 import pytest
 
-from hicjax import search, tune, tunespec
-from hicjax.config import EVENTS
+from hicjax.core.config import EVENTS
+from hicjax.tuning import search, tune, tunespec
 
 TINY = {"overrides": {"scenario.duration": 1.0, "scenario.known_at": [0.02, 0.02], "scenario.randomize_model": False,
                       "modes.T_rec": 0.3, "run.stride": 5,

@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import batch, config, experiment, factors, metrics, modes, plan, render, rollout, scenario, stiffness
+from hicjax.core import config
+from hicjax.sim import scenario
+from hicjax.control import factors, modes, stiffness
+from hicjax.cycle import batch, plan, rollout
+from hicjax.study import experiment, metrics
+from hicjax import render
 
 DURATION = 6.0  # [s] every rollout of this module has this length, so one compile serves all
 
@@ -258,7 +263,7 @@ def test_neck_force_causes_on_constructed_shares(scene):
     """At the home pose, a 25 N probe–neck force: the patient's when the compliant counterfactual carries 10 N of
     it (the controller's share, 15 N, alone stays under 20 N); the controller's when the patient's motion carries
     only 2 N; the doctor's when the grasp pushes the probe 8 N into the neck; nothing below the limit."""
-    from hicjax import dynamics, humans
+    from hicjax.sim import dynamics, humans
 
     dec = dynamics.decouple(scene, jnp.asarray(scene.q_home), jnp.zeros(7))
     hum = humans.parked(plan.make_plan(config.Config(), scene).geometry, dec.kin)
@@ -469,12 +474,12 @@ def exp1_literal(scene):
 
 def test_experiment1_start_matches_the_numpy_reference(scene, exp1_literal):
     """The first 1.1 s of experiment 1 (waiting, then recovery's min-jerk toward the neck, before the
-    probe touches it) with hicjax.baselines' float64 NumPy law and its own waiting/min-jerk on native
+    probe touches it) with hicjax.control.reference' float64 NumPy law and its own waiting/min-jerk on native
     MuJoCo, from the same start and scan path: the JAX/MJX trajectory (float32, with sensor noise in the
     factors) follows it to 1e-4 rad and 0.02 N m (recorded every 10 ms; measured 2.3e-6 rad, 3.5e-4 N m)."""
     import mujoco
 
-    from hicjax import baselines
+    from hicjax.control import reference
 
     cfg, tr = exp1_literal
     pl = plan.make_plan(cfg, scene)
@@ -490,7 +495,7 @@ def test_experiment1_start_matches_the_numpy_reference(scene, exp1_literal):
     d0.mocap_quat[scene.ids.patient_mocap] = np.asarray(geo.patient_quat)
     steps = 1100
     K1, K2 = np.asarray(cfg.controller.K1g, float), float(cfg.controller.K2g)
-    q_ref, tau_ref = baselines.wait_then_recover(
+    q_ref, tau_ref = reference.wait_then_recover(
         scene.mj, scene.ids.tcp_site, d0, steps, K1, K2, known_at=float(sc.path.known_at), T_rec=cfg.modes.T_rec,
         p_target=neck_p + neck_R @ np.asarray(sc.path.p[0], float), R_target=neck_R @ np.asarray(sc.path.R, float))
     k = np.arange(9, steps, 10)  # the cycle each recorded window ends with

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import hicjax
-from hicjax import dynamics
-from hicjax.scene import mjx
+from hicjax.sim import dynamics
+from hicjax.sim.scene import mjx
 from tests.conftest import random_arm_states
 
 # float32 MJX vs float64 native MuJoCo: positions to 1e-5 m, inertia / forces to 1e-4 relative.
@@ -193,8 +193,8 @@ def test_import_is_quiet():
 def test_mjx_line_search_patch_is_still_needed(scene):
     """scene.patch_mjx_line_search floors the line search's curvature: without it, the gradient of one MJX step
     of the arm at rest under gravity compensation is NaN (mujoco-mjx 3.17); with it, finite.  When a new MJX
-    gives a finite gradient unpatched, this test fails: remove the patch (hicjax/scene.py)."""
-    from hicjax.scene import init_data, patch_mjx_line_search
+    gives a finite gradient unpatched, this test fails: remove the patch (hicjax/sim/scene.py)."""
+    from hicjax.sim.scene import init_data, patch_mjx_line_search
 
     d0 = init_data(scene)
     g = dynamics.gravity(scene, d0.qpos[:7])
@@ -216,7 +216,7 @@ def test_simulated_model_rederives_the_inverse_weights_of_a_varied_probe(scene):
     variation leaves them at the compiled values."""
     import copy
 
-    from hicjax import physics, scenario
+    from hicjax.sim import physics, scenario
 
     var = scenario.nominal_variation()._replace(probe_mass=jnp.float32(1.1))
     mx_sim = jax.jit(lambda v: physics.simulated_model(scene, v))(var)

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hicjax import sensing
+from hicjax.sim import sensing
 
 pytestmark = pytest.mark.quick
 

@@ -1,10 +1,10 @@
-"""Paired comparisons and intervals (hicjax.statistics) against hand-computed examples (the study's metrics on
+"""Paired comparisons and intervals (hicjax.study.statistics) against hand-computed examples (the study's metrics on
 constructed records: tests/test_rollout.py)."""
 
 import numpy as np
 import pytest
 
-from hicjax import statistics
+from hicjax.study import statistics
 
 pytestmark = pytest.mark.quick
 

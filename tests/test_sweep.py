@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 import yaml
 
-from hicjax import cli, experiment, metrics, plan, sweep, sweepspec
-from hicjax.scene import load_scene
-from hicjax.config import ConfigError
-from hicjax.helpers import read_csv
+from hicjax.core.config import ConfigError
+from hicjax.core.helpers import read_csv
+from hicjax.sim.scene import load_scene
+from hicjax.cycle import plan
+from hicjax.study import experiment, metrics, sweep, sweepspec
+from hicjax import cli
 
 QUIET = {"scenario.duration": 6.0, "scenario.known_at": [0.3, 0.3], "scenario.randomize_model": False,
          **{f"scenario.{e}.prob": 0.0 for e in ("push", "sway", "lean", "turn", "sneeze", "grasp", "approach",
@@ -145,7 +147,7 @@ def test_sweep_points_equal_separate_runs(grid, tmp_path):
 
 
 def test_best_yaml_is_a_config_hicjax_run_accepts(grid):
-    from hicjax import config
+    from hicjax.core import config
 
     sw, out, _, summary, _, _ = grid
     cfg = config.load(os.path.join(out, "best.yaml"))

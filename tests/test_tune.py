@@ -12,9 +12,9 @@ import pytest
 import yaml
 from scipy.stats import norm
 
-from hicjax import engines, objective, search, selection, tune, tunespec
-from hicjax.config import EVENTS, ConfigError
-from hicjax.tunespec import TuneError
+from hicjax.core.config import EVENTS, ConfigError
+from hicjax.tuning import engines, objective, search, selection, tune, tunespec
+from hicjax.tuning.tunespec import TuneError
 
 
 def quiet(duration, **extra):
@@ -295,7 +295,7 @@ def test_report_of_a_tuning_directory(tmp_path):
 def test_candidates_scored_together_match_one_at_a_time():
     """engines.over_candidates on vmap: 5 parameter sets in groups of 2 (the last padded) give each set's
     per-rollout values on the same rollouts, as one over_batch per set does."""
-    from hicjax.scenario import Batch
+    from hicjax.sim.scenario import Batch
 
     fn = lambda z, sc, var, key: (z["a"] * sc + z["b"] * var + key[0], {"term": z["a"] * sc})
     b = Batch(scenarios=jnp.arange(3.0), variations=jnp.array([1.0, -1.0, 2.0]), keys=jnp.ones((3, 2)))
@@ -493,7 +493,7 @@ def test_diagnosis_tells_a_smooth_term_from_a_jump(tmp_path):
     incomplete a jump H(a − s_i) at a rollout's own s_i.  Per interaction set the diagnosis finds the pathwise
     and FD gradients of force_err aligned (cos 1) and the FD consistent with itself; for incomplete the pathwise
     derivative is 0 while the FD sees the jump (no alignment); the tangent's growth is what the tangent says."""
-    from hicjax import diagnose
+    from hicjax.tuning import diagnose
 
     tu = tunespec.Tune({"overrides": quiet(1.0), "params": {"controller.K2g": {"bounds": [10.0, 100.0]},
                         "factors.f_0": {"bounds": [6.0, 30.0]}}, "weights": {"force_err": 1.0, "incomplete": 1.0}})
@@ -531,7 +531,8 @@ def test_diagnosis_tells_a_smooth_term_from_a_jump(tmp_path):
 def test_the_front_of_several_tunings(tmp_path):
     """The Pareto test on hand-made points, and hicjax report on two tuning directories (two weightings): a
     trade-off section whose front leaves out the candidate with more force-limit crossings than its base."""
-    from hicjax import plots, report
+    from hicjax.study import plots
+    from hicjax import report
 
     pts = np.array([[1.0, 5.0], [2.0, 2.0], [3.0, 1.0], [2.5, 2.5], [1.0, 6.0]])
     np.testing.assert_array_equal(plots.pareto(pts), [True, True, True, False, False])

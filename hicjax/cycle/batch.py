@@ -1,0 +1,151 @@
+"""Batch execution: many rollouts of one compiled rollout function, on whatever devices there are.
+
+``run_items`` runs item i = (params[i], batch[i]) for every i: "vmap" compiles one batched program whose item
+axis is sharded over all devices (those of every process under ``jax.distributed``) with ``jax.sharding`` —
+the way on GPUs; "loop" compiles one unbatched rollout and dispatches it per item from a thread per CPU core —
+the fastest on CPUs, where a vmapped mjx.step runs ~100× slower per environment (docs/performance.md);
+"auto" picks by backend.  Compiled forms are cached per rollout function, so every batch, run and sweep of
+one RolloutSpec in a process shares one compile.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hicjax.core.helpers import Counter
+from hicjax.sim.scenario import Batch
+
+STRATEGIES = ("auto", "vmap", "loop")
+
+
+def take(batch: Batch, i: int) -> tuple:
+    """(scenario, variation, key) of rollout i of the batch."""
+    return jax.tree_util.tree_map(lambda x: x[i], (batch.scenarios, batch.variations, batch.keys))
+
+
+def broadcast_params(sp, n: int):
+    """The same parameter pytree for n items (a leading axis of size n on every leaf)."""
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n, *jnp.shape(x))), sp)
+
+
+_JITTED: dict = {}  # (id(rollout), strategy) -> (rollout, jitted): the rollout is kept so its id stays unique
+
+
+def jitted(rollout: Callable, strategy: str) -> Callable:
+    """The jitted form of a rollout function: "vmap" takes (params, scenarios, variations, keys) with a leading
+    item axis on each, "loop" one item.  Both return the Trajectory only."""
+    key = (id(rollout), strategy)
+    if key not in _JITTED:
+        f = lambda sp, sc, var, k: rollout(sp, sc, var, k)[1]
+        _JITTED[key] = (rollout, jax.jit(jax.vmap(f) if strategy == "vmap" else f))
+    return _JITTED[key][1]
+
+
+def resolve_strategy(strategy: str) -> str:
+    if strategy == "auto":
+        return "loop" if jax.default_backend() == "cpu" else "vmap"
+    if strategy not in STRATEGIES:
+        raise ValueError(f"unknown strategy {strategy!r}; use one of {list(STRATEGIES)}")
+    return strategy
+
+
+def batch_sharding(devices=None):
+    """A NamedSharding that splits axis 0 over ``devices`` (default: all local and remote JAX devices)."""
+    devices = list(devices) if devices is not None else jax.devices()
+    mesh = jax.sharding.Mesh(np.array(devices), ("batch",))
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch"))
+
+
+def to_host(x: jax.Array) -> np.ndarray:
+    """The whole of a (possibly sharded) array as NumPy, on every process: with several processes
+    (``jax.distributed``), each holds only its devices' shards and they are gathered first."""
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        return np.asarray(multihost_utils.process_allgather(x, tiled=True))
+    return np.asarray(x)
+
+
+COMPILE_S: dict = {}  # (id(rollout), shapes) -> seconds its batched program took to compile (or load from cache)
+_COMPILED: dict = {}  # the same key -> (rollout, compiled program); the rollout is kept so its id stays unique
+
+
+def _compiled_vmap(rollout, args):
+    """The batched program for these (padded, sharded) arguments, compiled ahead of time once, so its compile
+    time is measured apart from its runs (COMPILE_S)."""
+    leaves = jax.tree_util.tree_leaves(args)
+    key = (id(rollout), jax.tree_util.tree_structure(args), tuple((x.shape, str(x.dtype)) for x in leaves))
+    if key not in _COMPILED:
+        t0 = time.perf_counter()
+        _COMPILED[key] = (rollout, jitted(rollout, "vmap").lower(*args).compile())
+        COMPILE_S[key] = time.perf_counter() - t0
+    return _COMPILED[key][1]
+
+
+def dispatch_vmap(rollout, args, n, devices, pad_to) -> Callable:
+    """Starts the batched program on the devices and returns without waiting: a function that waits and
+    returns the Trajectory as host arrays (the host can compute on the previous chunk meanwhile)."""
+    size = max(n, pad_to or 0)
+    size += (-size) % len(devices)  # the sharded axis divides evenly
+    args = jax.tree_util.tree_map(
+        lambda x: np.concatenate([np.asarray(x), np.repeat(np.asarray(x)[-1:], size - n, 0)]), args)
+    args = jax.device_put(args, batch_sharding(devices))
+    out = _compiled_vmap(rollout, args)(*args)
+    return lambda: jax.tree_util.tree_map(lambda x: to_host(x)[:n], out)
+
+
+def _run_loop(rollout, args, n, devices, counter: Counter):
+    f = jitted(rollout, "loop")
+    results: list = [None] * n
+
+    def one(i):
+        item = jax.device_put(jax.tree_util.tree_map(lambda x: x[i], args), devices[i % len(devices)])
+        results[i] = jax.tree_util.tree_map(np.asarray, f(*item))
+        counter.add()
+
+    one(0)  # compiles once, before the threads start
+    with ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, n - 1))) as pool:
+        list(pool.map(one, range(1, n)))
+    return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *results)
+
+
+def run_items(rollout: Callable, sps, batch: Batch, *, strategy: str = "auto",
+              progress: Callable[[int, int], None] | None = None, devices=None, pad_to: int | None = None):
+    """Runs item i = (sps[i], batch[i]) for every i and stacks the Trajectories on axis 0 (NumPy arrays);
+    every process gets the whole result.  ``strategy``: see the module docstring.  ``devices``: default all.
+    pad_to: (vmap) pad the item axis to this size so batches of varying size share one compile."""
+    return start_items(rollout, sps, batch, strategy=strategy, progress=progress, devices=devices, pad_to=pad_to)()
+
+
+def start_items(rollout: Callable, sps, batch: Batch, *, strategy: str = "auto",
+                progress: Callable[[int, int], None] | None = None, devices=None, pad_to: int | None = None
+                ) -> Callable:
+    """``run_items`` in two halves: starts the work and returns a function that waits for it and returns the
+    stacked Trajectories.  With "vmap" the devices compute while the caller goes on; "loop" runs at once."""
+    n = batch.keys.shape[0]
+    strategy = resolve_strategy(strategy)
+    devices = list(devices) if devices is not None else jax.devices()
+    args = (sps, batch.scenarios, batch.variations, batch.keys)
+    if strategy == "vmap":
+        wait = dispatch_vmap(rollout, args, n, devices, pad_to)
+
+        def result():
+            traj = wait()
+            if progress:
+                progress(n, n)
+            return traj
+        return result
+    traj = _run_loop(rollout, args, n, devices, Counter(n, progress))
+    return lambda: traj
+
+
+def run_batch(rollout: Callable, sp, batch: Batch, **kw):
+    """Every rollout of the batch under the same parameters (see run_items for the keywords)."""
+    return run_items(rollout, broadcast_params(sp, batch.keys.shape[0]), batch, **kw)

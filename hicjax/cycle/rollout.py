@@ -1,0 +1,276 @@
+"""The closed loop: one control cycle as a pipeline of stages and a rollout of all cycles.
+
+    physics.read → humans → sensing → factors → modes → stiffness → tank.apply → controller → tank.inject
+    → robot → physics.step → sensing.observe → tank.settle → record
+
+Every stage has one signature, ``state, sig = stage.step(ctx, state, sp, sig)`` (``signals``): its own state
+(``None`` for the stateless factors, stiffness and controller), the StudyParams, and the Signals record of what
+the stages before it computed in this cycle.  ``CYCLE`` lists them; ``initial`` is their ``init``s in the same
+order, and the cycle's ``Trajectory`` record is made from the new states and the signals.  ``record.scan`` runs
+the cycles and folds the records into windows of ``stride`` cycles.
+
+Timing of one cycle k (t = k dt): the arm state (q, q̇) is read from the simulator; the F/T reading and the
+simulator's constraint forces are those of the step just taken (one cycle old, as on a real 1 kHz loop);
+the torque computed now is applied during the next step.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from hicjax.core import linalg, record
+from hicjax.core.record import Count, Last, Least, Mean, Peak, Sum
+from hicjax.core.signals import Context, Signals
+from hicjax.core.world import Geometry, ModelVariation, RolloutSpec, Scenario, Scene
+from hicjax.sim import humans, physics, scenario, sensing
+from hicjax.sim.scene import mjx
+from hicjax.control import controller as ctl, factors, modes, robot, stiffness, tank
+
+CONFOUND_S = 0.5  # [s] cycles this close to the doctor's grasp (reach, hold, leave) are not null-space events
+
+
+class StudyParams(NamedTuple):
+    """Every traced parameter of a rollout, as one pytree; a continuous config field ``section.name`` is the
+    leaf at the same path (``plan.study_params`` builds it)."""
+
+    controller: ctl.ControllerParams
+    factors: factors.FactorParams
+    thresholds: factors.Thresholds
+    modes: modes.ModeParams
+    tank: tank.TankParams
+    sensing: sensing.SensingParams
+    robot: robot.RobotParams
+    paper_law: jax.Array  # () 1: the printed stiffness law (modes.stiffness_law)
+    hard_switch: jax.Array  # () 1: thresholded factors in the stiffness schedule (modes.switching)
+    an_compliance: jax.Array  # () 1: K2 drops with a_n (modes.an_compliance)
+    design_force: jax.Array  # () [N] the scan path lies at the design depth for this force (stiffness.design_depth,
+    #                           from the rollout's own gains); 0: at scenario.path_depth as sampled
+    per_mode: stiffness.PerMode  # fixed impedances per mode (modes.stiffness_law = per_mode)
+
+
+class Carry(NamedTuple):
+    """The stages' states, carried from cycle to cycle (the stateless stages have none)."""
+
+    d: mjx.Data
+    humans: humans.HumansState
+    sensing: sensing.SensingState
+    mode: modes.ModeState
+    tank: tank.TankState
+    robot: robot.RobotState
+
+
+# The cycle: (stage, the Carry field of its state or None); each is called as state, sig = stage(ctx, state, sp, sig)
+CYCLE = ((physics.read, "d"), (humans.step, "humans"), (sensing.step, "sensing"), (factors.step, None),
+         (modes.step, "mode"), (stiffness.step, None), (tank.apply, "tank"), (ctl.step, None),
+         (tank.inject, "tank"), (robot.step, "robot"), (physics.step, "d"), (sensing.observe, "sensing"),
+         (tank.settle, "tank"))
+# The stages' inits in the same order: state, sig = init(ctx, sp, sig)
+INIT = ((physics.init, "d"), (humans.init, "humans"), (sensing.init, "sensing"), (factors.init, None),
+        (modes.init, "mode"), (stiffness.init, None), (tank.init, "tank"), (robot.init, "robot"))
+
+
+class Trajectory(NamedTuple):
+    """One record per window of ``stride`` cycles (``record.scan``): ``Last`` fields hold the window's last
+    cycle, ``Peak`` its maximum, ``Least`` its minimum, ``Count`` and ``Sum`` its sum, ``Mean`` its mean.
+    Shapes (T,) or (T, n).  The fields after ``mocap_pos`` fold every cycle's value of a masked quantity (−inf or
+    inf where the mask is off), so the metrics read from them are the same for any stride (``metrics``)."""
+
+    t: Last  # [s]
+    mode: Last  # int32
+    a: Last  # (T, 5) a_h, a_p, a_f, a_n, a_b
+    K1: Last  # (T, 6) applied main-task stiffness
+    K2: Last  # (T,)
+    x1_err: Last  # (T, 6)
+    x2_err: Last  # (T,)
+    p: Last  # (T, 3) TCP position
+    p_d: Last  # (T, 3) desired TCP position
+    f_z: Last  # (T,) ᴱf_z as measured [N]
+    f_contact: Last  # (T,) true probe–neck normal force proxy: ᴱf_z without noise [N]
+    t_p: Last  # (T,) task progress [s]
+    tank: Last  # (T,) tank energy [J]
+    H: Last  # (T,) closed-loop storage ½ q̇ᵀMq̇ + V_c [J]
+    E_port: Last  # (T,) energy supplied through the ports [J]
+    V_c: Last  # (T,) the controller's storage: the springs, the joint-limit potential (+ tank when on) [J]
+    W_c: Last  # (T,) work the law has delivered to the arm before this cycle [J]
+    tau: Last  # (T, 7)
+    q1: Last  # (T,)
+    f_z_peak: Peak  # (T,) max ᴱf_z (true) in the window
+    tau_rate_peak: Peak  # (T,) max |τ̇_d| of the user command sent (without gravity) [N m/s]
+    tau_jump_peak: Peak  # (T,) max |τ_d,k − τ_d,k−1| over the cycles with a mode change [N m]
+    link_force_peak: Peak  # (T,) max doctor–link force [N]
+    clearance: Least  # (T,) least true distance of the doctor's hands to the arm's links [m]
+    leak: Peak  # (T,) ‖p̃ − F1,pos / K1,pos‖: the TCP error beyond the main task's compliant yield to the true
+    #             external wrench's main-task part F1 = Z1 τ_e (its static displacement) [m]
+    grasp_force: Mean  # (T,) hand–probe coupling force [N]
+    over_limit_cycles: Count  # (T,) cycles with f_contact above the force limit
+    sat_cycles: Count  # (T,) cycles with a saturated joint torque
+    transitions: Count  # (T,) mode changes in the window
+    raw_rate_peak: Peak  # (T, 7) max |Δτ_d,raw| / dt of the law's own command without gravity, per joint [N m/s]
+    would_stop_cycles: Count  # (T,) cycles whose raw command rate exceeds robot.TAU_RATE_STOP on some joint
+    q_excursion_peak: Peak  # (T,) largest excursion of a joint beyond its range [rad]
+    tau_n_peak: Peak  # (T,) max ‖τ̂_e − J1ᵀ F_1e‖, the null-space torque a_n sees [N m]
+    f_ext_peak: Peak  # (T,) max ‖F̂‖ of the external force estimated at the TCP from τ̂_e [N]
+    nonfinite: Peak  # (T,) bool: NaN/inf in the state
+    limit: Peak  # (T,) bool: a joint beyond its range by > 0.01 rad
+    qpos: Last  # (T, nq) simulator positions (arm, neck tissue) before the window's last step
+    mocap_pos: Last  # (T, nmocap, 3) patient base and the two hands, as applied (for hicjax render)
+    mode_cycles: Count  # (T, 6) cycles in each mode (modes.MODE_NAMES order)
+    scan_f: Sum  # (T,) Σ measured ᴱf_z over the scanning cycles [N]
+    scan_f_sq: Sum  # (T,) Σ (measured ᴱf_z)² over them [N²]
+    scan_true_f: Sum  # (T,) Σ true ᴱf_z over them [N]
+    scan_track: Sum  # (T,) Σ ‖p − p_d‖ over them [m]
+    scan_leak: Sum  # (T,) Σ leak over them [m]
+    scan_f_peak: Peak  # (T,) max true ᴱf_z while scanning [N]
+    null_cycles: Count  # (T,) cycles of null-space events (avoiding or contacting, no grasp near: metrics)
+    null_leak_peak: Peak  # (T,) max leak in them [m]
+    null_f_peak: Peak  # (T,) max true ᴱf_z in them [N]
+    null_f_least: Least  # (T,) min true ᴱf_z in them [N]
+    avoid_clearance: Least  # (T,) least hand–link distance while avoiding [m]
+    contact_f_peak: Peak  # (T,) max doctor–link force while contacting [N]
+    contact_x2_peak: Peak  # (T,) max x̃2 while contacting [rad]
+    contact_x2_least: Least  # (T,) min x̃2 while contacting [rad]
+    guide_f: Sum  # (T,) Σ hand–probe force while guiding [N]
+    complete_t: Least  # (T,) the time of the cycles at which the scan has reached its end [s]
+    stop_t: Least  # (T,) the time of the cycles whose raw command rate exceeds the stop rate [s]
+    rate_over_cycles: Count  # (T,) cycles whose sent user command's rate exceeds robot.TAU_RATE_STOP
+    dq_ratio_peak: Peak  # (T,) max_j |q̇_j| / robot.dq_max_j
+    dq_over_cycles: Count  # (T,) cycles with some |q̇_j| above robot.dq_max_j
+    reflex_tau_peak: Peak  # (T,) max_j |τ̂_e,j| / robot.reflex_tau_j
+    reflex_tau_cycles: Count  # (T,) cycles with that ratio above 1
+    reflex_force_cycles: Count  # (T,) cycles with ‖F̂‖ above robot.reflex_force
+    nonfinite_t: Least  # (T,) the time of the cycles with a NaN/inf state [s]
+    limit_t: Least  # (T,) the time of the cycles with a joint beyond its range by > 0.01 rad [s]
+    passivity: Peak  # (T,) V_c − V_c(0) + Σ Δqᵀτ_c, the controller-port measure, every cycle [J]
+    passivity_loop: Peak  # (T,) H − H(0) − ∫ q̇ᵀτ_e dt, the closed-loop measure [J]
+    tank_least: Least  # (T,) the tank's least energy [J]
+    book_scale: Peak  # (T,) |V_c| + |W_c| + |H| + |E_port|, the magnitude of the float energy books [J]
+    zoh: Sum  # (T,) the sampled springs' error the damping did not cover (tank.integration_error) [J]
+    neck_f_peak: Peak  # (T,) max probe–neck contact force along the probe axis [N]
+    neck_over_cycles: Count  # (T, 3) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
+    reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
+
+
+def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
+    """‖F̂‖ [N]: the force part of the wrench at the TCP that explains τ_e (7,) best, (J1 J1ᵀ + 10⁻⁶ I)⁻¹ J1 τ_e
+    (as the robot estimates its Cartesian external wrench from the joint torques)."""
+    L = linalg.cholesky(linalg.mm(J1, J1.T) + 1e-6 * jnp.eye(6, dtype=J1.dtype))
+    return linalg.safe_norm(linalg.cho_solve(L, linalg.mm(J1, tau_e[:, None]))[:3, 0])
+
+
+def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float) -> jax.Array:
+    """(3,) bool, one cause set for a cycle whose probe–neck force f_neck [N] exceeds ``limit``: the patient, the
+    doctor or the controller (``metrics.FORCE_CAUSES`` order).  Shares along the probe axis z_E: the patient's,
+    the force the patient's motion alone would press the neck with under a perfectly compliant arm (its inertia
+    against the tissue: ``humans.compliant_probe``); the doctor's, the grasp's push on the probe into the neck and
+    the main-task part Z1 τ_link of a push on a link; the controller's, the rest.  The cycle is the controller's
+    when its share alone exceeds the limit, else the larger human share's."""
+    z_E = dec.kin.R[:, 2]
+    doctor = jnp.maximum(linalg.mm(hum.f_probe - hum.f_push, z_E) + linalg.mm(linalg.mm(dec.Z1, hum.tau_link)[:3], z_E),
+                         0.0)
+    controller = f_neck - hum.f_patient - doctor
+    over = f_neck > limit
+    ctrl = over & (controller > limit)
+    return jnp.stack([over & ~ctrl & (hum.f_patient >= doctor), over & ~ctrl & (hum.f_patient < doctor), ctrl])
+
+
+def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory:
+    """The cycle's record (before windowing) from the new states ``c`` and the cycle's signals."""
+    kin, y, info, sent, hum, q, k = sig.dec.kin, sig.y, sig.info, sig.sent, sig.hum, sig.q, sig.k
+    F1 = linalg.mm(sig.dec.Z1, y.tau_e_true)  # the true external wrench's main-task part [N, N m]
+    leak = linalg.safe_norm(info.x1_err[:3] - F1[:3] / jnp.maximum(c.tank.K1[:3], 1.0))
+    raw_rate = jnp.where(k > 0, sent.raw_rate, 0.0)
+    excursion = jnp.maximum(jnp.maximum(ctx.q_lo - q, q - ctx.q_hi), 0.0)
+    masked = _masked(ctx, c, sp, sig, leak, raw_rate)
+    return Trajectory(
+        t=sig.t, mode=c.mode.mode, a=jnp.stack(list(sig.fa)), K1=c.tank.K1, K2=c.tank.K2, x1_err=info.x1_err,
+        x2_err=info.x2_err, p=kin.p, p_d=sig.des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=c.mode.t_p,
+        tank=c.tank.energy, H=sig.books.H, E_port=c.tank.E_port, V_c=sig.books.V_c, W_c=sig.books.W_c, tau=sent.tau,
+        q1=q[0], f_z_peak=y.f_z_true, tau_rate_peak=jnp.where(k > 0, sent.jump / ctx.dt, 0.0),
+        tau_jump_peak=jnp.where(sig.mode_changed, sent.jump, 0.0), link_force_peak=hum.f_link, leak=leak,
+        clearance=linalg.fold(jnp.minimum, jnp.stack([hl.dist for hl in hum.hand_links])),
+        grasp_force=hum.f_grasp, over_limit_cycles=(y.f_z_true > ctx.rs.force_limit).astype(jnp.int32),
+        sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=sig.mode_changed.astype(jnp.int32),
+        raw_rate_peak=raw_rate,
+        would_stop_cycles=linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
+        q_excursion_peak=linalg.fold(jnp.maximum, excursion), tau_n_peak=linalg.safe_norm(y.tau_e - linalg.mm(kin.J1.T, y.F_1e)),
+        f_ext_peak=_external_force(kin.J1, y.tau_e),
+        nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel]))),
+        limit=linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01)), qpos=sig.d.qpos,
+        mocap_pos=sig.mocap_pos, **masked)
+
+
+def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rate) -> dict:
+    """The record's every-cycle fields (the Trajectory's after ``mocap_pos``)."""
+    kin, y, hum, q, t, mode = sig.dec.kin, sig.y, sig.hum, sig.q, sig.t, c.mode.mode
+    rp, books = sp.robot, sig.books
+    inf = jnp.asarray(jnp.inf, t.dtype)
+    where = lambda m, x, empty: jnp.where(m, x, empty)
+    scan = mode == modes.SCANNING
+    null = ((mode == modes.AVOIDING) | (mode == modes.CONTACTING)) & ~humans.grasp_nearby(sig.sc, t, CONFOUND_S)
+    contacting, f_true = mode == modes.CONTACTING, y.f_z_true
+    dq_ratio = linalg.fold(jnp.maximum, jnp.abs(sig.qd) / rp.dq_max)
+    reflex = linalg.fold(jnp.maximum, jnp.abs(y.tau_e) / rp.reflex_tau)
+    bad_q = linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01))
+    finite = linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel])))
+    neck_over = neck_force_causes(sig.dec, hum, y.f_neck, ctx.rs.force_limit)
+    count = lambda m: m.astype(jnp.int32)
+    return dict(
+        mode_cycles=count(jnp.arange(6) == mode), scan_f=where(scan, y.f_E[2], 0.0),
+        scan_f_sq=where(scan, y.f_E[2] ** 2, 0.0), scan_true_f=where(scan, f_true, 0.0),
+        scan_track=where(scan, linalg.safe_norm(kin.p - sig.des.p), 0.0), scan_leak=where(scan, leak, 0.0),
+        scan_f_peak=where(scan, f_true, -inf), null_cycles=count(null), null_leak_peak=where(null, leak, -inf),
+        null_f_peak=where(null, f_true, -inf), null_f_least=where(null, f_true, inf),
+        avoid_clearance=where(mode == modes.AVOIDING, linalg.fold(jnp.minimum, jnp.stack(
+            [hl.dist for hl in hum.hand_links])), inf),
+        contact_f_peak=where(contacting, hum.f_link, -inf), contact_x2_peak=where(contacting, sig.info.x2_err, -inf),
+        contact_x2_least=where(contacting, sig.info.x2_err, inf), guide_f=where(mode == modes.GUIDING, hum.f_grasp, 0.0),
+        complete_t=where(c.mode.t_p >= sig.sc.path.T - 0.5 * ctx.dt, t, inf),
+        stop_t=where(linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP), t, inf),
+        rate_over_cycles=count((sig.k > 0) & (sig.sent.jump / ctx.dt > robot.TAU_RATE_STOP)),
+        dq_ratio_peak=dq_ratio, dq_over_cycles=count(dq_ratio > 1.0), reflex_tau_peak=reflex,
+        reflex_tau_cycles=count(reflex > 1.0), reflex_force_cycles=count(_external_force(kin.J1, y.tau_e) > rp.reflex_force),
+        nonfinite_t=where(finite, inf, t), limit_t=where(bad_q, t, inf), passivity=books.passivity,
+        passivity_loop=books.passivity_loop, tank_least=c.tank.energy, book_scale=books.scale, zoh=books.zoh,
+        neck_f_peak=y.f_neck, neck_over_cycles=count(neck_over),
+        reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)))
+
+
+def _signals(k: jax.Array, dt: float, key: jax.Array, sc: Scenario, mx_sim) -> Signals:
+    return Signals(k=k, t=k.astype(float) * dt, key=key, sc=sc, model=mx_sim)
+
+
+def initial(ctx: Context, sp: StudyParams, sc: Scenario, mx_sim, key) -> Carry:
+    """The stages' initial states: the arm at home at rest, the humans parked, waiting at the current pose."""
+    states, sig = {}, _signals(jnp.int32(0), ctx.dt, key, sc, mx_sim)
+    for init, part in INIT:
+        states[part], sig = init(ctx, sp, sig)
+    return Carry(**{f: states[f] for f in Carry._fields})
+
+
+def cycle(ctx: Context, c: Carry, sp: StudyParams, sc: Scenario, mx_sim, key, k) -> tuple[Carry, Trajectory]:
+    """One control cycle k: every stage of ``CYCLE`` in turn; returns the new states and the cycle's record."""
+    states, sig = c._asdict(), _signals(k, ctx.dt, key, sc, mx_sim)
+    for stage, part in CYCLE:
+        states[part], sig = stage(ctx, states.get(part), sp, sig)
+    new = Carry(**{f: states[f] for f in Carry._fields})
+    return new, _record(ctx, new, sp, sig)
+
+
+def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
+    """A pure function (params, scenario, variation, key) -> (Carry, Trajectory) for one rollout.
+
+    ``scene`` is the controller's (nominal) model; the simulated one is it with the ModelVariation applied.
+    """
+    ctx = Context.make(scene, geo, rs)
+
+    def rollout(sp: StudyParams, sc: Scenario, var: ModelVariation, key):
+        depth = stiffness.design_depth(sp.design_force, geo.neck_k, sp.factors, sp.controller.K1g[2], rs.force_limit)
+        sc = scenario.at_depth(sc, depth)
+        mx_sim = physics.simulated_model(scene, var)
+        return record.scan(lambda c, k: cycle(ctx, c, sp, sc, mx_sim, key, k), initial(ctx, sp, sc, mx_sim, key),
+                           rs.steps, rs.stride, Trajectory, remat=rs.remat, grad_window=rs.grad_window)
+
+    return rollout

@@ -1,0 +1,214 @@
+"""The sensing stage: the wrist F/T sensor, the external-torque observer and the camera distances.
+
+State: ``SensingState`` (the F/T low-pass filter, the observer, the camera's delay line).  Inputs per cycle:
+the simulator's data after the last step, the arm's kinematics, the humans (``Signals.d``, ``dec``, ``hum``).
+Outputs (``Signals.y``, a ``Sensed``): what the
+controller may use (filtered F/T wrench, τ_e, camera distances d_h, d_b, d_p) and the truths the metrics use.
+``observe`` integrates the observer with the torque applied in the cycle (after the controller).
+
+F/T: MuJoCo's force/torque sensors give the wrench of the flange on the probe in the F/T frame {E} (z along
+the probe, into the patient).  With the probe's weight compensated (static model: m g at its centre of mass)
+this is the wrench the probe applies to the patient; ᴱf_z > 0 when pressing.  Probe inertia during fast
+motion is not compensated, as on the real sensor.  The reading, force and moment, carries Gaussian noise and
+goes through the sensor's first-order low-pass (ᴱf_z for a_f); the TCP wrench F_1e that a_n subtracts from τ̂_e
+goes through the observer's own lag instead, so that the two agree in a transient and a probe force alone
+gives no null-space torque.
+
+τ_e: a generalized-momentum observer (De Luca et al.), r = K_O (M q̇ − ∫ (τ + Cᵀ q̇ − g − B q̇ + r) dt), which
+converges to τ_e with time constant 1/K_O; or the simulator's own (constraint + applied forces).  In discrete
+time the momentum and the integral are taken at the same instant, the start of cycle k:
+r_k = K_O (M_k q̇_k − s_k), then s_k+1 = s_k + dt (τ_k + C_kᵀ q̇_k − g_k − B q̇_k + r_k).  (The momentum of cycle k
+against the integral through cycle k would read K_O dt (M q̈) as an external torque: 10 % of the torque that
+accelerates the arm at K_O = 100 /s, 1 ms.)
+
+Camera: d_h, d_b and the probe position in the neck frame d_p, sampled at the camera rate with Gaussian
+noise, delivered after a latency shorter than one period (both counted in whole control cycles), and held
+between samples.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+import numpy as np
+
+from hicjax.core.linalg import fold, mm, safe_norm
+from hicjax.core.signals import Context, Decoupled, Humans, Kinematics, Sensed, Signals
+from hicjax.core.world import Scene
+
+
+class SensingParams(NamedTuple):
+    """Traced sensing parameters: observer_gain () [1/s], camera_noise () std [m], ft_noise () force noise std
+    [N], ft_torque_noise () moment noise std [N m], ft_cutoff () first-order low-pass cut-off [Hz]."""
+
+    observer_gain: jax.Array
+    camera_noise: jax.Array
+    ft_noise: jax.Array
+    ft_torque_noise: jax.Array
+    ft_cutoff: jax.Array
+
+
+def ft_reading(scene: Scene, sensordata: jax.Array, R_E: jax.Array, probe_mass: float, gravity: jax.Array
+               ) -> jax.Array:
+    """The probe's wrench on the patient, (6,) in the F/T frame {E}: the force [N] and its moment about the
+    sensor's origin [N m], the probe's weight compensated.
+
+    Args:
+      sensordata: MJX sensordata.  R_E: (3, 3) orientation of the F/T frame (= TCP frame) in world.
+      probe_mass: mass below the sensor used for compensation [kg].  gravity: (3,) [m/s²].
+    """
+    ids = scene.ids
+    f_meas = sensordata[ids.ft_force_adr:ids.ft_force_adr + 3]
+    m_meas = sensordata[ids.ft_torque_adr:ids.ft_torque_adr + 3]
+    com = scene.mj.body_ipos[ids.probe_body]  # probe centre of mass in {E} [m]
+    w_E = mm(R_E.T, probe_mass * gravity)  # weight in {E}
+    return jnp.concatenate([f_meas + w_E, m_meas + jnp.cross(com, w_E)])
+
+
+def tcp_wrench(scene: Scene, R_E: jax.Array, w_E: jax.Array) -> jax.Array:
+    """F_1e (6,): the environment's wrench on the robot at the TCP, world frame, force over torque [N, N m] (as
+    J1ᵀ F_1e enters τ_e), from the probe's wrench w_E (6,) on the patient in {E} (``ft_reading``)."""
+    tcp = scene.mj.site_pos[scene.ids.tcp_site]  # TCP in {E} [m]
+    f_env = -w_E[:3]  # the opposite; moved to the TCP: m_tcp = m_site + (o − tcp) × f
+    m_env_tcp = -w_E[3:] + jnp.cross(-tcp, f_env)
+    return jnp.concatenate([mm(R_E, f_env), mm(R_E, m_env_tcp)])
+
+
+class ObserverState(NamedTuple):
+    """s: (7,) the observer's integral up to the start of the cycle [N m s]; r: (7,) its estimate of τ_e at
+    the start of the cycle [N m]."""
+
+    s: jax.Array
+    r: jax.Array
+
+
+def observer_init(dec: Decoupled, qd: jax.Array) -> ObserverState:
+    return ObserverState(s=mm(dec.kin.M, qd), r=jnp.zeros_like(qd))
+
+
+def observer_estimate(obs: ObserverState, kin: Kinematics, qd: jax.Array, gain: jax.Array) -> ObserverState:
+    """The estimate at the start of a cycle, r = K_O (M q̇ − s), from the cycle's M (7, 7) and q̇ (7,)."""
+    return obs._replace(r=gain * (mm(kin.M, qd) - obs.s))
+
+
+def observer_integrate(obs: ObserverState, dec: Decoupled, qd: jax.Array, tau: jax.Array, dt: float
+                       ) -> ObserverState:
+    """The integral through the cycle whose estimate ``obs.r`` is, with the torque τ (7,) applied over it."""
+    kin = dec.kin
+    return obs._replace(s=obs.s + dt * (tau + mm(dec.C.T, qd) - kin.g - kin.B * qd + obs.r))
+
+
+class CameraState(NamedTuple):
+    """held: (5,) delivered (d_h, d_b, d_p); pending: (5,) sampled, not yet delivered; due: () int32 the cycle
+    it is delivered at."""
+
+    held: jax.Array
+    pending: jax.Array
+    due: jax.Array
+
+
+def camera_init(true_values: jax.Array) -> CameraState:
+    return CameraState(held=true_values, pending=true_values, due=jnp.zeros((), jnp.int32))
+
+
+def frame_timing(k, due, period_cycles: int, latency_cycles: int):
+    """(sampled now, the pending frame's due cycle, delivered now) at control cycle k (int): a frame is sampled
+    every ``period_cycles`` cycles and delivered ``latency_cycles`` later, counted in whole cycles (times in
+    seconds carry float32 rounding: compared in seconds, a quarter of the frames arrived a cycle late).  NumPy
+    in, NumPy out; JAX in, JAX out."""
+    xp = np if isinstance(k, (np.ndarray, np.integer, int)) else jnp
+    sample = (k % period_cycles) == 0
+    due = xp.where(sample, k + latency_cycles, due)
+    return sample, due, k >= due
+
+
+def camera_step(cam: CameraState, true_values: jax.Array, k: jax.Array, key: jax.Array, noise_std: jax.Array,
+                period_cycles: int, latency_cycles: int) -> CameraState:
+    """Control cycle k: sample every ``period_cycles`` cycles, deliver ``latency_cycles`` later."""
+    sample, due, delivered = frame_timing(k, cam.due, period_cycles, latency_cycles)
+    noisy = true_values + noise_std * jax.random.normal(jax.random.fold_in(key, k), true_values.shape)
+    pending = jnp.where(sample, noisy, cam.pending)
+    held = jnp.where(delivered, pending, cam.held)
+    return CameraState(held=held, pending=pending, due=due)
+
+
+class SensingState(NamedTuple):
+    """ft: (6,) the F/T wrench in {E} through the sensor's low-pass [N, N m]; F_n: (6,) the TCP wrench F_1e
+    through a low-pass matched to the observer's [N, N m]; qd: (7,) low-pass filtered joint velocity [rad/s];
+    obs: the momentum observer; cam: the camera's delay line."""
+
+    ft: jax.Array
+    F_n: jax.Array
+    qd: jax.Array
+    obs: ObserverState
+    cam: CameraState
+
+
+def neck_force(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array, z_E: jax.Array) -> jax.Array:
+    """() [N] the contact force of the probe on the neck along the probe axis z_E (3,) (world), > 0 pressing.
+    The probe–neck pair is the neck's only contact, so the constraint force on the neck's slide joints (along
+    the patient frame's x, y and, for the tissue, z) is that contact's force on the neck, in the patient frame."""
+    ids = scene.ids
+    f_patient = qfrc_constraint[jnp.array([ids.patient_dof[0], ids.patient_dof[1], ids.neck_dof])]
+    return mm(mm(patient_R, f_patient), z_E)
+
+
+def camera_truth(kin: Kinematics, hum: Humans, patient_R: jax.Array) -> jax.Array:
+    """(5,) the true d_h, d_b and d_p (the probe against the neck where it is) the camera samples."""
+    d_h = fold(jnp.minimum, jnp.stack([safe_norm(h - kin.p) for h in hum.hands]))
+    d_b = fold(jnp.minimum, jnp.stack([hl.dist for hl in hum.hand_links]))
+    d_p = mm(patient_R.T, kin.p - hum.neck_origin)
+    return jnp.concatenate([jnp.stack([d_h, d_b]), d_p])
+
+
+def init(ctx: Context, sp, sig: Signals) -> tuple[SensingState, Signals]:
+    """The filters at rest, the observer at the arm's momentum, the camera holding the true distances; the
+    measurements before the first cycle (no force, no external torque)."""
+    dec, qd = sig.dec, sig.qd
+    truth = camera_truth(dec.kin, sig.hum, ctx.patient_R)
+    state = SensingState(ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
+                         cam=camera_init(truth))
+    z = jnp.zeros((), qd.dtype)
+    y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7),
+               d_h=truth[0], d_b=truth[1], d_p=truth[2:], qd_f=qd)
+    return state, sig._replace(y=y)
+
+
+def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingState, Signals]:
+    """Cycle k at time t [s]: the F/T reading and the simulator's forces are those of the step just taken;
+    the rollout's sensor-noise key ``sig.key``; the velocity filter's time constant is
+    ``controller.velocity_filter``; ``RolloutSpec.ideal_tau_e``: τ_e from the simulator, not the observer."""
+    se, rs, dt, scene, d, kin = sp.sensing, ctx.rs, ctx.dt, ctx.scene, sig.d, sig.dec.kin
+    k_ft, k_cam = jax.random.split(jax.random.fold_in(sig.key, sig.k))
+    w_E = ft_reading(scene, d.sensordata, kin.R, scene.probe_mass, jnp.asarray(scene.mj.opt.gravity, float))
+    noise = jnp.concatenate([se.ft_noise * jax.random.normal(k_ft, (3,)),
+                             se.ft_torque_noise * jax.random.normal(jax.random.fold_in(k_ft, 1), (3,))])
+    w_meas = w_E + noise  # the sensor's reading, force and moment alike
+    alpha = dt / (dt + 1.0 / (2 * np.pi * se.ft_cutoff))  # first-order low-pass, as F/T drivers do
+    ft = state.ft + alpha * (w_meas - state.ft)
+    # a_n compares J1ᵀ F_1e with τ̂_e, which the observer delivers through the first-order lag
+    # r_k = r_k−1 + K_O dt (τ_e − r_k−1): the wrench goes through the same lag (none for the ideal τ_e)
+    alpha_n = 1.0 if rs.ideal_tau_e else jnp.minimum(se.observer_gain * dt, 1.0)
+    F_n = state.F_n + alpha_n * (tcp_wrench(scene, kin.R, w_meas) - state.F_n)
+    # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
+    tau_e_true = (d.qfrc_constraint[:7] + d.qfrc_applied[:7]
+                  + mm(kin.J1[:3].T, d.xfrc_applied[scene.ids.probe_body, :3]))
+    qd = sig.qd
+    obs = observer_estimate(state.obs, kin, qd, se.observer_gain)
+    tau_e = tau_e_true if rs.ideal_tau_e else obs.r
+    cam = camera_step(state.cam, camera_truth(kin, sig.hum, ctx.patient_R), sig.k, k_cam, se.camera_noise,
+                      rs.camera_period, rs.camera_latency)
+    T_qd = sp.controller.velocity_filter
+    qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
+    y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=neck_force(scene, d.qfrc_constraint, ctx.patient_R,
+                                                                         kin.R[:, 2]),
+               tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0], d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
+    return state._replace(ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
+
+
+def observe(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingState, Signals]:
+    """The observer's integral through the cycle, after its sent torque was applied (its estimate: ``step``)."""
+    return state._replace(obs=observer_integrate(state.obs, sig.dec, sig.qd, sig.sent.tau, ctx.dt)), sig

@@ -1,0 +1,251 @@
+"""Per-rollout metrics from a Trajectory (NumPy, on the host): ``METRICS`` names each with its unit and
+definition (docs/metrics.md is written from it: ``python -m hicjax.study.metrics``).
+
+Every metric is read from the record's every-cycle fields (the Trajectory's masked sums, counts, peaks and
+least values, which fold each control cycle into its window), so a metric is the same whatever ``run.stride``
+is; the window-end samples (``Last`` fields) are for the figures."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hicjax.core.config import Config
+from hicjax.control import modes
+from hicjax.control.robot import TAU_RATE_STOP
+from hicjax.cycle.rollout import CONFOUND_S, Trajectory
+from hicjax.study.statistics import mean_interval
+
+# ISO/TS 15066:2016, Annex A, Table A.2: maximum permissible quasi-static contact forces by body region
+# (transient contact may reach twice these): neck 150 N (the patient under the probe), hands and fingers 140 N
+# (the doctor's hand against a link).
+ISO_TS_15066_N = {"neck": 150.0, "hand": 140.0}
+# The passivity tolerance's float part, in units of the float width's ε times the books' magnitude: the measure
+# is V_c(t) − V_c(0) + W_c(t); V_c is summed afresh each cycle from ≤ 10 nonnegative terms (≤ 10 ε |V_c| each
+# time), W_c and the tank are compensated running sums (≤ 2 ε of their value, however long the rollout), and the
+# two differences round once each: ≤ (10 + 10 + 2 + 2 + 2) ε × the books' magnitude; 32 covers it.
+FLOAT_ULPS = 32
+FORCE_CAUSES = ("patient", "doctor", "controller")  # of a probe–neck force above the limit (rollout.neck_force_causes)
+
+METRICS = {  # name: (unit, definition)
+    "scan_force_mean": ("N", "mean measured ᴱf_z over the cycles in scanning mode"),
+    "scan_force_rms_err": ("N", "RMS of the measured ᴱf_z minus the target force over the scanning cycles"),
+    "scan_force_peak": ("N", "largest true ᴱf_z while scanning"),
+    "force_peak": ("N", "largest true ᴱf_z, the F/T sensor's noise-free reading along the probe axis (it includes "
+                        "the patient's push and the doctor's on the probe), in any mode"),
+    "time_over_force_limit": ("s", "time with the true ᴱf_z above scenario.force_limit, all modes"),
+    "neck_force_peak": ("N", "largest probe–neck contact force along the probe axis (the simulator's contact: what "
+                             "the patient's neck feels)"),
+    "time_neck_over_limit": ("s", "time with the probe–neck contact force above scenario.force_limit"),
+    **{f"neck_over_{c}": ("s", f"the part of time_neck_over_limit attributed to the {c} (rollout.neck_force_causes: "
+                               "the controller's when its own share exceeds the limit, else the larger human share's)")
+       for c in FORCE_CAUSES},
+    "time_reading_only_over": ("s", "time with the F/T reading above the limit while the neck's contact force is not "
+                                    "(a push on the probe the sensor reads, not a force on the patient)"),
+    "scan_progress": ("1", "task progress t_p / T at the end of the rollout"),
+    "scan_complete": ("bool", "the scan reached its end, t_p = T"),
+    "time_to_complete": ("s", "time of the first cycle at which t_p reached T; NaN when the scan did not complete"),
+    "scan_tracking_err": ("m", "mean TCP position error ‖p − p_d‖ while scanning"),
+    **{f"time_{m}": ("s", f"time in {m} mode") for m in modes.MODE_NAMES},
+    "transitions": ("1", "number of mode changes (chattering shows here)"),
+    "null_leakage": ("m", "null-space leakage into the main task: the largest TCP error beyond the compliant yield to "
+                          "the external wrench's main-task part (trajectory field leak) in the null-space events — "
+                          f"avoiding or contacting cycles farther than {CONFOUND_S:g} s from the doctor's grasp (its "
+                          "reach, hold and leave) — minus its mean while scanning; NaN without such a cycle (an event "
+                          "metric)"),
+    "null_force_change": ("N", "largest |true ᴱf_z − its mean while scanning| in the null-space events of "
+                               "null_leakage; NaN without such a cycle"),
+    "avoid_clearance": ("m", "least true distance of the doctor's hands to the arm while avoiding; NaN without avoiding"),
+    "contact_force": ("N", "largest doctor–link contact force while contacting; NaN without contacting"),
+    "contact_yield": ("rad", "range of x̃2 = q1 − x2d while contacting (how far the null space yields from its "
+                             "set-point to the touch); NaN without contacting"),
+    "link_force_peak": ("N", "largest doctor–link contact force"),
+    "guiding_effort": ("N", "mean hand–probe coupling force while guiding; NaN without guiding"),
+    "tau_rate_peak": ("N m/s", "largest one-cycle change of the user command sent (the torque without gravity, which "
+                               "libfranka's limiter bounds) of any joint divided by dt, max_j |Δτ_d,j| / dt"),
+    "tau_rate_over": ("s", f"time with that rate above {TAU_RATE_STOP:g} N m/s"),
+    "raw_rate_peak": ("N m/s", "largest rate of the law's own (raw) command without gravity of any joint, "
+                               "|Δτ_d,raw| / dt, before the robot interface's rate limiter"),
+    "would_stop": ("bool", f"the raw command's rate without gravity exceeded {TAU_RATE_STOP:g} N m/s on some joint in "
+                           "some cycle: a real Panda without the rate limiter would have stopped (controller_torque_"
+                           "discontinuity)"),
+    "would_stop_cycles": ("1", "cycles in which the raw command's rate exceeded the limit"),
+    "would_stop_time": ("s", "the time of the first such cycle (NaN when none)"),
+    "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in the rollout (NaN without a stop)"),
+    "dq_ratio_peak": ("1", "largest |q̇_j| / robot.dq_max_j (> 1: a joint-velocity limit excursion)"),
+    "dq_over_time": ("s", "time with some |q̇_j| above robot.dq_max_j"),
+    "q_excursion": ("rad", "largest excursion of a joint beyond its range (0 when inside)"),
+    "reflex_tau_ratio_peak": ("1", "largest |τ̂_e,j| / robot.reflex_tau_j of the estimated external joint torque "
+                                   "(> 1: franka_ros's collision reflex would trigger; reported, not a failure)"),
+    "reflex_tau_time": ("s", "time with some |τ̂_e,j| above robot.reflex_tau_j"),
+    "reflex_force_peak": ("N", "largest estimated external Cartesian force ‖F̂‖ at the TCP (from τ̂_e)"),
+    "reflex_force_time": ("s", "time with ‖F̂‖ above robot.reflex_force"),
+    "iso_neck_margin": ("N", f"ISO/TS 15066 quasi-static limit of the neck ({ISO_TS_15066_N['neck']:g} N) minus the "
+                             "largest probe–neck contact force (neck_force_peak)"),
+    "iso_hand_margin": ("N", f"ISO/TS 15066 quasi-static limit of the hand ({ISO_TS_15066_N['hand']:g} N) minus the "
+                             "largest doctor–link contact force (link_force_peak)"),
+    "transition_tau_jump": ("N m", "largest one-cycle change of the user command sent, max_j |τ_d,j(k) − τ_d,j(k−1)|, "
+                                   "at a mode change"),
+    "saturation_time": ("s", "time with a joint torque at its limit"),
+    "passivity": ("J", "controller port: max over every cycle t of [V_c(t) − V_c(0) + Σ Δqᵀτ_c], V_c = springs + "
+                       "tank, τ_c the law's torque beyond its model compensation; ≤ passivity_tol for a passive "
+                       "controller (docs/design.md §6)"),
+    "passivity_tol": ("J", "what the integration can add to passivity without any unbooked injection: the sampled "
+                           "springs' error the damping did not cover, summed (tank.integration_error), plus "
+                           f"{FLOAT_ULPS} ε of the float width times the energy books' largest magnitude"),
+    "passivity_margin": ("J", "passivity_tol − passivity (≥ 0 for a passive rollout)"),
+    "passivity_loop": ("J", "closed loop: max over every cycle of [H(t) − H(0) − ∫ q̇ᵀτ_e dt], H = ½ q̇ᵀMq̇ + V_c "
+                            "with the law's nominal model, so model mismatch shows (docs/design.md §6)"),
+    "tank_min": ("J", "lowest tank energy over every cycle; the gates keep it at tank.T_min or above (up to the "
+                      "robot interface's changes of the command, which the tank pays ungated)"),
+    "passive": ("bool", "passivity ≤ passivity_tol and, with the tank on, the tank never below 0 (so the storage "
+                        "stays nonnegative)"),
+    "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
+                       "blank (NaN); the mode times, transitions and robot-interface events are kept"),
+}
+METRIC_NAMES = tuple(METRICS)
+EVENTS = ("raw_rate_peak", "would_stop", "would_stop_cycles", "would_stop_time", "would_stop_joint", "dq_ratio_peak",
+          "dq_over_time", "q_excursion", "reflex_tau_ratio_peak", "reflex_tau_time", "reflex_force_peak",
+          "reflex_force_time", "transitions", *(f"time_{m}" for m in modes.MODE_NAMES))  # kept when a rollout fails
+
+
+def unit(name: str) -> str:
+    """The unit of a metric, or of a sweep table column ``<metric>_mean`` / ``_lo`` / ``_hi``."""
+    base = name.rsplit("_", 1)[0] if name.rsplit("_", 1)[-1] in ("mean", "lo", "hi") and name not in METRICS else name
+    return METRICS[base][0] if base in METRICS else ""
+
+
+def reference_markdown() -> str:
+    """docs/metrics.md: every metric with its unit and definition, and the columns of the files."""
+    rows = "\n".join(f"| `{k}` | {u} | {d} |" for k, (u, d) in METRICS.items())
+    return """# Metrics
+
+Written by `python -m hicjax.study.metrics` from `hicjax/study/metrics.py`; one value per rollout, read from every control
+cycle (the same for any `run.stride`).  "True ᴱf_z" is the simulator's F/T reading without sensor noise or
+filtering; "measured" is what the controller sees; the probe–neck contact force is the simulator's contact.
+
+| metric | unit | definition |
+|---|---|---|
+{rows}
+| `failure` | text | what failed first and when (empty when nothing failed) |
+
+Files: `metrics.csv` (hicjax run) and `rollouts.csv` (hicjax sweep) have one row per rollout: `rollout`,
+`seed`, the sweep's axis values (sweeps: `point`), then the metrics above.  `points.csv` (hicjax sweep) has
+one row per point: its axis values, `rollouts`, `failed`, and for every metric `<metric>_mean`, `<metric>_lo`
+and `<metric>_hi` (mean and Student-t 95 % interval over the rollouts that did not fail), in the metric's
+unit.  `summary.json` holds n, mean, std, min, max and the interval of every metric.
+""".replace("{rows}", rows)
+
+
+def _peak(x) -> float:
+    """The largest of a Peak field over the rollout; NaN where its mask never held (−inf)."""
+    v = float(np.max(x))
+    return v if np.isfinite(v) else float("nan")
+
+
+def _least(x) -> float:
+    """The least of a Least field over the rollout; NaN where its mask never held (inf)."""
+    v = float(np.min(x))
+    return v if np.isfinite(v) else float("nan")
+
+
+def _mean(total, cycles) -> float:
+    return float(np.sum(total, dtype=np.float64) / cycles) if cycles else float("nan")
+
+
+def _scan(tr: Trajectory, target_force: float, dt: float) -> dict:
+    """The scanning and null-space metrics from the masked sums."""
+    n_scan = int(np.sum(tr.mode_cycles[:, modes.SCANNING]))
+    mean_f, mean_sq = _mean(tr.scan_f, n_scan), _mean(tr.scan_f_sq, n_scan)
+    f_true, leak = _mean(tr.scan_true_f, n_scan), _mean(tr.scan_leak, n_scan)
+    n_null = int(np.sum(tr.null_cycles))
+    null = lambda v: v if n_null else float("nan")
+    return {
+        "scan_force_mean": mean_f,
+        "scan_force_rms_err": float(np.sqrt(max(mean_sq - 2 * target_force * mean_f + target_force**2, 0.0))),
+        "scan_force_peak": _peak(tr.scan_f_peak), "scan_tracking_err": _mean(tr.scan_track, n_scan),
+        "null_leakage": null(_peak(tr.null_leak_peak) - (leak if n_scan else 0.0)),
+        "null_force_change": null(max(abs(_peak(tr.null_f_peak) - (f_true if n_scan else 0.0)),
+                                      abs((f_true if n_scan else 0.0) - _least(tr.null_f_least)))),
+        "guiding_effort": _mean(tr.guide_f, int(np.sum(tr.mode_cycles[:, modes.GUIDING]))),
+        "avoid_clearance": _least(tr.avoid_clearance), "contact_force": _peak(tr.contact_f_peak),
+        "contact_yield": _peak(tr.contact_x2_peak) - _least(tr.contact_x2_least),
+        **{f"time_{m}": float(np.sum(tr.mode_cycles[:, i]) * dt) for i, m in enumerate(modes.MODE_NAMES)},
+    }
+
+
+def _robot_events(tr: Trajectory, dt: float) -> dict:
+    """The robot-interface metrics: the raw command's rate, joint limits, collision-reflex thresholds."""
+    raw = np.asarray(tr.raw_rate_peak)  # (T, 7)
+    stop_t = _least(tr.stop_t)
+    return {
+        "raw_rate_peak": float(np.max(raw)), "would_stop": bool(np.isfinite(stop_t)),
+        "would_stop_cycles": int(np.sum(tr.would_stop_cycles)), "would_stop_time": stop_t,
+        "would_stop_joint": int(np.argmax(np.max(raw, axis=0))) + 1 if np.isfinite(stop_t) else float("nan"),
+        "dq_ratio_peak": float(np.max(tr.dq_ratio_peak)), "dq_over_time": float(np.sum(tr.dq_over_cycles) * dt),
+        "q_excursion": float(np.max(tr.q_excursion_peak)),
+        "reflex_tau_ratio_peak": float(np.max(tr.reflex_tau_peak)),
+        "reflex_tau_time": float(np.sum(tr.reflex_tau_cycles) * dt),
+        "reflex_force_peak": float(np.max(tr.f_ext_peak)), "reflex_force_time": float(np.sum(tr.reflex_force_cycles) * dt),
+        "tau_rate_peak": float(np.max(tr.tau_rate_peak)), "tau_rate_over": float(np.sum(tr.rate_over_cycles) * dt),
+        "transition_tau_jump": float(np.max(tr.tau_jump_peak)), "saturation_time": float(np.sum(tr.sat_cycles) * dt),
+    }
+
+
+def _energy(tr: Trajectory, tank_on: bool) -> dict:
+    """Passivity, its tolerance and margin, the tank's least energy (every cycle)."""
+    eps = float(np.finfo(np.asarray(tr.book_scale).dtype).eps)
+    passivity = float(np.max(tr.passivity))
+    tol = float(np.sum(tr.zoh, dtype=np.float64)) + FLOAT_ULPS * eps * float(np.max(tr.book_scale))
+    tank_min = float(np.min(tr.tank_least))
+    return {"passivity": passivity, "passivity_tol": tol, "passivity_margin": tol - passivity,
+            "passivity_loop": float(np.max(tr.passivity_loop)), "tank_min": tank_min,
+            "passive": bool(passivity <= tol and (not tank_on or tank_min >= 0.0))}
+
+
+def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
+    """Metrics of one rollout (Trajectory fields of shape (T, ...)) of config ``cfg`` at control period dt [s]."""
+    scan_T = cfg.scenario.scan_T
+    complete_t = _least(tr.complete_t)
+    neck_over = np.sum(tr.neck_over_cycles, axis=0) * dt  # (3,) by cause
+    out = {
+        "force_peak": float(np.max(tr.f_z_peak)), "time_over_force_limit": float(np.sum(tr.over_limit_cycles) * dt),
+        "neck_force_peak": float(np.max(tr.neck_f_peak)), "time_neck_over_limit": float(np.sum(neck_over)),
+        **{f"neck_over_{c}": float(v) for c, v in zip(FORCE_CAUSES, neck_over)},
+        "time_reading_only_over": float(np.sum(tr.reading_over_cycles) * dt),
+        "scan_progress": float(tr.t_p[-1] / scan_T), "scan_complete": bool(np.isfinite(complete_t)),
+        "time_to_complete": complete_t, "transitions": int(np.sum(tr.transitions)),
+        "link_force_peak": float(np.max(tr.link_force_peak)),
+        **_scan(tr, cfg.scenario.target_force, dt), **_robot_events(tr, dt), **_energy(tr, cfg.tank.enabled),
+    }
+    out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["neck_force_peak"]
+    out["iso_hand_margin"] = ISO_TS_15066_N["hand"] - out["link_force_peak"]
+    nonfinite_t, limit_t = float(np.min(tr.nonfinite_t)), float(np.min(tr.limit_t))  # inf: never
+    out["failed"] = bool(np.isfinite(min(nonfinite_t, limit_t)))
+    out["failure"] = ("" if not out["failed"] else f"NaN/inf state at t = {nonfinite_t:.3f} s"
+                      if nonfinite_t <= limit_t else f"joint limit at t = {limit_t:.3f} s")
+    if out["failed"]:  # quality metrics of a diverged rollout are meaningless: blank them, keep the events
+        for k in METRIC_NAMES:
+            if k not in ("failed", *EVENTS):
+                out[k] = float("nan")
+    return {k: out[k] for k in (*METRIC_NAMES, "failure")}
+
+
+def batch_metrics(traj: Trajectory, cfg: Config, dt: float) -> list[dict]:
+    """Metrics of every rollout of a batch (Trajectory fields of shape (B, T, ...))."""
+    n = np.asarray(traj.t).shape[0]
+    return [rollout_metrics(Trajectory(*(np.asarray(x)[i] for x in traj)), cfg, dt) for i in range(n)]
+
+
+def summarize(rows: list[dict]) -> dict:
+    """``statistics.mean_interval`` of each metric over the rollouts that did not fail; NaNs (an event metric
+    without its event, e.g. no scanning at all) are left out per metric."""
+    ok = [r for r in rows if not r["failed"]]
+    out = {"rollouts": len(rows), "failed": len(rows) - len(ok)}
+    for k in METRIC_NAMES:
+        if k != "failed":
+            out[k] = mean_interval([r[k] for r in ok])
+    return out
+
+
+if __name__ == "__main__":
+    print(reference_markdown(), end="")
