@@ -124,12 +124,16 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"\ninterrupted: rerun the same command to resume from the last checkpoint in {out}", file=sys.stderr)
         return 130
+    from hicjax.tuning.selection import shipped
+
     res = r["result"]
     best = res["best"]
     print(f"tuning {res['status']} after {res['steps_done']} steps ({res['env_steps']:,} training env-steps) in "
           f"{res['wall_time_s']:.1f} s; best validated: "
-          + (f"objective {best['objective']:.5g} after step {best['step']}: {best['values']}" if best else "none"))
-    print(f"tuning directory: {out} (best.yaml: a config for hicjax run / sweep; evaluation.md)")
+          + (f"objective {best['objective']:.5g} after step {best['step']}: {best['values']}" if shipped(best)
+             else "the base config (no step beat it on validation: nothing shipped)"))
+    print(f"tuning directory: {out} ({'best.yaml: a config for hicjax run / sweep; ' if shipped(best) else ''}"
+          f"evaluation.md)")
     return 0 if res["status"] == "done" else 1
 
 

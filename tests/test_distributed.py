@@ -20,7 +20,8 @@ import numpy as np
 
 pid, port, out = int(sys.argv[1]), sys.argv[2], sys.argv[3]
 jax.distributed.initialize(coordinator_address=f"localhost:{port}", num_processes=2, process_id=pid)
-from hicjax import batch, scenario
+from hicjax.cycle import batch
+from hicjax.sim import scenario
 
 def fake(sp, sc, var, key):  # (params, scenario, variation, key) -> (carry, trajectory)
     x = sp * jnp.arange(5.0) + sc + var + jax.random.uniform(key)

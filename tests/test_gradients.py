@@ -45,7 +45,11 @@ CHILD = r"""
 import json, sys, tempfile
 import jax, jax.numpy as jnp, numpy as np
 jax.config.update("jax_enable_x64", True)
-from hicjax import batch, config, dynamics, engines, factors, plan, scenario, stiffness, tune, tunespec
+from hicjax.core import config
+from hicjax.control import factors, stiffness
+from hicjax.cycle import batch, plan
+from hicjax.sim import dynamics, scenario
+from hicjax.tuning import engines, tune, tunespec
 spec, tuning, target, h = json.loads(sys.argv[1])
 cfg0 = config.load(None, spec["overrides"])  # the path fixed at the base design's depth
 spec["overrides"]["scenario.path_depth"] = float(stiffness.design_depth(

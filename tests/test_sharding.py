@@ -20,7 +20,8 @@ from tests.conftest import child, child_xla_flags
 CHILD = r"""
 import json, sys, time
 import jax, numpy as np
-from hicjax import batch, config, plan, rollout
+from hicjax.core import config
+from hicjax.cycle import batch, plan, rollout
 assert jax.device_count() == 2, jax.devices()
 pl = plan.make_plan(config.load(overrides={"scenario.duration": 0.03, "run.stride": 10, "scenario.known_at": [0.0, 0.01]}))
 ro = pl.rollout

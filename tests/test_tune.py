@@ -62,6 +62,9 @@ def test_spec_errors(tmp_path):
         tunespec.Tune({**base, "params": {"tank.T0": {"bounds": [1.0, 20.0]}}})
     with pytest.raises(TuneError, match=r"params.factors.x_top.bounds: the end -0.1 .*greater than factors.x_bottom"):
         tunespec.Tune({**base, "params": {"factors.x_top": {"bounds": [-0.1, 0.2]}}})
+    with pytest.raises(TuneError, match=r"at the corner .*factors.x_top.: 0.01, .factors.x_bottom.: 0.02"):
+        tunespec.Tune({**base, "params": {"factors.x_top": {"bounds": [0.01, 0.2], "scale": "linear"},
+                                          "factors.x_bottom": {"bounds": [-0.2, 0.02], "scale": "linear"}}})
     with pytest.raises(TuneError, match="pathwise cannot move thresholds.a_ft.*exactly 0"):
         tunespec.Tune({**base, "params": {"thresholds.a_ft": {"bounds": [0.2, 0.8]}}})
     for switching in ("smooth", "hard"):  # under hard switching the schedule's steps compare with them too
@@ -70,8 +73,10 @@ def test_spec_errors(tmp_path):
         assert [p.switch_only for p in tu.params] == [True, False], switching
     with pytest.raises(ConfigError, match="search.grid"):
         tunespec.Tune({**base, "search": {"grid": ["factors.p"]}})
-    with pytest.raises(ConfigError, match="search.grid: expected a list of tuned parameters"):
+    with pytest.raises(ConfigError, match="search.grid: expected a list of distinct tuned parameters"):
         tunespec.Tune({**base, "search": {"grid": [["controller.K2g"]]}})
+    with pytest.raises(ConfigError, match="search.grid: expected a list of distinct"):
+        tunespec.Tune({**base, "search": {"grid": ["controller.K2g", "controller.K2g"]}})
     with pytest.raises(ConfigError, match="every weight is 0"):
         tunespec.Tune({**base, "weights": {"force_err": 0.0, "over_force": 0}})
     with pytest.raises(ConfigError, match="steps: must be >= 1"):

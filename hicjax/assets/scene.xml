@@ -140,7 +140,7 @@
 
     <!-- [H] the doctor's hands: mocap spheres of radius 4 cm, parked far away until a scenario moves them.
          They act on the robot through explicit couplings whose forces hicjax computes and reports
-         (hicjax/scenario.py): a spring-damper to the probe while grasping, and a penalty spring (the
+         (hicjax/sim/humans.py): a spring-damper to the probe while grasping, and a penalty spring (the
          hand's soft tissue, 2000 N/m) against the link capsules when they touch.  No MuJoCo contact
          pair is given to them: it would count the same force twice, and a mocap body pressing into a
          link through MuJoCo's soft constraint has a stiffness that depends on the arm's inertia. -->

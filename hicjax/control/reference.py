@@ -54,7 +54,7 @@ class Reference:
         return Z2, Z1, Jbar2
 
     def terms(self, q, qd):
-        """Every quantity of the law at (q, q̇): a dict of NumPy arrays (see hicjax.sim.dynamics.Decoupled)."""
+        """Every quantity of the law at (q, q̇): a dict of NumPy arrays (see hicjax.core.signals.Decoupled)."""
         h = H_FD
         M, J1, p, R, g = self._at(q)
         dM = np.stack([(self._at(q + h * e)[0] - self._at(q - h * e)[0]) / (2 * h) for e in np.eye(7)], -1)

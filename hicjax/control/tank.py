@@ -27,7 +27,8 @@ and the power the law delivers to the arm on top of its model compensation, P_c 
     done, Δqᵀ (τ_sent − τ_passive) over the step's joint displacement Δq, where τ_passive is the law with the
     feed-forward left out and the coupling compensated: the gated injection and whatever the robot interface's
     rate limiter and saturation changed.
-  * The damping's work −Δqᵀ τ_damp ≥ 0 is dissipated; a fraction σ of it refills T, capped at T_max.
+  * The damping's work W = −Δqᵀ τ_damp: a fraction σ of it refills T when it dissipates (W > 0), capped at
+    T_max; all of it is paid from T when it injects (W < 0: the damping acts on a filtered velocity).
 
 Both gates are γ = s(E_a / band) φ(E_a / D) for a demand D > 0 [J] (s(E_a / band) for D ≤ 0, so that γ is
 continuous in D) and available energy E_a = T − T_min, with
@@ -36,7 +37,8 @@ pays γ D ≤ E_a, so T never goes below T_min, and γ = 1 (the law unchanged) w
 and holds at least twice the cycle's demand.  ``enabled`` = 0 keeps
 the books (T may then go below T_min, to negative values) without gating.
 
-Passivity measures of a rollout (``passivity_measure``, both ≤ 0 for a passive rollout, in J):
+Passivity measures of a rollout, taken every cycle by ``settle`` (``Books``; ``passivity_measure`` from samples),
+≤ 0 for a passive rollout up to the integration's error (``integration_error``, the metrics' ``passivity_tol``), J:
   controller port:  max_t [V_c(t) − V_c(0) + ∫₀ᵗ q̇ᵀ τ_c dt]  (the work ∫ q̇ᵀτ_c dt summed exactly per step, as
                     Δqᵀ τ_c of the piecewise-constant torque; T counted only when the tank is on);
   closed loop:      max_t [H(t) − H(0) − ∫₀ᵗ q̇ᵀ τ_e dt], H = ½ q̇ᵀ M q̇ + V_c, with the controller's nominal

@@ -88,7 +88,7 @@ class Trajectory(NamedTuple):
     p: Last  # (T, 3) TCP position
     p_d: Last  # (T, 3) desired TCP position
     f_z: Last  # (T,) ᴱf_z as measured [N]
-    f_contact: Last  # (T,) true probe–neck normal force proxy: ᴱf_z without noise [N]
+    f_contact: Last  # (T,) the F/T reading along the probe axis without noise or filter, true ᴱf_z [N]
     t_p: Last  # (T,) task progress [s]
     tank: Last  # (T,) tank energy [J]
     H: Last  # (T,) closed-loop storage ½ q̇ᵀMq̇ + V_c [J]

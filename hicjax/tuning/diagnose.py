@@ -82,7 +82,7 @@ def measure(tu: Tune, n: int, h: float, strategy: str, interactions: dict = INTE
         fd = {}
         for step in (h, h / 4):
             shifted = [{**z0, k: plan.as_float(z0[k] + s * step)} for k in keys for s in (1.0, -1.0)]
-            vals = over_candidates(value_f, shifted, b, strategy, tu.group_for(len(shifted)))
+            vals = over_candidates(value_f, shifted, b, strategy, tu.group_for(len(shifted), int(b.keys.shape[0])))
             fd[step] = {k: (vals[2 * i], vals[2 * i + 1]) for i, k in enumerate(keys)}
         for k in keys:
             for term in ("objective", *TERMS):

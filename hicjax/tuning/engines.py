@@ -106,21 +106,36 @@ def value_fn(tu: Tune) -> Callable:
 
 def _per_rollout(z) -> bool:
     """Whether some leaf of the parameters z holds one value per rollout ((n,)) rather than one for all (())."""
-    return any(np.ndim(v) > 0 for v in z.values())
+    return any(np.ndim(v) > 0 for v in jax.tree_util.tree_leaves(z))
+
+
+def _rows_fn(fn):
+    """fn vmapped over the parameters too, one set per rollout (compiled once per fn)."""
+    key = ("vmap_candidates", fn)
+    if key not in _ENGINES:
+        _ENGINES[key] = jax.jit(jax.vmap(fn, in_axes=(0, 0, 0, 0)))
+    return _ENGINES[key]
+
+
+def _rows(z, n: int):
+    """Every leaf of the parameters z as (n,) rows: one value per rollout."""
+    return jax.tree_util.tree_map(lambda v: jnp.broadcast_to(plan.as_float(v), (n,)), z)
 
 
 def over_batch(fn, z, batch: Batch, strategy: str):
     """fn over every rollout of the batch (vmap, or on the CPU one compiled rollout from a thread per core);
-    per-rollout outputs stacked.  A leaf of z is one value for every rollout (()) or one per rollout ((n,))."""
+    per-rollout outputs stacked.  A leaf of the parameter pytree z is one value for every rollout (()) or one per
+    rollout ((n,))."""
     n = batch.keys.shape[0]
     if strategy == "vmap":
         if _per_rollout(z):
-            return over_candidates(fn, [z], batch, strategy, group=2)[0]
+            out = _rows_fn(fn)(_rows(z, n), batch.scenarios, batch.variations, batch.keys)
+            return jax.tree_util.tree_map(np.asarray, out)
         if ("vmap", fn) not in _ENGINES:
             _ENGINES[("vmap", fn)] = jax.jit(jax.vmap(fn, in_axes=(None, 0, 0, 0)))
         out = _ENGINES[("vmap", fn)](z, batch.scenarios, batch.variations, batch.keys)
         return jax.tree_util.tree_map(np.asarray, out)
-    at = lambda i: {k: plan.as_float(v[i]) if np.ndim(v) else v for k, v in z.items()}
+    at = lambda i: jax.tree_util.tree_map(lambda v: plan.as_float(v[i]) if np.ndim(v) else v, z)
     one = lambda i: jax.tree_util.tree_map(np.asarray, fn(at(i), *take(batch, i)))
     outs = [one(0)]  # compiles once, before the threads start (as batch.run_items does)
     with ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, n - 1))) as pool:
@@ -137,17 +152,13 @@ def over_candidates(fn, zs: list, batch: Batch, strategy: str, group: int = 1) -
     if strategy != "vmap" or group <= 1:
         return [over_batch(fn, z, batch, strategy) for z in zs]
     n, out = batch.keys.shape[0], []
-    key = ("vmap_candidates", fn)
-    if key not in _ENGINES:
-        _ENGINES[key] = jax.jit(jax.vmap(fn, in_axes=(0, 0, 0, 0)))
     inputs = jax.tree_util.tree_map(lambda x: jnp.tile(x, (group,) + (1,) * (x.ndim - 1)),
                                     (batch.scenarios, batch.variations, batch.keys))
-    rows = lambda z: {k: jnp.broadcast_to(plan.as_float(v), (n,)) for k, v in z.items()}
     for i in range(0, len(zs), group):
         part = zs[i:i + group]
         part = part + [part[-1]] * (group - len(part))
-        Z = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *[rows(z) for z in part])
-        res = jax.tree_util.tree_map(np.asarray, _ENGINES[key](Z, *inputs))
+        Z = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *[_rows(z, n) for z in part])
+        res = jax.tree_util.tree_map(np.asarray, _rows_fn(fn)(Z, *inputs))
         out += [jax.tree_util.tree_map(lambda x: x[j * n:(j + 1) * n], res) for j in range(min(group, len(zs) - i))]
     return out
 
@@ -194,7 +205,7 @@ def _zeroth_samples(tu: Tune, value_one, z, b: Batch, keys: list, step: int, str
     us = rng.standard_normal((tu.directions, n, len(keys)))
     shifted = [{**z, **{k: np.asarray(z[k], float) + sgn * tu.sigma * u[:, i] for i, k in enumerate(keys)}}
                for u in us for sgn in (1.0, -1.0)]
-    vals = [r[0] for r in over_candidates(value_one, shifted, b, strategy, tu.group_for(len(shifted)))]
+    vals = [r[0] for r in over_candidates(value_one, shifted, b, strategy, tu.group_for(len(shifted), n))]
     diffs = np.stack([vals[2 * j] - vals[2 * j + 1] for j in range(tu.directions)])  # (directions, n)
     return np.einsum("jn,jnk->nk", diffs, us) / (2.0 * tu.sigma * tu.directions)
 
@@ -280,4 +291,4 @@ def batch_values(tu: Tune, z, b: Batch, strategy: str) -> tuple[np.ndarray, dict
 
 def batch_values_many(tu: Tune, zs: list, b: Batch, strategy: str) -> list:
     """batch_values for each parameter set of ``zs`` on the same batch, grouped (``over_candidates``)."""
-    return over_candidates(value_fn(tu), zs, b, strategy, tu.group_for(len(zs)))
+    return over_candidates(value_fn(tu), zs, b, strategy, tu.group_for(len(zs), int(b.keys.shape[0])))

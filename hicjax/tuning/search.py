@@ -119,8 +119,9 @@ class _Proposals:
         if self.method == "grid":
             return self.points[i]
         if not self.gen:
-            if self.gradient is not None:
-                self.es.inject(self._gradient_steps(), force=True)
+            steps = self._gradient_steps() if self.gradient is not None else []
+            if steps:
+                self.es.inject(steps, force=True)
             self.gen = self.es.ask()
         return self.gen[i % self.block]
 
@@ -128,8 +129,11 @@ class _Proposals:
         """Up to three solutions (half the generation at most) along the Newton-like direction −C ∇f at the mean
         (C the search's covariance), of INJECT_STEPS × σ√d in its metric: a line search within one generation,
         which CMA-ES's own ranking then judges with the sampled candidates."""
-        m, d = np.asarray(self.es.mean, float), len(self.es.mean)
-        g, C = np.asarray(self.gradient(m, self.generation), float), np.asarray(self.es.sm.C)
+        m, d = np.asarray(self.es.mean, float), len(self.es.mean)  # the mean in genotype, where inject works
+        g = np.asarray(self.gradient(self.incumbent(), self.generation), float)  # at the point the mean stands for
+        if not np.any(g):  # no finite estimate this generation: CMA-ES's own candidates alone
+            return []
+        C = np.asarray(self.es.sm.C)
         direction = -C @ g / np.sqrt(max(float(g @ C @ g), 1e-30))
         steps = INJECT_STEPS[:max(1, self.block // 2)]  # at most half the generation: the rest is CMA-ES's own
         return [np.clip(m + f * self.es.sigma * np.sqrt(d) * direction, _U_EPS, 1 - _U_EPS) for f in steps]
@@ -144,7 +148,9 @@ class _Proposals:
             self.best = (u, s)
 
     def incumbent(self) -> np.ndarray:
-        return np.asarray(self.es.mean) if self.method in ("cmaes", HYBRID) else self.best[0]
+        """The best scored draw or point, or the point CMA-ES's mean stands for (its phenotype, inside the box:
+        pycma's favourite solution)."""
+        return np.asarray(self.es.result.xfavorite) if self.method in ("cmaes", HYBRID) else self.best[0]
 
 
 def _load(path: str) -> dict:

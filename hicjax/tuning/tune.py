@@ -237,7 +237,8 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
     if search:
         rollouts = res["env_steps"] // tu.rollout_steps()
         for m in (*search_mod.METHODS, *([search_mod.HYBRID] if tu.hybrid else [])):
-            searches[m] = search_mod.run(tu, m, out, budget_rollouts=rollouts, checkpoints=len(res["validations"]) - 1,
+            searches[m] = search_mod.run(tu, m, out, budget_rollouts=rollouts,
+                                         checkpoints=max(1, len(res["validations"]) - 1),
                                          base_validation=res["validations"][0], strategy=strategy, log=log)
             walls[m] = searches[m]["wall_s"]
     base_val = res["validations"][0]

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import itertools
 import re
 
 import jax
@@ -141,7 +142,24 @@ def _params(spec_params, cfg) -> list[Param]:
                             f"({'a scale on ' + str(base) if isinstance(base, list) else 'the base config value'})")
         out.append(Param(str(key), field, index, float(b[0]), float(b[1]), scale == "log", base, float(init),
                          field in SWITCH_ONLY))
+    _check_corners(cfg, out)
     return out
+
+
+RELATED = ("factors.x_top", "factors.x_bottom", "tank.T_min", "tank.T0", "tank.T_max")  # fields config.validate relates
+
+
+def _check_corners(cfg, params: list[Param]) -> None:
+    """Every corner of the box over the tuned fields that config.validate relates to each other (the neck
+    region's ends, the tank's floor, start and cap) must be a config it accepts."""
+    related = [p for p in params if p.field in RELATED]
+    for corner in itertools.product(*[(p.low, p.high) for p in related]):
+        values = {p.key: v for p, v in zip(related, corner)}
+        try:
+            config_mod.apply_overrides(copy.deepcopy(cfg), field_values(related, values))
+        except ConfigError as e:
+            raise TuneError(f"params: at the corner {values} of the boxes the config is refused ({e}); narrow the "
+                            "bounds") from None
 
 
 def _check_bounds(cfg, key: str, field: str, base, comps: set, bounds: list) -> None:
@@ -281,8 +299,8 @@ class Tune:
         keys = [p.key for p in self.params]
         self.grid = se.get("grid", keys[:2])
         if (not isinstance(self.grid, list) or not self.grid or not all(isinstance(k, str) for k in self.grid)
-                or set(self.grid) - set(keys)):
-            raise TuneError(f"search.grid: expected a list of tuned parameters (of {keys}), got {self.grid!r}")
+                or set(self.grid) - set(keys) or len(set(self.grid)) < len(self.grid)):
+            raise TuneError(f"search.grid: expected a list of distinct tuned parameters (of {keys}), got {self.grid!r}")
         self.population = _num(se, "population", 0, kind=int, minimum=0)  # CMA-ES λ (0: its default 4 + 3 ln d)
         self.hybrid = se.get("hybrid", False)  # also CMA-ES with the gradient steps injected (search.HYBRID)
         if not isinstance(self.hybrid, bool):
@@ -316,9 +334,10 @@ class Tune:
         return {k: [round(float(x), 6) for x in v] if isinstance(v, list) else round(float(v), 6)
                 for k, v in field_values(self.params, vals).items()}
 
-    def group_for(self, k: int) -> int:
-        """Candidates per compiled call when ``k`` are scored on one batch (``over_candidates``)."""
-        return max(1, min(k, self.group or GROUP_ROLLOUTS // self.batch))
+    def group_for(self, k: int, n: int | None = None) -> int:
+        """Candidates per compiled call when ``k`` are scored on one batch of ``n`` rollouts (default: the spec's
+        batch) (``over_candidates``)."""
+        return max(1, min(k, self.group or GROUP_ROLLOUTS // (n or self.batch)))
 
     def rollout_steps(self) -> int:
         """Simulated env-steps (control cycles) of one rollout."""
