@@ -1,7 +1,9 @@
 """The GPU tuning protocol of sweeps/tune_gpu.yaml at a size the CPU finishes in a few minutes, with real
-rollouts: the α-blended estimator (the threshold zeroth-order alone), every search method including CMA-ES with
-the gradient steps injected at the gradient's training budget, then the held-out paired evaluation of every
-method's shipped candidate."""
+rollouts: every search method including CMA-ES with the gradient steps injected, at the gradient's training
+budget, then the held-out paired evaluation of every method's shipped candidate.  The gradient is the
+zeroth-order estimate here (one compiled program: a forward-mode one would double the module's compile time); the
+α-blend's own code path runs on a constructed objective in tests/test_tune.py and the pathwise engines against
+finite differences in tests/test_gradients.py."""
 
 import csv
 import json
@@ -18,7 +20,7 @@ TINY = {"overrides": {"scenario.duration": 1.0, "scenario.known_at": [0.02, 0.02
                       **{f"scenario.{e}.prob": 0.0 for e in EVENTS}},
         "params": {"controller.K1g[2]": {"bounds": [0.4, 2.5]}, "thresholds.a_ft": {"bounds": [0.2, 0.8]}},
         "weights": {"force_err": 1.0, "incomplete": 1.0}, "target_force": 11.0, "settle": 0.7,
-        "estimator": "alpha", "smoothing": {"sigma": 0.3, "directions": 1}, "steps": 2, "batch": 1, "lr": 0.1,
+        "estimator": "zeroth", "smoothing": {"sigma": 0.3, "directions": 1}, "steps": 2, "batch": 1, "lr": 0.1,
         "validation": {"rollouts": 1, "every": 1}, "eval": {"rollouts": 2},
         "search": {"grid": ["controller.K1g[2]"], "population": 4, "hybrid": True}}
 
@@ -31,16 +33,15 @@ def protocol(tmp_path_factory):
 
 
 def test_the_protocol_end_to_end_with_the_remedies(protocol):
-    """Every step has a finite blended gradient with its α for the continuous parameter in history.csv (none for
-    the threshold); every method, the hybrid included, has validated candidates and the gradient's training
-    env-steps to within one of its generations (the hybrid's count its gradient's rollouts), as evaluation.json
-    reports them; the held-out table has every method's row, the ones that ship nothing at the base's numbers."""
+    """Every step has a finite gradient; every method, the hybrid included, has validated candidates and the
+    gradient's training env-steps to within one of its generations (the hybrid's count its gradient's rollouts),
+    as evaluation.json reports them; the held-out table has every method's row, the ones that ship nothing at the
+    base's numbers."""
     tu, out, res = protocol
     history = list(csv.DictReader(open(os.path.join(out, "history.csv"))))
     assert len(history) == 2
     for r in history:
         assert int(r["bad_rollouts"]) == 0 and np.isfinite(float(r["grad_norm"])) and float(r["grad_norm"]) > 0
-        assert 0.0 <= float(r["alpha[controller.K1g[2]]"]) <= 1.0 and "alpha[thresholds.a_ft]" not in r
     assert set(res["searches"]) == {*search.METHODS, search.HYBRID}
     steps = tu.rollout_steps()
     budget = res["result"]["env_steps"]

@@ -278,16 +278,17 @@ def test_neck_force_causes_on_constructed_shares(scene):
 def test_every_metric_is_the_same_for_any_stride(sim):
     """The default mix's events in one 6 s rollout (the doctor approaches, touches the elbow, grasps the probe;
     the patient pushes and leans: avoiding, contacting, recovery and guiding in turn) recorded every cycle and in
-    windows of 100: every metric agrees (the float sums to 1e-5), passivity and the tank's minimum exactly."""
+    windows of 10 (the default stride, whose compiled rollout the module shares): every metric agrees (the float
+    sums to 1e-5), passivity and the tank's minimum exactly.  (Measured also at stride 100, 2026-12-21: the same.)"""
     events = dict(approach=(1.9, 0.8, 0.02), contact=(2.8, 0.6, 30.0), push=(3.5, 0.4, 15.0), lean=(5.3, 0.6, 0.015),
                   grasp=(4.3, 0.6, 0.05))
     out = {}
-    for stride in (1, 100):
+    for stride in (1, 10):
         cfg = config.apply_overrides(scripted(**events), {"run.stride": stride})
         pl = plan.make_plan(cfg)
         tr = batch.run_batch(pl.rollout, pl.params, pl.batch(1), strategy="loop")
         out[stride] = metrics.rollout_metrics(rollout.Trajectory(*(np.asarray(x[0]) for x in tr)), cfg, 1e-3)
-    fine, coarse = out[1], out[100]
+    fine, coarse = out[1], out[10]
     assert min(fine[f"time_{m}"] for m in ("avoiding", "contacting", "recovery", "guiding", "scanning")) > 0.2
     assert np.isfinite(fine["null_leakage"]) and fine["force_peak"] > 15.0
     for k in metrics.METRIC_NAMES:

@@ -190,9 +190,12 @@ def test_a_study_of_variants_and_its_report(tmp_path):
     out = str(tmp_path / "study")
     sweep.run(sweepspec.Sweep(spec), out, log=lambda *_: None)
     text = report.report([out], str(tmp_path / "docs"))
-    rows = [line for line in text.splitlines() if line.startswith(("| default", "| hard_switching"))]
-    assert [r.split(" |")[0] for r in rows if r.endswith("0/1 |")] == ["| default", "| hard_switching"]
-    assert "Paired differences to `default`" in text and len([r for r in rows if not r.endswith("0/1 |")]) == 1, \
+    study, crossings, paired = (text.split("\n\n")[i] for i in (2, 5, 7))
+    rows = lambda part: [line for line in part.splitlines() if line.startswith(("| default", "| hard_switching"))]
+    assert [r.split(" |")[0] for r in rows(study)] == ["| default", "| hard_switching"]
+    assert all(r.endswith("0/1 |") for r in rows(study)), "no failure in either"
+    assert [r.split(" |")[0] for r in rows(crossings)] == ["| default", "| hard_switching"], "crossings per variant"
+    assert "Paired differences to `default`" in text and len(rows(paired)) == 1, \
         "one paired row (hard_switching − default); one scenario gives no interval"
     assert os.path.getsize(tmp_path / "docs" / "study.png") > 0
     assert (tmp_path / "docs" / "report.md").read_text().startswith("<!-- written by: hicjax report")

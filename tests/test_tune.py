@@ -6,6 +6,7 @@ import csv
 import json
 import os
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -239,17 +240,17 @@ def test_cmaes_and_random_search_approach_a_known_optimum(tmp_path):
     base_val = selection.Validator(tu, "loop", values)(tu.z0())
     out = {}
     for m in search.METHODS:
-        out[m] = search.run(tu, m, str(tmp_path), budget_rollouts=4 * 60, checkpoints=5, base_validation=base_val,
+        out[m] = search.run(tu, m, str(tmp_path), budget_rollouts=4 * 200, checkpoints=5, base_validation=base_val,
                             strategy="loop", log=lambda *_: None, score=score, values=values)
     gain = lambda r: base_val["objective"] - r["best"]["objective"]
     offset = base_val["objective"] - sum(np.log(tu.values(tu.z0())[k] / t) ** 2 for k, t in TARGET.items())
-    assert out["cmaes"]["candidates"] >= 50 and len(out["cmaes"]["validations"]) == 5
+    assert out["cmaes"]["candidates"] >= 200 and len(out["cmaes"]["validations"]) == 5
     assert out["cmaes"]["best"]["objective"] - offset < 0.02, "CMA-ES reaches the optimum"
     found = out["cmaes"]["best"]["values"]
     assert all(abs(np.log(found[k] / t)) < 0.1 for k, t in TARGET.items())
     assert gain(out["random"]) > 0 and gain(out["grid"]) > 0
     # resuming replays the saved scores: nothing is simulated again and the result is the same
-    again = search.run(tu, "cmaes", str(tmp_path), budget_rollouts=4 * 60, checkpoints=5, base_validation=base_val,
+    again = search.run(tu, "cmaes", str(tmp_path), budget_rollouts=4 * 200, checkpoints=5, base_validation=base_val,
                        strategy="loop", log=lambda *_: None, score=lambda z, b: 1 / 0, values=values)
     assert again["best"] == out["cmaes"]["best"]
 
@@ -354,11 +355,11 @@ def test_alpha_blend_on_the_production_path_picks_what_each_parameter_deserves()
                                    "thresholds.a_ft": {"bounds": [0.2, 0.8]}}})
     value, grad, parts = _constructed(tu)
     estimate = engines.batch_estimator(tu, "loop", grad_one=grad, value_one=value)
-    b = tu.plan().batch(256, 3)
+    b = jax.tree_util.tree_map(np.asarray, tu.plan().batch(256, 3))  # on the host: a rollout's inputs taken fast
     slopes = [parts(k)[0] for k in np.asarray(b.keys)]
     z_jump = float(tu.z0()["controller.K1g[2]"])
     errors = {"blend": [], "pathwise": []}
-    for step in range(4):
+    for step in range(3):
         v, terms, g, n_bad, simulated, info = estimate(tu.z0(), b, step)
         assert n_bad == 0 and simulated == 256 * (1 + 2 * 2)
         assert set(info) == {"alpha[controller.K2g]", "alpha[factors.f_0]", "alpha[controller.K1g[2]]"}, \

@@ -136,7 +136,8 @@ def over_batch(fn, z, batch: Batch, strategy: str):
         out = _ENGINES[("vmap", fn)](z, batch.scenarios, batch.variations, batch.keys)
         return jax.tree_util.tree_map(np.asarray, out)
     at = lambda i: jax.tree_util.tree_map(lambda v: plan.as_float(v[i]) if np.ndim(v) else v, z)
-    one = lambda i: jax.tree_util.tree_map(np.asarray, fn(at(i), *take(batch, i)))
+    host = jax.tree_util.tree_map(np.asarray, batch)  # one copy: taking a rollout's inputs from the device is slow
+    one = lambda i: jax.tree_util.tree_map(np.asarray, fn(at(i), *take(host, i)))
     outs = [one(0)]  # compiles once, before the threads start (as batch.run_items does)
     with ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, n - 1))) as pool:
         outs += list(pool.map(one, range(1, n)))
