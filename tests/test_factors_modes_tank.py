@@ -439,7 +439,8 @@ def test_a_thresholds_pathwise_derivative_is_exactly_zero():
                              side=jnp.float32(1.0), dt=1e-3)
         return d.p
 
-    for a_ft in (0.3, 0.5, 0.51, 0.53, 0.7):
-        np.testing.assert_array_equal(jax.jacfwd(des)(jnp.float32(a_ft)), np.zeros(3))
-    jump = float(jnp.linalg.norm(des(jnp.float32(0.53)) - des(jnp.float32(0.51))))
+    d_des = jax.jit(jax.vmap(jax.jacfwd(des)))  # compiled once for the five thresholds
+    np.testing.assert_array_equal(d_des(jnp.array([0.3, 0.5, 0.51, 0.53, 0.7], jnp.float32)), np.zeros((5, 3)))
+    values = jax.jit(jax.vmap(des))(jnp.array([0.51, 0.53], jnp.float32))
+    jump = float(jnp.linalg.norm(values[1] - values[0]))
     assert jump > 0.04, "recovery starts at the current pose, 5 cm from the scan's set-point"
