@@ -16,7 +16,6 @@ from hicjax.control import controller as ctl, reference, robot
 from hicjax.cycle import plan
 from tests.conftest import random_arm_states
 
-pytestmark = pytest.mark.quick
 
 PERTURB = np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])  # [rad] start offset from home
 
@@ -201,6 +200,7 @@ def _part(out, part):
     return jax.tree_util.tree_map(lambda x: x[part], out)
 
 
+@pytest.mark.quick  # the law at single states; the closed-loop tests above compile a loop of their own
 def test_joint_limit_torque_acts_only_near_limits_and_only_in_the_null_space(scene, law_at):
     """Zero (exactly) outside the zones; inside, a spring-damper pushing back; the law applies its null-space
     part, which exerts no main-task force (Z1 J̄2ᵀ = 0) and leaves the command unchanged away from limits."""
@@ -224,6 +224,7 @@ def test_joint_limit_torque_acts_only_near_limits_and_only_in_the_null_space(sce
     np.testing.assert_array_equal(r_home["tau_lim"], r_home["tau"])
 
 
+@pytest.mark.quick  # the law at single states; the closed-loop tests above compile a loop of their own
 def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene, law_at):
     """float32: the elbow stretched (q4 → the value where σ_min(J1) is least, from home) — the damped decoupling
     and the law stay finite and bounded all the way; at states with ‖z‖ = Π σ_i(J1) ≥ SINGULAR_W (home and
@@ -250,6 +251,7 @@ def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene, l
     np.testing.assert_allclose(far["dec"].Z1, Z1, rtol=1e-4, atol=5e-5)  # float32 rounding of the law's own solves
 
 
+@pytest.mark.quick  # the law at single states; the closed-loop tests above compile a loop of their own
 def test_derivatives_are_finite_at_a_free_axis(scene):
     """K1 = 0, K2 = 0 (guiding with no stiffness filter; the literal, hard-switching and per-mode variants reach
     it): the law's derivatives in the stiffness are finite (the damping takes √(K + ε), not √K, whose

@@ -326,6 +326,19 @@ def _tank(enabled, T0=0.05):
                            rise=jnp.float32(0.1))
 
 
+def test_the_tank_books_the_dampings_injected_work_in_full():
+    """After a step, the damping's work W: a fraction σ refills the tank when it dissipates (W > 0), and all of it
+    is paid when it injects (W < 0: the filtered velocity lags a reversal and the damping force pushes the arm);
+    the sums stay exact over many small bookings (compensated)."""
+    tp = _tank(1.0, T0=5.0)
+    ts = tank.initial_state(tp, jnp.zeros(6), jnp.float32(0.0), jnp.zeros(3), jnp.eye(3), jnp.float32(0.0))
+    assert float(tank.book(ts, tp, jnp.float32(0.0), jnp.float32(0.2)).energy) == pytest.approx(5.0 + 0.5 * 0.2)
+    assert float(tank.book(ts, tp, jnp.float32(0.0), jnp.float32(-0.2)).energy) == pytest.approx(5.0 - 0.2)
+    step = jax.jit(lambda s, _: (tank.book(s, tp, jnp.float32(1e-7), jnp.float32(0.0)), None))
+    after, _ = jax.lax.scan(step, ts, None, length=100_000)
+    assert float(after.energy) + float(after.energy_c) == pytest.approx(5.0 - 0.01, abs=1e-7), "100,000 × 0.1 µJ"
+
+
 def test_tank_pays_for_a_stiffness_jump_and_throttles_it():
     """K jumps 10 → 1000 N/m at 0.2 s, where x has decayed to ≈ 4.3 cm: the jump injects ½ ΔK x̃² ≈ 0.9 J."""
     K_of_k = lambda k: jnp.where(k < 200, 10.0, 1000.0)

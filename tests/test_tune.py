@@ -472,6 +472,25 @@ def test_every_method_ships_the_base_config_when_nothing_beats_it(tmp_path):
     assert selection.shipped(better["best"]) and better["best"]["objective"] < base_bowl["objective"]
 
 
+def test_the_shipped_variant_is_picked_among_every_method_the_injected_cmaes_included(tmp_path, capsys):
+    """scripts/tuned_variant.py picks, on the validation batch, the lowest objective among the methods that ship a
+    candidate of their own: here CMA-ES with the gradient injected; the gradient's best is the base config's and
+    ships nothing."""
+    import importlib.util
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    spec = importlib.util.spec_from_file_location("tuned_variant", os.path.join(here, "..", "scripts", "tuned_variant.py"))
+    tv = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tv)
+    rec = lambda obj, **extra: {"objective": obj, "z": {"controller.K2g": 0.0}, **extra}
+    (tmp_path / "result.json").write_text(json.dumps({"best": rec(1.0, base=True, step=0)}))
+    for m, obj in (("random", 0.9), ("cmaes", 0.8), (search.HYBRID, 0.6)):
+        (tmp_path / f"search-{m}.json").write_text(json.dumps({"result": {"best": rec(obj)}}))
+    assert tv.pick(str(tmp_path))[0] == search.HYBRID
+    (tmp_path / f"search-{search.HYBRID}.json").write_text(json.dumps({"result": {"best": rec(1.0, base=True)}}))
+    assert tv.pick(str(tmp_path))[0] == "cmaes", "a method whose best is the base ships nothing"
+
+
 def test_a_resumed_search_refuses_scores_of_other_candidates(tmp_path):
     """The search's saved scores replay by index only onto the same candidates; the tuning directory's digest
     covers the search and held-out settings, so a changed spec is refused rather than resumed."""
