@@ -16,7 +16,7 @@ if [ "$part" = default ]; then
   printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
   python3 -m hicjax.cli sweep "$work/default.yaml" --rollouts 10240 --chunk 5120 --out "$work/default" --json > "$work/summary.json"
 else
-  python3 -m hicjax.cli sweep "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" --chunk 5120 --out "$work/study" --json > "$work/summary.json"
+  python3 -m hicjax.cli sweep "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" --out "$work/study" --json > "$work/summary.json"
 fi
 mv "$work/summary.json" "$work/$part/"
 rm -rf "$work/$part/chunks"
