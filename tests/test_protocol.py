@@ -59,4 +59,11 @@ def test_the_protocol_end_to_end_with_the_remedies(protocol):
     assert all(r["n"] == 2 for r in rows)
     for r in rows[1:]:
         assert r["train_env_steps"] > 0 and (r["shipped"] or r["diff_mean"] == 0.0)
+    vs = {v["candidate"]: v for v in evaluation["versus_gradient"]}
+    assert set(vs) == {r["candidate"] for r in rows} - {rows[1]["candidate"]}, "every other row against the gradient"
+    g = np.asarray(rows[1]["values"], float)
+    for r in rows[2:]:
+        assert vs[r["candidate"]]["diff_mean"] == pytest.approx(float(np.mean(np.asarray(r["values"], float) - g)),
+                                                                 abs=1e-9)
+    assert f"− {rows[1]['candidate']}, paired" in open(os.path.join(out, "evaluation.md")).read()
     assert os.path.getsize(os.path.join(out, "evaluation.png")) > 0

@@ -276,6 +276,10 @@ def test_evaluation_pairs_every_candidate_on_the_same_scenarios(tmp_path):
     assert r["diff_mean"] == pytest.approx(gain, rel=1e-5) and r["excludes_zero"], (
         "the per-scenario offsets cancel in the pairing: the interval is the point")
     assert rows[0]["diff_mean"] == 0.0 and r["n"] == tu.eval_rollouts
+    assert len(r["values"]) == tu.eval_rollouts, "each candidate keeps its objective per held-out scenario"
+    (back,) = tune.versus(rows, "tuned")
+    assert back["candidate"] == "base config" and back["diff_mean"] == pytest.approx(-gain, rel=1e-5), (
+        "any two candidates pair on the kept per-scenario values: the base against the tuned one is −gain")
 
 
 def test_report_of_a_tuning_directory(tmp_path):

@@ -39,7 +39,8 @@ def evaluation_table(rows: list[dict], units: dict | None = None) -> str:
     where its interval excludes zero), the hard-limit events, the terms and the parameters; ``units``:
     {column: unit}."""
     units = units or {}
-    skip = ("candidate", "objective_mean", "objective_ci95", "diff_mean", "diff_ci95", "d_z", "p", "excludes_zero", "n")
+    skip = ("candidate", "objective_mean", "objective_ci95", "diff_mean", "diff_ci95", "d_z", "p", "excludes_zero", "n",
+            "values")
     keys = [k for k in rows[0] if k not in skip]
     head = ("| candidate | objective (95 % CI) | − base, paired (95 % CI) | d_z | n | "
             + " | ".join(f"{k} [{units[k]}]" if units.get(k) else k for k in keys) + " |")

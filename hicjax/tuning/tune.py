@@ -179,7 +179,8 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
     """Every candidate {name: z} on the same eval.rollouts held-out scenarios (eval.seed); the first is the
     reference (the base config).  One row per candidate: the objective's mean and interval, the paired
     difference to the reference (paired t, 95 %), the rollouts with each hard-limit event and McNemar's exact p
-    of those events paired with the reference's (``{event}_p``), the terms' means."""
+    of those events paired with the reference's (``{event}_p``), the terms' means, and ``values``: the
+    objective per held-out scenario (eval.rollouts,), so that any two candidates can be paired later."""
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
     held = tu.plan().batch(tu.eval_rollouts, tu.eval_seed)
     zs = {name: {k: plan.as_float(x) for k, x in z.items()} for name, z in candidates.items()}
@@ -204,10 +205,25 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
                      # McNemar's exact p of the paired events against the reference (discordant scenarios)
                      **{f"{k}_p": ev[k]["p"] for k in EVENTS},
                      **{f"term_{k}": float(np.nanmean(aux[k])) for k in TERMS if k in aux},
-                     **{k: float(x) for k, x in tu.values(z).items()}})
+                     **{k: float(x) for k, x in tu.values(z).items()}, "values": v.tolist()})
         log(f"held-out {name}: objective {rows[-1]['objective_mean']:.5g}, paired difference "
             f"{rows[-1]['diff_mean']:+.4g} [{rows[-1]['diff_ci95'][0]:+.4g}, {rows[-1]['diff_ci95'][1]:+.4g}]")
     return rows
+
+
+def versus(rows: list[dict], reference: str) -> list[dict]:
+    """Every other candidate of ``rows`` (tune.evaluate's, with their per-scenario ``values``) paired with the
+    candidate named ``reference`` on the same held-out scenarios: [{candidate, diff_mean, diff_ci95,
+    excludes_zero, n}] (candidate − reference, paired t, 95 %)."""
+    ref = np.asarray(next(r for r in rows if r["candidate"] == reference)["values"], float)
+    out = []
+    for r in rows:
+        if r["candidate"] != reference:
+            d = paired(ref, np.asarray(r["values"], float))
+            out.append({"candidate": r["candidate"], "diff_mean": d.get("mean", 0.0),
+                        "diff_ci95": d.get("ci95", [0.0, 0.0]), "excludes_zero": d.get("excludes_zero", False),
+                        "n": d.get("n", 0)})
+    return out
 
 
 def half_gain_env_steps(curves: dict, base: float) -> dict:
@@ -220,6 +236,10 @@ def half_gain_env_steps(curves: dict, base: float) -> dict:
         hit = [e for e, o in c if o <= target]
         out[m] = int(min(hit)) if hit and best < base else None
     return out
+
+
+def _diff(r: dict) -> str:
+    return f"{r['diff_mean']:+.4g} [{r['diff_ci95'][0]:+.4g}, {r['diff_ci95'][1]:+.4g}]"
 
 
 def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool = True, force: bool = False,
@@ -270,10 +290,16 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
              f"checkpoints), the base config included: shipped = false where none beat it.\n", table, "",
              "| method | wall [s] | env-steps to half the best gain |", "|---|---|---|"]
     lines += [f"| {m} | {walls.get(m, float('nan')):.1f} | {half[m] if half[m] is not None else 'never'} |" for m in curves]
+    grad = rows[1]["candidate"]  # the methods against the gradient's candidate, paired on the same scenarios
+    vs_grad = versus(rows, grad)
+    lines += ["", f"| candidate | − {grad}, paired (95 % CI) |", "|---|---|"]
+    lines += [f"| {r['candidate']} | " + (f"**{_diff(r)}**" if r["excludes_zero"] else _diff(r)) + " |"
+              for r in vs_grad]
     atomic_write(os.path.join(out, "evaluation.md"), "\n".join(lines) + "\n")
     atomic_write(os.path.join(out, "evaluation.json"), json.dumps(
         {"rows": rows, "units": units, "curves": curves, "half_gain": half, "wall_s": walls,
-         "eval_rollouts": tu.eval_rollouts, "budget_env_steps": budget, "train_env_steps": train}, indent=1))
+         "eval_rollouts": tu.eval_rollouts, "budget_env_steps": budget, "train_env_steps": train,
+         "versus_gradient": vs_grad}, indent=1))
     plots.tuning_figure(curves, rows, os.path.join(out, "evaluation.png"))
     out_d["rows"] = rows
     log("\n".join(lines))
