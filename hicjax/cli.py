@@ -325,20 +325,20 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
         raise config.ConfigError(f"--batches: every batch size must be >= 1, got {args.batches!r}")
     per_call = tunespec.GROUP_ROLLOUTS if args.per_call is None else args.per_call
     strategy = resolve_strategy(tu.base_cfg.run.strategy)
-    if args.diagnose:
-        from hicjax.tuning import diagnose
-
-        out = _out(args, "gradcheck", "diagnose-" + os.path.splitext(os.path.basename(args.spec))[0])
-        diagnose.run(tu, out, batches[0], args.h, strategy)
-        print(f"diagnosis directory: {out} (diagnosis.csv, diagnosis.md, diagnosis.png)")
-        return 0
-    if args.repeats < 2:
-        raise config.ConfigError("gradcheck needs --repeats >= 2 (the spread between independent batches)")
     keys = args.params.split(",") if args.params else None
     unknown = set(keys or []) - {p.key for p in tu.params}
     if unknown:
         raise config.ConfigError(f"--params: {sorted(unknown)} are not parameters of {args.spec} "
                                  f"({[p.key for p in tu.params]})")
+    if args.diagnose:
+        from hicjax.tuning import diagnose
+
+        out = _out(args, "gradcheck", "diagnose-" + os.path.splitext(os.path.basename(args.spec))[0])
+        diagnose.run(tu, out, batches[0], args.h, strategy, keys=keys)
+        print(f"diagnosis directory: {out} (diagnosis.csv, diagnosis.md, diagnosis.png)")
+        return 0
+    if args.repeats < 2:
+        raise config.ConfigError("gradcheck needs --repeats >= 2 (the spread between independent batches)")
     out = _out(args, "gradcheck", os.path.splitext(os.path.basename(args.spec))[0])
     gradcheck.run(tu, out, batches, args.repeats, args.h, strategy, keys=keys, per_call=per_call)
     print(f"gradcheck directory: {out} (gradcheck.csv, gradcheck.md)")

@@ -555,6 +555,9 @@ def test_diagnosis_tells_a_smooth_term_from_a_jump(tmp_path):
         assert table[(name, "objective")]["tangent_growth"] == pytest.approx(1000.0)
     fd_jump = [r["fd_h"] for r in rows if r["term"] == "incomplete" and r["key"] == "controller.K2g"]
     assert min(fd_jump) > 0.5, "the FD sees the jump's density (about 1 / 0.4 per unit of z)"
+    some, _ = diagnose.measure(tu, 8, 0.05, "loop", {"scan": ()}, log=lambda *_: None, fns=(jvp, value, tangent),
+                               keys=["factors.f_0"])
+    assert {r["key"] for r in some} == {"factors.f_0"}, "--params limits the diagnosis to the parameters named"
 
 
 def test_the_front_of_several_tunings(tmp_path):

@@ -69,11 +69,12 @@ def interaction_batch(tu: Tune, events: tuple, n: int, seed: int):
 
 
 def measure(tu: Tune, n: int, h: float, strategy: str, interactions: dict = INTERACTIONS, log=print,
-            fns: tuple | None = None) -> tuple[list[dict], dict]:
-    """(rows {interaction, term, key, pathwise, fd_h, fd_h4}, {interaction: tangent norms (P, T)}).  ``fns``
-    = (term_jvp, value, tangent) replaces the simulation (tests)."""
+            fns: tuple | None = None, keys: list[str] | None = None) -> tuple[list[dict], dict]:
+    """(rows {interaction, term, key, pathwise, fd_h, fd_h4}, {interaction: tangent norms (P, T)}) for the
+    parameters ``keys`` (default: all of the spec's; the others stay at z0).  ``fns`` = (term_jvp, value,
+    tangent) replaces the simulation (tests)."""
     jvp_f, value_f, tangent_f = fns or (term_jvp(tu), value_fn(tu), tangent_norms(tu))
-    z0, keys = tu.z0(), [p.key for p in tu.params]
+    z0, keys = tu.z0(), keys or [p.key for p in tu.params]
     unit = lambda k: {q: jnp.asarray(q == k, jnp.result_type(z0[q])) for q in z0}
     rows, tangents = [], {}
     for name, events in interactions.items():
@@ -114,20 +115,22 @@ def summary(rows: list[dict], tangents: dict, weights: dict) -> list[dict]:
     return out
 
 
-def run(tu: Tune, out: str, n: int, h: float, strategy: str, log=print) -> list[dict]:
+def run(tu: Tune, out: str, n: int, h: float, strategy: str, log=print, keys: list[str] | None = None
+        ) -> list[dict]:
     from hicjax.study import plots
 
+    keys = keys or [p.key for p in tu.params]
     os.makedirs(out, exist_ok=True)
-    rows, tangents = measure(tu, n, h, strategy, log=log)
+    rows, tangents = measure(tu, n, h, strategy, log=log, keys=keys)
     write_csv(os.path.join(out, "diagnosis.csv"), rows, list(rows[0]))
     table = summary(rows, tangents, tu.weights)
     lines = [f"Pathwise against central FD (h = {h:g} and h/4 in z) per interaction type ({n} scenarios each, "
-             f"the spec's initial z), cosines over the {len(tu.params)} parameters:", "",
+             f"the spec's initial z), cosines over the {len(keys)} parameters:", "",
              "| interaction | term | cos(pathwise, FD h) | cos(FD h, FD h/4) | tangent growth |",
              "|---|---|---|---|---|"]
     lines += [f"| {r['interaction']} | {r['term']} | {r['cos_pathwise_fd']:.3f} | {r['cos_fd_fd']:.3f} | "
               f"{r['tangent_growth']:.3g} |" for r in table]
     atomic_write(os.path.join(out, "diagnosis.md"), "\n".join(lines) + "\n")
-    plots.diagnosis_figure(table, tangents, [p.key for p in tu.params], os.path.join(out, "diagnosis.png"))
+    plots.diagnosis_figure(table, tangents, keys, os.path.join(out, "diagnosis.png"))
     log("\n".join(lines))
     return table
