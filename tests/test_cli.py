@@ -76,6 +76,11 @@ def test_impossible_sizes_and_bad_files_are_refused_with_what_to_do(tmp_path, ca
             cli.main(argv)
         assert e.value.code == 2 and "must be a finite number > 0" in capsys.readouterr().err, argv
     assert not (tmp_path / "gc").exists()
+    # a parameter the spec does not tune, named to the diagnosis: one line, before any compile
+    assert cli.main(["gradcheck", "sweeps/tune_cpu.yaml", "--diagnose", "--params", "factors.nope",
+                     "--out", str(tmp_path / "gc")]) == 2
+    assert "--params: ['factors.nope'] are not parameters" in capsys.readouterr().err
+    assert not (tmp_path / "gc").exists()
 
 
 def test_progress_shows_the_compile_then_the_rollouts_and_never_nan():
