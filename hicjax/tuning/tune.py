@@ -238,8 +238,14 @@ def half_gain_env_steps(curves: dict, base: float) -> dict:
     return out
 
 
-def _diff(r: dict) -> str:
-    return f"{r['diff_mean']:+.4g} [{r['diff_ci95'][0]:+.4g}, {r['diff_ci95'][1]:+.4g}]"
+def _versus_gradient(rows: list[dict]) -> tuple[list[dict], list[str]]:
+    """Every other candidate against the gradient's (rows[1]), paired on the same scenarios: (``versus``'s
+    rows, their Markdown table lines)."""
+    grad = rows[1]["candidate"]
+    vs = versus(rows, grad)
+    diff = lambda r: f"{r['diff_mean']:+.4g} [{r['diff_ci95'][0]:+.4g}, {r['diff_ci95'][1]:+.4g}]"
+    return vs, ["", f"| candidate | − {grad}, paired (95 % CI) |", "|---|---|"] + [
+        f"| {r['candidate']} | " + (f"**{diff(r)}**" if r["excludes_zero"] else diff(r)) + " |" for r in vs]
 
 
 def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool = True, force: bool = False,
@@ -290,11 +296,8 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
              f"checkpoints), the base config included: shipped = false where none beat it.\n", table, "",
              "| method | wall [s] | env-steps to half the best gain |", "|---|---|---|"]
     lines += [f"| {m} | {walls.get(m, float('nan')):.1f} | {half[m] if half[m] is not None else 'never'} |" for m in curves]
-    grad = rows[1]["candidate"]  # the methods against the gradient's candidate, paired on the same scenarios
-    vs_grad = versus(rows, grad)
-    lines += ["", f"| candidate | − {grad}, paired (95 % CI) |", "|---|---|"]
-    lines += [f"| {r['candidate']} | " + (f"**{_diff(r)}**" if r["excludes_zero"] else _diff(r)) + " |"
-              for r in vs_grad]
+    vs_grad, vs_lines = _versus_gradient(rows)
+    lines += vs_lines
     atomic_write(os.path.join(out, "evaluation.md"), "\n".join(lines) + "\n")
     atomic_write(os.path.join(out, "evaluation.json"), json.dumps(
         {"rows": rows, "units": units, "curves": curves, "half_gain": half, "wall_s": walls,
