@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax.core import config
-from hicjax.core.helpers import positive_int
+from hicjax.core.helpers import check_output_path, positive_int
 from hicjax.sim import dynamics
 from hicjax.sim.scene import init_data, load_scene, mjx
 from hicjax.control import controller as ctl, robot
@@ -251,6 +251,11 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.steps < 10 or a.repeat < 1:
         p.error("--steps must be >= 10 and --repeat >= 1")
+    if a.json:
+        try:
+            check_output_path(a.json, "--json", file=True)  # the rows are written at the end: refuse a bad path now
+        except ValueError as e:
+            p.error(str(e))
     gpu = jax.default_backend() != "cpu"
     batches = a.batch or ([1024, 8192, 32768] if gpu else [1, 2])
     grad_batches = a.grad_batch if a.grad_batch is not None else sorted(batches)[:2]

@@ -10,7 +10,7 @@ import json
 import os
 import sys
 
-from hicjax.core.helpers import positive_float, positive_int
+from hicjax.core.helpers import check_output_path, nonnegative_int, positive_float, positive_int
 
 
 def _cmd_scene(args: argparse.Namespace) -> int:
@@ -40,6 +40,7 @@ def _out(args, command: str, name: str) -> str:
     from hicjax.core.helpers import unique_path
 
     if args.out:
+        check_output_path(args.out, "--out")
         return args.out
     if command == "run":
         return unique_path(os.path.join("runs", f"{name}-{datetime.datetime.now():%Y%m%d-%H%M%S}"))
@@ -142,6 +143,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     from hicjax.core.helpers import Progress
 
     out = args.out or os.path.join(args.run_dir, f"rollout{args.rollout}.gif")
+    check_output_path(out, "--out", file=True)
     n = render.render(args.run_dir, args.rollout, out, fps=args.fps, width=args.width, height=args.height,
                       progress=Progress("hicjax render", unit="frames", waiting="loading the run"))
     print(f"{n} frames ({n / args.fps:.1f} s at {args.fps:g} fps) written to {out}")
@@ -159,6 +161,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from hicjax import report
 
+    check_output_path(args.out, "--out")
     print(report.report(args.dirs, args.out))
     print(f"written: {os.path.join(args.out, 'report.md')} and its figures")
     return 0
@@ -238,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
                                    process_id=args.process_id)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as e:
+    except (ValueError, OSError, RuntimeError) as e:  # OSError: a file or folder the system refused
         print(f"hicjax {args.command}: error: {e}", file=sys.stderr)
         return 2
 
@@ -272,7 +275,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="a YAML config (default: the embedded default), then overrides of its keys, e.g. "
                         "controller.K2g=80 modes.switching=hard 'controller.K1g=[1500,1500,1500,100,100,100]'")
     p.add_argument("--rollouts", type=positive_int, default=None, help="number of rollouts (overrides run.rollouts)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (overrides run.seed)")
+    p.add_argument("--seed", type=int, default=None, help="random seed, 0 to 2^32 − 1 (overrides run.seed)")
     p.add_argument("--out", default=None, help="run directory (default: runs/NAME-TIMESTAMP); must be new or empty")
     p.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing its run files")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout (and nothing else)")
@@ -337,8 +340,9 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
         diagnose.run(tu, out, batches[0], args.h, strategy, keys=keys)
         print(f"diagnosis directory: {out} (diagnosis.csv, diagnosis.md, diagnosis.png)")
         return 0
-    if args.repeats < 2:
-        raise config.ConfigError("gradcheck needs --repeats >= 2 (the spread between independent batches)")
+    if not 2 <= args.repeats <= 1000:
+        raise config.ConfigError("gradcheck needs 2 <= --repeats <= 1000 (the spread between independent batches; its "
+                                 "seeds are the spec's seed + 100 + r)")
     out = _out(args, "gradcheck", os.path.splitext(os.path.basename(args.spec))[0])
     gradcheck.run(tu, out, batches, args.repeats, args.h, strategy, keys=keys, per_call=per_call)
     print(f"gradcheck directory: {out} (gradcheck.csv, gradcheck.md)")
@@ -349,7 +353,7 @@ def _tool_commands(sub) -> None:
     """The subcommands that look at results: render, view, report, bench."""
     p = sub.add_parser("render", help="a GIF of one rollout of a run directory (mode and force overlaid)")
     p.add_argument("run_dir", help="a run directory written by hicjax run")
-    p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
+    p.add_argument("--rollout", type=nonnegative_int, default=0, help="which rollout (default 0)")
     p.add_argument("--out", default=None, help="the GIF (default: RUN_DIR/rolloutI.gif)")
     p.add_argument("--fps", type=positive_float, default=20.0, help="frames per second of simulated time")
     p.add_argument("--width", type=positive_int, default=320)
@@ -357,8 +361,8 @@ def _tool_commands(sub) -> None:
     p.set_defaults(func=_cmd_render)
     p = sub.add_parser("view", help="replay a recorded rollout in MuJoCo's interactive viewer (needs a display)")
     p.add_argument("run_dir", help="a run directory written by hicjax run")
-    p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed, × real time (default 1)")
+    p.add_argument("--rollout", type=nonnegative_int, default=0, help="which rollout (default 0)")
+    p.add_argument("--speed", type=positive_float, default=1.0, help="playback speed, × real time (default 1)")
     p.set_defaults(func=_cmd_view)
     p = sub.add_parser("report", help="the README's tables and figures from study, tune, run and bench results")
     p.add_argument("dirs", nargs="+", help="sweep (variants), tuning or run directories, or bench JSON files")

@@ -1,23 +1,41 @@
 #!/usr/bin/env bash
-# The study on one GPU (as run for README's Results), in two parts that each fit one 10-minute call:
-#   bash scripts/gpu_safety_study.sh default [SEED]   # the default mix at 10,240 rollouts (the safety acceptance
-#     run) on scenario seed SEED (default 20261221, used by no earlier measurement; seed 11 is the study's own)
-#   bash scripts/gpu_safety_study.sh study     # every variant of sweeps/study.yaml at 1,024 rollouts
-#     (STUDY_SPEC=FILE for another spec, e.g. one whose tuned variant scripts/tuned_variant.py wrote, or
-#     sweeps/touchdown.yaml; STUDY_ROLLOUTS=N for another size)
+# The safety study on one GPU, in parts that each fit one 10-minute call:
+#   bash scripts/gpu_safety_study.sh acceptance [SEED]   # the acceptance: the 12 s default mix at 10,240 rollouts,
+#     the default controller paired with "previous" (the one before the landing changes) on the same scenarios of
+#     seed SEED (default 20261225, used by no earlier measurement), then sweeps/landing.yaml (each change alone) at
+#     1,024 per variant
+#   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
+#   bash scripts/gpu_safety_study.sh study               # every variant of sweeps/study.yaml at 1,024 rollouts
+#     (STUDY_SPEC=FILE for another spec, e.g. one whose tuned variant scripts/tuned_variant.py wrote; STUDY_ROLLOUTS=N
+#     for another size)
 # Each rollout is 12 s, on common random numbers.  Expects MuJoCo's wheels in .whl/ on a machine with JAX+CUDA
-# but without MuJoCo, and writes the tables as $OUT/PART.tgz (default OUT: runs/gpu).
+# but without MuJoCo, and writes each sweep's tables (rollouts.csv with the scenario of every rollout, points.csv,
+# paired.csv, summary.json, the spec and the log) as $OUT/NAME.tgz (default OUT: runs/gpu).
 set -euo pipefail
-part=${1:?usage: gpu_safety_study.sh default [SEED] | study}
-seed=${2:-20261221}
+part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | default [SEED] | study}
+seed=${2:-20261225}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
-if [ "$part" = default ]; then
-  printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
-  python3 -m hicjax.cli sweep "$work/default.yaml" --rollouts 10240 --chunk 5120 --out "$work/default" --json > "$work/summary.json"
-else
-  python3 -m hicjax.cli sweep "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" --out "$work/study" --json > "$work/summary.json"
-fi
-mv "$work/summary.json" "$work/$part/"
-rm -rf "$work/$part/chunks"
-tar -czf "$OUT/$part.tgz" -C "$work" "$part"  # spec, points, paired, rollouts, summary, figure
+sweep() {  # NAME SPEC ARGS...: one sweep into $work/NAME, its log beside its tables, packed into $OUT/NAME.tgz
+  local name=$1 spec=$2
+  shift 2
+  python3 -m hicjax.cli sweep "$spec" --out "$work/$name" --json "$@" > "$work/$name.json" 2> "$work/$name.log"
+  mv "$work/$name.json" "$work/$name/summary-cli.json"
+  mv "$work/$name.log" "$work/$name/sweep.log"
+  rm -rf "$work/$name/chunks"
+  tar -czf "$OUT/$name.tgz" -C "$work" "$name"
+  grep -v Warning "$work/$name/sweep.log" | tail -3
+}
+case "$part" in
+  acceptance)
+    printf 'base: configs/default.yaml\nvariants:\n  default: {}\n  previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}\nseed: %s\n' \
+      "$seed" > "$work/acceptance.yaml"
+    sweep acceptance "$work/acceptance.yaml" --rollouts 10240 --chunk 5120
+    sweep landing sweeps/landing.yaml ;;
+  default)
+    printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
+    sweep default "$work/default.yaml" --rollouts 10240 --chunk 5120 ;;
+  study)
+    sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" ;;
+  *) echo "unknown part $part" >&2; exit 2 ;;
+esac

@@ -2,13 +2,16 @@
 # mix (every interaction type at random, randomized models), one point per variant, on common random numbers
 # (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 8192.
 # The default runs as a real Panda allows (libfranka's torque-rate limiter on), with the set-point handover,
-# the stiffness filter and the damping-velocity filter; "literal" is the paper's law switching set-points and
-# stiffness at once, unfiltered, on a robot without the limiter (its raw command is what would stop the robot).
+# the stiffness filter and the damping-velocity filter, a recovery that lands on the neck at a bounded speed and
+# restarts from the probe's pose when pushed off, and a rate-bounded damping; "previous" is the controller
+# before those three; "literal" is the paper's law switching set-points and stiffness at once, unfiltered, on
+# a robot without the limiter (its raw command is what would stop the robot).
 base: configs/default.yaml
 variants:
   default: {}
+  previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
   literal: {modes.handover_time: 0.0, controller.stiffness_filter: 0.0, controller.velocity_filter: 0.0,
-            robot.rate_limit: false}
+            robot.rate_limit: false, modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
   hard_switching: {modes.switching: hard, modes.handover_time: 0.0, controller.stiffness_filter: 0.0}  # thresholded factors, stiffness switched in one cycle
   no_tau_d: {controller.tau_d: false}                # no dynamic decoupling compensation
   kinematic_null: {controller.null_space: kinematic} # projector I - J1^T J1^T+ and C qd, as common impedance controllers

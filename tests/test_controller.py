@@ -212,10 +212,11 @@ def test_joint_limit_torque_acts_only_near_limits_and_only_in_the_null_space(sce
     qd_near[2] = 0.3  # [rad/s] moving further in
     r_home, r_near = (_part(law_at(np.stack([home, near]), np.stack([np.zeros(7, np.float32), qd_near])), i)
                       for i in (0, 1))
-    tau, V = r_home["jl"]
-    assert float(jnp.max(jnp.abs(tau))) == 0.0 and float(V) == 0.0, "home is far from every limit"
-    tau, V = r_near["jl"]
-    assert float(tau[2]) == pytest.approx(-100.0 * 0.15 - 10.0 * 0.75 * 0.3, rel=1e-4)
+    tau_k, tau_b, V = r_home["jl"]
+    assert float(jnp.max(jnp.abs(tau_k + tau_b))) == 0.0 and float(V) == 0.0, "home is far from every limit"
+    tau_k, tau_b, V = r_near["jl"]
+    assert float(tau_k[2]) == pytest.approx(-100.0 * 0.15, rel=1e-4)
+    assert float(tau_b[2]) == pytest.approx(-10.0 * 0.75 * 0.3, rel=1e-4)
     assert float(V) == pytest.approx(0.5 * 100.0 * 0.15**2, rel=1e-4)
     extra = r_near["tau_lim"] - r_near["tau"]
     assert float(jnp.linalg.norm(extra)) > 1.0, "the null-space part of the push-back is applied"

@@ -16,6 +16,9 @@ FP = fa.FactorParams(p=jnp.float32(6.0), p_scale=jnp.ones(5, jnp.float32), r_h=j
                      tau_0=jnp.float32(4.0))
 TH = fa.Thresholds(a_ht=0.5, a_pt=0.5, a_ft=0.5, a_nt=0.5, a_bt=0.5, eps=0.05)
 
+# recovery as one min-jerk to the path point, never restarted (modes.approach_speed = replan_error = 0)
+OLD_RECOVERY = dict(approach_speed=jnp.float32(0.0), approach_clearance=jnp.float32(0.0), replan_error=jnp.float32(0.0))
+
 
 def test_basic_function_values():
     p = 6.0
@@ -207,13 +210,82 @@ def test_min_jerk_boundaries_and_so3():
     np.testing.assert_allclose((vb - va) / (2 * h), am, rtol=2e-2, atol=1e-3)
 
 
+def test_recovery_lands_on_the_neck_at_the_approach_speed():
+    """modes.approach: from 8 cm above the path point (depth 19 mm below the surface, 5 mm clearance), a min-jerk
+    over T_A to the hover point, then a descent along the probe axis whose speed never exceeds v_app = 4 cm/s
+    (1.875 h / v_app long); p, v and a are continuous (they are the derivatives of one another: central
+    differences) and end at rest on the path point; a start already below the hover height (a probe in
+    contact, pushed sideways) keeps its height and is not lifted; a short descent lasts at least
+    DESCENT_MIN_S, so the acceleration fed forward stays small."""
+    n = jnp.array([0.0, 0.0, 1.0])  # the outward normal: the probe axis points down (R1's z column is −n)
+    R1 = jnp.diag(jnp.array([1.0, -1.0, -1.0]))
+    p1, depth, clear, v_app, T_A = jnp.array([0.01, 0.0, 0.03]), 0.019, 0.005, 0.04, 1.0
+    p0 = p1 + jnp.array([0.03, -0.02, 0.08])
+    R0 = R1 @ so3.exp(jnp.array([0.0, 0.2, 0.1]))
+    at = jax.jit(lambda t, start: modes.approach(start, R0, p1, R1, n, depth + clear, v_app, t, T_A))
+    T = float(at(0.0, p0)[4])
+    assert T == pytest.approx(T_A + 1.875 * (depth + clear) / v_app, rel=1e-5)
+    ts = np.arange(0.0, T + 0.2, 1e-3, dtype=np.float32)
+    p, R, v, a, _ = jax.vmap(at, in_axes=(0, None))(ts, p0)
+    np.testing.assert_allclose(p[0], p0, atol=1e-6)
+    np.testing.assert_allclose(p[-1], p1, atol=1e-6)
+    np.testing.assert_allclose(v[-1], 0.0, atol=1e-6)
+    np.testing.assert_allclose(R[-1], R1, atol=1e-5)
+    h = (p - p1) @ np.asarray(n)
+    near = h <= depth + clear
+    assert near.sum() > 500 and float(np.max(np.abs(v[near, 2]))) <= v_app * 1.0001, "at most v_app near the neck"
+    surface = int(np.argmax(h <= depth))
+    assert 0.7 * v_app < -float(v[surface, 2]) < 0.85 * v_app, "it meets the surface at ≈ 0.8 v_app"
+    np.testing.assert_allclose(np.gradient(np.asarray(p), 1e-3, axis=0), v[:, :3], atol=2e-4)
+    np.testing.assert_allclose(np.gradient(np.asarray(v[:, :3]), 1e-3, axis=0), a[:, :3], atol=2e-3)
+    assert float(np.max(np.abs(np.diff(a[:, :3], axis=0)))) < 0.01, "no step in the acceleration fed forward"
+    low = p1 + jnp.array([0.02, 0.0, 0.009])  # in contact, 9 mm above the path point: not lifted
+    pl_, _, vl, _, Tl = at(0.5, low)
+    assert float(pl_[2]) == pytest.approx(float(low[2]), abs=1e-6) and float(Tl) == pytest.approx(T_A + 1.875 * 0.009 / v_app, rel=1e-4)
+    _, _, _, _, Tshort = at(0.0, p1 + jnp.array([0.0, 0.0, 0.001]))
+    assert float(Tshort) == pytest.approx(T_A + modes.DESCENT_MIN_S), "a 1 mm descent takes DESCENT_MIN_S"
+
+
+def test_a_recovery_pushed_off_its_path_restarts_from_the_probe():
+    """modes.advance with replan_error = 2 cm: a recovery whose TCP a push has carried 5 cm above its path starts
+    again from the TCP's pose (its set-point blends there over the handover instead of holding the stored
+    displacement); 1 cm off, it goes on; with replan_error = 0 (the previous controller) it never restarts."""
+    path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
+                          T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0), depth=jnp.float32(0.019))
+    mp = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
+                          x2d_return=jnp.float32(0.8), approach_speed=jnp.float32(0.04),
+                          approach_clearance=jnp.float32(0.005), replan_error=jnp.float32(0.02))
+    start = path.p[0] + jnp.array([0.0, 0.0, 0.06])
+    kw = dict(R=path.R, q1=jnp.float32(0.0), patient_p=jnp.zeros(3), patient_R=jnp.eye(3), side=jnp.float32(1.0))
+    step = jax.jit(lambda st, p, mp: modes.advance(st, _f(a_p=0.2), TH, mp, path, p=p, t=jnp.float32(1.0), dt=1e-3, **kw))
+    st = modes.init_state(start, path.R, jnp.float32(0.0))
+    for _ in range(300):  # recovery starts and follows its path; the TCP tracks it exactly
+        st, des = step(st, st.last_p, mp)
+    assert int(st.mode) == modes.RECOVERY
+    on_path = des.p
+    st_small, _ = step(st, on_path + jnp.array([0.0, 0.0, 0.01]), mp)
+    assert float(st_small.rec_t) == pytest.approx(float(st.rec_t) + 1e-3), "1 cm off: the recovery goes on"
+    pushed = on_path + jnp.array([0.0, 0.0, 0.05])
+    st_re, des_re = step(st, pushed, mp)
+    assert float(st_re.rec_t) == 0.0 and int(st_re.mode) == modes.RECOVERY, "5 cm off: it restarts"
+    np.testing.assert_allclose(st_re.rec_p0, pushed, atol=1e-6)
+    np.testing.assert_allclose(des_re.p, des.p, atol=1e-4, err_msg="the set-point does not jump at the restart")
+    for _ in range(100):  # the TCP held where the push left it: the set-point blends over to it
+        st_re, des_re = step(st_re, pushed, mp)
+    np.testing.assert_allclose(des_re.p, pushed, atol=2e-3)
+    st_old, _ = step(st, pushed, mp._replace(replan_error=jnp.float32(0.0)))
+    assert float(st_old.rec_t) > 0.29, "the previous controller keeps the displaced recovery"
+
+
 def test_mode_step_desired_values():
     """Guiding follows the current pose, waiting holds, avoiding moves x2d and comes back, t_p advances."""
     path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
-                          T=jnp.float32(8.0), known_at=jnp.float32(1.0), q1=jnp.float32(0.0))
+                          T=jnp.float32(8.0), known_at=jnp.float32(1.0), q1=jnp.float32(0.0),
+                          depth=jnp.float32(0.0))
     mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
                           q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0), or_grouped=jnp.float32(0.0),
-                          x2d_return=jnp.float32(1.0))  # the paper's switch
+                          x2d_return=jnp.float32(1.0), **OLD_RECOVERY)  # the paper's switch
     p, R = jnp.array([0.5, -0.04, 0.25]), path.R
     neck_p, neck_R = jnp.zeros(3), jnp.eye(3)
     st = modes.init_state(p, R, jnp.float32(0.1))
@@ -250,10 +322,10 @@ def test_handover_keeps_the_q1_set_point_and_the_feed_forward_continuous():
     from where recovery's x2d was, returning at x2d_return (not in one handover); guiding entered at recovery's
     peak velocity fades recovery's fed-forward twist out over the handover instead of dropping it."""
     path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
-                          T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0))
+                          T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0), depth=jnp.float32(0.0))
     mp = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
                           q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
-                          x2d_return=jnp.float32(0.8))
+                          x2d_return=jnp.float32(0.8), **OLD_RECOVERY)
     q1 = jnp.float32(0.3)
     start = path.p[0] + jnp.array([0.0, 0.0, 0.05])
     step = jax.jit(modes.advance)
@@ -305,19 +377,19 @@ def _point_mass(tp, K_of_k, pd_of_k, steps=1000, dt=1e-3, ff=0.0, x0=0.05):
         F_ff = jnp.zeros(3).at[0].set(ff)
         F_rest = -ts.K1[:3] * e[:3] - D * v
         g = tank.inject_gate(ts, tp, dt * ((v + dt * F_rest) @ F_ff + dt * F_ff @ F_ff))  # tank.injection_bound, M = 1
-        Vc = tank.storage(ts.K1, e, ts.K2, jnp.float32(0.0), ts.energy, tp.enabled)
+        Vc = tank.spring_energy(ts.K1, e, ts.K2, jnp.float32(0.0)) + tp.enabled * ts.energy
         F = -ts.K1[:3] * e[:3] - D * v + g * F_ff
         v_new = v + dt * F
         x_new = x + dt * v_new
         dx = x_new - x
         E = ts.energy
-        ts = tank.book(ts, tp, dx @ (g * F_ff), dx @ (D * v))
+        ts, _ = tank.book(ts, tp, dx @ (g * F_ff), dx @ (D * v))
         return (x_new, v_new, ts, W + dx @ F), (Vc, W, E, ts.K1[0])
 
     x0 = jnp.array([x0, 0.0, 0.0])
     ts0 = tank.initial_state(tp, jnp.full(6, K_of_k(0)).at[3:].set(0.0), jnp.float32(0.0), jnp.zeros(3), R, jnp.float32(0.0))
     _, (Vc, W, E, K) = jax.lax.scan(step, (x0, jnp.zeros(3), ts0, jnp.float32(0.0)), jnp.arange(steps))
-    return tank.passivity_measure(Vc, -W), E, K
+    return jnp.max(Vc - Vc[0] + W), E, K
 
 
 def _tank(enabled, T0=0.05):
@@ -332,9 +404,9 @@ def test_the_tank_books_the_dampings_injected_work_in_full():
     the sums stay exact over many small bookings (compensated)."""
     tp = _tank(1.0, T0=5.0)
     ts = tank.initial_state(tp, jnp.zeros(6), jnp.float32(0.0), jnp.zeros(3), jnp.eye(3), jnp.float32(0.0))
-    assert float(tank.book(ts, tp, jnp.float32(0.0), jnp.float32(0.2)).energy) == pytest.approx(5.0 + 0.5 * 0.2)
-    assert float(tank.book(ts, tp, jnp.float32(0.0), jnp.float32(-0.2)).energy) == pytest.approx(5.0 - 0.2)
-    step = jax.jit(lambda s, _: (tank.book(s, tp, jnp.float32(1e-7), jnp.float32(0.0)), None))
+    assert float(tank.book(ts, tp, jnp.float32(0.0), jnp.float32(0.2))[0].energy) == pytest.approx(5.0 + 0.5 * 0.2)
+    assert float(tank.book(ts, tp, jnp.float32(0.0), jnp.float32(-0.2))[0].energy) == pytest.approx(5.0 - 0.2)
+    step = jax.jit(lambda s, _: (tank.book(s, tp, jnp.float32(1e-7), jnp.float32(0.0))[0], None))
     after, _ = jax.lax.scan(step, ts, None, length=100_000)
     assert float(after.energy) + float(after.energy_c) == pytest.approx(5.0 - 0.01, abs=1e-7), "100,000 × 0.1 µJ"
 
@@ -438,10 +510,10 @@ def test_a_thresholds_pathwise_derivative_is_exactly_zero():
     desired pose itself jumps (recovery's set-point, not the scan's) when a_ft crosses a_f — the discontinuity
     that only a zeroth-order estimate sees (tunespec.SWITCH_ONLY, engines.batch_estimator)."""
     path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
-                          T=jnp.float32(8.0), known_at=jnp.float32(0.1), q1=jnp.float32(0.0))
+                          T=jnp.float32(8.0), known_at=jnp.float32(0.1), q1=jnp.float32(0.0), depth=jnp.float32(0.0))
     mp = modes.ModeParams(delta=jnp.float32(1e-3), T_rec=jnp.float32(0.2), q1_min=jnp.float32(-2.8),
                           q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.0), or_grouped=jnp.float32(0.0),
-                          x2d_return=jnp.float32(1.0))
+                          x2d_return=jnp.float32(1.0), **OLD_RECOVERY)
     th = fa.Thresholds(*(jnp.float32(x) for x in TH))
     st0 = modes.init_state(path.p[0], path.R, jnp.float32(0.1))._replace(mode=jnp.int32(modes.SCANNING))
     far = path.p[0] + jnp.array([0.0, 0.0, 0.05])  # off track: only a_f > a_ft keeps the task modes

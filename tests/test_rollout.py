@@ -5,6 +5,7 @@ loop: tests/test_controller.py.)"""
 import json
 import os
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -208,7 +209,8 @@ def _with(cfg, **over):
 # the paper's literal law on a robot without the interface's rate limiter: set-points switch at mode changes, the
 # stiffness follows the factors (and the camera's steps) at once, the damping acts on the unfiltered velocity
 LITERAL = {"modes.handover_time": 0.0, "controller.stiffness_filter": 0.0, "controller.velocity_filter": 0.0,
-           "robot.rate_limit": False}
+           "robot.rate_limit": False, "modes.approach_speed": 0.0, "modes.replan_error": 0.0,
+           "controller.damping_rate": 0.0}
 
 
 def test_hard_switching_jumps_where_the_smooth_law_does_not(sim):
@@ -260,19 +262,44 @@ def test_tank_pays_for_the_literal_laws_set_point_switches(sim):
 
 
 def test_neck_force_causes_on_constructed_shares(scene):
-    """At the home pose, a 25 N probe–neck force: the patient's when the compliant counterfactual carries 10 N of
-    it (the controller's share, 15 N, alone stays under 20 N); the controller's when the patient's motion carries
-    only 2 N; the doctor's when the grasp pushes the probe 8 N into the neck; nothing below the limit."""
+    """At the home pose, a probe–neck force over the 20 N limit: the patient's when the compliant counterfactual's
+    share alone exceeds the limit (25 N with 21 N of it), the controller's when its own share does (25 N with only 2 N
+    from the patient), the doctor's when the grasp pushes the probe 22 N into the neck; a crossing no single share
+    explains is "combined" — 20.3 N of 19.8 N from the controller and 0.5 N from the patient, and 25 N with 10 N from
+    the patient (under the earlier rule both went to the patient, the larger human share however small); nothing
+    below the limit."""
     from hicjax.sim import dynamics, humans
 
     dec = dynamics.decouple(scene, jnp.asarray(scene.q_home), jnp.zeros(7))
     hum = humans.parked(plan.make_plan(config.Config(), scene).geometry, dec.kin)
     z_E = dec.kin.R[:, 2]
     cause = lambda f, h: tuple(bool(x) for x in rollout.neck_force_causes(dec, h, jnp.float32(f), 20.0))
-    assert cause(25.0, hum._replace(f_patient=jnp.float32(10.0))) == (True, False, False)
-    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0))) == (False, False, True)
-    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0), f_probe=8.0 * z_E)) == (False, True, False)
-    assert cause(15.0, hum._replace(f_patient=jnp.float32(10.0))) == (False, False, False)
+    PAT, DOC, CTRL, BOTH, NONE = ((i == j for j in range(4)) for i in range(5))
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(21.0))) == tuple(PAT)
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0))) == tuple(CTRL)
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0), f_probe=22.0 * z_E)) == tuple(DOC)
+    assert cause(20.3, hum._replace(f_patient=jnp.float32(0.5))) == tuple(BOTH)
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(10.0))) == tuple(BOTH)
+    assert cause(15.0, hum._replace(f_patient=jnp.float32(10.0))) == tuple(NONE)
+
+
+def test_compliant_counterfactual_is_off_the_neck_with_the_real_probe():
+    """The patient's share of a crossing comes from a perfectly compliant probe on the neck's tissue
+    (humans.compliant_probe).  A neck rising into it at 0.2 m/s loads it; while the real probe is off the neck it
+    is off too (no compression, no force), and on landing it starts again from rest on the surface."""
+    from hicjax.sim import humans
+
+    st = humans.HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False), cf_u=jnp.float32(0.0), cf_v=jnp.float32(0.0))
+    step = jax.jit(lambda s, touching: humans.compliant_probe(s, jnp.float32(0.2), jnp.float32(3.0), jnp.float32(1000.0),
+                                                                jnp.float32(5.0), 1e-3, touching))
+    on = st
+    for _ in range(30):
+        on, f_on = step(on, True)
+    assert float(f_on) > 2.0 and float(on.cf_u) > 0.0, "the rising neck presses the compliant probe"
+    off, f_off = step(on, False)
+    assert float(f_off) == 0.0 and float(off.cf_u) == 0.0 and float(off.cf_v) == pytest.approx(0.2)
+    back, f_back = step(off, True)
+    assert float(f_back) == 0.0 and float(back.cf_u) == 0.0, "it lands at rest on the surface"
 
 
 def test_every_metric_is_the_same_for_any_stride(sim):

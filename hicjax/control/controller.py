@@ -1,6 +1,6 @@
 """The unified interaction controller's torque law (paper §IV-A, eqs. controller, τ_d, τ1, τ2).
 
-The controller stage: no state.  Inputs per cycle: the decoupled dynamics (``dynamics.decouple``), q̇ (and its
+The controller stage: state ``ControllerState`` (the main-task damping torque applied last cycle).  Inputs per cycle: the decoupled dynamics (``dynamics.decouple``), q̇ (and its
 filtered value for the damping), the desired values, the applied stiffness, τ_e.  Output: ``Signals.info``, a
 ``TorqueInfo``: the raw command and its terms (the tank gates it, the robot interface then limits it).
 
@@ -53,6 +53,8 @@ class ControllerParams(NamedTuple):
         (``sensing``); 0: none.
       limit_margin [rad], limit_stiffness [N m/rad], limit_damping [N m s/rad]: the joint-limit zone and its
         spring-damper, applied in the null space (``joint_limit_torque``).
+      damping_rate: () [N m/s] bound on the rate of each joint's main-task damping torque J1ᵀ(−D1 ẋ1,f)
+        (``rate_bounded``); 0: none.
     """
 
     K1g: jax.Array
@@ -69,6 +71,26 @@ class ControllerParams(NamedTuple):
     limit_margin: jax.Array
     limit_stiffness: jax.Array
     limit_damping: jax.Array
+    damping_rate: jax.Array
+
+
+class ControllerState(NamedTuple):
+    """tau_D1: (7,) the main-task damping torque J1ᵀ(−D1 ẋ1,f) the law applied last cycle [N m]."""
+
+    tau_D1: jax.Array
+
+
+def rate_bounded(tau: jax.Array, last: jax.Array, rate: jax.Array, dt: float) -> jax.Array:
+    """``tau`` (7,) moved from ``last`` by at most rate·dt per joint [N m] (rate [N m/s]; 0: ``tau`` itself).
+
+    The main-task damping acts on the joint velocity, which steps when the probe meets the neck or the neck a
+    sneeze throws meets the probe: the contact's impulse changes ẋ1 within a cycle, and the damping force
+    D1 ẋ1,f follows through the velocity filter, ramping the command past Franka's 1,000 N m/s for 5–7 cycles
+    (1,397 N m/s on joint 4, measured; a slower filter lags the damping behind the arm in every cycle instead).
+    Bounded here, the damping meets an impact at the bounded rate and is otherwise unchanged; the tank books
+    the bounded damping's work like any damping's (σ of what it dissipates, all of what it injects)."""
+    step = rate * dt
+    return jnp.where(rate > 0, last + jnp.clip(tau - last, -step, step), tau)
 
 
 def pose_error(p: jax.Array, R: jax.Array, p_d: jax.Array, R_d: jax.Array) -> jax.Array:
@@ -77,16 +99,19 @@ def pose_error(p: jax.Array, R: jax.Array, p_d: jax.Array, R_d: jax.Array) -> ja
 
 
 def joint_limit_torque(q: jax.Array, qd: jax.Array, q_lo: jax.Array, q_hi: jax.Array, params: ControllerParams
-                       ) -> tuple[jax.Array, jax.Array]:
-    """(τ_lim (7,) [N m], its potential V_lim () [J]): inside the zone of width m = limit_margin before a joint's
-    limit, a spring k e and a damping d (|e|/m) q̇ that ramps in with the depth e into the zone; exactly zero
-    outside.  The law applies its null-space part (so the main task is not disturbed): the compliant null space
-    a touch swings (K2 drops with a_n) or avoiding moves would otherwise carry a joint past its limit (7 of 16
-    randomized experiment-2 rollouts did, measured)."""
+                       ) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(its spring τ_k (7,) and damping τ_b (7,) [N m], the potential V_lim () [J]) of the joint-limit push-back:
+    inside the zone of width m = limit_margin before a joint's limit, a spring −k e and a damping −d (|e|/m) q̇
+    that ramps in with the depth e into the zone; exactly zero outside.  The law applies its null-space part (so
+    the main task is not disturbed): the compliant null space a touch swings (K2 drops with a_n) or avoiding
+    moves would otherwise carry a joint past its limit (7 of 16 randomized experiment-2 rollouts did, measured).
+    The damping acts on the filtered velocity like the law's other damping, so it can inject at a reversal: the
+    tank books it with them (``TorqueInfo.tau_damp``)."""
     m = params.limit_margin
     e = jnp.maximum(q - (q_hi - m), 0.0) - jnp.maximum((q_lo + m) - q, 0.0)  # signed depth into a zone [rad]
-    tau = -params.limit_stiffness * e - params.limit_damping * jnp.minimum(jnp.abs(e) / m, 1.0) * qd
-    return tau, 0.5 * params.limit_stiffness * linalg.fold(jnp.add, e**2)
+    tau_k = -params.limit_stiffness * e
+    tau_b = -params.limit_damping * jnp.minimum(jnp.abs(e) / m, 1.0) * qd
+    return tau_k, tau_b, 0.5 * params.limit_stiffness * linalg.fold(jnp.add, e**2)
 
 
 def _sqrtm_spd(A: jax.Array) -> jax.Array:
@@ -117,7 +142,8 @@ def damping(K1: jax.Array, K2: jax.Array, dec: Decoupled, params: ControllerPara
 def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.Array, K2: jax.Array,
            params: ControllerParams, *, tau_e: jax.Array | None = None,
            x1_err: jax.Array | None = None, qd_damping: jax.Array | None = None,
-           inertia_damping: bool = True, q: jax.Array | None = None, q_range: tuple | None = None) -> TorqueInfo:
+           inertia_damping: bool = True, q: jax.Array | None = None, q_range: tuple | None = None,
+           tau_D1_last: jax.Array | None = None, dt: float = 0.001) -> TorqueInfo:
     """The control torque at one state.
 
     Args:
@@ -132,6 +158,8 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
       inertia_damping: static; see ``damping``.
       q: (7,) joint angles and q_range: ((7,), (7,)) their limits [rad], for the joint-limit torque
         (``joint_limit_torque``); none when None.
+      tau_D1_last: (7,) the main-task damping torque of the last cycle, whose change ``params.damping_rate`` bounds
+        (``rate_bounded``) over the control period dt [s]; unbounded when None.
     """
     mm = linalg.mm
     J1 = dec.kin.J1
@@ -143,18 +171,22 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     Lam1, mu11, mu12, mu21 = dec.Lam[:6, :6], dec.mu[:6, :6], dec.mu[:6, 6:], dec.mu[6:, :6]
     v1, v2 = dec.v[:6], dec.v[6:]
     F1_ff = mm(Lam1, des.a) + mm(mu11, des.v) + mm(D1, des.v)
-    tau1 = mm(-K1 * x1_err - mm(D1, x1_dot), J1)
-    x2_err = q1 - des.q1
-    x2_dot = qd_damping[0]
+    tau_D1 = mm(-mm(D1, x1_dot), J1)
+    if tau_D1_last is not None:
+        tau_D1 = rate_bounded(tau_D1, tau_D1_last, params.damping_rate, dt)
+    tau_K1 = mm(-K1 * x1_err, J1)
+    tau1 = tau_K1 + tau_D1
+    x2_err, x2_dot = q1 - des.q1, qd_damping[0]
     Z2J2T = dec.Z2[0, 0]  # Z2 J2ᵀ with J2 = e1ᵀ
     w = params.kinematic_null
     projector = (1 - w) * dec.Jbar2[0] + w * dec.Z2[0]  # J̄2ᵀ, or Z2ᵀ for the kinematic projector Z2ᵀZ2
     f2 = -K2 * x2_err - D2 * x2_dot
     tau2 = projector * Z2J2T * f2
-    tau_lim, V_lim = jnp.zeros_like(tau2), jnp.zeros((), tau2.dtype)
+    tau_k, tau_b, V_lim = jnp.zeros_like(tau2), jnp.zeros_like(tau2), jnp.zeros((), tau2.dtype)
     if q is not None:
-        tau_lim, V_lim = joint_limit_torque(q, qd_damping, *q_range, params)
-        tau2 = tau2 + projector * mm(dec.Z2[0], tau_lim)  # its null-space part: J̄2ᵀ Z2 τ_lim
+        tau_k, tau_b, V_lim = joint_limit_torque(q, qd_damping, *q_range, params)
+    tau_lim = tau_k + tau_b
+    tau2 = tau2 + projector * mm(dec.Z2[0], tau_lim)  # its null-space part: J̄2ᵀ Z2 τ_lim
     tau_d = ((1 - w) * params.use_tau_d * (mm(mu12[:, 0] * v2[0], J1) + dec.Jbar2[0] * mm(mu21[0], v1))
              + w * mm(dec.C, qd))
     tau_ff = tau_d + mm(F1_ff, J1)
@@ -162,18 +194,25 @@ def torque(dec: Decoupled, qd: jax.Array, q1: jax.Array, des: Desired, K1: jax.A
     tau_cmd = dec.kin.g + params.friction_comp * dec.kin.B * qd_damping + tau_ff + tau1 + tau2
     if tau_e is not None:
         tau_cmd = tau_cmd - params.cancel_external * tau_e
-    tau_damp = (mm(-mm(D1, x1_dot), J1)).at[0].add(-D2 * x2_dot)
+    # the passive reference (tau_cmd − tau_ff + tau_cp) split into its springs and its dampers (tank.py)
+    tau_spring = tau_K1.at[0].add(-K2 * x2_err) + tau_k
+    tau_damp = tau_D1.at[0].add(-D2 * x2_dot) + tau_b
     return TorqueInfo(tau_cmd=tau_cmd, x1_err=x1_err, x2_err=x2_err, tau_ff=tau_ff, tau_cp=tau_cp,
-                      tau_damp=tau_damp, V_lim=V_lim)
+                      tau_spring=tau_spring, tau_damp=tau_damp, tau_D1=tau_D1, V_lim=V_lim)
 
 
-def step(ctx: Context, state: None, sp, sig: Signals) -> tuple[None, Signals]:
+def init(ctx: Context, sp, sig: Signals) -> tuple[ControllerState, Signals]:
+    """Before the first cycle the arm is at rest: no damping torque."""
+    return ControllerState(tau_D1=jnp.zeros_like(sig.qd)), sig
+
+
+def step(ctx: Context, state: ControllerState, sp, sig: Signals) -> tuple[ControllerState, Signals]:
     """The law at the cycle's state with the applied stiffness and set-points (``Signals.des``, ``x1_err``)."""
     y = sig.y
     info = torque(sig.dec, sig.qd, sig.q[0], sig.des, sig.K1, sig.K2, sp.controller, tau_e=y.tau_e,
                   x1_err=sig.x1_err, qd_damping=y.qd_f, inertia_damping=ctx.rs.inertia_damping, q=sig.q,
-                  q_range=(ctx.q_lo, ctx.q_hi))
-    return state, sig._replace(info=info)
+                  q_range=(ctx.q_lo, ctx.q_hi), tau_D1_last=state.tau_D1, dt=ctx.dt)
+    return ControllerState(tau_D1=info.tau_D1), sig._replace(info=info)
 
 
 def gated(info: TorqueInfo, g: jax.Array) -> jax.Array:

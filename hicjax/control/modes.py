@@ -7,7 +7,8 @@ blended over ``handover_time`` after a mode change (``handover``).
 Modes (paper Tab. "Mode Design"):
   WAITING    no trajectory yet: hold the pose at the moment of entering.
   SCANNING   follow the scanning trajectory x_d(t_p); t_p advances.
-  RECOVERY   min-jerk from the pose at entry to x_d(t_p), tracking form; x2d ← q1 every 100 cycles.
+  RECOVERY   min-jerk from the pose at entry to x_d(t_p), tracking form; x2d ← q1 every 100 cycles (by default it
+             lands at a bounded speed, ``approach``, and restarts from the TCP's pose when pushed off, ``replan``).
   GUIDING    a hand holds the probe: x1d = x1, x2d = x2 (the robot is soft and follows).
   AVOIDING   as scanning, and x2d += a_b Δ per cycle away from the doctor; back when the doctor leaves.
   CONTACTING as scanning (the null-space stiffness drops through a_n).
@@ -46,7 +47,10 @@ class ModeParams(NamedTuple):
     x2d_return [rad/s]: rate at which x2d's offset returns to the scan's q1 outside avoiding,
     handover_time [s]: desired values blend from the old mode's to the new mode's over this time after a mode
     change (0: they switch at once, as the paper's Algorithm 1 does).  or_grouped: () 1 → the task test reads
-    A∧(B∨C), 0 → (A∧B)∨C (``select``)."""
+    A∧(B∨C), 0 → (A∧B)∨C (``select``).  approach_speed [m/s]: recovery descends the last stretch onto the neck
+    along the probe axis at this peak speed, from approach_clearance [m] above the surface (``approach``; 0: one
+    min-jerk straight to the path point, as before).  replan_error [m]: a recovery whose TCP has left its set-point
+    by more than this restarts from the TCP's pose (0: never)."""
 
     delta: jax.Array
     T_rec: jax.Array
@@ -55,6 +59,9 @@ class ModeParams(NamedTuple):
     handover_time: jax.Array
     or_grouped: jax.Array
     x2d_return: jax.Array
+    approach_speed: jax.Array
+    approach_clearance: jax.Array
+    replan_error: jax.Array
 
 
 class ModeState(NamedTuple):
@@ -138,16 +145,56 @@ def min_jerk(p0, R0, p1, R1, t, T):
     u = t / T.  Returns (p (3,), R (3, 3), v (6,), a (6,)) with v, a = linear over angular, in the frame of
     p0, R0.
     """
-    u = jnp.clip(t / T, 0.0, 1.0)
-    s = profiles.min_jerk(u)
-    sd = 30.0 * u**2 * (1.0 - u) ** 2 / T
-    sdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / T**2
+    s, sd, sdd = profiles.min_jerk_timed(t, T)
     phi = so3.log(mm(R0.T, R1))  # body-frame rotation vector
     dp = p1 - p0
     omega_dir = mm(R0, phi)  # ω = R0 φ ṡ (R0 Exp(sφ) φ = R0 φ)
     v = jnp.concatenate([dp * sd, omega_dir * sd])
     a = jnp.concatenate([dp * sdd, omega_dir * sdd])
     return p0 + dp * s, mm(R0, so3.exp(s * phi)), v, a
+
+
+DESCENT_MIN_S = 0.2  # [s] the shortest descent: its acceleration 5.77 h / T² fed forward stays small for a short h
+
+
+def descent_time(h: jax.Array, v_app: jax.Array) -> jax.Array:
+    """[s] a min-jerk descent of h [m] whose peak speed is v_app [m/s], 1.875 |h| / v_app, and at least
+    DESCENT_MIN_S (over 1.3 mm at 4 cm/s the min-jerk would take 60 ms, and its acceleration fed forward through Λ1
+    stepped the command by 2 N m in a cycle, measured); 0 when v_app is 0."""
+    return jnp.where(v_app > 0, jnp.maximum(1.875 * jnp.abs(h) / jnp.where(v_app > 0, v_app, 1.0), DESCENT_MIN_S), 0.0)
+
+
+def approach(p0, R0, p1, R1, n, hover, v_app, t, T_A):
+    """Recovery's path when it lands on the neck at a bounded speed, in the neck frame: from (p0, R0) a min-jerk over
+    T_A [s] to the point above the path point p1 at the height h_H = min(h0, hover) along the outward normal n (3,)
+    (h0 = (p0 − p1)·n; a start already below the hover height keeps its height, so a probe in contact is not
+    lifted), turning to R1; then a min-jerk descent along −n onto p1 whose peak speed is v_app [m/s]
+    (``descent_time``).  A real ultrasound robot meets the skin at a few cm/s: the descent crosses the surface, which
+    lies ``ScanPath.depth`` above p1, at ≈ 0.8 v_app.  Returns (p (3,), R (3, 3), v (6,), a (6,), the recovery's
+    duration T_A + T_B [s])."""
+    d = p0 - p1
+    h0 = mm(d, n)
+    tan0 = d - h0 * n  # the offset across the normal, removed in the first stretch
+    h_H = jnp.minimum(h0, hover)
+    T_B = descent_time(h_H, v_app)
+    sA, vA, aA = profiles.min_jerk_timed(t, T_A)
+    sB, vB, aB = profiles.min_jerk_timed(t - T_A, jnp.maximum(T_B, 1e-6))
+    lin = lambda dA, dB: -tan0 * dA + n * ((h_H - h0) * dA - h_H * dB)
+    phi = so3.log(mm(R0.T, R1))
+    w = mm(R0, phi)
+    p = p1 + tan0 * (1.0 - sA) + n * (h0 + (h_H - h0) * sA - h_H * sB)
+    return (p, mm(R0, so3.exp(sA * phi)), jnp.concatenate([lin(vA, vB), w * vA]),
+            jnp.concatenate([lin(aA, aB), w * aA]), T_A + T_B)
+
+
+def recovery_path(state: ModeState, mp: ModeParams, path: ScanPath, target_n: jax.Array, rec_t: jax.Array):
+    """Recovery's desired (p, R, v, a) in the neck frame at time rec_t [s] since it started from state.rec_p0, rec_R0,
+    and its duration [s]: ``approach`` when approach_speed > 0, else one min-jerk over T_rec to the path point."""
+    n = -path.R[:, 2]  # outward: against the probe axis at the path
+    new = approach(state.rec_p0, state.rec_R0, target_n, path.R, n, path.depth + mp.approach_clearance,
+                   mp.approach_speed, rec_t, mp.T_rec)
+    old = (*min_jerk(state.rec_p0, state.rec_R0, target_n, path.R, rec_t, mp.T_rec), mp.T_rec)
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(mp.approach_speed > 0, a, b), new, old)
 
 
 def handover(state: ModeState, entered: jax.Array, des: Desired, T_h: jax.Array, dt: float
@@ -225,7 +272,12 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     target_n = path_point(path, state.t_p)  # x_d(t_p), neck frame
     target_R_n = path.R
     err = safe_norm(p - to_world(target_n))
-    recovering = (state.mode == RECOVERY) & (state.rec_t + dt < mp.T_rec)
+    # a recovery whose TCP a push has carried off its path restarts from the TCP's pose: the spring would otherwise
+    # store the displacement while a_f keeps it soft and release it when the push ends (the path's own point, not
+    # the handover's blend toward it, which a restart sends back to its start)
+    on_path, _, _, _, T_total = recovery_path(state, mp, path, target_n, state.rec_t + dt)
+    replan = (state.mode == RECOVERY) & (mp.replan_error > 0) & (safe_norm(p - to_world(on_path)) > mp.replan_error)
+    recovering = (state.mode == RECOVERY) & ((state.rec_t + dt < T_total) | replan)
     mode = select(f, th, err, t >= path.known_at, recovering, mp.or_grouped)
     entered = mode != state.mode
 
@@ -234,7 +286,7 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     hold_q1 = jnp.where(entered & (mode == WAITING), q1, state.hold_q1)
     cycle = jnp.where(entered, 0, state.cycle + 1)
 
-    start_rec = entered & (mode == RECOVERY)
+    start_rec = (entered | replan) & (mode == RECOVERY)
     rec_t = jnp.where(start_rec, 0.0, state.rec_t + dt)
     rec_p0 = jnp.where(start_rec, mm(patient_R.T, p - patient_p), state.rec_p0)
     rec_R0 = jnp.where(start_rec, mm(patient_R.T, R), state.rec_R0)
@@ -244,7 +296,7 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     t_p = jnp.where(main_task, jnp.minimum(state.t_p + dt, path.T), state.t_p)
 
     # desired values of each mode
-    rp, rR, rv, ra = min_jerk(rec_p0, rec_R0, target_n, target_R_n, rec_t, mp.T_rec)
+    rp, rR, rv, ra, _ = recovery_path(state._replace(rec_p0=rec_p0, rec_R0=rec_R0), mp, path, target_n, rec_t)
     zero6 = jnp.zeros(6, p.dtype)
     task = (to_world(target_n), mm(patient_R, target_R_n), zero6, zero6, path.q1 + x2d_offset)
     options = {
@@ -259,4 +311,4 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     des = Desired(*[jax.lax.select_n(mode, *[options[m][k] for m in range(6)]) for k in range(5)])
     new = state._replace(mode=mode, t_p=t_p, cycle=cycle, hold_p=hold_p, hold_R=hold_R, hold_q1=hold_q1,
                          rec_t=rec_t, rec_p0=rec_p0, rec_R0=rec_R0, x2d_rec=x2d_rec, x2d_offset=x2d_offset)
-    return handover(new, entered, des, mp.handover_time, dt)
+    return handover(new, entered | start_rec, des, mp.handover_time, dt)

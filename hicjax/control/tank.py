@@ -37,8 +37,8 @@ pays γ D ≤ E_a, so T never goes below T_min, and γ = 1 (the law unchanged) w
 and holds at least twice the cycle's demand.  ``enabled`` = 0 keeps
 the books (T may then go below T_min, to negative values) without gating.
 
-Passivity measures of a rollout, taken every cycle by ``settle`` (``Books``; ``passivity_measure`` from samples),
-≤ 0 for a passive rollout up to the integration's error (``integration_error``, the metrics' ``passivity_tol``), J:
+Passivity measures of a rollout, taken every cycle by ``settle`` (``Books``),
+≤ 0 for a passive rollout up to the sampled springs' exact error (``settle``, ``Books.sampling``), J:
   controller port:  max_t [V_c(t) − V_c(0) + ∫₀ᵗ q̇ᵀ τ_c dt]  (the work ∫ q̇ᵀτ_c dt summed exactly per step, as
                     Δqᵀ τ_c of the piecewise-constant torque; T counted only when the tank is on);
   closed loop:      max_t [H(t) − H(0) − ∫₀ᵗ q̇ᵀ τ_e dt], H = ½ q̇ᵀ M q̇ + V_c, with the controller's nominal
@@ -85,7 +85,15 @@ class TankState(NamedTuple):
     the schedule's scale and the injection gate of the last cycle.  E_port: () ∫ q̇ᵀ τ_e dt so far [J].  W_c: ()
     the work the law has delivered to the arm so far, Σ Δqᵀ τ_c [J].  energy_c, E_port_c, W_c_c: () the rounding
     the float sums of the three left out (``linalg.compensated_add``: the books of a long rollout stay exact to a
-    few ulps).  V0, H0: () the storages V_c and H of cycle 0 [J], which the passivity measures start from."""
+    few ulps).  V0, H0: () the storages V_c and H of cycle 0 [J], which the passivity measures start from.
+
+    The sampled springs' books (``settle``): V_s: () the springs' energy ½ x̃1ᵀK1x̃1 + ½K2x̃2² as applied this
+    cycle, V_old: () the same at this cycle's state with the last cycle's stiffness and set-points (both from
+    ``apply_targets``) [J]; last_V_s, last_V_lim: () the last cycle's V_s and joint-limit potential [J]; last_flow:
+    () the last step's spring work Δqᵀτ_spring less the damping's share c W⁺ the tank kept out and the energy the
+    tank's cap discarded [J]; S, S_c: () the sampled springs' net energy so far, Σ (R_k − c W⁺_k − cap_k) with R_k
+    the exact zero-order-hold error of step k, and its rounding; err: () the running bound of the float rounding
+    the per-step books carry [J per unit ε]."""
 
     energy: jax.Array
     K1: jax.Array
@@ -102,6 +110,14 @@ class TankState(NamedTuple):
     W_c_c: jax.Array
     V0: jax.Array
     H0: jax.Array
+    V_s: jax.Array
+    V_old: jax.Array
+    last_V_s: jax.Array
+    last_V_lim: jax.Array
+    last_flow: jax.Array
+    S: jax.Array
+    S_c: jax.Array
+    err: jax.Array
 
 
 def initial_state(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, R_d: jax.Array, q1_d: jax.Array
@@ -110,7 +126,7 @@ def initial_state(tp: TankParams, K1: jax.Array, K2: jax.Array, p_d: jax.Array, 
     z = jnp.zeros((), K1.dtype)
     return TankState(energy=jnp.asarray(tp.T0, K1.dtype), K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d,
                      g_s=jnp.ones((), K1.dtype), g_c=jnp.ones((), K1.dtype), E_port=z, W_c=z, energy_c=z, E_port_c=z,
-                     W_c_c=z, V0=z, H0=z)
+                     W_c_c=z, V0=z, H0=z, V_s=z, V_old=z, last_V_s=z, last_V_lim=z, last_flow=z, S=z, S_c=z, err=z)
 
 
 def init(ctx: Context, sp, sig: Signals) -> tuple[TankState, Signals]:
@@ -136,40 +152,52 @@ def inject(ctx: Context, state: TankState, sp, sig: Signals) -> tuple[TankState,
     return state._replace(g_c=g_c), sig._replace(tau_raw=gated(sig.info, g_c))
 
 
+FLOAT_ULPS = 32  # the books' float rounding, in ε of their magnitude: V_c (≤ 12 terms summed afresh each cycle),
+#                  V_c(0), the compensated W_c and S (a few ε each), and the differences that form the measure
+
+
 def settle(ctx: Context, state: TankState, sp, sig: Signals) -> tuple[TankState, Signals]:
     """After the step: the work the sent torque did beyond the passive reference and the damping's work
-    booked (``book``); the storages V_c, H of the cycle's state, the port energy and the law's work, and the
-    passivity measures at this cycle (``Books``)."""
+    booked (``book``); the storages V_c, H of the cycle's state, the port energy and the law's work, the
+    passivity measure at this cycle and its exact balance (``Books``).
+
+    The balance: per step k, V_c(k+1) − V_c(k) + Δqᵀτ_c = R_k − c W⁺_k − cap_k for a law whose every injection the
+    tank books (docs/design.md §6), where R_k = V(q_k+1) − V(q_k) + Δqᵀτ_spring — the springs held over the step,
+    V with the stiffness and set-points of cycle k (``apply_targets``' V_old at k+1) — is the zero-order hold's
+    exact error, c W⁺ the damping's dissipated share the tank does not take back (c = 1 − σ·enabled) and cap the
+    energy the tank's cap discards.  S(t) = Σ_{k<t} (R_k − c W⁺_k − cap_k) is summed from the steps' small
+    differences (compensated), so the residual passivity − S carries only the float rounding of the books, a
+    running bound of which is ``Books.tol``: an unbooked injection shows in the residual however much the damping
+    dissipated elsewhere."""
     kin, info, sent, qd, tp = sig.dec.kin, sig.info, sig.sent, sig.qd, sp.tank
-    V_c = storage(state.K1, info.x1_err, state.K2, info.x2_err, state.energy, tp.enabled) + info.V_lim
+    V_c = state.V_s + info.V_lim + tp.enabled * state.energy
     H = 0.5 * linalg.mm(qd, linalg.mm(kin.M, qd)) + V_c
     dq = sig.d_next.qpos[:7] - sig.q  # the step's joint displacement: the work of the held torque τ is Δqᵀτ
     W_diss = -linalg.mm(dq, info.tau_damp)
-    new = book(state, tp, linalg.mm(dq, sent.tau - passive_reference(info)), W_diss)
+    tau_inj = sent.tau - passive_reference(info)
+    new, cap = book(state, tp, linalg.mm(dq, tau_inj), W_diss)
     tau_c = sent.tau - kin.g - sp.controller.friction_comp * kin.B * sig.y.qd_f  # the law beyond its model terms
     E_port, E_port_c = linalg.compensated_add(state.E_port, state.E_port_c, ctx.dt * linalg.mm(qd, sig.y.tau_e_true))
     W_c, W_c_c = linalg.compensated_add(state.W_c, state.W_c_c, linalg.mm(dq, tau_c))
     first = sig.k == 0
     V0, H0 = jnp.where(first, V_c, state.V0), jnp.where(first, H, state.H0)
-    new = new._replace(E_port=E_port, E_port_c=E_port_c, W_c=W_c, W_c_c=W_c_c, V0=V0, H0=H0)
-    zoh = integration_error(state, tp, kin.J1, dq, W_diss, sp.controller.limit_stiffness * (info.V_lim > 0))
-    books = Books(V_c=V_c, H=H, W_c=state.W_c, passivity=V_c - V0 + state.W_c, passivity_loop=H - H0 - state.E_port,
-                  scale=jnp.abs(V_c) + jnp.abs(state.W_c) + jnp.abs(H) + jnp.abs(state.E_port), zoh=zoh)
+    # the last step's balance term R − c W⁺ − cap, now that the springs' energy after it is known
+    dV, dV_lim = state.V_old - state.last_V_s, info.V_lim - state.last_V_lim
+    b = jnp.where(first, 0.0, dV + dV_lim + state.last_flow)
+    S, S_c = linalg.compensated_add(state.S, state.S_c, b)
+    c = 1.0 - tp.sigma * tp.enabled
+    flow = linalg.mm(dq, info.tau_spring) - c * jnp.maximum(W_diss, 0.0) - tp.enabled * cap
+    # the rounding of this step's dot products (≤ 7 ε Σ|Δq||τ| each) and of the balance term's sums
+    step_err = 8.0 * linalg.mm(jnp.abs(dq), jnp.abs(tau_c) + jnp.abs(info.tau_spring) + jnp.abs(info.tau_damp)
+                               + jnp.abs(tau_inj)) + 4.0 * (jnp.abs(dV) + jnp.abs(dV_lim) + jnp.abs(state.last_flow))
+    new = new._replace(E_port=E_port, E_port_c=E_port_c, W_c=W_c, W_c_c=W_c_c, V0=V0, H0=H0, last_V_s=state.V_s,
+                       last_V_lim=info.V_lim, last_flow=flow, S=S, S_c=S_c, err=state.err + step_err)
+    passivity = V_c - V0 + state.W_c
+    eps = jnp.finfo(V_c.dtype).eps
+    tol = eps * (FLOAT_ULPS * (jnp.abs(V_c) + jnp.abs(V0) + jnp.abs(state.W_c) + jnp.abs(S)) + state.err)
+    books = Books(V_c=V_c, H=H, W_c=state.W_c, passivity=passivity, passivity_loop=H - H0 - state.E_port,
+                  sampling=S, residual=passivity - S, tol=tol)
     return new, sig._replace(books=books)
-
-
-def integration_error(state: TankState, tp: TankParams, J1: jax.Array, dq: jax.Array, W_diss: jax.Array,
-                      k_lim: jax.Array) -> jax.Array:
-    """[J] the step's error of the sampled springs that the damping did not cover: max(Z − c W⁺, 0), with
-    Z = ½ (J1Δq)ᵀ K1 (J1Δq) + ½ K2 Δq1² + ½ k_lim ‖Δq‖² the energy a spring held over the step gains against its
-    continuous counterpart (the zero-order hold: the held force −K x̃ does the work −K x̃ Δx̃, the storage changes
-    by that plus ½ Δx̃ᵀ K Δx̃; k_lim: the joint-limit spring where it acts), W⁺ the damping's dissipated work
-    when positive and c = 1 − σ·enabled its share the tank does not take back.  In exact arithmetic every
-    other energy flow is booked by the tank, so the passivity measure's excess is at most the sum of these
-    (metrics: the tolerance ``passivity_tol``).  J1 (6, 7), Δq (7,)."""
-    dx = linalg.mm(J1, dq)
-    Z = 0.5 * (linalg.fold(jnp.add, state.K1 * dx**2) + state.K2 * dq[0] ** 2 + k_lim * linalg.fold(jnp.add, dq**2))
-    return jnp.maximum(Z - (1.0 - tp.sigma * tp.enabled) * jnp.maximum(W_diss, 0.0), 0.0)
 
 
 def spring_energy(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array) -> jax.Array:
@@ -224,9 +252,11 @@ def apply_targets(state: TankState, tp: TankParams, K1_target: jax.Array, K2_tar
     R_d = jnp.where(full, des.R, linalg.mm(so3.exp(g * so3.log(linalg.mm(des.R, state.R_d.T))), state.R_d))
     q1_d = jnp.where(full, des.q1, state.q1_d + g * (des.q1 - state.q1_d))
     x1_err = pose_error(p, R, p_d, R_d)
-    paid = spring_energy(K1, x1_err, K2, q1 - q1_d) - V_old  # [J], exact at this state
+    V_s = spring_energy(K1, x1_err, K2, q1 - q1_d)
+    paid = V_s - V_old  # [J], exact at this state
     energy, energy_c = linalg.compensated_add(state.energy, state.energy_c, -paid)
-    new = state._replace(energy=energy, energy_c=energy_c, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d, g_s=g)
+    new = state._replace(energy=energy, energy_c=energy_c, K1=K1, K2=K2, p_d=p_d, R_d=R_d, q1_d=q1_d, g_s=g,
+                         V_s=V_s, V_old=V_old)
     return new, des._replace(p=p_d, R=R_d, q1=q1_d), x1_err
 
 
@@ -257,25 +287,14 @@ def inject_gate(state: TankState, tp: TankParams, demand: jax.Array, dt: float =
     return _gated_scale(state, tp, demand, state.g_c, dt)
 
 
-def book(state: TankState, tp: TankParams, W_inj: jax.Array, W_diss: jax.Array) -> TankState:
+def book(state: TankState, tp: TankParams, W_inj: jax.Array, W_diss: jax.Array) -> tuple[TankState, jax.Array]:
     """Books the step just taken: the work W_inj [J] the sent torque did beyond the passive reference law (the
     gated injection and whatever the robot interface changed), and the damping's work W_diss [J]: a fraction σ
     of it when it dissipates, all of it when it injects (W_diss < 0: the damping acts on a filtered velocity, so at
     a velocity reversal its force can do positive work on the arm, which the passive reference does not pay for
-    itself); capped at T_max."""
+    itself); capped at T_max.  Returns (the state, the energy the cap discarded [J] ≥ 0)."""
     energy, c = linalg.compensated_add(state.energy, state.energy_c,
                                        -W_inj + tp.sigma * jnp.maximum(W_diss, 0.0) + jnp.minimum(W_diss, 0.0))
     capped = energy > tp.T_max
-    return state._replace(energy=jnp.where(capped, tp.T_max, energy), energy_c=jnp.where(capped, 0.0, c))
-
-
-def storage(K1: jax.Array, x1_err: jax.Array, K2: jax.Array, x2_err: jax.Array, tank_energy: jax.Array,
-            tank_on: jax.Array) -> jax.Array:
-    """V_c [J]: the two virtual springs and (when on) the tank."""
-    return spring_energy(K1, x1_err, K2, x2_err) + tank_on * tank_energy
-
-
-def passivity_measure(H: jax.Array, E_in: jax.Array) -> jax.Array:
-    """max_t [H(t) − H(0) − (E_in(t) − E_in(0))] [J] from samples (T,) of a storage H and of the energy E_in
-    supplied to it so far through its port."""
-    return jnp.max(H - H[0] - (E_in - E_in[0]))
+    cap = jnp.where(capped, (energy - tp.T_max) + c, 0.0)
+    return state._replace(energy=jnp.where(capped, tp.T_max, energy), energy_c=jnp.where(capped, 0.0, c)), cap

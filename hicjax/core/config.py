@@ -17,17 +17,18 @@ from typing import Any
 
 import yaml
 
-from hicjax.core.helpers import suggest
+from hicjax.core.helpers import seed_problem, suggest
 
 
 class ConfigError(ValueError):
     """A configuration problem; the message names the key and what would be valid."""
 
 
-def _field(default, *, doc="", positive=False, unit_interval=False, choices=None, traced=False, static=""):
-    """A config field; ``static``: why the field fixes the compiled rollout (empty when it does not)."""
-    meta = dict(doc=doc, positive=positive, unit_interval=unit_interval, choices=choices, traced=traced,
-                static=static)
+def _field(default, *, doc="", positive=False, nonnegative=False, unit_interval=False, choices=None, traced=False,
+           static=""):
+    """A config field; ``static``: why it fixes the compiled rollout; ``nonnegative``: ≥ 0, its doc ends with 0's meaning."""
+    meta = dict(doc=doc, positive=positive, nonnegative=nonnegative, unit_interval=unit_interval, choices=choices,
+                traced=traced, static=static)
     if isinstance(default, list):
         return dataclasses.field(default_factory=lambda: list(default), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -45,17 +46,19 @@ class ControllerCfg:
     tau_d: bool = _field(True, traced=True, doc="apply the decoupling compensation tau_d")
     cancel_external: bool = _field(False, traced=True, doc="subtract the measured tau_e (printed law)")
     friction_comp: bool = _field(True, traced=True, doc="cancel the joint viscous damping")
-    stiffness_filter: float = _field(0.03, traced=True, doc="time constant of the filter from the stiffness "
-                                                          "schedules to the applied stiffness [s]; 0: none")
-    stiffness_rise: float = _field(0.1, positive=True, traced=True,
-                                   doc="time constant of that filter while the stiffness rises [s] (softening "
-                                       "follows stiffness_filter)")
-    velocity_filter: float = _field(0.01, traced=True, doc="time constant of the low-pass filter of the joint "
-                                                         "velocity the damping acts on [s]; 0: none")
-    limit_margin: float = _field(0.2, positive=True, traced=True,
-                                 doc="joint-limit zone [rad]: inside it a null-space spring-damper pushes back")
+    stiffness_filter: float = _field(0.03, nonnegative=True, traced=True,
+                                     doc="time constant of the filter from the stiffness schedules to the applied "
+                                         "stiffness [s]; 0: none")
+    stiffness_rise: float = _field(0.1, positive=True, traced=True, doc="that filter's time constant while the "
+                                                                        "stiffness rises [s]")
+    velocity_filter: float = _field(0.01, nonnegative=True, traced=True,
+                                    doc="time constant of the low-pass filter of the joint velocity the damping acts "
+                                        "on [s]; 0: none")
+    limit_margin: float = _field(0.2, positive=True, traced=True, doc="joint-limit zone [rad] of a null-space push-back")
     limit_stiffness: float = _field(100.0, traced=True, doc="the joint-limit spring [N m/rad]; 0: none")
     limit_damping: float = _field(10.0, traced=True, doc="the joint-limit damping at the zone's end [N m s/rad]")
+    damping_rate: float = _field(500.0, nonnegative=True, traced=True,
+                                 doc="bound on each joint's main-task damping torque's rate [N m/s]; 0: none")
     null_space: str = _field("dynamic", choices=("dynamic", "kinematic"), traced=True,
                              doc="dynamic: the decoupled law; kinematic: the projector I - J1^T J1^T+ with "
                                  "C qd compensation instead of tau_d (ablation)")
@@ -87,13 +90,21 @@ class ThresholdsCfg:
 
 @dataclasses.dataclass
 class ModesCfg:
-    delta: float = _field(0.0008, traced=True, doc="avoiding step of x2d [rad/cycle]; 0: no avoiding motion")
+    delta: float = _field(0.0008, nonnegative=True, traced=True,
+                          doc="avoiding step of x2d [rad/cycle]; 0: no avoiding motion")
     x2d_return: float = _field(0.8, positive=True, traced=True,
                                doc="rate at which the q1 set-point returns to the scan's after avoiding, recovery or "
                                    "guiding [rad/s]")
-    T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk duration [s]")
-    handover_time: float = _field(0.1, traced=True, doc="blend of the desired values from the old mode's to the new "
-                                                        "mode's after a change [s]; 0: switch at once (the paper)")
+    T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk duration [s] (to above the neck)")
+    approach_speed: float = _field(0.04, nonnegative=True, traced=True,
+                                   doc="peak speed of recovery's descent onto the neck [m/s]; 0: no descent")
+    approach_clearance: float = _field(0.005, nonnegative=True, traced=True,
+                                       doc="height above the neck where the descent starts [m]; 0: at the surface")
+    replan_error: float = _field(0.02, nonnegative=True, traced=True,
+                                 doc="recovery restarts from the TCP when this far off its path [m]; 0: never")
+    handover_time: float = _field(0.1, nonnegative=True, traced=True,
+                                  doc="blend of the desired values from the old mode's to the new mode's after a change "
+                                      "[s]; 0: switch at once (the paper)")
     stiffness_law: str = _field("default", choices=("default", "paper", "per_mode"), traced=True,
                                 doc="default: a_p gates modes only; paper: K1 also scaled by (1-a_p); per_mode: "
                                     "fixed impedances switched with the mode (prior work's baseline, stiffness.mode_stiffness)")
@@ -117,11 +128,9 @@ class RobotCfg:
     dq_max: list = _field([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61], positive=True, traced=True,
                           doc="joint velocity limits [rad/s], reported as excursions")
     reflex_tau: list = _field([20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0], positive=True, traced=True,
-                              doc="collision-reflex thresholds on the estimated external joint torque [N m] "
-                                  "(franka_ros defaults), reported, not failures")
+                              doc="franka_ros's collision reflex on the estimated external joint torque [N m], reported")
     reflex_force: float = _field(20.0, positive=True, traced=True,
-                                 doc="collision-reflex threshold on the estimated external Cartesian force [N] "
-                                     "(franka_ros default), reported")
+                                 doc="franka_ros's collision reflex on the estimated external force [N], reported")
 
 
 @dataclasses.dataclass
@@ -168,8 +177,7 @@ def _event(prob, onset, duration, magnitude):
 
 @dataclasses.dataclass
 class ScenarioCfg:
-    duration: float = _field(12.0, positive=True, doc="rollout length [s]: long enough for the scan to complete "
-                             "after the start-up (≈ 2 s) with a few seconds of interruptions",
+    duration: float = _field(12.0, positive=True, doc="rollout length [s] (the scan's 8 s, start-up, interruptions)",
                              static="it fixes the number of control cycles")
     known_at: list = _field([0.2, 0.5], doc="time the scan path becomes known [s], range")
     scan_T: float = _field(8.0, positive=True, doc="task time T of the scan path [s]")
@@ -180,8 +188,8 @@ class ScenarioCfg:
                                         "more: a converged contact solve for forward runs, docs/design.md §7)")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
-    path_depth: float = _field(0.0, doc="depth of the scan path below the neck surface [m]; 0: designed in the "
-                                        "rollout from its own gains so the default law settles at target_force")
+    path_depth: float = _field(0.0, nonnegative=True, doc="depth of the scan path below the neck surface [m]; 0: "
+                                                          "designed from the gains, to settle at target_force")
     push: EventCfg = _event(0.3, [1.5, 4.0], [0.3, 0.8], [5.0, 15.0])  # patient pushes the probe [N]
     sway: EventCfg = _event(0.3, [1.0, 3.0], [1.0, 3.0], [0.003, 0.01])  # sway amplitude [m]
     lean: EventCfg = _event(0.3, [1.5, 4.0], [0.8, 1.5], [0.01, 0.02])  # lean into the probe [m]
@@ -283,6 +291,8 @@ def _coerce(key, value, f, current):
         raise ConfigError(f"{key}: {value!r} is not one of {list(meta['choices'])}")
     if meta.get("positive") and any(isinstance(v, (int, float)) and not v > 0 for v in vals):
         raise ConfigError(f"{key}: must be > 0, got {value!r}")
+    if meta.get("nonnegative") and any(isinstance(v, (int, float)) and not v >= 0 for v in vals):
+        raise ConfigError(f"{key}: must be >= 0 ({meta['doc'].rsplit(';', 1)[-1].strip()}), got {value!r}")
     if meta.get("unit_interval") and any(not 0.0 <= v <= 1.0 for v in vals):
         raise ConfigError(f"{key}: must lie in [0, 1], got {value!r}")
     if any(isinstance(v, float) and not math.isfinite(v) for v in vals):
@@ -331,11 +341,6 @@ def validate(cfg: Config) -> None:
     t = cfg.tank
     if not t.T_min < t.T0 <= t.T_max:
         raise ConfigError(f"tank: need T_min < T0 <= T_max, got {t.T_min}, {t.T0}, {t.T_max}")
-    for key, zero in (("controller.stiffness_filter", "none"), ("controller.velocity_filter", "none"),
-                      ("modes.delta", "no avoiding motion"), ("modes.handover_time", "switch at once")):
-        section, name = key.split(".")
-        if getattr(getattr(cfg, section), name) < 0:
-            raise ConfigError(f"{key} must be >= 0 (0: {zero}), got {getattr(getattr(cfg, section), name)}")
     s = cfg.sensing
     if not 0.0 <= s.camera_latency < 1.0 / s.camera_rate:
         raise ConfigError(f"sensing.camera_latency must lie in [0, 1/camera_rate = {1 / s.camera_rate:.4f}) s, "
@@ -349,10 +354,10 @@ def validate(cfg: Config) -> None:
                 raise ConfigError(f"scenario.{name}.{rng}: low {lo} is above high {hi}")
         if ev.duration[0] <= 0:
             raise ConfigError(f"scenario.{name}.duration must be > 0, got {ev.duration}")
-    if sc.path_depth < 0:
-        raise ConfigError(f"scenario.path_depth must be >= 0 (0: designed from the gains), got {sc.path_depth}")
     if sc.known_at[0] > sc.known_at[1]:
         raise ConfigError(f"scenario.known_at: low {sc.known_at[0]} is above high {sc.known_at[1]}")
+    if problem := seed_problem(cfg.run.seed, "run.seed"):
+        raise ConfigError(problem)
 
 
 def parse_overrides(items: list[str]) -> dict:

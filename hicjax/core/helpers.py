@@ -142,6 +142,52 @@ def read_csv(path: str) -> list[dict]:
         return [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
+SEED_MAX = 2**32 - 1  # jax.random.PRNGKey keeps a seed's low 32 bits in 32-bit mode: 2**32 + 5 draws seed 5's scenarios
+
+
+def seed_problem(seed, key: str, offset: int = 0) -> str:
+    """What is wrong with a scenario seed (an empty string when nothing): an integer in [0, SEED_MAX] whose
+    derived seeds (``offset`` above it) stay in range too."""
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        return f"{key}: expected an integer seed, got {seed!r}"
+    if not 0 <= seed <= SEED_MAX - offset:
+        return (f"{key}: must lie in [0, {SEED_MAX - offset}], got {seed} (JAX draws from a seed's low 32 bits, so a "
+                f"larger one would repeat a smaller one's scenarios" + (f"; {offset} above it are derived" if offset else "")
+                + ")")
+    return ""
+
+
+def check_output_path(path: str, flag: str, *, file: bool = False) -> None:
+    """Refuses, before anything runs or is written, an output path that cannot be made: a folder (with ``file``, the
+    folder of a file) below an existing file, a file where a folder is asked for (or the reverse), or a folder this
+    user may not write in.  Raises ValueError naming ``flag``."""
+    target = os.path.abspath(path)
+    if file:
+        if os.path.isdir(target):
+            raise ValueError(f"{flag} {path!r} is a folder; give a file name")
+        target = os.path.dirname(target)
+    elif os.path.exists(target) and not os.path.isdir(target):
+        raise ValueError(f"{flag} {path!r} is a file, not a folder; choose another {flag}")
+    probe = target
+    while not os.path.exists(probe):
+        probe = os.path.dirname(probe)
+    if not os.path.isdir(probe):
+        raise ValueError(f"{flag} {path!r}: {probe!r} is a file, so no folder can be made below it; choose another {flag}")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path!r}: this user may not write in {probe!r}; choose another {flag}")
+
+
+def nonnegative_int(text: str) -> int:
+    """An argparse type: an integer ≥ 0 (an index: Python's negative indices would pick from the end silently)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {n}")
+    return n
+
+
 def positive_int(text: str) -> int:
     """An argparse type: an integer ≥ 1."""
     try:

@@ -103,7 +103,8 @@ class Humans(NamedTuple):
       f_grasp: () hand–probe coupling force [N].  f_link: () doctor–link contact force [N].
       side: () ±1, the sign of Δ that turns joint 1 away from the nearer hand (``avoid_side``).
       f_patient: () [N] the force the patient's motion alone would put on the neck under a perfectly compliant
-        arm (``compliant_probe``).
+        arm (``compliant_probe``, along the contact's normal; 0 while the probe is off the neck), its part along
+        the probe axis.
     """
 
     patient_p: jax.Array
@@ -185,7 +186,10 @@ class TorqueInfo(NamedTuple):
       tau_cp: (7,) J2ᵀ f2 + τ_lim − τ2, the torque that would turn the strictly projected null-space torque into
         the passive, unprojected J2ᵀ f2 + τ_lim (f2 = −K2 x̃2 − D2 q̇1, τ_lim the joint-limit torque); not part of
         τ_cmd (``gated``).
-      tau_damp: (7,) the damping torques J1ᵀ(−D1 ẋ1,f) − e1 D2 q̇1,f of the passive reference (tank.py).
+      tau_spring: (7,) the spring torques of the passive reference, J1ᵀ(−K1 x̃1) − e1 K2 x̃2 − k_lim e (tank.py).
+      tau_damp: (7,) its damping torques, J1ᵀ(−D1 ẋ1,f) − e1 D2 q̇1,f − d_lim (|e|/m) q̇_f (the joint-limit zone's
+        damping included): passive reference = g + B q̇_f + tau_spring + tau_damp (− τ̂_e when cancelled).
+      tau_D1: (7,) the main-task damping torque J1ᵀ(−D1 ẋ1,f) as applied (its rate bounded: ``controller``).
       V_lim: () the joint-limit potential [J] (0 without q).
     """
 
@@ -194,7 +198,9 @@ class TorqueInfo(NamedTuple):
     x2_err: jax.Array
     tau_ff: jax.Array
     tau_cp: jax.Array
+    tau_spring: jax.Array
     tau_damp: jax.Array
+    tau_D1: jax.Array
     V_lim: jax.Array
 
 
@@ -214,16 +220,18 @@ class Books(NamedTuple):
     """One cycle's energy books [J]: V_c the controller's storage (springs, joint-limit potential, the tank
     when on), H = ½ q̇ᵀ M q̇ + V_c the closed loop's, W_c the law's work before this cycle; the two passivity
     measures at this cycle, passivity = V_c − V_c(0) + W_c and passivity_loop = H − H(0) − E_port (the port's
-    energy before this cycle); scale = |V_c| + |W_c| + |H| + |E_port|, the magnitude the float books carry; and
-    zoh, the step's sampled-spring error that the damping did not cover (``integration_error``)."""
+    energy before this cycle); sampling, the sampled springs' exact net energy so far S = Σ (R_k − c W⁺_k − cap_k)
+    (``tank.settle``); residual = passivity − sampling, what no booked flow explains; and tol, the running bound of
+    the float rounding the residual carries."""
 
     V_c: jax.Array
     H: jax.Array
     W_c: jax.Array
     passivity: jax.Array
     passivity_loop: jax.Array
-    scale: jax.Array
-    zoh: jax.Array
+    sampling: jax.Array
+    residual: jax.Array
+    tol: jax.Array
 
 
 @dataclasses.dataclass(frozen=True)

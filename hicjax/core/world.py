@@ -100,6 +100,8 @@ class ScanPath(NamedTuple):
       R: (3, 3) TCP orientation in the neck frame.
       T: () task time [s].  known_at: () time at which the trajectory becomes known [s].
       q1: () the scan's joint-1 set-point x2d [rad].
+      depth: () how far the points lie below the neck's surface, along the probe axis [m] (the pre-load depth the
+        controller designed, ``stiffness.design_depth``): recovery descends onto the surface from above it.
     """
 
     p: jax.Array
@@ -107,6 +109,7 @@ class ScanPath(NamedTuple):
     T: jax.Array
     known_at: jax.Array
     q1: jax.Array
+    depth: jax.Array
 
 class Scenario(NamedTuple):
     """A rollout's interactions and scan path (a pytree of arrays; vmappable)."""

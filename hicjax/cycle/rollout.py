@@ -59,17 +59,19 @@ class Carry(NamedTuple):
     sensing: sensing.SensingState
     mode: modes.ModeState
     tank: tank.TankState
+    controller: ctl.ControllerState
     robot: robot.RobotState
 
 
 # The cycle: (stage, the Carry field of its state or None); each is called as state, sig = stage(ctx, state, sp, sig)
 CYCLE = ((physics.read, "d"), (humans.step, "humans"), (sensing.step, "sensing"), (factors.step, None),
-         (modes.step, "mode"), (stiffness.step, None), (tank.apply, "tank"), (ctl.step, None),
+         (modes.step, "mode"), (stiffness.step, None), (tank.apply, "tank"), (ctl.step, "controller"),
          (tank.inject, "tank"), (robot.step, "robot"), (physics.step, "d"), (sensing.observe, "sensing"),
          (tank.settle, "tank"))
 # The stages' inits in the same order: state, sig = init(ctx, sp, sig)
 INIT = ((physics.init, "d"), (humans.init, "humans"), (sensing.init, "sensing"), (factors.init, None),
-        (modes.init, "mode"), (stiffness.init, None), (tank.init, "tank"), (robot.init, "robot"))
+        (modes.init, "mode"), (stiffness.init, None), (tank.init, "tank"), (ctl.init, "controller"),
+        (robot.init, "robot"))
 
 
 class Trajectory(NamedTuple):
@@ -146,10 +148,13 @@ class Trajectory(NamedTuple):
     passivity: Peak  # (T,) V_c − V_c(0) + Σ Δqᵀτ_c, the controller-port measure, every cycle [J]
     passivity_loop: Peak  # (T,) H − H(0) − ∫ q̇ᵀτ_e dt, the closed-loop measure [J]
     tank_least: Least  # (T,) the tank's least energy [J]
-    book_scale: Peak  # (T,) |V_c| + |W_c| + |H| + |E_port|, the magnitude of the float energy books [J]
-    zoh: Sum  # (T,) the sampled springs' error the damping did not cover (tank.integration_error) [J]
+    sampling: Peak  # (T,) the sampled springs' exact net energy so far, Σ (R_k − c W⁺_k − cap_k) (tank.settle) [J]
+    passivity_residual: Peak  # (T,) passivity − sampling: the energy no booked flow explains [J]
+    passivity_over: Peak  # (T,) that residual less the running bound of its float rounding (> 0: not passive) [J]
+    books_gap: Peak  # (T,) |residual| less that bound (> 0: a flow, injected or dissipated, that no book holds) [J]
+    passivity_tol: Peak  # (T,) the running bound of the residual's float rounding [J]
     neck_f_peak: Peak  # (T,) max probe–neck contact force along the probe axis [N]
-    neck_over_cycles: Count  # (T, 3) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
+    neck_over_cycles: Count  # (T, 4) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
     reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
 
 
@@ -161,19 +166,23 @@ def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
 
 
 def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float) -> jax.Array:
-    """(3,) bool, one cause set for a cycle whose probe–neck force f_neck [N] exceeds ``limit``: the patient, the
-    doctor or the controller (``metrics.FORCE_CAUSES`` order).  Shares along the probe axis z_E: the patient's,
-    the force the patient's motion alone would press the neck with under a perfectly compliant arm (its inertia
-    against the tissue: ``humans.compliant_probe``); the doctor's, the grasp's push on the probe into the neck and
-    the main-task part Z1 τ_link of a push on a link; the controller's, the rest.  The cycle is the controller's
-    when its share alone exceeds the limit, else the larger human share's."""
+    """(4,) bool, one cause of a cycle whose probe–neck force f_neck [N] exceeds ``limit``: the patient, the doctor,
+    the controller or their combination (``metrics.FORCE_CAUSES`` order).  Shares along the probe axis z_E: the
+    patient's, the force the patient's motion alone would press the neck with under a perfectly compliant arm (its
+    inertia against the tissue: ``humans.compliant_probe``); the doctor's, the grasp's push on the probe into the
+    neck and the main-task part Z1 τ_link of a push on a link; the controller's, the rest.  A share explains the
+    crossing only if it alone exceeds the limit: the controller's first (so that no crossing the law could have
+    caused alone is booked to a human), then the larger human share's; a crossing no single share explains is
+    "combined" (20.3 N of 19.8 N from the controller and 0.5 N from the patient is nobody's alone)."""
     z_E = dec.kin.R[:, 2]
     doctor = jnp.maximum(linalg.mm(hum.f_probe - hum.f_push, z_E) + linalg.mm(linalg.mm(dec.Z1, hum.tau_link)[:3], z_E),
                          0.0)
     controller = f_neck - hum.f_patient - doctor
     over = f_neck > limit
     ctrl = over & (controller > limit)
-    return jnp.stack([over & ~ctrl & (hum.f_patient >= doctor), over & ~ctrl & (hum.f_patient < doctor), ctrl])
+    patient = over & ~ctrl & (hum.f_patient > limit) & (hum.f_patient >= doctor)
+    doc = over & ~ctrl & ~patient & (doctor > limit)
+    return jnp.stack([patient, doc, ctrl, over & ~ctrl & ~patient & ~doc])
 
 
 def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory:
@@ -233,7 +242,9 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         dq_ratio_peak=dq_ratio, dq_over_cycles=count(dq_ratio > 1.0), reflex_tau_peak=reflex,
         reflex_tau_cycles=count(reflex > 1.0), reflex_force_cycles=count(_external_force(kin.J1, y.tau_e) > rp.reflex_force),
         nonfinite_t=where(finite, inf, t), limit_t=where(bad_q, t, inf), passivity=books.passivity,
-        passivity_loop=books.passivity_loop, tank_least=c.tank.energy, book_scale=books.scale, zoh=books.zoh,
+        passivity_loop=books.passivity_loop, tank_least=c.tank.energy, sampling=books.sampling,
+        passivity_residual=books.residual, passivity_over=books.residual - books.tol,
+        books_gap=jnp.abs(books.residual) - books.tol, passivity_tol=books.tol,
         neck_f_peak=y.f_neck, neck_over_cycles=count(neck_over),
         reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)))
 

@@ -41,6 +41,7 @@ from hicjax.core.signals import Context, HandLink, Humans, Signals
 from hicjax.core.world import Event, Geometry, Scenario
 from hicjax.sim import dynamics
 from hicjax.sim.scenario import ELBOW, lateral
+from hicjax.sim.sensing import neck_contact
 
 GRASP_K, GRASP_C = 300.0, 20.0  # hand–probe coupling [N/m], [N s/m]
 GRASP_OFFSET = 0.06  # [m] hand centre beside the TCP while holding it (hand radius + half the probe)
@@ -195,10 +196,16 @@ def step(ctx: Context, state: HumansState, sp, sig: Signals) -> tuple[HumansStat
     state, hum = move(state, sig.sc, ctx.geo, sig.t, sig.dec.kin, sig.qd)
     neck_j = int(ctx.scene.mj.dof_jntid[ctx.scene.ids.neck_dof])
     z_E = sig.dec.kin.R[:, 2]
-    v_in = -linalg.mm(linalg.mm(ctx.patient_R, hum.neck_v), z_E)  # the neck's velocity into the probe [m/s]
-    state, f_patient = compliant_probe(state, v_in, axis_mass(sig.dec, z_E), sig.model.jnt_stiffness[neck_j],
-                                       sig.model.dof_damping[ctx.scene.ids.neck_dof], ctx.dt)
-    return state, sig._replace(hum=hum._replace(f_patient=f_patient))
+    # the contact's normal, from the real probe's contact force on the neck in the last step (along the probe axis
+    # while it scans; sideways when a turning neck meets the probe's flank); no contact: the counterfactual is off
+    f_c = neck_contact(ctx.scene, sig.d.qfrc_constraint, ctx.patient_R)
+    touching = linalg.mm(f_c, f_c) > 0
+    n = jnp.where(touching, f_c / jnp.sqrt(jnp.where(touching, linalg.mm(f_c, f_c), 1.0)), z_E)
+    v_in = -linalg.mm(linalg.mm(ctx.patient_R, hum.neck_v), n)  # the neck's velocity into the probe [m/s]
+    state, f_n = compliant_probe(state, v_in, axis_mass(sig.dec, n), sig.model.jnt_stiffness[neck_j],
+                                 sig.model.dof_damping[ctx.scene.ids.neck_dof], ctx.dt, touching)
+    # its part along the probe axis, the axis the neck's force is compared on (rollout.neck_force_causes)
+    return state, sig._replace(hum=hum._replace(f_patient=f_n * jnp.maximum(linalg.mm(n, z_E), 0.0)))
 
 
 def axis_mass(dec: dynamics.Decoupled, axis: jax.Array) -> jax.Array:
@@ -208,18 +215,21 @@ def axis_mass(dec: dynamics.Decoupled, axis: jax.Array) -> jax.Array:
     return 1.0 / jnp.maximum(linalg.mm(Jz, linalg.cho_solve(dec.M_chol, Jz[:, None])[:, 0]), 1e-9)
 
 
-def compliant_probe(state: HumansState, v_in: jax.Array, m: jax.Array, k: jax.Array, c: jax.Array, dt: float
-                    ) -> tuple[HumansState, jax.Array]:
+def compliant_probe(state: HumansState, v_in: jax.Array, m: jax.Array, k: jax.Array, c: jax.Array, dt: float,
+                    touching: jax.Array = True) -> tuple[HumansState, jax.Array]:
     """One step of a perfectly compliant arm (no stiffness, no damping; its apparent mass m [kg] along the probe
     axis) resting on the neck's tissue (k [N/m], c [N s/m]) whose surface moves into the probe at v_in [m/s]:
     the tissue's compression u and the probe's velocity v, semi-implicit Euler.  Returns (state, the tissue's
     force on it [N] ≥ 0): what the patient's motion alone would press the neck with, which a real arm's
     impedance adds to.  Left behind by a neck that moves away (u < 0), the probe is taken to rest on it again
-    (u = 0, v = v_in): the counterfactual carries no force without the patient's motion into it."""
-    f = jnp.maximum(k * state.cf_u + c * (v_in - state.cf_v), 0.0) * (state.cf_u > 0)
+    (u = 0, v = v_in): the counterfactual carries no force without the patient's motion into it.  While the real
+    probe is off the neck (``touching`` false: it has no contact force) the compliant one is off it too, at rest on
+    the surface with no force, so that a crossing at the real probe's landing is not booked to a counterfactual
+    that stayed pressed to a neck the real probe had left."""
+    f = jnp.maximum(k * state.cf_u + c * (v_in - state.cf_v), 0.0) * (state.cf_u > 0) * touching
     v = state.cf_v + dt * f / m
     u = state.cf_u + dt * (v_in - v)
-    rest = u <= 0
+    rest = (u <= 0) | ~jnp.asarray(touching)
     return state._replace(cf_u=jnp.where(rest, 0.0, u), cf_v=jnp.where(rest, v_in, v)), f
 
 

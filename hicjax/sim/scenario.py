@@ -57,7 +57,7 @@ def geometry(scene: Scene) -> Geometry:
 def at_depth(sc: "Scenario", depth) -> "Scenario":
     """The scenario with its scan path lowered by ``depth`` [m] (sample_scenario draws it at the surface minus
     scenario.path_depth)."""
-    return sc._replace(path=sc.path._replace(p=sc.path.p.at[..., 2].add(-depth)))
+    return sc._replace(path=sc.path._replace(p=sc.path.p.at[..., 2].add(-depth), depth=sc.path.depth + depth))
 
 
 def _side(u: jax.Array) -> jax.Array:
@@ -84,7 +84,7 @@ def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
     p_path = jnp.stack([x, jnp.zeros(n), jnp.full(n, geo.neck_radius - depth)], axis=1)
     known_at = jax.random.uniform(keys[-2], (), minval=sc.known_at[0], maxval=sc.known_at[1])
     path = ScanPath(p=p_path, R=jnp.asarray(geo.R_scan_n, float), T=jnp.asarray(sc.scan_T, float),
-                          known_at=known_at, q1=jnp.asarray(0.0, float))
+                    known_at=known_at, q1=jnp.asarray(0.0, float), depth=jnp.asarray(depth, float))
     ang = jax.random.uniform(keys[-1], (), minval=0.0, maxval=2 * np.pi)
     return Scenario(events=events, path=path, lead_dir=jnp.array([jnp.cos(ang), jnp.sin(ang), 0.0]))
 
@@ -123,3 +123,27 @@ def sample_batch(cfg: Config, geo: Geometry, n: int, seed: int, first: int = 0) 
     else:
         variations = jax.vmap(lambda _: nominal_variation())(k_model)
     return Batch(scenarios=scenarios, variations=variations, keys=k_noise)
+
+
+DESCRIPTORS = (*(f"{e}{part}" for e in EVENTS for part in ("", "_t0", "_dur", "_mag", "_side")), "path_known_at",
+               "neck_stiffness", "probe_mass", "joint_damping")  # the columns of ``describe``, in order
+
+
+def describe(sc: Scenario, var: ModelVariation) -> dict:
+    """One rollout's scenario as plain values (NumPy, on the host), for the per-rollout tables: for each
+    interaction type whether it occurs (``push``: true/false) and, when it does, its onset, duration, magnitude
+    and side (``push_t0`` [s], ``push_dur`` [s], ``push_mag`` in the event's unit, ``push_side`` ±1; blank
+    otherwise); when the scan path became known [s]; the simulated model's variation (scales of the nominal
+    neck stiffness, probe mass, and each joint's damping as a list)."""
+    out = {}
+    for e in EVENTS:
+        ev = sc.events[e]
+        on = bool(np.asarray(ev.on))
+        out[e] = on
+        for part, x in (("_t0", ev.t0), ("_dur", ev.dur), ("_mag", ev.mag), ("_side", ev.side)):
+            out[e + part] = round(float(np.asarray(x)), 6) if on else ""
+    out["path_known_at"] = round(float(np.asarray(sc.path.known_at)), 6)
+    out["neck_stiffness"] = round(float(np.asarray(var.neck_stiffness)), 6)
+    out["probe_mass"] = round(float(np.asarray(var.probe_mass)), 6)
+    out["joint_damping"] = [round(float(x), 6) for x in np.asarray(var.joint_damping)]
+    return out

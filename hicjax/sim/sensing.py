@@ -147,13 +147,18 @@ class SensingState(NamedTuple):
     cam: CameraState
 
 
-def neck_force(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array, z_E: jax.Array) -> jax.Array:
-    """() [N] the contact force of the probe on the neck along the probe axis z_E (3,) (world), > 0 pressing.
-    The probe–neck pair is the neck's only contact, so the constraint force on the neck's slide joints (along
-    the patient frame's x, y and, for the tissue, z) is that contact's force on the neck, in the patient frame."""
+def neck_contact(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array) -> jax.Array:
+    """(3,) [N] the probe's contact force on the neck, world frame.  The probe–neck pair is the neck's only
+    contact, so the constraint force on the neck's slide joints (along the patient frame's x, y and, for the
+    tissue, z) is that contact's force on the neck, in the patient frame."""
     ids = scene.ids
-    f_patient = qfrc_constraint[jnp.array([ids.patient_dof[0], ids.patient_dof[1], ids.neck_dof])]
-    return mm(mm(patient_R, f_patient), z_E)
+    return mm(patient_R, qfrc_constraint[jnp.array([ids.patient_dof[0], ids.patient_dof[1], ids.neck_dof])])
+
+
+def neck_force(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array, z_E: jax.Array) -> jax.Array:
+    """() [N] the contact force of the probe on the neck along the probe axis z_E (3,) (world), > 0 pressing
+    (``neck_contact``)."""
+    return mm(neck_contact(scene, qfrc_constraint, patient_R), z_E)
 
 
 def camera_truth(kin: Kinematics, hum: Humans, patient_R: jax.Array) -> jax.Array:

@@ -12,12 +12,14 @@ import json
 import os
 import time
 
+import jax
 import numpy as np
 import yaml
 
 from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, claim_dir, is_writer, write_csv
-from hicjax.cycle.batch import run_batch
+from hicjax.sim import scenario
+from hicjax.cycle.batch import run_batch, take
 from hicjax.cycle.plan import make_plan
 from hicjax.cycle.rollout import Trajectory
 from hicjax.study import metrics, plots
@@ -41,12 +43,15 @@ def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "exper
     traj = run_batch(plan.rollout, plan.params, plan.batch(), strategy=cfg.run.strategy, progress=progress)
     wall = time.perf_counter() - t0
     rows = metrics.batch_metrics(traj, cfg, plan.spec.dt)
+    inputs = jax.device_get(plan.batch())
     for i, r in enumerate(rows):
         r["rollout"] = i
         r["seed"] = cfg.run.seed
+        r.update(scenario.describe(*take(inputs, i)[:2]))
     if not writer:
         return rows, {**metrics.summarize(rows), "wall_time_s": wall}
-    write_csv(os.path.join(out, "metrics.csv"), rows, ["rollout", "seed", *metrics.METRIC_NAMES, "failure"])
+    write_csv(os.path.join(out, "metrics.csv"), rows, ["rollout", "seed", *metrics.METRIC_NAMES, "failure",
+                                                        *scenario.DESCRIPTORS])
     np.savez_compressed(os.path.join(out, "trajectories.npz"), **{k: np.asarray(v) for k, v in traj._asdict().items()})
     first = Trajectory(*(np.asarray(x)[0] for x in traj))
     plots.rollout_figure(first, os.path.join(out, "rollout0.png"), figure, title="rollout 0")

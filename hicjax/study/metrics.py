@@ -19,12 +19,8 @@ from hicjax.study.statistics import mean_interval
 # (transient contact may reach twice these): neck 150 N (the patient under the probe), hands and fingers 140 N
 # (the doctor's hand against a link).
 ISO_TS_15066_N = {"neck": 150.0, "hand": 140.0}
-# The passivity tolerance's float part, in units of the float width's ε times the books' magnitude: the measure
-# is V_c(t) − V_c(0) + W_c(t); V_c is summed afresh each cycle from ≤ 10 nonnegative terms (≤ 10 ε |V_c| each
-# time), W_c and the tank are compensated running sums (≤ 2 ε of their value, however long the rollout), and the
-# two differences round once each: ≤ (10 + 10 + 2 + 2 + 2) ε × the books' magnitude; 32 covers it.
-FLOAT_ULPS = 32
-FORCE_CAUSES = ("patient", "doctor", "controller")  # of a probe–neck force above the limit (rollout.neck_force_causes)
+FORCE_CAUSES = ("patient", "doctor", "controller", "combined")  # of a probe–neck force above the limit
+#                                                                   (rollout.neck_force_causes)
 
 METRICS = {  # name: (unit, definition)
     "scan_force_mean": ("N", "mean measured ᴱf_z over the cycles in scanning mode"),
@@ -37,8 +33,9 @@ METRICS = {  # name: (unit, definition)
                              "the patient's neck feels)"),
     "time_neck_over_limit": ("s", "time with the probe–neck contact force above scenario.force_limit"),
     **{f"neck_over_{c}": ("s", f"the part of time_neck_over_limit attributed to the {c} (rollout.neck_force_causes: "
-                               "the controller's when its own share exceeds the limit, else the larger human share's)")
-       for c in FORCE_CAUSES},
+                               "a cycle is the controller's when its own share alone exceeds the limit, else the "
+                               "patient's or the doctor's when that share alone does, else combined: no single share "
+                               "explains it)") for c in FORCE_CAUSES},
     "time_reading_only_over": ("s", "time with the F/T reading above the limit while the neck's contact force is not "
                                     "(a push on the probe the sensor reads, not a force on the patient)"),
     "scan_progress": ("1", "task progress t_p / T at the end of the rollout"),
@@ -87,18 +84,24 @@ METRICS = {  # name: (unit, definition)
                                    "at a mode change"),
     "saturation_time": ("s", "time with a joint torque at its limit"),
     "passivity": ("J", "controller port: max over every cycle t of [V_c(t) − V_c(0) + Σ Δqᵀτ_c], V_c = springs + "
-                       "tank, τ_c the law's torque beyond its model compensation; ≤ passivity_tol for a passive "
-                       "controller (docs/design.md §6)"),
-    "passivity_tol": ("J", "what the integration can add to passivity without any unbooked injection: the sampled "
-                           "springs' error the damping did not cover, summed (tank.integration_error), plus "
-                           f"{FLOAT_ULPS} ε of the float width times the energy books' largest magnitude"),
-    "passivity_margin": ("J", "passivity_tol − passivity (≥ 0 for a passive rollout)"),
+                       "joint-limit potential + tank, τ_c the law's torque beyond its model compensation "
+                       "(docs/design.md §6)"),
+    "passivity_sampling": ("J", "max over every cycle of S(t) = Σ (R_k − c W⁺_k − cap_k): the sampled springs' exact "
+                                "zero-order-hold error R_k less the damping's dissipated share the tank keeps out and "
+                                "what the tank's cap discarded (≤ 0 when the damping covers the sampling)"),
+    "passivity_residual": ("J", "max over every cycle of passivity(t) − S(t): the energy the law delivered that no "
+                                "booked flow explains (0 up to float rounding when the tank pays every injection)"),
+    "passivity_tol": ("J", "the running bound of the residual's float rounding (largest over the cycles): the books' "
+                           "magnitudes and every step's dot products times the float width's ε"),
+    "passivity_margin": ("J", "least over every cycle of tol(t) − residual(t) (≥ 0 for a passive rollout)"),
+    "books_closed": ("bool", "|residual(t)| ≤ tol(t) in every cycle: no flow, injected or dissipated, outside the books "
+                             "(the law's torque is its springs, its dampers and what the tank paid for)"),
     "passivity_loop": ("J", "closed loop: max over every cycle of [H(t) − H(0) − ∫ q̇ᵀτ_e dt], H = ½ q̇ᵀMq̇ + V_c "
                             "with the law's nominal model, so model mismatch shows (docs/design.md §6)"),
     "tank_min": ("J", "lowest tank energy over every cycle; the gates keep it at tank.T_min or above (up to the "
                       "robot interface's changes of the command, which the tank pays ungated)"),
-    "passive": ("bool", "passivity ≤ passivity_tol and, with the tank on, the tank never below 0 (so the storage "
-                        "stays nonnegative)"),
+    "passive": ("bool", "passivity_margin ≥ 0 (every joule the law delivered beyond its springs' sampled balance was "
+                        "booked, in every cycle) and, with the tank on, the tank never below 0"),
     "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
                        "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }
@@ -192,21 +195,21 @@ def _robot_events(tr: Trajectory, dt: float) -> dict:
 
 
 def _energy(tr: Trajectory, tank_on: bool) -> dict:
-    """Passivity, its tolerance and margin, the tank's least energy (every cycle)."""
-    eps = float(np.finfo(np.asarray(tr.book_scale).dtype).eps)
-    passivity = float(np.max(tr.passivity))
-    tol = float(np.sum(tr.zoh, dtype=np.float64)) + FLOAT_ULPS * eps * float(np.max(tr.book_scale))
+    """Passivity, its exact balance and float bound, the tank's least energy (every cycle)."""
+    margin = -float(np.max(tr.passivity_over))
     tank_min = float(np.min(tr.tank_least))
-    return {"passivity": passivity, "passivity_tol": tol, "passivity_margin": tol - passivity,
+    return {"passivity": float(np.max(tr.passivity)), "passivity_sampling": float(np.max(tr.sampling)),
+            "passivity_residual": float(np.max(tr.passivity_residual)), "passivity_tol": float(np.max(tr.passivity_tol)),
+            "passivity_margin": margin, "books_closed": bool(np.max(tr.books_gap) <= 0.0),
             "passivity_loop": float(np.max(tr.passivity_loop)), "tank_min": tank_min,
-            "passive": bool(passivity <= tol and (not tank_on or tank_min >= 0.0))}
+            "passive": bool(margin >= 0.0 and (not tank_on or tank_min >= 0.0))}
 
 
 def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
     """Metrics of one rollout (Trajectory fields of shape (T, ...)) of config ``cfg`` at control period dt [s]."""
     scan_T = cfg.scenario.scan_T
     complete_t = _least(tr.complete_t)
-    neck_over = np.sum(tr.neck_over_cycles, axis=0) * dt  # (3,) by cause
+    neck_over = np.sum(tr.neck_over_cycles, axis=0) * dt  # (4,) by cause
     out = {
         "force_peak": float(np.max(tr.f_z_peak)), "time_over_force_limit": float(np.sum(tr.over_limit_cycles) * dt),
         "neck_force_peak": float(np.max(tr.neck_f_peak)), "time_neck_over_limit": float(np.sum(neck_over)),

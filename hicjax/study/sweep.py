@@ -121,7 +121,8 @@ def _start_chunk(sw: Sweep, plan, part: list, inputs: _Inputs, strategy: str, ch
         out = []
         for j, (i, r) in enumerate(part):
             m = metrics.rollout_metrics(Trajectory(*(x[j] for x in traj)), sw.configs[i], plan.spec.dt)
-            out.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m})
+            out.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m,
+                        **scenario.describe(*items[j][:2])})
         return out
 
     return rows
@@ -133,7 +134,7 @@ class _Chunks:
 
     def __init__(self, sw: Sweep, out: str, log):
         self.out, self.log, self.computed = out, log, 0
-        self.fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
+        self.fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure", *scenario.DESCRIPTORS]
         self.n = len(glob.glob(os.path.join(out, "chunks", "*.csv")))
 
     def finish(self, started: tuple, steps: int) -> None:

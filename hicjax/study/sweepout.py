@@ -15,6 +15,7 @@ import yaml
 
 from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, parse_cell, write_csv
+from hicjax.sim import scenario
 from hicjax.study import metrics
 from hicjax.study.statistics import mean_interval, paired
 from hicjax.study.sweepspec import Sweep, SweepError
@@ -95,7 +96,7 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
         row = {k: parse_cell(v) for k, v in d.items()}
         row["failure"] = d["failure"]
         rows.append(row)
-    fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure"]
+    fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure", *scenario.DESCRIPTORS]
     write_csv(os.path.join(out, "rollouts.csv"), rows, fields)
     table = point_table(sw, rows)
     write_csv(os.path.join(out, "points.csv"), table, list(table[0]))

@@ -30,7 +30,7 @@ import numpy as np
 
 from hicjax.core import config as config_mod
 from hicjax.core.config import ConfigError
-from hicjax.core.helpers import digest, read_yaml, resolve_path, suggest
+from hicjax.core.helpers import digest, read_yaml, resolve_path, seed_problem, suggest
 from hicjax.study import metrics
 
 SPEC_KEYS = ("base", "overrides", "axes", "variants", "combine", "rollouts", "seed", "objective", "chunk")
@@ -162,6 +162,8 @@ class Sweep:
         self.base_cfg = config_mod.load(resolve_path(base, spec_path, SweepError) if base else None, overrides)
         self.rollouts = _int(spec, "rollouts", 4, minimum=1)
         self.seed = _int(spec, "seed", 0, minimum=0)
+        if problem := seed_problem(self.seed, "seed"):
+            raise SweepError(problem)
         self.chunk = chunk if chunk is not None else (_int(spec, "chunk", DEFAULT_CHUNK, minimum=1) if "chunk" in spec
                                                       else None)  # None: from memory (auto_chunk)
         if self.chunk is not None and (isinstance(self.chunk, bool) or not isinstance(self.chunk, int) or self.chunk < 1):

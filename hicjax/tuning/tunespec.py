@@ -48,7 +48,7 @@ import numpy as np
 
 from hicjax.core import config as config_mod
 from hicjax.core.config import ConfigError
-from hicjax.core.helpers import digest, read_yaml, resolve_path, suggest
+from hicjax.core.helpers import digest, read_yaml, resolve_path, seed_problem, suggest
 from hicjax.cycle import plan
 from hicjax.tuning.objective import DEFAULT_WEIGHTS, TERMS
 
@@ -290,6 +290,11 @@ class Tune:
         ev = _sub(spec, "eval", ("rollouts", "seed"))
         self.eval_rollouts = _num(ev, "rollouts", 16, kind=int, minimum=1)
         self.eval_seed = _num(ev, "seed", 1000 + self.seed, kind=int, minimum=0)
+        # gradcheck draws its batches from seed + 100 + r (r < 1000 repeats), the diagnosis from seed + 300
+        for key, seed, offset in (("seed", self.seed, 1100), ("validation.seed", self.val_seed, 0),
+                                  ("eval.seed", self.eval_seed, 0)):
+            if problem := seed_problem(seed, key, offset):
+                raise TuneError(problem)
         if len({self.seed, self.val_seed, self.eval_seed}) < 3:
             raise TuneError(f"seed ({self.seed}), validation.seed ({self.val_seed}) and eval.seed ({self.eval_seed}) "
                             "must differ: training, validation and held-out scenarios are disjoint")
@@ -302,6 +307,9 @@ class Tune:
                 or set(self.grid) - set(keys) or len(set(self.grid)) < len(self.grid)):
             raise TuneError(f"search.grid: expected a list of distinct tuned parameters (of {keys}), got {self.grid!r}")
         self.population = _num(se, "population", 0, kind=int, minimum=0)  # CMA-ES λ (0: its default 4 + 3 ln d)
+        if self.population == 1:
+            raise TuneError("search.population: CMA-ES ranks at least 2 candidates a generation; give 2 or more "
+                            "(0: its default 4 + 3 ln d)")
         self.hybrid = se.get("hybrid", False)  # also CMA-ES with the gradient steps injected (search.HYBRID)
         if not isinstance(self.hybrid, bool):
             raise TuneError(f"search.hybrid: expected true or false, got {self.hybrid!r}")
