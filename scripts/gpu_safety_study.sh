@@ -2,7 +2,7 @@
 # The safety study on one GPU, in parts that each fit one 10-minute call:
 #   bash scripts/gpu_safety_study.sh acceptance [SEED]   # the acceptance: the 12 s default mix at 10,240 rollouts,
 #     the default controller paired with "previous" (the one before the landing changes) on the same scenarios of
-#     seed SEED (default 20261225, used by no earlier measurement), then sweeps/landing.yaml (each change alone) at
+#     seed SEED (default 20261226, used by no earlier measurement), then sweeps/landing.yaml (each change alone) at
 #     1,024 per variant
 #   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
 #   bash scripts/gpu_safety_study.sh study               # every variant of sweeps/study.yaml at 1,024 rollouts
@@ -13,7 +13,7 @@
 # paired.csv, summary.json, the spec and the log) as $OUT/NAME.tgz (default OUT: runs/gpu).
 set -euo pipefail
 part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | default [SEED] | study}
-seed=${2:-20261225}
+seed=${2:-20261226}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
 sweep() {  # NAME SPEC ARGS...: one sweep into $work/NAME, its log beside its tables, packed into $OUT/NAME.tgz

@@ -11,10 +11,10 @@ variants:
   approach_only: {modes.replan_error: 0.0, controller.damping_rate: 0.0}   # the bounded-speed descent alone
   replan_only: {modes.approach_speed: 0.0, controller.damping_rate: 0.0}   # the restart from the probe's pose alone
   damping_rate_only: {modes.approach_speed: 0.0, modes.replan_error: 0.0}  # the rate-bounded damping alone
-  clearance_10mm: {modes.approach_clearance: 0.010}
-  clearance_20mm: {modes.approach_clearance: 0.020}
-  speed_2cm: {modes.approach_speed: 0.02}
-  speed_8cm: {modes.approach_speed: 0.08}
+  clearance_15mm: {modes.approach_clearance: 0.015}
+  speed_3cm: {modes.approach_speed: 0.03}
+  recovery_8cm: {modes.recovery_speed: 0.08}      # the first stretch slower
+  fixed_duration: {modes.recovery_speed: 0.001}   # the first stretch over T_rec always, as before
 rollouts: 2048
-seed: 20261224
+seed: 20261227
 objective: {metric: time_neck_over_limit, goal: min}

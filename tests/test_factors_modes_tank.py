@@ -17,7 +17,8 @@ FP = fa.FactorParams(p=jnp.float32(6.0), p_scale=jnp.ones(5, jnp.float32), r_h=j
 TH = fa.Thresholds(a_ht=0.5, a_pt=0.5, a_ft=0.5, a_nt=0.5, a_bt=0.5, eps=0.05)
 
 # recovery as one min-jerk to the path point, never restarted (modes.approach_speed = replan_error = 0)
-OLD_RECOVERY = dict(approach_speed=jnp.float32(0.0), approach_clearance=jnp.float32(0.0), replan_error=jnp.float32(0.0))
+OLD_RECOVERY = dict(approach_speed=jnp.float32(0.0), approach_clearance=jnp.float32(0.0), recovery_speed=jnp.float32(0.1),
+                    replan_error=jnp.float32(0.0))
 
 
 def test_basic_function_values():
@@ -222,8 +223,10 @@ def test_recovery_lands_on_the_neck_at_the_approach_speed():
     p1, depth, clear, v_app, T_A = jnp.array([0.01, 0.0, 0.03]), 0.019, 0.005, 0.04, 1.0
     p0 = p1 + jnp.array([0.03, -0.02, 0.08])
     R0 = R1 @ so3.exp(jnp.array([0.0, 0.2, 0.1]))
-    at = jax.jit(lambda t, start: modes.approach(start, R0, p1, R1, n, depth + clear, v_app, t, T_A))
+    at = jax.jit(lambda t, start: modes.approach(start, R0, p1, R1, n, depth + clear, v_app, t, 2.0, 0.1))
     T = float(at(0.0, p0)[4])
+    reach = float(np.linalg.norm(np.asarray(p0 - p1) - np.array([0.0, 0.0, depth + clear])))  # to the hover point
+    T_A = 1.875 * reach / 0.1  # its min-jerk at the peak speed recovery_speed = 0.1 m/s
     assert T == pytest.approx(T_A + 1.875 * (depth + clear) / v_app, rel=1e-5)
     ts = np.arange(0.0, T + 0.2, 1e-3, dtype=np.float32)
     p, R, v, a, _ = jax.vmap(at, in_axes=(0, None))(ts, p0)
@@ -239,11 +242,14 @@ def test_recovery_lands_on_the_neck_at_the_approach_speed():
     np.testing.assert_allclose(np.gradient(np.asarray(p), 1e-3, axis=0), v[:, :3], atol=2e-4)
     np.testing.assert_allclose(np.gradient(np.asarray(v[:, :3]), 1e-3, axis=0), a[:, :3], atol=2e-3)
     assert float(np.max(np.abs(np.diff(a[:, :3], axis=0)))) < 0.01, "no step in the acceleration fed forward"
-    low = p1 + jnp.array([0.02, 0.0, 0.009])  # in contact, 9 mm above the path point: not lifted
-    pl_, _, vl, _, Tl = at(0.5, low)
-    assert float(pl_[2]) == pytest.approx(float(low[2]), abs=1e-6) and float(Tl) == pytest.approx(T_A + 1.875 * 0.009 / v_app, rel=1e-4)
-    _, _, _, _, Tshort = at(0.0, p1 + jnp.array([0.0, 0.0, 0.001]))
-    assert float(Tshort) == pytest.approx(T_A + modes.DESCENT_MIN_S), "a 1 mm descent takes DESCENT_MIN_S"
+    low = p1 + jnp.array([0.02, 0.0, 0.009])  # in contact, 9 mm above the path point, 2 cm aside: not lifted
+    pl_, _, vl, _, Tl = at(0.3, low)
+    assert float(pl_[2]) == pytest.approx(float(low[2]), abs=1e-6)
+    T_low = 1.875 * max(0.02, 0.1 * float(np.linalg.norm(so3.log(R0.T @ R1)))) / 0.1
+    assert float(Tl) == pytest.approx(T_low + 1.875 * 0.009 / v_app, rel=1e-4), "a short way takes a short time"
+    _, _, _, _, Tshort = at(0.0, p1 + jnp.array([0.0, 0.0, 0.001]))  # only the turn to R1, then 1 mm down
+    T_turn = 1.875 * 0.1 * float(np.linalg.norm(so3.log(R0.T @ R1))) / 0.1
+    assert float(Tshort) == pytest.approx(T_turn + modes.DESCENT_MIN_S, rel=1e-4), "a 1 mm descent takes DESCENT_MIN_S"
 
 
 def test_a_recovery_pushed_off_its_path_restarts_from_the_probe():
@@ -255,7 +261,8 @@ def test_a_recovery_pushed_off_its_path_restarts_from_the_probe():
     mp = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
                           q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
                           x2d_return=jnp.float32(0.8), approach_speed=jnp.float32(0.04),
-                          approach_clearance=jnp.float32(0.005), replan_error=jnp.float32(0.02))
+                          approach_clearance=jnp.float32(0.005), recovery_speed=jnp.float32(0.1),
+                          replan_error=jnp.float32(0.02))
     start = path.p[0] + jnp.array([0.0, 0.0, 0.06])
     kw = dict(R=path.R, q1=jnp.float32(0.0), patient_p=jnp.zeros(3), patient_R=jnp.eye(3), side=jnp.float32(1.0))
     step = jax.jit(lambda st, p, mp: modes.advance(st, _f(a_p=0.2), TH, mp, path, p=p, t=jnp.float32(1.0), dt=1e-3, **kw))

@@ -286,20 +286,22 @@ def test_neck_force_causes_on_constructed_shares(scene):
 def test_compliant_counterfactual_is_off_the_neck_with_the_real_probe():
     """The patient's share of a crossing comes from a perfectly compliant probe on the neck's tissue
     (humans.compliant_probe).  A neck rising into it at 0.2 m/s loads it; while the real probe is off the neck it
-    is off too (no compression, no force), and on landing it starts again from rest on the surface."""
+    is off too (no compression, no force) and at rest, so a neck coming back at 0.2 m/s meets it at that speed."""
     from hicjax.sim import humans
 
-    st = humans.HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False), cf_u=jnp.float32(0.0), cf_v=jnp.float32(0.0))
-    step = jax.jit(lambda s, touching: humans.compliant_probe(s, jnp.float32(0.2), jnp.float32(3.0), jnp.float32(1000.0),
-                                                                jnp.float32(5.0), 1e-3, touching))
+    st = humans.HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False), cf_u=jnp.float32(0.0),
+                            cf_v=jnp.float32(0.0), cf_n=jnp.array([0.0, 0.0, -1.0]), cf_off=jnp.int32(0))
+    step = jax.jit(lambda s, on: humans.compliant_probe(s, jnp.float32(0.2), jnp.float32(3.0), jnp.float32(1000.0),
+                                                        jnp.float32(5.0), 1e-3, on))
     on = st
     for _ in range(30):
         on, f_on = step(on, True)
     assert float(f_on) > 2.0 and float(on.cf_u) > 0.0, "the rising neck presses the compliant probe"
     off, f_off = step(on, False)
-    assert float(f_off) == 0.0 and float(off.cf_u) == 0.0 and float(off.cf_v) == pytest.approx(0.2)
+    assert float(f_off) == 0.0 and float(off.cf_u) == 0.0 and float(off.cf_v) == 0.0
     back, f_back = step(off, True)
-    assert float(f_back) == 0.0 and float(back.cf_u) == 0.0, "it lands at rest on the surface"
+    back, f_back = step(back, True)
+    assert float(f_back) > 0.0 and float(back.cf_u) > 0.0, "a neck coming back meets it at its own speed"
 
 
 def test_every_metric_is_the_same_for_any_stride(sim):

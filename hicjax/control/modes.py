@@ -49,8 +49,9 @@ class ModeParams(NamedTuple):
     change (0: they switch at once, as the paper's Algorithm 1 does).  or_grouped: () 1 → the task test reads
     A∧(B∨C), 0 → (A∧B)∨C (``select``).  approach_speed [m/s]: recovery descends the last stretch onto the neck
     along the probe axis at this peak speed, from approach_clearance [m] above the surface (``approach``; 0: one
-    min-jerk straight to the path point, as before).  replan_error [m]: a recovery whose TCP has left its set-point
-    by more than this restarts from the TCP's pose (0: never)."""
+    min-jerk straight to the path point, as before); its first stretch lasts at most T_rec at the peak speed
+    recovery_speed [m/s] (``approach``).  replan_error [m]: a recovery whose TCP has left its path by more than this
+    restarts from the TCP's pose (0: never)."""
 
     delta: jax.Array
     T_rec: jax.Array
@@ -61,6 +62,7 @@ class ModeParams(NamedTuple):
     x2d_return: jax.Array
     approach_speed: jax.Array
     approach_clearance: jax.Array
+    recovery_speed: jax.Array
     replan_error: jax.Array
 
 
@@ -164,23 +166,26 @@ def descent_time(h: jax.Array, v_app: jax.Array) -> jax.Array:
     return jnp.where(v_app > 0, jnp.maximum(1.875 * jnp.abs(h) / jnp.where(v_app > 0, v_app, 1.0), DESCENT_MIN_S), 0.0)
 
 
-def approach(p0, R0, p1, R1, n, hover, v_app, t, T_A):
-    """Recovery's path when it lands on the neck at a bounded speed, in the neck frame: from (p0, R0) a min-jerk over
-    T_A [s] to the point above the path point p1 at the height h_H = min(h0, hover) along the outward normal n (3,)
+def approach(p0, R0, p1, R1, n, hover, v_app, t, T_max, v_free):
+    """Recovery's path when it lands on the neck at a bounded speed, in the neck frame: from (p0, R0) a min-jerk to
+    the point above the path point p1 at the height h_H = min(h0, hover) along the outward normal n (3,)
     (h0 = (p0 − p1)·n; a start already below the hover height keeps its height, so a probe in contact is not
-    lifted), turning to R1; then a min-jerk descent along −n onto p1 whose peak speed is v_app [m/s]
-    (``descent_time``).  A real ultrasound robot meets the skin at a few cm/s: the descent crosses the surface, which
-    lies ``ScanPath.depth`` above p1, at ≈ 0.8 v_app.  Returns (p (3,), R (3, 3), v (6,), a (6,), the recovery's
-    duration T_A + T_B [s])."""
+    lifted), turning to R1, over T_A = 1.875 max(d / v_free, θ / (10 v_free)) (the min-jerk's peak speed v_free
+    [m/s], d its distance [m], θ its rotation [rad] at 10 v_free rad/s), between DESCENT_MIN_S and T_max [s]; then
+    a min-jerk descent along −n onto p1 whose peak speed is v_app [m/s] (``descent_time``).  A real ultrasound
+    robot meets the skin at a few cm/s: the descent crosses the surface, which lies ``ScanPath.depth`` above p1,
+    at ≈ 0.8 v_app.  Returns (p (3,), R (3, 3), v (6,), a (6,), the recovery's duration T_A + T_B [s])."""
     d = p0 - p1
     h0 = mm(d, n)
     tan0 = d - h0 * n  # the offset across the normal, removed in the first stretch
     h_H = jnp.minimum(h0, hover)
+    phi = so3.log(mm(R0.T, R1))
+    reach = jnp.maximum(safe_norm(tan0 + (h0 - h_H) * n), 0.1 * safe_norm(phi))  # [m], rotation at 10 v_free rad/s
+    T_A = jnp.clip(1.875 * reach / v_free, DESCENT_MIN_S, T_max)
     T_B = descent_time(h_H, v_app)
     sA, vA, aA = profiles.min_jerk_timed(t, T_A)
     sB, vB, aB = profiles.min_jerk_timed(t - T_A, jnp.maximum(T_B, 1e-6))
     lin = lambda dA, dB: -tan0 * dA + n * ((h_H - h0) * dA - h_H * dB)
-    phi = so3.log(mm(R0.T, R1))
     w = mm(R0, phi)
     p = p1 + tan0 * (1.0 - sA) + n * (h0 + (h_H - h0) * sA - h_H * sB)
     return (p, mm(R0, so3.exp(sA * phi)), jnp.concatenate([lin(vA, vB), w * vA]),
@@ -192,7 +197,7 @@ def recovery_path(state: ModeState, mp: ModeParams, path: ScanPath, target_n: ja
     and its duration [s]: ``approach`` when approach_speed > 0, else one min-jerk over T_rec to the path point."""
     n = -path.R[:, 2]  # outward: against the probe axis at the path
     new = approach(state.rec_p0, state.rec_R0, target_n, path.R, n, path.depth + mp.approach_clearance,
-                   mp.approach_speed, rec_t, mp.T_rec)
+                   mp.approach_speed, rec_t, mp.T_rec, mp.recovery_speed)
     old = (*min_jerk(state.rec_p0, state.rec_R0, target_n, path.R, rec_t, mp.T_rec), mp.T_rec)
     return jax.tree_util.tree_map(lambda a, b: jnp.where(mp.approach_speed > 0, a, b), new, old)
 

@@ -95,8 +95,9 @@ class ModesCfg:
     x2d_return: float = _field(0.8, positive=True, traced=True,
                                doc="rate at which the q1 set-point returns to the scan's after avoiding, recovery or "
                                    "guiding [rad/s]")
-    T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk duration [s] (to above the neck)")
-    approach_speed: float = _field(0.04, nonnegative=True, traced=True,
+    T_rec: float = _field(1.5, positive=True, traced=True, doc="recovery min-jerk's (longest) duration [s]")
+    recovery_speed: float = _field(0.12, positive=True, traced=True, doc="its peak speed above the neck [m/s]")
+    approach_speed: float = _field(0.05, nonnegative=True, traced=True,
                                    doc="peak speed of recovery's descent onto the neck [m/s]; 0: no descent")
     approach_clearance: float = _field(0.005, nonnegative=True, traced=True,
                                        doc="height above the neck where the descent starts [m]; 0: at the surface")
@@ -125,8 +126,7 @@ class RobotCfg:
                                                     "limitRate does (off: the law's command goes to the motors)")
     tau_rate_max: float = _field(999.999, positive=True, traced=True,
                                  doc="torque-rate limit [N m/s] (libfranka kMaxTorqueRate = 1000 - 1e-3)")
-    dq_max: list = _field([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61], positive=True, traced=True,
-                          doc="joint velocity limits [rad/s], reported as excursions")
+    dq_max: list = _field([2.175] * 4 + [2.61] * 3, positive=True, traced=True, doc="joint velocity limits [rad/s]")
     reflex_tau: list = _field([20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0], positive=True, traced=True,
                               doc="franka_ros's collision reflex on the estimated external joint torque [N m], reported")
     reflex_force: float = _field(20.0, positive=True, traced=True,

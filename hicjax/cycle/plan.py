@@ -58,6 +58,7 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
                          q1_max=f(q1_hi - AVOID_MARGIN), handover_time=f(mo.handover_time),
                          or_grouped=f(mo.condition == "or_grouped"), x2d_return=f(mo.x2d_return),
                          approach_speed=f(mo.approach_speed), approach_clearance=f(mo.approach_clearance),
+                         recovery_speed=f(mo.recovery_speed),
                          replan_error=f(mo.replan_error)),
         tank=TankParams(**{k: f(getattr(ta, k)) for k in TankParams._fields}),
         sensing=SensingParams(**{k: f(getattr(se, k)) for k in SensingParams._fields}),

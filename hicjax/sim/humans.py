@@ -50,17 +50,23 @@ TISSUE_K, TISSUE_C = 2000.0, 10.0  # the hand's soft tissue against a link [N/m]
 ARM_K = 300.0  # [N/m] the doctor's arm holding the hand in place (human hand endpoint stiffness is a few hundred N/m)
 CONTACT_K = 1.0 / (1.0 / TISSUE_K + 1.0 / ARM_K)  # [N/m] tissue and arm in series: an unintended touch yields
 SWAY_HZ = 0.4
+OFF_CYCLES = 20  # the real probe is off the neck after this many cycles without a contact force (a contact's
+#                  force flickers to 0 for a cycle or two as the probe bounces; the counterfactual rides through)
 
 
 class HumansState(NamedTuple):
     """anchor: (3,) TCP position when the grasp began; grasped: () whether it has begun.  cf_u: () [m], cf_v: ()
-    [m/s]: the tissue's compression and the probe's velocity along the probe axis (toward the arm) of a perfectly
-    compliant arm resting on the neck (``compliant_probe``)."""
+    [m/s]: the tissue's compression and the probe's velocity along the contact normal (toward the arm) of a
+    perfectly compliant arm resting on the neck (``compliant_probe``); cf_n: (3,) that normal (world, into the
+    neck), the direction of the real probe's last contact force; cf_off: () int32 cycles since the real probe last
+    touched the neck."""
 
     anchor: jax.Array
     grasped: jax.Array
     cf_u: jax.Array
     cf_v: jax.Array
+    cf_n: jax.Array
+    cf_off: jax.Array
 
 
 REACH = 0.4  # [m] the doctor's hand comes in toward the arm from this far out on its side
@@ -186,7 +192,8 @@ def _link_contacts(kin: dynamics.Kinematics, qd: jax.Array, hand_links, push: ja
 def init(ctx: Context, sp, sig: Signals) -> tuple[HumansState, Signals]:
     """Nothing has begun; the humans parked (``parked``)."""
     z = jnp.zeros(())
-    return (HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False), cf_u=z, cf_v=z),
+    return (HumansState(anchor=jnp.zeros(3), grasped=jnp.bool_(False), cf_u=z, cf_v=z, cf_n=sig.dec.kin.R[:, 2],
+                        cf_off=jnp.int32(OFF_CYCLES)),
             sig._replace(hum=parked(ctx.geo, sig.dec.kin)))
 
 
@@ -196,14 +203,16 @@ def step(ctx: Context, state: HumansState, sp, sig: Signals) -> tuple[HumansStat
     state, hum = move(state, sig.sc, ctx.geo, sig.t, sig.dec.kin, sig.qd)
     neck_j = int(ctx.scene.mj.dof_jntid[ctx.scene.ids.neck_dof])
     z_E = sig.dec.kin.R[:, 2]
-    # the contact's normal, from the real probe's contact force on the neck in the last step (along the probe axis
-    # while it scans; sideways when a turning neck meets the probe's flank); no contact: the counterfactual is off
+    # the contact's normal: the direction of the real probe's contact force on the neck in the last step (the probe
+    # axis while it scans; sideways when a turning neck meets the probe's flank), kept between contacts
     f_c = neck_contact(ctx.scene, sig.d.qfrc_constraint, ctx.patient_R)
     touching = linalg.mm(f_c, f_c) > 0
-    n = jnp.where(touching, f_c / jnp.sqrt(jnp.where(touching, linalg.mm(f_c, f_c), 1.0)), z_E)
+    n = jnp.where(touching, f_c / jnp.sqrt(jnp.where(touching, linalg.mm(f_c, f_c), 1.0)), state.cf_n)
+    off = jnp.where(touching, 0, jnp.minimum(state.cf_off + 1, OFF_CYCLES))
+    state = state._replace(cf_n=n, cf_off=off)
     v_in = -linalg.mm(linalg.mm(ctx.patient_R, hum.neck_v), n)  # the neck's velocity into the probe [m/s]
     state, f_n = compliant_probe(state, v_in, axis_mass(sig.dec, n), sig.model.jnt_stiffness[neck_j],
-                                 sig.model.dof_damping[ctx.scene.ids.neck_dof], ctx.dt, touching)
+                                 sig.model.dof_damping[ctx.scene.ids.neck_dof], ctx.dt, off < OFF_CYCLES)
     # its part along the probe axis, the axis the neck's force is compared on (rollout.neck_force_causes)
     return state, sig._replace(hum=hum._replace(f_patient=f_n * jnp.maximum(linalg.mm(n, z_E), 0.0)))
 
@@ -216,21 +225,23 @@ def axis_mass(dec: dynamics.Decoupled, axis: jax.Array) -> jax.Array:
 
 
 def compliant_probe(state: HumansState, v_in: jax.Array, m: jax.Array, k: jax.Array, c: jax.Array, dt: float,
-                    touching: jax.Array = True) -> tuple[HumansState, jax.Array]:
-    """One step of a perfectly compliant arm (no stiffness, no damping; its apparent mass m [kg] along the probe
-    axis) resting on the neck's tissue (k [N/m], c [N s/m]) whose surface moves into the probe at v_in [m/s]:
+                    on: jax.Array = True) -> tuple[HumansState, jax.Array]:
+    """One step of a perfectly compliant arm (no stiffness, no damping; its apparent mass m [kg] along the contact
+    normal) resting on the neck's tissue (k [N/m], c [N s/m]) whose surface moves into the probe at v_in [m/s]:
     the tissue's compression u and the probe's velocity v, semi-implicit Euler.  Returns (state, the tissue's
     force on it [N] ≥ 0): what the patient's motion alone would press the neck with, which a real arm's
     impedance adds to.  Left behind by a neck that moves away (u < 0), the probe is taken to rest on it again
     (u = 0, v = v_in): the counterfactual carries no force without the patient's motion into it.  While the real
-    probe is off the neck (``touching`` false: it has no contact force) the compliant one is off it too, at rest on
-    the surface with no force, so that a crossing at the real probe's landing is not booked to a counterfactual
-    that stayed pressed to a neck the real probe had left."""
-    f = jnp.maximum(k * state.cf_u + c * (v_in - state.cf_v), 0.0) * (state.cf_u > 0) * touching
+    probe is off the neck (``on`` false: no contact force for OFF_CYCLES), the compliant one is off it too — no
+    force, at rest where the arm is (u = 0, v = 0) — so that a neck coming back meets it at the neck's own speed
+    and the probe's approach stays the controller's, and a neck the real probe has left cannot press it."""
+    f = jnp.maximum(k * state.cf_u + c * (v_in - state.cf_v), 0.0) * (state.cf_u > 0) * on
     v = state.cf_v + dt * f / m
     u = state.cf_u + dt * (v_in - v)
-    rest = (u <= 0) | ~jnp.asarray(touching)
-    return state._replace(cf_u=jnp.where(rest, 0.0, u), cf_v=jnp.where(rest, v_in, v)), f
+    rest = u <= 0
+    u_new = jnp.where(rest, 0.0, u)
+    v_new = jnp.where(rest, v_in, v)
+    return state._replace(cf_u=jnp.where(on, u_new, 0.0), cf_v=jnp.where(on, v_new, 0.0)), f
 
 
 def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinematics, qd: jax.Array
