@@ -143,10 +143,11 @@ def test_a_sneeze_on_the_probe_gives_a_n_no_null_space_torque(sim, quiet):
     assert tr.tau_n_peak[event].max() < config.load().factors.tau_0 / 3
     assert tr.a[event, 3].max() < 0.002
     assert quiet.tau_n_peak[quiet.t > 2.0].max() < 0.15, "steady scanning: noise only"
-    # the neck, thrown 2 cm in 0.1 s into the probe, feels more than 20 N, and what crosses the limit is the force a
-    # perfectly compliant arm would still feel as its inertia is accelerated with the neck: the patient's
+    # the neck, thrown 2 cm in 0.1 s into the probe, feels more than 20 N; a perfectly compliant arm would still feel
+    # 19.2 N of it (its inertia accelerated with the neck, measured), the controller's share is the other 8 N: no
+    # single share exceeds the limit, so the crossing is "combined" — the controller's alone would not cross
     m = metrics.rollout_metrics(tr, cfg, 1e-3)
-    assert m["neck_force_peak"] > 20.0 and m["neck_over_patient"] > 0.0
+    assert m["neck_force_peak"] > 20.0 and m["neck_over_combined"] > 0.0
     assert m["neck_over_controller"] == 0.0 and m["neck_over_doctor"] == 0.0
 
 
@@ -274,13 +275,13 @@ def test_neck_force_causes_on_constructed_shares(scene):
     hum = humans.parked(plan.make_plan(config.Config(), scene).geometry, dec.kin)
     z_E = dec.kin.R[:, 2]
     cause = lambda f, h: tuple(bool(x) for x in rollout.neck_force_causes(dec, h, jnp.float32(f), 20.0))
-    PAT, DOC, CTRL, BOTH, NONE = ((i == j for j in range(4)) for i in range(5))
-    assert cause(25.0, hum._replace(f_patient=jnp.float32(21.0))) == tuple(PAT)
-    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0))) == tuple(CTRL)
-    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0), f_probe=22.0 * z_E)) == tuple(DOC)
-    assert cause(20.3, hum._replace(f_patient=jnp.float32(0.5))) == tuple(BOTH)
-    assert cause(25.0, hum._replace(f_patient=jnp.float32(10.0))) == tuple(BOTH)
-    assert cause(15.0, hum._replace(f_patient=jnp.float32(10.0))) == tuple(NONE)
+    PAT, DOC, CTRL, BOTH, NONE = (tuple(i == j for j in range(4)) for i in range(5))
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(21.0))) == PAT
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0))) == CTRL
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(2.0), f_probe=22.0 * z_E)) == DOC
+    assert cause(20.3, hum._replace(f_patient=jnp.float32(0.5))) == BOTH
+    assert cause(25.0, hum._replace(f_patient=jnp.float32(10.0))) == BOTH
+    assert cause(15.0, hum._replace(f_patient=jnp.float32(10.0))) == NONE
 
 
 def test_compliant_counterfactual_is_off_the_neck_with_the_real_probe():
