@@ -83,6 +83,46 @@ def test_impossible_sizes_and_bad_files_are_refused_with_what_to_do(tmp_path, ca
     assert not (tmp_path / "gc").exists()
 
 
+def test_unusable_inputs_are_refused_in_one_line_before_anything_runs(tmp_path, capsys):
+    """The class of input that used to end in a traceback after work was done: an output folder below a file (every
+    command that writes), a seed that JAX would fold onto a smaller one (PRNGKey keeps 32 bits: 2**32 + 5 drew seed
+    5's scenarios) in a config, a sweep spec or a tuning spec, a playback speed of 0, a negative rollout index, a
+    CMA-ES population of 1 (pycma refused it only after the whole gradient run), a bench file path below a file.
+    Each is one line naming the value, exit status 2, nothing written."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    under = str(blocker / "out")
+    for argv in (["run", "--out", under], ["sweep", "sweeps/quick.yaml", "--out", under],
+                 ["tune", "sweeps/tune_cpu.yaml", "--out", under], ["report", str(tmp_path), "--out", under]):
+        assert cli.main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert "is a file, so no folder can be made below it" in err and len(err.splitlines()) == 1, err
+    assert sorted(os.listdir(tmp_path)) == ["a_file"]
+    assert cli.main(["run", "--seed", str(2**32 + 5)]) == 2
+    assert "run.seed: must lie in [0, 4294967295]" in capsys.readouterr().err
+    spec = tmp_path / "seeded.yaml"
+    spec.write_text(f"base: configs/default.yaml\nvariants: {{a: {{}}}}\nseed: {2**40}\n")
+    assert cli.main(["sweep", str(spec)]) == 2
+    assert "seed: must lie in" in capsys.readouterr().err
+    tune = tmp_path / "tune.yaml"
+    tune.write_text("base: configs/default.yaml\nparams: {controller.K2g: {bounds: [10.0, 200.0]}}\n"
+                    "search: {population: 1}\n")
+    assert cli.main(["tune", str(tune), "--out", str(tmp_path / "t")]) == 2
+    assert "search.population: CMA-ES ranks at least 2" in capsys.readouterr().err
+    tune.write_text(f"base: configs/default.yaml\nparams: {{controller.K2g: {{bounds: [10.0, 200.0]}}}}\nseed: {2**32 - 10}\n")
+    assert cli.main(["tune", str(tune), "--out", str(tmp_path / "t")]) == 2
+    assert "seed: must lie in [0, 4294966195]" in capsys.readouterr().err
+    for argv, what in ((["view", str(tmp_path), "--speed", "0"], "--speed"), (["render", str(tmp_path), "--rollout", "-1"],
+                                                                               "--rollout")):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+        assert what in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["bench", "--json", str(blocker / "b.json")])
+    assert "--json" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
 def test_progress_shows_the_compile_then_the_rollouts_and_never_nan():
     """On a terminal: the wait is named before the first rollout ("compiling the rollout"), then the rollouts with
     their count and rate; the ETA is unknown ("?") rather than NaN while it cannot be estimated; its rate counts
