@@ -36,6 +36,7 @@ import numpy as np
 
 from hicjax.core import config
 from hicjax.core.helpers import check_output_path, positive_int
+from hicjax.core.world import BATCH_AXIS
 from hicjax.sim import dynamics
 from hicjax.sim.scene import init_data, load_scene, mjx
 from hicjax.control import controller as ctl, robot
@@ -58,7 +59,7 @@ class _Runner:
         self.n = jax.tree_util.tree_leaves(inputs)[0].shape[0]
         self.strategy = strategy
         if strategy == "vmap":
-            self.f = jax.jit(jax.vmap(fn)) if jit else fn
+            self.f = jax.jit(jax.vmap(fn, axis_name=BATCH_AXIS)) if jit else fn
             self.args = inputs
             self.concurrent = 1
         else:
@@ -212,7 +213,7 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
         pl0 = plans[physics[0]][0]
         b = pl0.batch(n, 0)
         shared = {"controller": _sampled_states(pl0.scene, n, steps), "closed": (b.scenarios, b.variations, b.keys)}
-        inputs = {ph: {**shared, "bare": (jax.vmap(lambda _: init_data(pl.scene))(jnp.arange(n)),)}
+        inputs = {ph: {**shared, "bare": (jax.vmap(lambda _: init_data(pl.scene, worlds=n))(jnp.arange(n)),)}
                   for ph, (pl, _) in plans.items()}
         for strategy in strategies:
             base = None  # [env-steps/s] the first physics' bare step at this batch and strategy

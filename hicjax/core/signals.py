@@ -276,7 +276,8 @@ class Signals(NamedTuple):
       info: the law's terms (``controller``).
       tau_raw: (7,) the law's command after the tank's injection gate (``tank.inject``).
       sent: what the robot interface sends (``robot``).  d_next: the simulator's data after the step,
-        mocap_pos: (nmocap, 3) the mocap positions applied (``physics.step``).
+        mocap_pos: (nmocap, 3) the mocap positions applied, overflow: () int32 MuJoCo Warp's overflow bitmask of
+        the step (0: nothing skipped; always 0 on JAX) (``physics.step``).
       books: the energy books of the cycle (``tank.settle``).
     """
 
@@ -305,4 +306,5 @@ class Signals(NamedTuple):
     sent: Sent | None = None
     d_next: Any = None
     mocap_pos: jax.Array | None = None
+    overflow: jax.Array | None = None
     books: Books | None = None

@@ -19,6 +19,17 @@ with contextlib.redirect_stdout(io.StringIO()):
     # hicjax's JAX backend need not see it.
     from mujoco import mjx
 
+BATCH_AXIS = "rollouts"  # the name of the vmapped axis of a batch of rollouts (cycle.batch)
+
+
+def batch_size() -> int:
+    """How many rollouts are vmapped together over BATCH_AXIS around the current trace (1 outside such a vmap): the
+    worlds that MuJoCo Warp's contact pool, one for the whole batch, is shared by (``scene.init_data``)."""
+    try:
+        return int(jax.lax.axis_size(BATCH_AXIS))
+    except NameError:  # the axis is not bound: one rollout
+        return 1
+
 @dataclasses.dataclass(frozen=True)
 class SceneIds:
     """Integer ids into the model (all static Python ints / tuples)."""

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax.core.helpers import Counter
+from hicjax.core.world import BATCH_AXIS
 from hicjax.sim.scenario import Batch
 
 STRATEGIES = ("auto", "vmap", "loop")
@@ -44,7 +45,7 @@ def jitted(rollout: Callable, strategy: str) -> Callable:
     key = (id(rollout), strategy)
     if key not in _JITTED:
         f = lambda sp, sc, var, k: rollout(sp, sc, var, k)[1]
-        _JITTED[key] = (rollout, jax.jit(jax.vmap(f) if strategy == "vmap" else f))
+        _JITTED[key] = (rollout, jax.jit(jax.vmap(f, axis_name=BATCH_AXIS) if strategy == "vmap" else f))
     return _JITTED[key][1]
 
 

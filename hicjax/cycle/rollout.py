@@ -145,6 +145,7 @@ class Trajectory(NamedTuple):
     reflex_force_cycles: Count  # (T,) cycles with ‖F̂‖ above robot.reflex_force
     nonfinite_t: Least  # (T,) the time of the cycles with a NaN/inf state [s]
     limit_t: Least  # (T,) the time of the cycles with a joint beyond its range by > 0.01 rad [s]
+    overflow_t: Least  # (T,) the time of the cycles whose step overflowed a MuJoCo Warp buffer (contacts skipped) [s]
     passivity: Peak  # (T,) V_c − V_c(0) + Σ Δqᵀτ_c, the controller-port measure, every cycle [J]
     passivity_loop: Peak  # (T,) H − H(0) − ∫ q̇ᵀτ_e dt, the closed-loop measure [J]
     tank_least: Least  # (T,) the tank's least energy [J]
@@ -241,7 +242,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         rate_over_cycles=count((sig.k > 0) & (sig.sent.jump / ctx.dt > robot.TAU_RATE_STOP)),
         dq_ratio_peak=dq_ratio, dq_over_cycles=count(dq_ratio > 1.0), reflex_tau_peak=reflex,
         reflex_tau_cycles=count(reflex > 1.0), reflex_force_cycles=count(_external_force(kin.J1, y.tau_e) > rp.reflex_force),
-        nonfinite_t=where(finite, inf, t), limit_t=where(bad_q, t, inf), passivity=books.passivity,
+        nonfinite_t=where(finite, inf, t), limit_t=where(bad_q, t, inf), overflow_t=where(sig.overflow != 0, t, inf),
+        passivity=books.passivity,
         passivity_loop=books.passivity_loop, tank_least=c.tank.energy, sampling=books.sampling,
         passivity_residual=books.residual, passivity_over=books.residual - books.tol,
         books_gap=jnp.abs(books.residual) - books.tol, passivity_tol=books.tol,

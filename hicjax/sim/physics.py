@@ -3,7 +3,8 @@ the mocap bodies of the patient and the doctor's hands — advanced by one ``mjx
 
 State: ``mjx.Data``.  Two calls per cycle: ``read`` at its start gives the arm's joint state and its decoupled
 dynamics (``Signals.q``, ``qd``, ``dec``); ``step`` applies the sent torque and the humans' poses and forces and
-advances the simulator (``Signals.d_next`` and the mocap positions applied, recorded for replays).  The
+advances the simulator (``Signals.d_next``, the mocap positions applied, recorded for replays, and MuJoCo Warp's
+overflow flag of the step, ``Signals.overflow``).  The
 simulated model is the nominal one with the rollout's ``ModelVariation`` applied (``simulated_model``); the
 controller keeps the nominal one.
 """
@@ -17,7 +18,7 @@ import numpy as np
 from hicjax.core.signals import Context, Humans, Signals
 from hicjax.core.world import Geometry, ModelVariation, Scene
 from hicjax.sim import dynamics
-from hicjax.sim.scene import init_data, is_warp, mjx
+from hicjax.sim.scene import init_data, is_warp, jax_model, mjx, overflow
 
 
 def simulated_model(scene: Scene, var: ModelVariation):
@@ -40,20 +41,9 @@ def simulated_model(scene: Scene, var: ModelVariation):
     mx = varied(scene.mx)
     # the weights come from MJX's JAX kinematics, also when the physics runs on MuJoCo Warp
     bodies = np.array(arm_bodies(scene))
-    body_w, dof_w = arm_invweights(varied(_jax_model(scene)) if is_warp(scene) else mx, bodies, arm)
+    body_w, dof_w = arm_invweights(varied(jax_model(scene)) if is_warp(scene) else mx, bodies, arm)
     return mx.replace(body_invweight0=mx.body_invweight0.at[bodies].set(body_w),
                       dof_invweight0=mx.dof_invweight0.at[arm].set(dof_w))
-
-
-_JAX_MODELS: dict = {}  # id(native model) -> its mjx.Model on MJX's JAX implementation
-
-
-def _jax_model(scene: Scene):
-    """The scene's model on MJX's JAX implementation (for a scene whose physics runs on MuJoCo Warp)."""
-    key = id(scene.mj)
-    if key not in _JAX_MODELS:
-        _JAX_MODELS[key] = (scene.mj, mjx.put_model(scene.mj))  # the native model kept alive with its id
-    return _JAX_MODELS[key][1]
 
 
 def arm_bodies(scene: Scene) -> tuple[int, ...]:
@@ -93,7 +83,7 @@ def read(ctx: Context, d: mjx.Data, sp, sig: Signals) -> tuple[mjx.Data, Signals
 def step(ctx: Context, d: mjx.Data, sp, sig: Signals) -> tuple[mjx.Data, Signals]:
     """The simulator's step with the sent torque and the humans (``advance``) in the simulated model."""
     d, mocap_pos = advance(ctx.scene, ctx.geo, sig.model, d, sig.sent.tau, sig.hum)
-    return d, sig._replace(d_next=d, mocap_pos=mocap_pos)
+    return d, sig._replace(d_next=d, mocap_pos=mocap_pos, overflow=overflow(ctx.scene, d))
 
 
 def advance(scene: Scene, geo: Geometry, mx_sim, d: mjx.Data, tau: jax.Array, hum: Humans

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from hicjax.core.world import Scene, SceneIds
+from hicjax.core.world import Scene, SceneIds, batch_size
 
 with contextlib.redirect_stdout(io.StringIO()):
     # mujoco.mjx prints "Failed to import warp" when the optional Warp backend is absent; users of
@@ -119,6 +119,22 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None,
     return _load(path, solver_iterations, physics, warp_graph)
 
 
+_JAX_MODELS: dict = {}  # id(native model) -> (the native model, kept alive with its id, its mjx.Model on JAX)
+
+
+def jax_model(scene: Scene) -> mjx.Model:
+    """The scene's model on MJX's JAX implementation, for a scene whose physics runs on MuJoCo Warp (the simulated
+    model's inverse weights come from MJX's JAX kinematics).  Made when the scene is loaded, outside any trace, and
+    evaluated eagerly if first asked for inside one: a model made inside a trace would hold that trace's values,
+    which the next trace of the rollout would close over (the sweep's eval_shape-then-compile path failed with
+    "compiled for 1293 inputs but called with 118", measured)."""
+    key = id(scene.mj)
+    if key not in _JAX_MODELS:
+        with jax.ensure_compile_time_eval():
+            _JAX_MODELS[key] = (scene.mj, mjx.put_model(scene.mj))
+    return _JAX_MODELS[key][1]
+
+
 def is_warp(scene: "Scene") -> bool:
     """Whether the scene simulates with MuJoCo Warp."""
     return scene.mx.impl == mjx.Impl.WARP
@@ -157,17 +173,40 @@ def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_g
     q_home = tuple(float(x) for x in mj.key_qpos[key][list(ids.arm_qpos)])
     probe_mass = float(mj.body_subtreemass[ids.probe_body])
     tau_max = tuple(float(x) for x in mj.actuator_ctrlrange[:N_ARM, 1])
-    return Scene(mx=_put_model(mj, physics, warp_graph), mj=mj, ids=ids, q_home=q_home, probe_mass=probe_mass,
-                 tau_max=tau_max)
+    scene = Scene(mx=_put_model(mj, physics, warp_graph), mj=mj, ids=ids, q_home=q_home, probe_mass=probe_mass,
+                  tau_max=tau_max)
+    if physics == "warp":
+        jax_model(scene)
+    return scene
 
 
-def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = None) -> mjx.Data:
+CONTACTS_PER_PAIR = 2  # the most contacts MuJoCo makes for one pair of the scene's (capsule–capsule) pairs
+
+
+def warp_sizes(mj: mujoco.MjModel, worlds: int) -> dict:
+    """MuJoCo Warp's buffers for ``worlds`` rollouts vmapped together: naconmax, the contact pool all worlds share
+    (the scene's explicit pairs, CONTACTS_PER_PAIR each, per world × worlds), and njmax, the constraint rows per
+    world (each contact's pyramid of 2 (condim − 1) rows, every limited joint's row, the equality rows), rounded up
+    to 8.  MJX's default pool, 48 contacts for the whole batch, dropped the contacts of every world past the 24th
+    in contact (and said so only in a printed warning)."""
+    contacts = CONTACTS_PER_PAIR * int(mj.npair)
+    rows = contacts * 2 * (int(max(mj.pair_dim.max(initial=1), 1)) - 1) + int(mj.jnt_limited.sum()) + 6 * int(mj.neq)
+    return {"naconmax": max(contacts * worlds, 1), "njmax": 8 * -(-max(rows, 1) // 8)}
+
+
+def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = None, worlds: int | None = None
+              ) -> mjx.Data:
     """The initial ``mjx.Data`` with the arm at ``q`` (default: home) and velocity ``qd`` (default: 0).
 
     Type-stable: every leaf has the dtype, shape and weak-type flag that ``mjx.step`` returns, so a jitted
-    function fed first with this and then with a step's output compiles once.  Jittable and vmappable.
+    function fed first with this and then with a step's output compiles once.  Jittable and vmappable.  Under
+    MuJoCo Warp the buffers are sized for ``worlds`` rollouts (``warp_sizes``; default: as many as are vmapped
+    together over ``world.BATCH_AXIS`` around the call, ``world.batch_size``).
     """
-    d = mjx.make_data(scene.mj, impl="warp") if is_warp(scene) else mjx.make_data(scene.mx)
+    if is_warp(scene):
+        d = mjx.make_data(scene.mj, impl="warp", **warp_sizes(scene.mj, batch_size() if worlds is None else worlds))
+    else:
+        d = mjx.make_data(scene.mx)
     q = jnp.asarray(scene.q_home if q is None else q, dtype=d.qpos.dtype)
     qpos = d.qpos.at[np.array(scene.ids.arm_qpos)].set(q)
     qvel = d.qvel
@@ -176,6 +215,13 @@ def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = N
     d = d.replace(qpos=qpos, qvel=qvel)
     out_types = jax.eval_shape(mjx.step, scene.mx, d)
     return jax.tree_util.tree_map(lambda x, t: jnp.asarray(x, dtype=t.dtype), d, out_types)
+
+
+def overflow(scene: Scene, d: mjx.Data) -> jax.Array:
+    """() int32: MuJoCo Warp's overflow bitmask of this world's last step (a contact, constraint or solver buffer
+    ran out and what did not fit was skipped: the step is not the physics); always 0 on MJX's JAX implementation,
+    whose buffers are sized to the scene."""
+    return d._impl.overflow.astype(jnp.int32) if is_warp(scene) else jnp.zeros((), jnp.int32)
 
 
 def summary(scene: Scene) -> dict:

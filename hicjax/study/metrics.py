@@ -102,7 +102,8 @@ METRICS = {  # name: (unit, definition)
                       "robot interface's changes of the command, which the tank pays ungated)"),
     "passive": ("bool", "passivity_margin ≥ 0 (every joule the law delivered beyond its springs' sampled balance was "
                         "booked, in every cycle) and, with the tank on, the tank never below 0"),
-    "failed": ("bool", "a NaN/inf state or a joint beyond its limits by > 0.01 rad; the quality metrics are then "
+    "failed": ("bool", "a NaN/inf state, a joint beyond its limits by > 0.01 rad or a MuJoCo Warp step whose buffers "
+                       "overflowed (its contacts skipped); the quality metrics are then "
                        "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }
 METRIC_NAMES = tuple(METRICS)
@@ -222,10 +223,11 @@ def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
     }
     out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["neck_force_peak"]
     out["iso_hand_margin"] = ISO_TS_15066_N["hand"] - out["link_force_peak"]
-    nonfinite_t, limit_t = float(np.min(tr.nonfinite_t)), float(np.min(tr.limit_t))  # inf: never
-    out["failed"] = bool(np.isfinite(min(nonfinite_t, limit_t)))
-    out["failure"] = ("" if not out["failed"] else f"NaN/inf state at t = {nonfinite_t:.3f} s"
-                      if nonfinite_t <= limit_t else f"joint limit at t = {limit_t:.3f} s")
+    firsts = {"NaN/inf state": float(np.min(tr.nonfinite_t)), "joint limit": float(np.min(tr.limit_t)),
+              "MuJoCo Warp buffer overflow (contacts skipped)": float(np.min(tr.overflow_t))}  # inf: never
+    what, when = min(firsts.items(), key=lambda kv: kv[1])
+    out["failed"] = bool(np.isfinite(when))
+    out["failure"] = f"{what} at t = {when:.3f} s" if out["failed"] else ""
     if out["failed"]:  # quality metrics of a diverged rollout are meaningless: blank them, keep the events
         for k in METRIC_NAMES:
             if k not in ("failed", *EVENTS):
