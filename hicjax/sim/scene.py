@@ -217,11 +217,20 @@ def init_data(scene: Scene, q: jax.Array | None = None, qd: jax.Array | None = N
     return jax.tree_util.tree_map(lambda x, t: jnp.asarray(x, dtype=t.dtype), d, out_types)
 
 
+# MuJoCo Warp's OverflowType bits of a buffer that ran out (what did not fit was skipped): NEFC, NJMAX_NNZ,
+# BROADPHASE, NARROWPHASE, CCD, HFIELD, CONTACT_MATCH, NVMAX, EPA_HORIZON (bits 0–8) and TACTILE (bit 11); not
+# ITERATIONS and LS_ITERATIONS (bits 9, 10), which only say the solver used every iteration it was given (always,
+# at the scene's one iteration)
+BUFFER_OVERFLOWS = 0x1FF | 1 << 11
+
+
 def overflow(scene: Scene, d: mjx.Data) -> jax.Array:
-    """() int32: MuJoCo Warp's overflow bitmask of this world's last step (a contact, constraint or solver buffer
-    ran out and what did not fit was skipped: the step is not the physics); always 0 on MJX's JAX implementation,
-    whose buffers are sized to the scene."""
-    return d._impl.overflow.astype(jnp.int32) if is_warp(scene) else jnp.zeros((), jnp.int32)
+    """() int32: the bits of MuJoCo Warp's overflow mask of this world's last step that say a buffer ran out
+    (BUFFER_OVERFLOWS: the step skipped what did not fit, so it is not the physics); always 0 on MJX's JAX
+    implementation, whose buffers are sized to the scene."""
+    if not is_warp(scene):
+        return jnp.zeros((), jnp.int32)
+    return d._impl.overflow.astype(jnp.int32) & BUFFER_OVERFLOWS
 
 
 def summary(scene: Scene) -> dict:
