@@ -3,7 +3,7 @@
 #   bash scripts/gpu_safety_study.sh acceptance [SEED]   # the acceptance: the 12 s default mix at 10,240 rollouts,
 #     the default controller paired with "previous" (the one before the landing changes) on the same scenarios of
 #     seed SEED (default 20261226, used by no earlier measurement), then sweeps/landing.yaml (each change alone) at
-#     1,024 per variant
+#     2,048 per variant (LANDING=0 leaves it out)
 #   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
 #   bash scripts/gpu_safety_study.sh study               # every variant of sweeps/study.yaml at 1,024 rollouts
 #     (STUDY_SPEC=FILE for another spec, e.g. one whose tuned variant scripts/tuned_variant.py wrote; STUDY_ROLLOUTS=N
@@ -31,7 +31,7 @@ case "$part" in
     printf 'base: configs/default.yaml\nvariants:\n  default: {}\n  previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}\nseed: %s\n' \
       "$seed" > "$work/acceptance.yaml"
     sweep acceptance "$work/acceptance.yaml" --rollouts 10240 --chunk 5120
-    sweep landing sweeps/landing.yaml ;;
+    if [ "${LANDING:-1}" != 0 ]; then sweep landing sweeps/landing.yaml; fi ;;
   default)
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
     sweep default "$work/default.yaml" --rollouts 10240 --chunk 5120 ;;
