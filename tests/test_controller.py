@@ -225,6 +225,28 @@ def test_joint_limit_torque_acts_only_near_limits_and_only_in_the_null_space(sce
     np.testing.assert_array_equal(r_home["tau_lim"], r_home["tau"])
 
 
+@pytest.mark.quick
+def test_the_passive_reference_is_its_springs_and_its_dampers_with_the_joint_limit_zone(scene):
+    """The tank books the law's passive reference as springs (their energy in V_c) and dampers (their work W booked):
+    passive_reference − g − B q̇_f = tau_spring + tau_damp, exactly, also inside a joint-limit zone, where the zone's
+    damping acts on the filtered velocity — here opposite to the arm's, as after a reversal, so it pushes the arm
+    (the booking pays such work from the tank).  Before 2026-12-22 tau_damp left the zone's damping out, so its
+    injection was in no book."""
+    params = plan.study_params(config.Config(), scene).controller
+    q_lo, q_hi = (jnp.asarray(x, jnp.float32) for x in scene.mj.jnt_range[:7].T)
+    q = jnp.asarray(scene.q_home, jnp.float32).at[2].set(q_hi[2] - 0.05)  # 0.15 rad into joint 3's zone
+    qd = jnp.zeros(7, jnp.float32).at[2].set(0.3)
+    qd_f = jnp.zeros(7, jnp.float32).at[2].set(-0.2)  # the filter still remembers the motion out of the zone
+    dec = dynamics.decouple(scene, q, qd)
+    des = ctl.Desired(p=dec.kin.p + 0.01, R=dec.kin.R, v=jnp.zeros(6), a=jnp.zeros(6), q1=q[0] + 0.1)
+    info = jax.jit(lambda: ctl.torque(dec, qd, q[0], des, params.K1g, params.K2g, params, qd_damping=qd_f, q=q,
+                                      q_range=(q_lo, q_hi)))()
+    ref = ctl.passive_reference(info) - dec.kin.g - params.friction_comp * dec.kin.B * qd_f
+    np.testing.assert_allclose(ref, info.tau_spring + info.tau_damp, atol=2e-4)
+    tau_k, tau_b, _ = ctl.joint_limit_torque(q, qd_f, q_lo, q_hi, params)
+    assert float(tau_b[2]) > 0.5 and float(tau_b[2] * qd[2]) > 0.0, "the zone's damping pushes the arm along"
+
+
 @pytest.mark.quick  # the law at single states; the closed-loop tests above compile a loop of their own
 def test_decoupling_stays_finite_at_a_singularity_and_is_unchanged_away(scene, law_at):
     """float32: the elbow stretched (q4 → the value where σ_min(J1) is least, from home) — the damped decoupling

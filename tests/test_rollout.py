@@ -393,6 +393,36 @@ def test_randomized_batch_and_run_directory(tmp_path, run_dir):
         render.render(out, 4, gif, renderer=fake)
 
 
+def test_the_books_close_and_a_2_mJ_unbooked_injection_fails_every_rollout(run_dir, sim, experiment2):
+    """The passivity check is an exact balance (tank.settle): the port measure minus the sampled springs' exact net
+    energy S(t) is float rounding in every cycle, and its running bound is far below a millijoule — in the 4
+    randomized rollouts of the run directory and in experiment 2's avoiding and touch (the earlier tolerance summed
+    an upper bound of the hold's error per step: 38–95 µJ, and 41 mJ in one H100 rollout with a joint in its limit
+    zone).  So 2 mJ that no book holds, added from mid-rollout to the recorded residual as an unbooked injection
+    would add it, fails each of them; with the tank off, or the printed law's −τ̂_e cancellation (unpaid by design),
+    the residual itself fails.  (The joint-limit zone's booking: tests/test_controller.py.)"""
+    out, rows, _ = run_dir
+    z = np.load(os.path.join(out, "trajectories.npz"))
+    cfg = config.load(overrides=RUN)
+    trajs = [rollout.Trajectory(*(z[f][i] for f in rollout.Trajectory._fields)) for i in range(len(rows))]
+    trajs += [experiment2[k][0] for k in ("default", "still_and_stiff")]
+    for tr in trajs:
+        m = metrics.rollout_metrics(tr, cfg, 1e-3)
+        assert m["passive"] and m["books_closed"] and m["passivity_tol"] < 2e-4, m["passivity_tol"]
+        assert m["passivity_sampling"] < 1e-6, "the damping's kept share covers the zero-order hold"
+        late = np.arange(len(tr.t)) >= len(tr.t) // 2
+        leak = lambda x: np.where(late, x + 2e-3, x)
+        bad = tr._replace(passivity=leak(tr.passivity), passivity_residual=leak(tr.passivity_residual),
+                          passivity_over=leak(tr.passivity_over), books_gap=leak(tr.books_gap))
+        m_bad = metrics.rollout_metrics(bad, cfg, 1e-3)
+        assert not m_bad["passive"] and not m_bad["books_closed"]
+    events = scripted(push=(3.0, 0.5, 12.0), grasp=(4.5, 1.0, 0.06))
+    for over in ({"tank.enabled": False}, {"controller.cancel_external": True}):
+        c = config.apply_overrides(config.apply_overrides(events, LITERAL), over)
+        m = metrics.rollout_metrics(sim(c), c, 1e-3)
+        assert not m["passive"] and m["passivity_residual"] > 100 * m["passivity_tol"], (over, m["passivity_residual"])
+
+
 def test_render_gif(tmp_path, run_dir):
     """`hicjax render` with MuJoCo's offscreen renderer (OSMesa on a CPU: .ci/run provides it), in a child
     process because the GL backend is fixed when mujoco is imported."""
