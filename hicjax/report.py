@@ -4,7 +4,7 @@ Each DIR is recognized by what it holds:
   * a sweep of named variants (``hicjax sweep sweeps/study.yaml``): points.csv and spec.yaml with
     ``variants`` → the per-variant table of the study's metrics (mean and 95 % interval) and a bar chart;
   * a tuning directory (``hicjax tune``): evaluation.json → the held-out table;
-  * a run directory (``hicjax run``): rollout0.png → copied as the run's figure;
+  * a run directory (``hicjax run``): its metric table (summary.json) and its figures (rollout0.png, histograms.png);
   * a bench JSON file (``hicjax bench --json``) → its table.
 Writes ``OUT/report.md`` (all sections, each naming its source) and the figures beside it.
 """
@@ -171,9 +171,18 @@ def _section_tune(d: str, out: str, name: str) -> str:
 
 
 def _section_run(d: str, out: str, name: str) -> str:
-    fig = f"{name}.png"
-    shutil.copyfile(os.path.join(d, "rollout0.png"), os.path.join(out, fig))
-    return f"### Run `{d}`\n\n![{name}]({fig})\n"
+    """A run directory: its metric table (mean, 95 % interval, the rollouts with a value, failures; from
+    summary.json) beside its figures."""
+    figs = []
+    for src in ("rollout0.png", "histograms.png"):
+        if os.path.isfile(os.path.join(d, src)):
+            figs.append(f"{name}-{src}")
+            shutil.copyfile(os.path.join(d, src), os.path.join(out, figs[-1]))
+    table = ""
+    if os.path.isfile(os.path.join(d, "summary.json")):
+        with open(os.path.join(d, "summary.json")) as fh:
+            table = tables.run_metric_table(json.load(fh)) + "\n\n"
+    return f"### Run `{d}`\n\n{table}" + "".join(f"![{name}]({f})\n" for f in figs)
 
 
 def _section_bench(path: str) -> str:

@@ -54,7 +54,8 @@ def run(cfg: config_mod.Config, out: str, *, progress=None, figure: str = "exper
                                                         *scenario.DESCRIPTORS])
     np.savez_compressed(os.path.join(out, "trajectories.npz"), **{k: np.asarray(v) for k, v in traj._asdict().items()})
     first = Trajectory(*(np.asarray(x)[0] for x in traj))
-    plots.rollout_figure(first, os.path.join(out, "rollout0.png"), figure, title="rollout 0")
+    plots.rollout_figure(first, os.path.join(out, "rollout0.png"), figure, title="rollout 0",
+                         target_force=cfg.scenario.target_force, force_limit=cfg.scenario.force_limit)
     plots.histograms(rows, os.path.join(out, "histograms.png"))
     summary = metrics.summarize(rows)
     summary["wall_time_s"] = wall

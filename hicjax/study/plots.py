@@ -22,8 +22,10 @@ def _mode_bands(ax, t, mode):
             start = i
 
 
-def rollout_figure(tr, path: str, kind: str = "experiment1", title: str = "") -> None:
-    """One rollout (Trajectory fields of shape (T, ...)) as the paper's figure of experiment 1 or 2."""
+def rollout_figure(tr, path: str, kind: str = "experiment1", title: str = "", target_force: float = 10.0,
+                   force_limit: float = 20.0) -> None:
+    """One rollout (Trajectory fields of shape (T, ...)) as the paper's figure of experiment 1 or 2, the force's
+    target and limit [N] drawn."""
     t, mode = np.asarray(tr.t), np.asarray(tr.mode)
     a = np.asarray(tr.a)
     err = np.linalg.norm(np.asarray(tr.x1_err)[:, :3], axis=1)
@@ -36,18 +38,23 @@ def rollout_figure(tr, path: str, kind: str = "experiment1", title: str = "") ->
                 ("$a_n$", a[:, 3]), ("$a_b$", a[:, 4]),
                 ("$q_1$, $x_{2d}$ [rad]", np.stack([q1, q1 - np.asarray(tr.x2_err)], axis=1)),
                 ("clearance [m]", np.minimum(np.asarray(tr.clearance), 0.5))]
-    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 1.25 * len(rows) + 0.8), sharex=True)
+    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 1.25 * len(rows) + 1.1), sharex=True)
     for ax, (label, y) in zip(axes, rows):
         _mode_bands(ax, t, mode)
         ax.plot(t, y, lw=1)
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
+        if label.startswith("$^Ef_z$"):  # the scan's target force and the patient's force limit
+            ax.axhline(target_force, color="k", lw=0.6, ls=":")
+            ax.axhline(force_limit, color="r", lw=0.6, ls="--")
     axes[-1].set_xlabel("t [s]")
     handles = [plt.Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for c in MODE_COLORS]
-    fig.legend(handles, modes.MODE_NAMES, loc="upper center", ncol=6, fontsize=7, frameon=False)
     if title:
         fig.suptitle(title, y=0.995, fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    # the mode legend in its own band under the title, not over it or the data
+    fig.legend(handles, modes.MODE_NAMES, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=6, fontsize=7,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -23,6 +23,20 @@ def summary_table(summary: dict, names=SUMMARY) -> str:
     return "\n".join(lines)
 
 
+def run_metric_table(summary: dict) -> str:
+    """A run's summary.json as Markdown: every metric's mean, 95 % interval and the rollouts with a value (event
+    metrics exist only where their event happened; the failed rollouts' quality metrics are left out), its unit."""
+    lines = [f"{summary['rollouts']} rollouts, {summary['failed']} failed.", "",
+             "| metric | unit | mean | 95 % interval | rollouts with a value |", "|---|---|---|---|---|"]
+    for k, (u, _) in METRICS.items():
+        st = summary.get(k)
+        if not isinstance(st, dict) or not st.get("n"):
+            continue
+        lo, hi = st["ci95"]
+        lines.append(f"| {k} | {u} | {st['mean']:.4g} | [{lo:.4g}, {hi:.4g}] | {st['n']} |")
+    return "\n".join(lines)
+
+
 def best_table(summary: dict) -> str:
     """The sweep's best points by its objective, with the objective's 95 % interval."""
     m = summary["objective"]["metric"]
