@@ -401,8 +401,9 @@ def test_alpha_blend_weighs_by_variance_and_covariance_and_tests_the_paired_diff
 def test_every_method_gets_the_gradients_budget():
     """sweeps/tune_gpu.yaml's protocol: the gradient's training rollouts (5 steps × 256 scenarios × (1 + 2 × 2)
     for the α-blend's zeroth-order directions) and each search's, planned without simulating: random and grid
-    exactly, CMA-ES and CMA-ES with the gradient injected (its estimates counted) within one of their
-    generations."""
+    exactly (the grid's 25 points filled with draws to 25), CMA-ES and CMA-ES with the gradient injected (its
+    estimates counted) never more than the gradient's and within one of their generations (rounded to the nearest,
+    CMA-ES had 27 candidates, 6,912 rollouts, and the hybrid 7,168 against 6,400)."""
     here = os.path.dirname(os.path.abspath(__file__))
     tu = tunespec.load(os.path.join(here, "..", "sweeps", "tune_gpu.yaml"))
     budget = tu.steps * engines.rollouts_per_estimate(tu, tu.batch)
@@ -413,7 +414,12 @@ def test_every_method_gets_the_gradients_budget():
     for m, gen in generation.items():
         n = search.plan_candidates(tu, m, budget)
         cost = n * tu.batch + (n // lam) * engines.rollouts_per_estimate(tu, tu.batch) * (m == search.HYBRID)
-        assert abs(cost - budget) <= gen / 2 if m in ("cmaes", search.HYBRID) else cost == budget, (m, n, cost, budget)
+        assert cost <= budget and (budget - cost < gen if m in ("cmaes", search.HYBRID) else cost == budget), (m, n, cost)
+    path = os.path.join(here, "..", "sweeps", "tune_gpu.yaml")
+    raw = yaml.safe_load(open(path))
+    tu3 = tunespec.Tune({**raw, "search": {**raw.get("search", {}), "grid": [p.key for p in tu.params][:3]}}, path)
+    points = search._grid(tu3, 25)
+    assert len(points) == 25 and len({tuple(np.round(u, 9)) for u in points}) == 25, "the grid's 18 points and 7 draws"
     assert search.grid_levels(30, 2) == [6, 5] and search.grid_levels(25, 2) == [5, 5]
     assert search.grid_levels(7, 3) == [2, 2, 1]
 

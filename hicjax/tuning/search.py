@@ -65,24 +65,26 @@ def grid_levels(n: int, g: int) -> list[int]:
 
 
 def plan_candidates(tu: Tune, method: str, budget_rollouts: int) -> int:
-    """How many candidates ``method`` scores for a budget of training rollouts: as many as the budget pays for,
-    CMA-ES in whole generations of λ (the nearest count of generations, so its budget is within half a generation),
-    the hybrid's generations each also paying for its gradient estimate on one training batch."""
+    """How many candidates ``method`` scores for a budget of training rollouts: as many as the budget pays for and
+    never more — random search and the grid (its points, then random draws to the budget) exactly, CMA-ES in the
+    whole generations of λ that fit (rounded down: rounded to the nearest, CMA-ES trained on 55.3 M and the hybrid
+    on 57.3 M env-steps against the others' 51.2 M), the hybrid's generations each also paying for its gradient
+    estimate on one training batch; at least one generation."""
     per = max(1, budget_rollouts // tu.batch)
-    nearest = lambda x: max(1, int(np.floor(x + 0.5)))
-    if method == "random":
+    if method in ("random", "grid"):
         return per
-    if method == "grid":
-        return int(np.prod(grid_levels(per, len(tu.grid))))
     lam = population(tu)
     if method == "cmaes":
-        return nearest(per / lam) * lam
+        return max(1, per // lam) * lam
     if method == HYBRID:
-        return nearest(budget_rollouts / (lam * tu.batch + rollouts_per_estimate(tu, tu.batch))) * lam
+        return max(1, budget_rollouts // (lam * tu.batch + rollouts_per_estimate(tu, tu.batch))) * lam
     raise ValueError(f"unknown search method {method!r}; one of {(*METHODS, HYBRID)}")
 
 
 def _grid(tu: Tune, n: int) -> list[np.ndarray]:
+    """n candidates: the grid's points over the grid parameters (the most ≤ n, ``grid_levels``; the others at the
+    base config), then uniform draws of every parameter for the budget the grid leaves (18 points of 25 for 3
+    parameters left a third of it unused)."""
     idx = [i for i, p in enumerate(tu.params) if p.key in tu.grid]
     axes = [(np.arange(L) + 0.5) / L for L in grid_levels(n, len(idx))]
     out = []
@@ -90,7 +92,8 @@ def _grid(tu: Tune, n: int) -> list[np.ndarray]:
         u = _u0(tu)
         u[idx] = combo
         out.append(u)
-    return out
+    fill = np.random.default_rng([tu.seed, METHODS.index("grid"), 13]).uniform(size=(n - len(out), len(tu.params)))
+    return out + list(fill)
 
 
 class _Proposals:
