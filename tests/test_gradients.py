@@ -29,8 +29,11 @@ DURATION, SETTLE, TARGET = 1.0, 0.7, 11.0  # [s], [s], [N]
 
 
 def spec(**extra):
+    # recovery as one min-jerk of 0.3 s, so that the probe meets the neck at ≈ 0.2 s (its landing descent alone
+    # would take ≥ 0.9 s of the 1 s horizon)
     return {"overrides": {"scenario.duration": DURATION, "scenario.known_at": [0.02, 0.02],
-                          "scenario.randomize_model": False, "modes.T_rec": 0.3, "run.stride": 5,
+                          "scenario.randomize_model": False, "modes.T_rec": 0.3, "modes.approach_speed": 0.0,
+                          "run.stride": 5,
                           **{f"scenario.{e}.prob": 0.0 for e in EVENTS}},
             "params": {"controller.K1g": {"bounds": [0.25, 4.0]}},
             "weights": {"force_err": 4.0, "incomplete": 1.0, "rate_margin": 0.01},  # force_err × 4 = (f − 11 N)²

@@ -15,8 +15,9 @@ import pytest
 from hicjax.core.config import EVENTS
 from hicjax.tuning import search, tune, tunespec
 
+# 1 s rollouts that scan from ≈ 0.3 s: recovery as one min-jerk of 0.3 s (its landing descent alone takes ≥ 0.9 s)
 TINY = {"overrides": {"scenario.duration": 1.0, "scenario.known_at": [0.02, 0.02], "scenario.randomize_model": False,
-                      "modes.T_rec": 0.3, "run.stride": 5,
+                      "modes.T_rec": 0.3, "modes.approach_speed": 0.0, "run.stride": 5,
                       **{f"scenario.{e}.prob": 0.0 for e in EVENTS}},
         "params": {"controller.K1g[2]": {"bounds": [0.4, 2.5]}, "thresholds.a_ft": {"bounds": [0.2, 0.8]}},
         "weights": {"force_err": 1.0, "incomplete": 1.0}, "target_force": 11.0, "settle": 0.7,
