@@ -26,4 +26,4 @@ checkpoint_every: 1
 seed: 0
 validation: {rollouts: 512, seed: 500, every: 1}
 eval: {rollouts: 1024, seed: 1000}
-search: {grid: ["controller.K1g[2]", controller.K2g], population: 0, hybrid: true}
+search: {grid: ["controller.K1g[2]", controller.K2g], population: 5, hybrid: true}  # λ = 5: 5 generations of 5 × 256 are the 6,400 exactly

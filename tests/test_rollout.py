@@ -309,16 +309,29 @@ def test_every_metric_is_the_same_for_any_stride(sim):
     """The default mix's events in one 6 s rollout (the doctor approaches, touches the elbow, grasps the probe;
     the patient pushes and leans: avoiding, contacting, recovery and guiding in turn) recorded every cycle and in
     windows of 10 (the default stride, whose compiled rollout the module shares): every metric agrees (the float
-    sums to 1e-5), passivity and the tank's minimum exactly.  (Measured also at stride 100, 2026-12-21: the same.)"""
+    sums to 1e-5), passivity and the tank's minimum exactly, and so do the tuning objective's every-cycle terms and
+    its hard-limit events (its soft-maxima of window peaks still depend on the windows).  (Measured also at stride
+    100, 2026-12-21: the metrics the same.)"""
     events = dict(approach=(1.9, 0.8, 0.02), contact=(2.8, 0.6, 30.0), push=(3.5, 0.4, 15.0), lean=(5.3, 0.6, 0.015),
                   grasp=(4.3, 0.6, 0.05))
-    out = {}
+    from hicjax.tuning.objective import objective_terms
+
+    out, parts = {}, {}
     for stride in (1, 10):
         cfg = config.apply_overrides(scripted(**events), {"run.stride": stride})
         pl = plan.make_plan(cfg)
         tr = batch.run_batch(pl.rollout, pl.params, pl.batch(1), strategy="loop")
-        out[stride] = metrics.rollout_metrics(rollout.Trajectory(*(np.asarray(x[0]) for x in tr)), cfg, 1e-3)
+        tr = rollout.Trajectory(*(np.asarray(x[0]) for x in tr))
+        out[stride] = metrics.rollout_metrics(tr, cfg, 1e-3)
+        parts[stride] = objective_terms(tr, target_force=10.0, force_limit=20.0, scan_T=8.0, win=stride * 1e-3,
+                                        settle=0.5)
+    every_cycle = ("force_err", "guiding_effort", "null_leakage", "incomplete", "reading_over")
+    terms = {k: (float(parts[1][0][k]), float(parts[10][0][k])) for k in every_cycle}
+    terms.update({k: (float(parts[1][1][k]), float(parts[10][1][k])) for k in parts[1][1]})
     fine, coarse = out[1], out[10]
+    for name, (a, b) in terms.items():  # the tuning objective's terms read from every cycle (objective.py)
+        np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-9, err_msg=name)
+    assert terms["null_leakage"][0] > 0 and terms["guiding_effort"][0] > 0 and terms["force_err"][0] > 0
     assert min(fine[f"time_{m}"] for m in ("avoiding", "contacting", "recovery", "guiding", "scanning")) > 0.2
     assert np.isfinite(fine["null_leakage"]) and fine["force_peak"] > 15.0
     for k in metrics.METRIC_NAMES:
@@ -477,6 +490,26 @@ def test_robot_interface_metrics_on_a_constructed_record(quiet):
     mf = metrics.rollout_metrics(failed, scripted(), 1e-3)
     assert mf["failed"] and mf["would_stop"] and mf["would_stop_joint"] == 4, "events are kept when a rollout fails"
     assert mf["failure"].startswith("joint limit at t = 3.0") and np.isnan(mf["scan_force_mean"])
+
+
+def test_the_tuning_objective_counts_the_necks_force_not_the_reading(quiet):
+    """objective.py: the hard force limit is the probe–neck contact force's; a push the F/T sensor reads while the
+    neck does not feel it (the reading alone over 20 N) is the separate, reported term reading_over and crosses no
+    hard limit (before 2026-12-22 the reading itself was the limit: 305 of 780 reading crossings of an H100 run were
+    the reading alone)."""
+    from hicjax.tuning.objective import objective_terms
+
+    terms = lambda tr: objective_terms(tr, target_force=10.0, force_limit=20.0, scan_T=8.0, win=0.01, settle=0.5)
+    reading = quiet._replace(f_z_peak=np.where((quiet.t > 3.0) & (quiet.t < 3.2), 26.0, quiet.f_z_peak),
+                             reading_over_cycles=np.where((quiet.t > 3.0) & (quiet.t < 3.2), 10, 0))
+    t_r, ev_r = terms(reading)
+    t_q, _ = terms(quiet)
+    assert float(ev_r["ev_force"]) == 0.0 and float(t_r["over_force"]) == pytest.approx(float(t_q["over_force"]))
+    assert float(t_r["reading_over"]) == pytest.approx(0.2 / 0.1, rel=0.06)
+    neck = quiet._replace(neck_f_peak=np.where((quiet.t > 3.0) & (quiet.t < 3.2), 26.0, quiet.neck_f_peak),
+                          neck_over_cycles=np.where(((quiet.t > 3.0) & (quiet.t < 3.2))[:, None], [0, 0, 10, 0], 0))
+    t_n, ev_n = terms(neck)
+    assert float(ev_n["ev_force"]) == 1.0 and float(t_n["over_force"]) > 1.5
 
 
 def test_null_leakage_and_force_change_on_constructed_events(quiet):

@@ -244,7 +244,9 @@ def test_cmaes_and_random_search_approach_a_known_optimum(tmp_path):
                             strategy="loop", log=lambda *_: None, score=score, values=values)
     gain = lambda r: base_val["objective"] - r["best"]["objective"]
     offset = base_val["objective"] - sum(np.log(tu.values(tu.z0())[k] / t) ** 2 for k, t in TARGET.items())
-    assert out["cmaes"]["candidates"] >= 200 and len(out["cmaes"]["validations"]) == 5
+    lam = search.population(tu)
+    assert 200 - lam < out["cmaes"]["candidates"] <= 200, "the whole generations that fit the budget"
+    assert len(out["cmaes"]["validations"]) == 5
     assert out["cmaes"]["best"]["objective"] - offset < 0.02, "CMA-ES reaches the optimum"
     found = out["cmaes"]["best"]["values"]
     assert all(abs(np.log(found[k] / t)) < 0.1 for k, t in TARGET.items())

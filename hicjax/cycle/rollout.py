@@ -127,6 +127,8 @@ class Trajectory(NamedTuple):
     scan_leak: Sum  # (T,) Σ leak over them [m]
     scan_f_peak: Peak  # (T,) max true ᴱf_z while scanning [N]
     null_cycles: Count  # (T,) cycles of null-space events (avoiding or contacting, no grasp near: metrics)
+    doctor_cycles: Count  # (T,) cycles inside the doctor's scheduled approach or touch, no grasp near (tuning)
+    doctor_leak: Sum  # (T,) Σ leak over them [m]: a mask that does not move when a parameter moves a mode switch
     null_leak_peak: Peak  # (T,) max leak in them [m]
     null_f_peak: Peak  # (T,) max true ᴱf_z in them [N]
     null_f_least: Least  # (T,) min true ᴱf_z in them [N]
@@ -219,7 +221,9 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
     inf = jnp.asarray(jnp.inf, t.dtype)
     where = lambda m, x, empty: jnp.where(m, x, empty)
     scan = mode == modes.SCANNING
-    null = ((mode == modes.AVOIDING) | (mode == modes.CONTACTING)) & ~humans.grasp_nearby(sig.sc, t, CONFOUND_S)
+    near_grasp = humans.grasp_nearby(sig.sc, t, CONFOUND_S)
+    null = ((mode == modes.AVOIDING) | (mode == modes.CONTACTING)) & ~near_grasp
+    doctor = (humans.scheduled(sig.sc, "approach", t) | humans.scheduled(sig.sc, "contact", t)) & ~near_grasp
     contacting, f_true = mode == modes.CONTACTING, y.f_z_true
     dq_ratio = linalg.fold(jnp.maximum, jnp.abs(sig.qd) / rp.dq_max)
     reflex = linalg.fold(jnp.maximum, jnp.abs(y.tau_e) / rp.reflex_tau)
@@ -231,7 +235,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         mode_cycles=count(jnp.arange(6) == mode), scan_f=where(scan, y.f_E[2], 0.0),
         scan_f_sq=where(scan, y.f_E[2] ** 2, 0.0), scan_true_f=where(scan, f_true, 0.0),
         scan_track=where(scan, linalg.safe_norm(kin.p - sig.des.p), 0.0), scan_leak=where(scan, leak, 0.0),
-        scan_f_peak=where(scan, f_true, -inf), null_cycles=count(null), null_leak_peak=where(null, leak, -inf),
+        scan_f_peak=where(scan, f_true, -inf), null_cycles=count(null), doctor_cycles=count(doctor),
+        doctor_leak=where(doctor, leak, 0.0), null_leak_peak=where(null, leak, -inf),
         null_f_peak=where(null, f_true, -inf), null_f_least=where(null, f_true, inf),
         avoid_clearance=where(mode == modes.AVOIDING, linalg.fold(jnp.minimum, jnp.stack(
             [hl.dist for hl in hum.hand_links])), inf),

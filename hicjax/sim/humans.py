@@ -80,6 +80,13 @@ def grasp_nearby(sc: Scenario, t, margin: float) -> jax.Array:
     return g.on & (t > g.t0 - margin) & (t < g.t0 + 2 * GRASP_REACH + g.dur + margin)
 
 
+def scheduled(sc: Scenario, name: str, t) -> jax.Array:
+    """() bool: interaction ``name`` is under way at t [s] by the scenario's schedule ([t0, t0 + dur], whatever the
+    controller does meanwhile)."""
+    ev = sc.events[name]
+    return ev.on & (t >= ev.t0) & (t <= ev.t0 + ev.dur)
+
+
 def window(ev: Event, t, ramp):
     """0 before, 1 inside [t0, t0 + dur] (smooth ramps of ``ramp`` s at each end), 0 after; 0 if off."""
     w = smoothstep((t - ev.t0) / ramp) * smoothstep((ev.t0 + ev.dur - t) / ramp)
