@@ -159,8 +159,12 @@ def _section_study(d: str, out: str, name: str) -> str:
 
 
 def _section_tune(d: str, out: str, name: str) -> str:
+    from hicjax.tuning.tune import correct_for_methods
+
     with open(os.path.join(d, "evaluation.json")) as fh:
         ev = json.load(fh)
+    if "p_holm" not in ev["rows"][0]:  # written before the correction: computed from its per-scenario values
+        ev["rows"] = correct_for_methods(ev["rows"])
     fig = f"{name}.png"
     plots.tuning_figure({m: [tuple(x) for x in c] for m, c in ev["curves"].items()}, ev["rows"], os.path.join(out, fig))
     half = "".join(f"| {m} | {ev['wall_s'].get(m, float('nan')):.1f} | {h if h is not None else 'never'} |\n"

@@ -2,11 +2,16 @@
 
 The candidate is picked on the validation batch, never on the held-out one: of every method's best validated
 candidate (each already no worse than the base config in every hard-limit count there), the one with the lowest
-validation objective.  Its held-out row (evaluation.json) is printed beside it.
+validation objective.  Its held-out row (evaluation.json) is printed beside it, with the held-out part of the
+shipping rule (selection.held_out_refusals: better than the base config with the interval corrected for the
+methods compared, at most 0.05 N of RMS scan-force error lost); ``--config`` writes the candidate as a config
+file only when that part holds (the 12 s safety acceptance and the widened model are GPU sweeps of their own,
+scripts/gpu_safety_study.sh).
 
     python scripts/tuned_variant.py sweeps/tune.yaml runs/gpu/tune
     python scripts/tuned_variant.py sweeps/tune.yaml runs/gpu/tune --study sweeps/study.yaml --out study.yaml
         # the study spec with its ``tuned`` variant set to the candidate (for a GPU run before it is shipped)
+    python scripts/tuned_variant.py sweeps/tune.yaml runs/gpu/tune --config configs/tuned-NAME.yaml
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import sys
 
 import yaml
 
-from hicjax.tuning import objective, search, selection, tunespec
+from hicjax.tuning import objective, search, selection, tune, tunespec
 
 
 def pick(tune_dir: str) -> tuple[str, dict]:
@@ -47,22 +52,36 @@ def main(argv=None) -> int:
     ap.add_argument("tune_dir")
     ap.add_argument("--study", help="a sweep spec whose `tuned` variant is to be replaced")
     ap.add_argument("--out", help="where the changed sweep spec goes (with --study)")
+    ap.add_argument("--config", help="write the candidate here as a config file, if the held-out rule lets it ship")
     a = ap.parse_args(argv)
     tu = tunespec.load(a.spec)
     method, best = pick(a.tune_dir)
     over = tu.overrides_at(best["z"])
     print(f"{method}: validation objective {best['objective']:.5g} (events {best['by_event']})")
     ev_path = os.path.join(a.tune_dir, "evaluation.json")
+    refusals = ["the directory has no held-out evaluation (evaluation.json)"]
     if os.path.exists(ev_path):
         with open(ev_path) as fh:
-            rows = {r["candidate"]: r for r in json.load(fh)["rows"]}
-        name = next((n for n in rows if n == f"{method} search" or (method == "gradient" and n.startswith("gradient"))),
+            rows = json.load(fh)["rows"]
+        rows = rows if "p_holm" in rows[0] else tune.correct_for_methods(rows)
+        by_name = {r["candidate"]: r for r in rows}
+        name = next((n for n in by_name if n == f"{method} search" or (method == "gradient" and n.startswith("gradient"))),
                     None)
         if name:
-            r = rows[name]
+            r, lo, hi = by_name[name], *by_name[name]["diff_ci_corrected"]
             print(f"held-out: objective {r['objective_mean']:.5g}, paired difference {r['diff_mean']:+.4g} "
-                  f"[{r['diff_ci95'][0]:+.4g}, {r['diff_ci95'][1]:+.4g}], events "
-                  + ", ".join(f"{k} {r[k]} (base {rows['base config'][k]})" for k in objective.EVENTS))
+                  f"[{r['diff_ci95'][0]:+.4g}, {r['diff_ci95'][1]:+.4g}], corrected for {len(rows) - 1} methods "
+                  f"[{lo:+.4g}, {hi:+.4g}] (Holm p {r['p_holm']:.3g}), events "
+                  + ", ".join(f"{k} {r[k]} (base {rows[0][k]})" for k in objective.EVENTS))
+            refusals = selection.held_out_refusals(rows, name)
+    print("held-out rule: " + ("may ship (then the 12 s acceptance and the widened model)" if not refusals
+                               else "nothing ships: " + "; ".join(refusals)))
+    if a.config:
+        if refusals:
+            return 1
+        tune.write_config(tu, best["z"], a.config, f"tuned by hicjax tune ({a.tune_dir}), {method}: picked on "
+                          f"validation (objective {best['objective']:.5g}); held-out rule passed")
+        print(f"wrote {a.config}")
     print(yaml.safe_dump(over, sort_keys=False, default_flow_style=None), end="")
     if a.study:
         with open(a.study) as fh:

@@ -41,3 +41,22 @@ def test_paired_events_count_the_discordant_scenarios():
     assert (r["only_base"], r["only_other"]) == (8, 2)
     assert r["p"] == pytest.approx(2 * 56 / 1024)
     assert statistics.paired_events(base, base)["p"] == 1.0
+
+
+def test_holm_adjusts_the_kth_smallest_p_by_the_tests_left():
+    """p = 0.01, 0.04, 0.03, 0.005 (m = 4): sorted 0.005·4 = 0.02, 0.01·3 = 0.03, 0.03·2 = 0.06, 0.04·1 = 0.04 → 0.06
+    (monotone); a NaN stays NaN and does not count in m."""
+    adj = statistics.holm([0.01, 0.04, np.nan, 0.03, 0.005])
+    assert adj[:2] == pytest.approx([0.03, 0.06]) and np.isnan(adj[2]) and adj[3:] == pytest.approx([0.06, 0.02])
+    assert statistics.holm([0.6, 0.9]) == pytest.approx([1.0, 1.0]), "capped at 1"
+
+
+def test_a_wider_family_widens_the_paired_interval():
+    """At alpha/5 the paired interval is t(1 − 0.005, n−1) / t(0.975, n−1) times as wide about the mean."""
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=40)
+    other = base + 0.3 + 0.5 * rng.normal(size=40)
+    a, b = statistics.paired(base, other), statistics.paired(base, other, alpha=0.01)
+    from scipy import stats as st
+    ratio = (b["ci95"][1] - b["ci95"][0]) / (a["ci95"][1] - a["ci95"][0])
+    assert ratio == pytest.approx(st.t.ppf(0.995, 39) / st.t.ppf(0.975, 39), rel=1e-9)

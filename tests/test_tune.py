@@ -14,6 +14,7 @@ import yaml
 from scipy.stats import norm
 
 from hicjax.core.config import EVENTS, ConfigError
+from hicjax.study.statistics import paired
 from hicjax.tuning import engines, objective, search, selection, tune, tunespec
 from hicjax.tuning.tunespec import TuneError
 
@@ -501,6 +502,54 @@ def test_the_shipped_variant_is_picked_among_every_method_the_injected_cmaes_inc
     assert tv.pick(str(tmp_path))[0] == search.HYBRID
     (tmp_path / f"search-{search.HYBRID}.json").write_text(json.dumps({"result": {"best": rec(1.0, base=True)}}))
     assert tv.pick(str(tmp_path))[0] == "cmaes", "a method whose best is the base ships nothing"
+
+
+def test_the_held_out_table_lets_ship_only_what_survives_the_correction_for_the_methods_compared(tmp_path, capsys):
+    """Five methods against the base config on 64 held-out scenarios: a candidate whose uncorrected interval
+    excludes zero (p ≈ 0.03) but whose Bonferroni interval at 1 − 0.05/5 does not, and whose Holm p is above 0.05,
+    may not ship; one far better may, unless it loses more than 0.05 N of RMS scan-force error.
+    scripts/tuned_variant.py writes no config for a refused pick and exits 1."""
+    import importlib.util
+
+    rng = np.random.default_rng(3)
+    base = rng.normal(2.0, 1.0, 64)
+    noise = rng.normal(0.0, 0.5, (5, 64))
+    shifts = (-0.15, 0.0, 0.05, -1.0, -1.0)
+    events = {k: 0 for k in objective.EVENTS}
+    rows = [{"candidate": "base config", "values": base.tolist(), "objective_mean": float(base.mean()),
+             "term_force_err": 0.33, **events}]
+    for i, (c, sh) in enumerate(zip(("a", "b", "c", "d", "e"), shifts)):
+        v = base + sh + noise[i] - noise[i].mean()
+        d = paired(base, v)
+        rows.append({"candidate": c, "values": v.tolist(), "objective_mean": float(v.mean()), **events,
+                     "diff_mean": d["mean"], "diff_ci95": d["ci95"],
+                     "p": d["p"], "excludes_zero": d["excludes_zero"], "n": 64,
+                     "term_force_err": 0.33 if c != "e" else 0.52})
+    assert rows[1]["excludes_zero"] and 0.01 < rows[1]["p"] < 0.05, "the constructed near-miss"
+    rows = tune.correct_for_methods(rows)
+    a = rows[1]
+    assert not a["excludes_zero_corrected"] and a["p_holm"] > 0.05
+    assert a["diff_ci_corrected"][0] < a["diff_ci95"][0] and a["diff_ci_corrected"][1] > a["diff_ci95"][1]
+    assert selection.held_out_refusals(rows, "a") and not selection.held_out_refusals(rows, "d")
+    (why,) = selection.held_out_refusals(rows, "e")
+    assert "RMS scan-force error" in why, "2 N √0.52 − 2 N √0.33 = 0.29 N lost"
+    # the script: the validation picks "a" (lowest validation objective); the held-out rule refuses it
+    here = os.path.dirname(os.path.abspath(__file__))
+    spec = importlib.util.spec_from_file_location("tuned_variant", os.path.join(here, "..", "scripts", "tuned_variant.py"))
+    tv = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tv)
+    spec_path = os.path.join(here, "..", "sweeps", "tune_cpu.yaml")
+    z0 = {k: float(v) for k, v in tunespec.load(spec_path).z0().items()}
+    rec = lambda obj, **extra: {"objective": obj, "z": z0, "by_event": {}, **extra}
+    (tmp_path / "result.json").write_text(json.dumps({"best": rec(1.0, base=True, step=0)}))
+    (tmp_path / "search-random.json").write_text(json.dumps({"result": {"best": rec(0.5)}}))
+    rows[1]["candidate"] = "random search"
+    for r in rows:
+        r.pop("p_holm", None)  # written before the correction: the script computes it
+    (tmp_path / "evaluation.json").write_text(json.dumps({"rows": rows}))
+    out = tmp_path / "tuned.yaml"
+    assert tv.main([spec_path, str(tmp_path), "--config", str(out)]) == 1 and not out.exists()
+    assert "nothing ships" in capsys.readouterr().out
 
 
 def test_a_resumed_search_refuses_scores_of_other_candidates(tmp_path):

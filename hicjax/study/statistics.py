@@ -13,8 +13,8 @@ import numpy as np
 from scipy import stats as st
 
 
-def _t_half(sd: float, n: int) -> float:
-    return float(st.t.ppf(0.975, n - 1) * sd / np.sqrt(n)) if n > 1 else float("nan")
+def _t_half(sd: float, n: int, alpha: float = 0.05) -> float:
+    return float(st.t.ppf(1.0 - alpha / 2.0, n - 1) * sd / np.sqrt(n)) if n > 1 else float("nan")
 
 
 def mean_interval(x) -> dict:
@@ -30,10 +30,11 @@ def mean_interval(x) -> dict:
             "ci95": [float(x.mean() - half), float(x.mean() + half)]}
 
 
-def paired(base, other) -> dict:
-    """The paired difference other − base over the items where both are finite: n, mean, its Student-t 95 %
-    interval (the paired t-test's), the effect size d_z = mean / sd of the differences, the two-sided p value,
-    and whether the interval excludes zero.  {"n": k} with k < 2 when there are too few pairs."""
+def paired(base, other, alpha: float = 0.05) -> dict:
+    """The paired difference other − base over the items where both are finite: n, mean, its Student-t
+    (1 − alpha) interval (the paired t-test's; ``ci95`` at the default alpha 0.05), the effect size d_z = mean / sd
+    of the differences, the two-sided p value, and whether the interval excludes zero.  {"n": k} with k < 2
+    when there are too few pairs."""
     a, b = np.asarray(base, dtype=float), np.asarray(other, dtype=float)
     ok = np.isfinite(a) & np.isfinite(b)
     d = b[ok] - a[ok]
@@ -44,7 +45,7 @@ def paired(base, other) -> dict:
     if sd == 0.0:  # identical up to a constant shift: the interval is the point
         return {"n": int(d.size), "mean": mean, "ci95": [mean, mean], "d_z": float("inf") * np.sign(mean) if mean else 0.0,
                 "p": 0.0 if mean else 1.0, "excludes_zero": bool(mean != 0.0)}
-    half = _t_half(sd, d.size)
+    half = _t_half(sd, d.size, alpha)
     p = float(st.ttest_rel(b[ok], a[ok]).pvalue)
     lo, hi = mean - half, mean + half
     return {"n": int(d.size), "mean": mean, "ci95": [lo, hi], "d_z": mean / sd, "p": p,
@@ -61,3 +62,19 @@ def paired_events(base, other) -> dict:
     p = float(st.binomtest(only_other, k, 0.5).pvalue) if k else 1.0
     return {"only_base": only_base, "only_other": only_other, "p": p}
 
+
+
+def holm(p) -> np.ndarray:
+    """Holm's step-down adjusted p values of m simultaneous tests (m,): the k-th smallest p times (m − k + 1),
+    made monotone and capped at 1; a test is rejected at family-wise level α where its adjusted p < α.  NaN
+    (a comparison that could not be made) stays NaN and does not count in m."""
+    p = np.asarray(p, dtype=float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    m = ok.size
+    order = ok[np.argsort(p[ok], kind="stable")]
+    running = 0.0
+    for k, i in enumerate(order):
+        running = max(running, min(1.0, (m - k) * p[i]))
+        out[i] = running
+    return out

@@ -54,18 +54,26 @@ def evaluation_table(rows: list[dict], units: dict | None = None) -> str:
     {column: unit}."""
     units = units or {}
     skip = ("candidate", "objective_mean", "objective_ci95", "diff_mean", "diff_ci95", "d_z", "p", "excludes_zero", "n",
-            "values")
+            "values", "p_holm", "diff_ci_corrected", "excludes_zero_corrected")
     keys = [k for k in rows[0] if k not in skip]
-    head = ("| candidate | objective (95 % CI) | − base, paired (95 % CI) | d_z | n | "
+    corrected = "diff_ci_corrected" in rows[0]
+    head = ("| candidate | objective (95 % CI) | − base, paired (95 % CI) | "
+            + ("− base, corrected for the methods compared (Holm p) | " if corrected else "") + "d_z | n | "
             + " | ".join(f"{k} [{units[k]}]" if units.get(k) else k for k in keys) + " |")
-    lines = [head, "|" + "---|" * (5 + len(keys))]
+    lines = [head, "|" + "---|" * (5 + corrected + len(keys))]
     fmt = lambda x: f"{x:.4g}" if isinstance(x, float) else str(x)
     for r in rows:
         ci = r["objective_ci95"] or [float("nan")] * 2
         dc = r["diff_ci95"]
         diff = f"{r['diff_mean']:+.4g} [{dc[0]:+.4g}, {dc[1]:+.4g}]"
+        cells = [f"**{diff}**" if r.get("excludes_zero") else diff]
+        if corrected:
+            cc = r["diff_ci_corrected"]
+            text = (f"{r['diff_mean']:+.4g} [{cc[0]:+.4g}, {cc[1]:+.4g}] (p {r['p_holm']:.2g})"
+                    if r.get("p_holm") is not None else "—")
+            cells.append(f"**{text}**" if r.get("excludes_zero_corrected") else text)
         lines.append(f"| {r['candidate']} | {r['objective_mean']:.4g} [{ci[0]:.4g}, {ci[1]:.4g}] | "
-                     + (f"**{diff}**" if r.get("excludes_zero") else diff)
+                     + " | ".join(cells)
                      + f" | {fmt(r['d_z']) if r.get('d_z') is not None else '—'} | {r['n']} | "
                      + " | ".join(fmt(r[k]) for k in keys) + " |")
     return "\n".join(lines)

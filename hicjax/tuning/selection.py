@@ -68,3 +68,27 @@ def shipped(best: dict) -> bool:
 def events_text(r: dict) -> str:
     """'force/stop/joint/nonfinite' counts of a validation."""
     return "/".join(str(r["by_event"][k]) for k in EVENTS)
+
+
+RMS_LOSS_MAX = 0.05  # [N] the RMS scan-force error a shipped config may lose against the base config
+
+
+def held_out_refusals(rows: list[dict], name: str) -> list[str]:
+    """Why the candidate ``name`` of a held-out table (tune.evaluate's rows, the base config first, corrected by
+    tune.correct_for_methods) may not ship; empty when it may.  It must beat the base config with the interval
+    corrected for the methods compared excluding zero, and lose at most RMS_LOSS_MAX of RMS scan-force error
+    (FORCE_TOL √term_force_err over the held-out scenarios).  The table reports only: the candidate was picked
+    on validation before it is asked."""
+    from hicjax.tuning.objective import FORCE_TOL
+
+    base, r = rows[0], next(x for x in rows if x["candidate"] == name)
+    why = []
+    if not (r["diff_mean"] < 0.0 and r["excludes_zero_corrected"]):
+        lo, hi = r["diff_ci_corrected"]
+        why.append(f"its objective's difference to the base config, corrected for {len(rows) - 1} methods, "
+                   f"{r['diff_mean']:+.3g} [{lo:+.3g}, {hi:+.3g}], does not exclude zero on the better side")
+    rms = lambda x: FORCE_TOL * float(np.sqrt(x["term_force_err"]))
+    if rms(r) - rms(base) > RMS_LOSS_MAX:
+        why.append(f"its RMS scan-force error {rms(r):.3g} N is {rms(r) - rms(base):.3g} N worse than the base "
+                   f"config's {rms(base):.3g} N (at most {RMS_LOSS_MAX:g} N)")
+    return why

@@ -23,12 +23,13 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 import yaml
+from scipy import stats as st
 
 from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, claim_dir, write_csv
 from hicjax.cycle import plan
 from hicjax.cycle.batch import resolve_strategy
-from hicjax.study.statistics import mean_interval, paired, paired_events
+from hicjax.study.statistics import holm, mean_interval, paired, paired_events
 from hicjax.tuning.engines import batch_estimator, batch_values_many
 from hicjax.tuning.objective import EVENTS, TERMS
 from hicjax.tuning.selection import Validator, best_of, events_text, shipped
@@ -211,6 +212,28 @@ def evaluate(tu: Tune, candidates: dict, *, strategy: str | None = None, values:
     return rows
 
 
+def correct_for_methods(rows: list[dict], alpha: float = 0.05) -> list[dict]:
+    """The m = len(rows) − 1 comparisons of every method's row with the reference (rows[0]) as one family: each
+    row after the first gets ``p_holm`` (Holm's adjusted p of its paired t), ``diff_ci_corrected`` (the paired
+    interval at 1 − alpha/m, Bonferroni's, which excludes zero only where Holm also rejects) and
+    ``excludes_zero_corrected``; the uncorrected fields stay beside them.  A method that shipped nothing counts
+    in m (it was compared: its row is the reference's)."""
+    m = len(rows) - 1
+    adj = holm([r.get("p") if r.get("p") is not None else np.nan for r in rows[1:]])
+    out = [{**rows[0], "p_holm": None, "diff_ci_corrected": [0.0, 0.0], "excludes_zero_corrected": False}]
+    for r, ph in zip(rows[1:], adj):
+        if "values" in rows[0] and "values" in r:
+            d = paired(np.asarray(rows[0]["values"], float), np.asarray(r["values"], float), alpha=alpha / max(m, 1))
+            ci = d.get("ci95", [0.0, 0.0])
+        else:  # a table without its per-scenario values: the same paired t interval, widened to 1 − alpha/m
+            n, (lo, hi), mean = r["n"], r["diff_ci95"], r["diff_mean"]
+            w = st.t.ppf(1.0 - alpha / (2.0 * max(m, 1)), n - 1) / st.t.ppf(0.975, n - 1) if n > 1 else np.nan
+            ci = [mean - w * (mean - lo), mean + w * (hi - mean)]
+        out.append({**r, "p_holm": None if np.isnan(ph) else float(ph), "diff_ci_corrected": [float(x) for x in ci],
+                    "excludes_zero_corrected": bool(ci[0] > 0.0 or ci[1] < 0.0)})
+    return out
+
+
 def versus(rows: list[dict], reference: str) -> list[dict]:
     """Every other candidate of ``rows`` (tune.evaluate's, with their per-scenario ``values``) paired with the
     candidate named ``reference`` on the same held-out scenarios: [{candidate, diff_mean, diff_ci95,
@@ -285,6 +308,7 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
     for name, (m, b) in bests.items():  # a method that ships nothing stands at the base config's numbers
         r = by_name.get(name) or {**by_name["base config"], "candidate": f"{name} (= base config)"}
         rows.append({**r, "shipped": shipped(b), "train_env_steps": train[m]})
+    rows = correct_for_methods(rows)
     units = {**tu.column_units(), "train_env_steps": "env-steps"}
     table = tables.evaluation_table(rows, units)
     budget = res["env_steps"]
@@ -293,7 +317,9 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
              f"{budget:,} simulated env-steps, the gradient's ({tu.steps} steps × {tu.batch} scenarios), and every "
              f"other method's within one of its generations (train_env_steps); each method ships its best candidate "
              f"on validation ({tu.val_rollouts} scenarios, seed {tu.val_seed}, {len(res['validations']) - 1} "
-             f"checkpoints), the base config included: shipped = false where none beat it.\n", table, "",
+             f"checkpoints), the base config included: shipped = false where none beat it.  This table reports "
+             f"and never picks.  With {len(rows) - 1} methods compared to the base config, the corrected column is "
+             f"Bonferroni's interval (95 % family-wise) with Holm's adjusted p; bold where it excludes zero.\n", table, "",
              "| method | wall [s] | env-steps to half the best gain |", "|---|---|---|"]
     lines += [f"| {m} | {walls.get(m, float('nan')):.1f} | {half[m] if half[m] is not None else 'never'} |" for m in curves]
     vs_grad, vs_lines = _versus_gradient(rows)
