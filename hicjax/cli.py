@@ -117,8 +117,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from hicjax.core import config
     from hicjax.tuning import tune, tunespec
 
-    tu = tunespec.load(args.spec, overrides=config.parse_overrides(args.overrides))
-    name = os.path.splitext(os.path.basename(args.spec))[0]
+    tu = tunespec.load(args.spec, overrides=config.parse_overrides(args.overrides), replicate=args.replicate)
+    name = os.path.splitext(os.path.basename(args.spec))[0] + (f"-r{args.replicate}" if args.replicate else "")
     out = _out(args, "tune", name)
     try:
         r = tune.tune_and_compare(tu, out, search=not args.no_search, evaluate_=not args.no_eval, force=args.force)
@@ -294,6 +294,9 @@ def _parser() -> argparse.ArgumentParser:
                     "resume)")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
     p.add_argument("--no-search", action="store_true", help="skip the random, grid and CMA-ES baselines")
+    p.add_argument("--replicate", type=nonnegative_int, default=0, metavar="K",
+                   help="replicate K of the contest: other training and validation streams, the same held-out "
+                        "scenarios (default directory runs/tune-NAME-rK)")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("gradcheck", help="pathwise gradient of a tuning spec against finite differences, per batch size")
     p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune.yaml")

@@ -20,6 +20,7 @@ import yaml
 
 from hicjax.core.helpers import read_csv
 from hicjax.study import plots, tables
+from hicjax.tuning.tune import correct_for_methods
 
 STUDY_METRICS = (  # (metric, label, scale, unit)
     ("force_peak", "peak ᴱf_z (F/T)", 1.0, "N"),
@@ -159,8 +160,6 @@ def _section_study(d: str, out: str, name: str) -> str:
 
 
 def _section_tune(d: str, out: str, name: str) -> str:
-    from hicjax.tuning.tune import correct_for_methods
-
     with open(os.path.join(d, "evaluation.json")) as fh:
         ev = json.load(fh)
     if "p_holm" not in ev["rows"][0]:  # written before the correction: computed from its per-scenario values
@@ -213,6 +212,47 @@ def _section_front(tunings: list[str], out: str) -> str:
             "hard-limit events than its base config is crossed out.\n\n![front](front.png)\n")
 
 
+def _problem_of(d: str) -> str:
+    """A tuning directory's problem: its spec.yaml without the training and validation seeds (what replicates
+    of one contest share)."""
+    with open(os.path.join(d, "spec.yaml")) as fh:
+        spec = yaml.safe_load(fh)
+    spec.pop("digest", None)
+    spec.pop("seed", None)
+    spec.get("validation", {}).pop("seed", None)
+    return json.dumps(spec, sort_keys=True)
+
+
+def replicates_table(evaluations: dict) -> str:
+    """Replicates of one contest ({name: evaluation.json's dict}, the same held-out scenarios): each method's
+    difference to the base config per replicate (corrected for the methods compared, bold where it excludes
+    zero), and every pair of methods whose held-out order agrees in all replicates; a rank is claimed nowhere
+    else."""
+    rows = {k: {r["candidate"].removesuffix(" (= base config)"): r for r in
+                (ev["rows"] if "p_holm" in ev["rows"][0] else correct_for_methods(ev["rows"]))}
+            for k, ev in evaluations.items()}
+    names = list(evaluations)
+    methods = [m for m in rows[names[0]] if m != "base config" and all(m in rows[k] for k in names)]
+    cell = lambda r: (lambda t: f"**{t}**" if r.get("excludes_zero_corrected") else t)(
+        f"{r['diff_mean']:+.3g} [{r['diff_ci_corrected'][0]:+.3g}, {r['diff_ci_corrected'][1]:+.3g}]")
+    lines = ["| method | " + " | ".join(names) + " |", "|---" * (1 + len(names)) + "|"]
+    lines += [f"| {m} | " + " | ".join(cell(rows[k][m]) for k in names) + " |" for m in methods]
+    agree = [f"{a} < {b}" for a in methods for b in methods if a != b
+             and all(rows[k][a]["objective_mean"] < rows[k][b]["objective_mean"] for k in names)]
+    return ("\n".join(lines) + f"\n\nHeld-out order the same in all {len(names)} replicates: "
+            + (", ".join(agree) if agree else "none") + ".\n")
+
+
+def _section_replicates(group: list[str]) -> str:
+    evs = {}
+    for d in group:
+        with open(os.path.join(d, "evaluation.json")) as fh:
+            evs[os.path.basename(os.path.normpath(d))] = json.load(fh)
+    return (f"### Replicates of one contest ({', '.join(f'`{d}`' for d in group)})\n\nEach method's held-out "
+            f"difference to the base config, corrected for the methods compared (Bonferroni, 95 % family-wise):\n\n"
+            f"{replicates_table(evs)}")
+
+
 def report(dirs: list[str], out: str = "docs") -> str:
     """Writes OUT/report.md and its figures; returns the Markdown.  Several tuning directories also give the
     trade-off front of their held-out candidates."""
@@ -232,7 +272,14 @@ def report(dirs: list[str], out: str = "docs") -> str:
         else:
             raise FileNotFoundError(f"{d!r} is neither a study sweep (points.csv), a tuning directory "
                                     "(evaluation.json), a run directory (rollout0.png) nor a bench JSON file")
-    if len(tunings) > 1:
+    groups: dict = {}
+    for d in tunings:
+        if os.path.isfile(os.path.join(d, "spec.yaml")):
+            groups.setdefault(_problem_of(d), []).append(d)
+    for group in groups.values():
+        if len(group) > 1:
+            sections.append(_section_replicates(group))
+    if len(groups) > 1 or (len(tunings) > 1 and not groups):
         sections.append(_section_front(tunings, out))
     text = "\n".join(sections)
     with open(os.path.join(out, "report.md"), "w") as fh:

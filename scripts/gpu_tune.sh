@@ -7,7 +7,8 @@
 #     (the remedies); then gradcheck of tune_gpu.yaml at 1,024 × 3 (DIAG_BATCH sets the size)
 #   bash scripts/gpu_tune.sh tune        # sweeps/tune.yaml: gradient, random, grid, CMA-ES; held-out on 1,024
 #     (TUNE_SPEC=sweeps/tune_gpu.yaml for the gradient's remedies; tune_quality.yaml, tune_comfort.yaml for
-#     the ends of the trade-off front; each its own tuning directory and tarball, TUNE_NAME)
+#     the ends of the trade-off front; each its own tuning directory and tarball, TUNE_NAME; TUNE_REPLICATE=K for
+#     replicate K of the contest, its tarball NAME-rK)
 # The tuning directory goes back as $OUT/NAME.tgz (NAME: the spec's file name, e.g. tune); a later call given
 # it as runs/gpu-NAME.tgz resumes it
 # (every phase checkpoints); given $OUT/jax-cache.tgz as runs/gpu-jax-cache.tgz too, it skips the compiles
@@ -31,7 +32,8 @@ elif [ "$part" = gradcheck ]; then
 else
   # on a machine still warm from the last call, its tuning directory and compiled programs are still there
   spec=${TUNE_SPEC:-sweeps/tune.yaml}
-  name=${TUNE_NAME:-$(basename "$spec" .yaml)}
+  rep=${TUNE_REPLICATE:-0}
+  name=${TUNE_NAME:-$(basename "$spec" .yaml)$([ "$rep" != 0 ] && echo "-r$rep")}
   work=${TUNE_WORK:-/tmp/hicjax-tune-work/$name}
   mkdir -p "$work/tune"
   if [ ! -f "$work/tune/checkpoint.json" ] && [ -f "runs/gpu-$name.tgz" ]; then tar -xzf "runs/gpu-$name.tgz" -C "$work/tune"; fi
@@ -39,7 +41,7 @@ else
     mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar -xzf runs/gpu-jax-cache.tgz -C "$JAX_COMPILATION_CACHE_DIR"
   fi
   # stopped inside the call's limit so that the checkpointed directory still goes back (rerun to resume)
-  timeout -s INT "${TUNE_LIMIT:-540}" python3 -m hicjax.cli tune "$spec" --out "$work/tune" 2>&1 \
+  timeout -s INT "${TUNE_LIMIT:-540}" python3 -m hicjax.cli tune "$spec" --replicate "$rep" --out "$work/tune" 2>&1 \
     | tee "$OUT/$name.log" || true
   tar -czf "$OUT/$name.tgz" -C "$work/tune" .
   # the compiled programs too, for a resume on a fresh machine of the same card (keys include the device)

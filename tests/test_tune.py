@@ -640,3 +640,36 @@ def test_the_front_of_several_tunings(tmp_path):
         dirs.append(str(d))
     text = report.report(dirs, str(tmp_path / "docs"))
     assert "### The trade-off front" in text and os.path.getsize(tmp_path / "docs" / "front.png") > 0
+
+
+def test_replicates_of_a_contest_share_the_held_out_scenarios_and_claim_only_the_orders_they_agree_on(tmp_path):
+    """--replicate k: training and validation streams moved by k × REPLICATE_STRIDE, the held-out seed kept;
+    hicjax report on three replicates of one problem gives their table and claims an order of two methods only
+    where every replicate has it (here grid < random in all three; gradient and random swap in the third)."""
+    from hicjax import report
+
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "sweeps", "tune_cpu.yaml")
+    r0, r2 = tunespec.load(path), tunespec.load(path, replicate=2)
+    assert r2.seed == r0.seed + 2 * tunespec.REPLICATE_STRIDE
+    assert r2.val_seed == r0.val_seed + 2 * tunespec.REPLICATE_STRIDE and r2.eval_seed == r0.eval_seed
+    assert r2.digest() != r0.digest(), "a replicate is another tuning directory"
+    dirs = []
+    for k, (grad, rand, grid) in enumerate(((1.1, 1.2, 1.0), (1.0, 1.3, 1.05), (1.25, 1.2, 1.1))):
+        d = tmp_path / f"tune-r{k}"
+        d.mkdir()
+        tu = tunespec.load(path, replicate=k)
+        (d / "spec.yaml").write_text(yaml.safe_dump({"digest": tu.digest(), **tu.resolved}, sort_keys=False))
+        rows = [{"candidate": c, "objective_mean": m, "objective_ci95": [m - 0.1, m + 0.1], "diff_mean": m - 1.5,
+                 "diff_ci95": [m - 1.6, m - 1.4], "d_z": 1.0, "p": 0.001, "excludes_zero": c != "base config",
+                 "n": 64, "nonfinite": 0, **{e: 0 for e in objective.EVENTS}, "term_force_err": 0.3}
+                for c, m in (("base config", 1.5), ("gradient (alpha)", grad), ("random search", rand),
+                             ("grid search", grid))]
+        (d / "evaluation.json").write_text(json.dumps({"rows": rows, "curves": {"gradient": [[0, 1.5]]},
+                                           "half_gain": {}, "wall_s": {}, "eval_rollouts": 64, "budget_env_steps": 1}))
+        dirs.append(str(d))
+    text = report.report(dirs, str(tmp_path / "docs"))
+    assert "### Replicates of one contest" in text and "### The trade-off front" not in text
+    agreed = text.split("replicates: ")[1].split(".\n")[0].split(", ")
+    assert "grid search < random search" in agreed and "gradient (alpha) < random search" not in agreed
+    assert "random search < gradient (alpha)" not in agreed
+    assert "| random search | **-0.3 [" in text, "the corrected difference, bold where it excludes zero"

@@ -364,10 +364,20 @@ class Tune:
         return plan.make_plan(self.base_cfg, **spec_changes)
 
 
-def load(path: str, overrides: dict | None = None) -> Tune:
+REPLICATE_STRIDE = 10_000  # replicate k draws its training and validation scenarios from seeds + k × this
+
+
+def load(path: str, overrides: dict | None = None, replicate: int = 0) -> Tune:
     """The spec at ``path``; ``overrides`` (dotted config keys, e.g. from the command line) apply to the base
-    config after the spec's own."""
+    config after the spec's own.  ``replicate`` k > 0: the same problem on other training and validation streams
+    (seed and validation.seed + k × REPLICATE_STRIDE; the search's draws follow the seed) and the same held-out
+    scenarios (eval.seed as replicate 0 has it), so that replicates of one method compare on one table."""
     spec = read_yaml(path, "tuning spec", TuneError)
     if overrides and isinstance(spec, dict):
         spec = {**spec, "overrides": {**config_mod.dotted(spec.get("overrides") or {}), **overrides}}
+    if replicate and isinstance(spec, dict):
+        base = Tune(spec, path)  # replicate 0's seeds, each checked
+        spec = {**spec, "seed": base.seed + replicate * REPLICATE_STRIDE,
+                "validation": {**(spec.get("validation") or {}), "seed": base.val_seed + replicate * REPLICATE_STRIDE},
+                "eval": {**(spec.get("eval") or {}), "seed": base.eval_seed}}
     return Tune(spec, path)
