@@ -486,7 +486,7 @@ def test_rate_limiter_against_a_hand_computed_sequence():
     off = on._replace(rate_limit=jnp.float32(0.0))
     g0 = jnp.zeros(7).at[0].set(20.0)
     st_on = st_off = robot.RobotState(tau=g0 + jnp.zeros(7).at[0].set(5.0), tau_d=jnp.zeros(7).at[0].set(5.0),
-                                      tau_d_raw=jnp.zeros(7).at[0].set(5.0))
+                                      tau_d_raw=jnp.zeros(7).at[0].set(5.0), misses=jnp.int32(0))
     for k, (r, s_exp, rate_exp) in enumerate(zip(raw, sent_expected, rate_expected)):
         g = g0.at[0].add(3.0 * (k + 1))
         cmd = g + jnp.zeros(7).at[4].set(r).at[0].set(5.0)

@@ -40,23 +40,34 @@ class RobotParams(NamedTuple):
 
 class RobotState(NamedTuple):
     """tau: (7,) the torque on the motors last cycle [N m]; tau_d: (7,) the user command sent last cycle (without
-    gravity) [N m]; tau_d_raw: (7,) the law's raw command without gravity last cycle [N m]."""
+    gravity) [N m]; tau_d_raw: (7,) the law's raw command without gravity last cycle [N m] (all three the last
+    that reached the robot); misses: () int32 the consecutive cycles whose command was lost until now."""
 
     tau: jax.Array
     tau_d: jax.Array
     tau_d_raw: jax.Array
+    misses: jax.Array
 
 
 def init(ctx: Context, sp, sig: Signals) -> tuple[RobotState, Signals]:
     """Before the first cycle the robot holds gravity compensation (the user command is 0)."""
     g = sig.dec.kin.g
-    return RobotState(tau=g, tau_d=jnp.zeros_like(g), tau_d_raw=jnp.zeros_like(g)), sig
+    return RobotState(tau=g, tau_d=jnp.zeros_like(g), tau_d_raw=jnp.zeros_like(g), misses=jnp.int32(0)), sig
 
 
 def step(ctx: Context, state: RobotState, sp, sig: Signals) -> tuple[RobotState, Signals]:
-    """What the interface sends for the cycle's command (``limit``), gravity from the law's model."""
-    state, sent = limit(state, sig.tau_raw, sig.dec.kin.g, sp.robot, ctx.tau_max, ctx.dt)
-    return state, sig._replace(sent=sent)
+    """What the interface sends for the cycle's command (``limit``), gravity from the law's model.  A command
+    lost on its way (``sig.fault.cmd_lost``) never reaches the robot, which holds the last torque it received
+    (zero-order hold over the cycle); the next one that arrives is rate-checked against the last that did."""
+    new, sent = limit(state, sig.tau_raw, sig.dec.kin.g, sp.robot, ctx.tau_max, ctx.dt)
+    lost = sig.fault.cmd_lost
+    misses = jnp.where(lost, state.misses + 1, 0)
+    held = Sent(tau=state.tau, raw_rate=jnp.zeros_like(sent.raw_rate), saturation=jnp.zeros_like(sent.saturation),
+                jump=jnp.zeros_like(sent.jump), misses=misses)
+    sent = jax.tree_util.tree_map(lambda a, b: jnp.where(lost, a, b), held, sent._replace(misses=misses))
+    new = jax.tree_util.tree_map(lambda a, b: jnp.where(lost, a, b), state._replace(misses=misses),
+                                 new._replace(misses=misses))
+    return new, sig._replace(sent=sent)
 
 
 def saturate(cmd: jax.Array, tau_max: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -76,5 +87,5 @@ def limit(state: RobotState, tau_raw: jax.Array, g: jax.Array, rp: RobotParams, 
     tau_d = rp.rate_limit * limited + (1.0 - rp.rate_limit) * tau_d_raw
     tau, saturation = saturate(g + tau_d, tau_max)
     sent = Sent(tau=tau, raw_rate=jnp.abs(tau_d_raw - state.tau_d_raw) / dt, saturation=saturation,
-                jump=fold(jnp.maximum, jnp.abs(tau_d - state.tau_d)))
-    return RobotState(tau=tau, tau_d=tau_d, tau_d_raw=tau_d_raw), sent
+                jump=fold(jnp.maximum, jnp.abs(tau_d - state.tau_d)), misses=jnp.zeros_like(state.misses))
+    return RobotState(tau=tau, tau_d=tau_d, tau_d_raw=tau_d_raw, misses=state.misses), sent

@@ -20,6 +20,9 @@ import yaml
 from hicjax.core.helpers import seed_problem, suggest
 
 
+FAULT_EPISODES_MAX = 8  # episodes of each windowed fault a rollout holds (sim/faults.py)
+
+
 class ConfigError(ValueError):
     """A configuration problem; the message names the key and what would be valid."""
 
@@ -161,6 +164,41 @@ class SensingCfg:
 
 
 @dataclasses.dataclass
+class FaultsCfg:
+    """A real setup's own failures (``sim/faults.py``), every rate 0 by default (off).  Rates are Poisson rates
+    of the fault's episodes per minute of a rollout; durations [low, high] uniform ranges [s]."""
+
+    ft_dropout_rate: float = _field(0.0, nonnegative=True, traced=True,
+                                    doc="F/T packet dropouts, the reading frozen or zero [1/min]; 0: none")
+    ft_dropout_duration: list = _field([0.005, 0.2], positive=True, traced=True, doc="their duration [s]")
+    ft_dropout_zero: float = _field(0.5, unit_interval=True, traced=True,
+                                    doc="probability that a dropout reads zero instead of the last reading")
+    ft_range: float = _field(0.0, nonnegative=True, traced=True,
+                             doc="the F/T force range, each axis saturates at ± it [N]; 0: no saturation")
+    ft_drift: float = _field(0.0, nonnegative=True, traced=True,
+                             doc="F/T force bias drift, in a direction drawn per rollout [N/min]; 0: none")
+    ft_spike_rate: float = _field(0.0, nonnegative=True, traced=True,
+                                  doc="single-cycle F/T spikes [1/min]; 0: none")
+    ft_spike_size: float = _field(5.0, positive=True, traced=True, doc="a spike's force, random direction [N]")
+    cmd_miss: float = _field(0.0, unit_interval=True, traced=True,
+                             doc="probability that a cycle's torque command is lost (the robot holds the last one)")
+    cmd_burst_rate: float = _field(0.0, nonnegative=True, traced=True,
+                                   doc="bursts of lost commands [1/min]; 0: none")
+    cmd_burst_duration: list = _field([0.002, 0.03], positive=True, traced=True, doc="their duration [s]")
+    cam_loss_rate: float = _field(0.0, nonnegative=True, traced=True,
+                                  doc="camera outages, no frame delivered [1/min]; 0: none")
+    cam_loss_duration: list = _field([0.1, 0.5], positive=True, traced=True, doc="their duration [s]")
+    cam_ghost_rate: float = _field(0.0, nonnegative=True, traced=True,
+                                   doc="a hand reported near the probe where there is none [1/min]; 0: none")
+    cam_ghost_duration: list = _field([0.1, 0.5], positive=True, traced=True, doc="their duration [s]")
+    cam_ghost_distance: float = _field(0.05, positive=True, traced=True, doc="the ghost hand's distance to the TCP [m]")
+    tau_noise: float = _field(0.0, nonnegative=True, traced=True,
+                              doc="noise std of the joint torques the observer reads [N m]; 0: none")
+    tau_bias: float = _field(0.0, nonnegative=True, traced=True,
+                             doc="std of their per-joint bias, drawn per rollout [N m]; 0: none")
+
+
+@dataclasses.dataclass
 class EventCfg:
     """One interaction type: it occurs with probability ``prob``; onset, duration and magnitude are drawn
     uniformly from their [low, high] ranges."""
@@ -227,6 +265,7 @@ class Config:
     tank: TankCfg = dataclasses.field(default_factory=TankCfg)
     robot: RobotCfg = dataclasses.field(default_factory=RobotCfg)
     sensing: SensingCfg = dataclasses.field(default_factory=SensingCfg)
+    faults: FaultsCfg = dataclasses.field(default_factory=FaultsCfg)
     scenario: ScenarioCfg = dataclasses.field(default_factory=ScenarioCfg)
     run: RunCfg = dataclasses.field(default_factory=RunCfg)
 
@@ -345,6 +384,20 @@ def validate(cfg: Config) -> None:
     if not 0.0 <= s.camera_latency < 1.0 / s.camera_rate:
         raise ConfigError(f"sensing.camera_latency must lie in [0, 1/camera_rate = {1 / s.camera_rate:.4f}) s, "
                           f"got {s.camera_latency}")
+    fc = cfg.faults
+    for name in ("ft_dropout", "cmd_burst", "cam_loss", "cam_ghost"):
+        lo, hi = getattr(fc, f"{name}_duration")
+        if lo > hi:
+            raise ConfigError(f"faults.{name}_duration: low {lo} is above high {hi}")
+    from scipy.stats import poisson
+
+    for name in ("ft_dropout", "ft_spike", "cmd_burst", "cam_loss", "cam_ghost"):
+        mean = getattr(fc, f"{name}_rate") * cfg.scenario.duration / 60.0
+        if poisson.sf(FAULT_EPISODES_MAX, mean) > 1e-3:
+            raise ConfigError(f"faults.{name}_rate: {getattr(fc, f'{name}_rate')}/min over {cfg.scenario.duration} s "
+                              f"would draw more than the {FAULT_EPISODES_MAX} episodes a rollout holds in "
+                              f"{poisson.sf(FAULT_EPISODES_MAX, mean):.1%} of rollouts; lower the rate or shorten "
+                              f"scenario.duration")
     sc = cfg.scenario
     for name in EVENTS:
         ev = getattr(sc, name)

@@ -214,6 +214,24 @@ class Sent(NamedTuple):
     raw_rate: jax.Array
     saturation: jax.Array
     jump: jax.Array
+    misses: jax.Array  # () int32 consecutive cycles whose command was lost, this one included (0: it arrived)
+
+
+class Faults(NamedTuple):
+    """One cycle's faults (``sim/faults``): ft_dropout () bool the F/T driver delivers no new reading, ft_zero ()
+    bool it then reads zero (else the last one), ft_bias (6,) added to the F/T reading [N, N m] (drift and
+    spikes), ft_spike () bool a spike this cycle; cmd_lost () bool the torque command does not reach the robot;
+    cam_loss () bool no camera frame is sampled, cam_ghost () bool a hand is reported near the probe; tau_offset
+    (7,) added to the joint torques the observer reads [N m]."""
+
+    ft_dropout: jax.Array
+    ft_zero: jax.Array
+    ft_bias: jax.Array
+    ft_spike: jax.Array
+    cmd_lost: jax.Array
+    cam_loss: jax.Array
+    cam_ghost: jax.Array
+    tau_offset: jax.Array
 
 
 class Books(NamedTuple):
@@ -267,7 +285,7 @@ class Signals(NamedTuple):
       k: () int32 the cycle.  t: () [s] its time.  key: the rollout's sensor-noise key.
       sc: the rollout's scenario (the scan path at its depth).  model: the simulated mjx.Model.
       d: the simulator's data at the cycle's start (``physics.read``).  q, qd: (7,) the arm's joint state
-        [rad, rad/s].  dec: the decoupled dynamics at (q, q̇).
+        [rad, rad/s].  dec: the decoupled dynamics at (q, q̇).  fault: the cycle's faults (``faults``).
       hum: the humans (``humans``).  y: the measurements (``sensing``).  fa: the five factors (``factors``).
       mode: () int32 the mode of Algorithm 1, des: the desired values as the modes ask for them, mode_changed:
         () bool, the mode changed in this cycle (``modes``); des then as the tank applies them (``tank.apply``).
@@ -290,6 +308,7 @@ class Signals(NamedTuple):
     q: jax.Array | None = None
     qd: jax.Array | None = None
     dec: Decoupled | None = None
+    fault: Faults | None = None
     hum: Humans | None = None
     y: Sensed | None = None
     fa: Factors | None = None

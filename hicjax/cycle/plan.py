@@ -20,6 +20,7 @@ from hicjax.core.config import Config, ConfigError
 from hicjax.core.world import Geometry, RolloutSpec, Scene
 from hicjax.sim.scenario import Batch, geometry, sample_batch
 from hicjax.sim.scene import is_warp, load_scene
+from hicjax.sim.faults import FaultParams
 from hicjax.sim.sensing import SensingParams
 from hicjax.control.controller import ControllerParams
 from hicjax.control.factors import FactorParams, Thresholds
@@ -62,6 +63,7 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
                          replan_error=f(mo.replan_error)),
         tank=TankParams(**{k: f(getattr(ta, k)) for k in TankParams._fields}),
         sensing=SensingParams(**{k: f(getattr(se, k)) for k in SensingParams._fields}),
+        faults=FaultParams(**{k: f(getattr(cfg.faults, k)) for k in FaultParams._fields}),
         robot=RobotParams(**{k: f(getattr(cfg.robot, k)) for k in RobotParams._fields}),
         paper_law=f(mo.stiffness_law == "paper"), hard_switch=f(mo.switching == "hard"),
         an_compliance=f(mo.an_compliance),

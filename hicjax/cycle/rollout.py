@@ -25,7 +25,7 @@ from hicjax.core import linalg, record
 from hicjax.core.record import Count, Last, Least, Mean, Peak, Sum
 from hicjax.core.signals import Context, Signals
 from hicjax.core.world import Geometry, ModelVariation, RolloutSpec, Scenario, Scene
-from hicjax.sim import humans, physics, scenario, sensing
+from hicjax.sim import faults, humans, physics, scenario, sensing
 from hicjax.sim.scene import mjx
 from hicjax.control import controller as ctl, factors, modes, robot, stiffness, tank
 
@@ -42,6 +42,7 @@ class StudyParams(NamedTuple):
     modes: modes.ModeParams
     tank: tank.TankParams
     sensing: sensing.SensingParams
+    faults: faults.FaultParams
     robot: robot.RobotParams
     paper_law: jax.Array  # () 1: the printed stiffness law (modes.stiffness_law)
     hard_switch: jax.Array  # () 1: thresholded factors in the stiffness schedule (modes.switching)
@@ -55,6 +56,7 @@ class Carry(NamedTuple):
     """The stages' states, carried from cycle to cycle (the stateless stages have none)."""
 
     d: mjx.Data
+    faults: faults.Schedule
     humans: humans.HumansState
     sensing: sensing.SensingState
     mode: modes.ModeState
@@ -64,12 +66,12 @@ class Carry(NamedTuple):
 
 
 # The cycle: (stage, the Carry field of its state or None); each is called as state, sig = stage(ctx, state, sp, sig)
-CYCLE = ((physics.read, "d"), (humans.step, "humans"), (sensing.step, "sensing"), (factors.step, None),
+CYCLE = ((physics.read, "d"), (faults.step, "faults"), (humans.step, "humans"), (sensing.step, "sensing"), (factors.step, None),
          (modes.step, "mode"), (stiffness.step, None), (tank.apply, "tank"), (ctl.step, "controller"),
          (tank.inject, "tank"), (robot.step, "robot"), (physics.step, "d"), (sensing.observe, "sensing"),
          (tank.settle, "tank"))
 # The stages' inits in the same order: state, sig = init(ctx, sp, sig)
-INIT = ((physics.init, "d"), (humans.init, "humans"), (sensing.init, "sensing"), (factors.init, None),
+INIT = ((physics.init, "d"), (faults.init, "faults"), (humans.init, "humans"), (sensing.init, "sensing"), (factors.init, None),
         (modes.init, "mode"), (stiffness.init, None), (tank.init, "tank"), (ctl.init, "controller"),
         (robot.init, "robot"))
 
@@ -159,6 +161,17 @@ class Trajectory(NamedTuple):
     neck_f_peak: Peak  # (T,) max probe–neck contact force along the probe axis [N]
     neck_over_cycles: Count  # (T, 4) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
     reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
+    fault_cycles: Count  # (T, 5) cycles with each fault on (FAULT_FLAGS order)
+
+
+FAULT_FLAGS = ("ft_dropout", "ft_spike", "cmd_lost", "cam_loss", "cam_ghost")  # Trajectory.fault_cycles' columns
+
+
+def _stops(raw_rate: jax.Array, sent) -> jax.Array:
+    """() bool: a real Panda would stop at this cycle: the raw command's rate above robot.TAU_RATE_STOP on some
+    joint (raw_rate (7,) [N m/s]), or the FRANKA_MISSES_STOP-th command in a row lost."""
+    return (linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP)
+            | (sent.misses >= faults.FRANKA_MISSES_STOP))
 
 
 def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
@@ -206,7 +219,7 @@ def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory
         grasp_force=hum.f_grasp, over_limit_cycles=(y.f_z_true > ctx.rs.force_limit).astype(jnp.int32),
         sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=sig.mode_changed.astype(jnp.int32),
         raw_rate_peak=raw_rate,
-        would_stop_cycles=linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP).astype(jnp.int32),
+        would_stop_cycles=_stops(raw_rate, sent).astype(jnp.int32),
         q_excursion_peak=linalg.fold(jnp.maximum, excursion), tau_n_peak=linalg.safe_norm(y.tau_e - linalg.mm(kin.J1.T, y.F_1e)),
         f_ext_peak=_external_force(kin.J1, y.tau_e),
         nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel]))),
@@ -243,7 +256,7 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         contact_f_peak=where(contacting, hum.f_link, -inf), contact_x2_peak=where(contacting, sig.info.x2_err, -inf),
         contact_x2_least=where(contacting, sig.info.x2_err, inf), guide_f=where(mode == modes.GUIDING, hum.f_grasp, 0.0),
         complete_t=where(c.mode.t_p >= sig.sc.path.T - 0.5 * ctx.dt, t, inf),
-        stop_t=where(linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP), t, inf),
+        stop_t=where(_stops(raw_rate, sig.sent), t, inf),
         rate_over_cycles=count((sig.k > 0) & (sig.sent.jump / ctx.dt > robot.TAU_RATE_STOP)),
         dq_ratio_peak=dq_ratio, dq_over_cycles=count(dq_ratio > 1.0), reflex_tau_peak=reflex,
         reflex_tau_cycles=count(reflex > 1.0), reflex_force_cycles=count(_external_force(kin.J1, y.tau_e) > rp.reflex_force),
@@ -253,7 +266,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         passivity_residual=books.residual, passivity_over=books.residual - books.tol,
         books_gap=jnp.abs(books.residual) - books.tol, passivity_tol=books.tol,
         neck_f_peak=y.f_neck, neck_over_cycles=count(neck_over),
-        reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)))
+        reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)),
+        fault_cycles=count(jnp.stack([getattr(sig.fault, n) for n in FAULT_FLAGS])))
 
 
 def _signals(k: jax.Array, dt: float, key: jax.Array, sc: Scenario, mx_sim) -> Signals:

@@ -38,6 +38,7 @@ import numpy as np
 from hicjax.core.linalg import fold, mm, safe_norm
 from hicjax.core.signals import Context, Decoupled, Humans, Kinematics, Sensed, Signals
 from hicjax.core.world import Scene
+from hicjax.sim import faults
 
 
 class SensingParams(NamedTuple):
@@ -126,11 +127,12 @@ def frame_timing(k, due, period_cycles: int, latency_cycles: int):
 
 
 def camera_step(cam: CameraState, true_values: jax.Array, k: jax.Array, key: jax.Array, noise_std: jax.Array,
-                period_cycles: int, latency_cycles: int) -> CameraState:
-    """Control cycle k: sample every ``period_cycles`` cycles, deliver ``latency_cycles`` later."""
+                period_cycles: int, latency_cycles: int, lost: jax.Array = False) -> CameraState:
+    """Control cycle k: sample every ``period_cycles`` cycles, deliver ``latency_cycles`` later; a frame due to
+    be sampled while ``lost`` (a camera outage) never is, so the last delivered one stays."""
     sample, due, delivered = frame_timing(k, cam.due, period_cycles, latency_cycles)
     noisy = true_values + noise_std * jax.random.normal(jax.random.fold_in(key, k), true_values.shape)
-    pending = jnp.where(sample, noisy, cam.pending)
+    pending = jnp.where(sample & ~lost, noisy, cam.pending)
     held = jnp.where(delivered, pending, cam.held)
     return CameraState(held=held, pending=pending, due=due)
 
@@ -138,8 +140,10 @@ def camera_step(cam: CameraState, true_values: jax.Array, k: jax.Array, key: jax
 class SensingState(NamedTuple):
     """ft: (6,) the F/T wrench in {E} through the sensor's low-pass [N, N m]; F_n: (6,) the TCP wrench F_1e
     through a low-pass matched to the observer's [N, N m]; qd: (7,) low-pass filtered joint velocity [rad/s];
-    obs: the momentum observer; cam: the camera's delay line."""
+    obs: the momentum observer; cam: the camera's delay line; ft_held: (6,) the last F/T reading the driver
+    delivered, before the low-pass [N, N m] (what a dropout freezes)."""
 
+    ft_held: jax.Array
     ft: jax.Array
     F_n: jax.Array
     qd: jax.Array
@@ -174,7 +178,7 @@ def init(ctx: Context, sp, sig: Signals) -> tuple[SensingState, Signals]:
     measurements before the first cycle (no force, no external torque)."""
     dec, qd = sig.dec, sig.qd
     truth = camera_truth(dec.kin, sig.hum, ctx.patient_R)
-    state = SensingState(ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
+    state = SensingState(ft_held=jnp.zeros(6), ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
                          cam=camera_init(truth))
     z = jnp.zeros((), qd.dtype)
     y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7),
@@ -191,7 +195,8 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     w_E = ft_reading(scene, d.sensordata, kin.R, scene.probe_mass, jnp.asarray(scene.mj.opt.gravity, float))
     noise = jnp.concatenate([se.ft_noise * jax.random.normal(k_ft, (3,)),
                              se.ft_torque_noise * jax.random.normal(jax.random.fold_in(k_ft, 1), (3,))])
-    w_meas = w_E + noise  # the sensor's reading, force and moment alike
+    # the sensor's reading, force and moment alike, as its driver delivers it (faults.ft_faulty)
+    w_meas = faults.ft_faulty(w_E + noise, state.ft_held, sig.fault, sp.faults.ft_range)
     alpha = dt / (dt + 1.0 / (2 * np.pi * se.ft_cutoff))  # first-order low-pass, as F/T drivers do
     ft = state.ft + alpha * (w_meas - state.ft)
     # a_n compares J1ᵀ F_1e with τ̂_e, which the observer delivers through the first-order lag
@@ -205,15 +210,18 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     obs = observer_estimate(state.obs, kin, qd, se.observer_gain)
     tau_e = tau_e_true if rs.ideal_tau_e else obs.r
     cam = camera_step(state.cam, camera_truth(kin, sig.hum, ctx.patient_R), sig.k, k_cam, se.camera_noise,
-                      rs.camera_period, rs.camera_latency)
+                      rs.camera_period, rs.camera_latency, sig.fault.cam_loss)
+    d_h = jnp.where(sig.fault.cam_ghost, jnp.minimum(cam.held[0], sp.faults.cam_ghost_distance), cam.held[0])
     T_qd = sp.controller.velocity_filter
     qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
     y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=neck_force(scene, d.qfrc_constraint, ctx.patient_R,
                                                                          kin.R[:, 2]),
-               tau_e=tau_e, tau_e_true=tau_e_true, d_h=cam.held[0], d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
-    return state._replace(ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
+               tau_e=tau_e, tau_e_true=tau_e_true, d_h=d_h, d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
+    return state._replace(ft_held=w_meas, ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
 
 
 def observe(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingState, Signals]:
-    """The observer's integral through the cycle, after its sent torque was applied (its estimate: ``step``)."""
-    return state._replace(obs=observer_integrate(state.obs, sig.dec, sig.qd, sig.sent.tau, ctx.dt)), sig
+    """The observer's integral through the cycle, after its sent torque was applied (its estimate: ``step``),
+    with the joint torque as the robot measures it (``sig.fault.tau_offset``: noise and bias)."""
+    tau = sig.sent.tau + sig.fault.tau_offset
+    return state._replace(obs=observer_integrate(state.obs, sig.dec, sig.qd, tau, ctx.dt)), sig
