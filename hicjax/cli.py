@@ -159,8 +159,20 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from hicjax import report
+    from hicjax import regenerate, report
 
+    if args.update is not None or args.check is not None:
+        files = args.update if args.update is not None else args.check
+        for f in files:
+            if not os.path.isfile(f):
+                raise FileNotFoundError(f"{f!r} does not exist: give the Markdown files whose generated regions to "
+                                        f"rewrite, e.g. README.md docs/results.md")
+        changed = regenerate.update(files, check=args.check is not None)
+        verb = "differ from their files" if args.check is not None else "rewritten"
+        print("\n".join(f"{c}: {verb}" for c in changed) or "every generated region is up to date")
+        return 1 if changed and args.check is not None else 0
+    if not args.dirs:
+        raise SystemExit("hicjax report: give run, sweep or tuning directories (or bench files), or --update / --check")
     check_output_path(args.out, "--out")
     print(report.report(args.dirs, args.out))
     print(f"written: {os.path.join(args.out, 'report.md')} and its figures")
@@ -368,8 +380,12 @@ def _tool_commands(sub) -> None:
     p.add_argument("--speed", type=positive_float, default=1.0, help="playback speed, × real time (default 1)")
     p.set_defaults(func=_cmd_view)
     p = sub.add_parser("report", help="the README's tables and figures from study, tune, run and bench results")
-    p.add_argument("dirs", nargs="+", help="sweep (variants), tuning or run directories, or bench JSON files")
+    p.add_argument("dirs", nargs="*", help="sweep (variants), tuning or run directories, or bench JSON files")
     p.add_argument("--out", default="docs", help="where report.md and the figures go (default: docs)")
+    p.add_argument("--update", nargs="+", metavar="MARKDOWN",
+                   help="rewrite the generated regions of these files from the raw tables they name")
+    p.add_argument("--check", nargs="+", metavar="MARKDOWN",
+                   help="exit 1 if a generated region of these files differs from what its raw tables give")
     p.set_defaults(func=_cmd_report)
     sub.add_parser("bench", help="throughput and memory per batch size (hicjax bench --help)")
 

@@ -86,7 +86,7 @@ def render(run_dir: str, rollout: int, out: str, *, fps: float = 20.0, width: in
         images = []
         for j, i in enumerate(rows):
             images.append(overlay(renderer(rec["qpos"][i], rec["mocap_pos"][i]),
-                                  caption(rec["t"][i], rec["mode"][i], rec["f_z"][i])))
+                                  caption(rec["t"][i], rec["mode"][i], rec["f_z"][i], rec["fault_cycles"][i])))
             if progress:
                 progress(j + 1, len(rows))
     finally:

@@ -35,7 +35,8 @@ def replay(rec: dict, show: Callable[[np.ndarray, np.ndarray, str], bool], *, sp
             wait = (t[i] - t[0]) / speed - (clock() - start)
             if wait > 0:
                 sleep(wait)
-            if not show(rec["qpos"][i], rec["mocap_pos"][i], caption(rec["t"][i], rec["mode"][i], rec["f_z"][i])):
+            text = caption(rec["t"][i], rec["mode"][i], rec["f_z"][i], rec["fault_cycles"][i])
+            if not show(rec["qpos"][i], rec["mocap_pos"][i], text):
                 return shown
             shown += 1
         passes += 1

@@ -184,3 +184,30 @@ def test_a_lost_command_holds_the_torque_in_the_rollout(paired_rollouts):
     np.testing.assert_array_equal(tau[k], tau[k - 1])
     assert not np.array_equal(tau[~lost][1:], tau[~lost][:-1]), "between them the torque moves"
     assert np.all(np.isfinite(tau))
+
+
+def test_the_figure_and_the_render_caption_show_the_faults(paired_rollouts, tmp_path):
+    """The rollout figure gains a row of the faults' windows only where there are faults; hicjax render's and
+    view's caption names the faults on in a frame's window; the metrics count their time and the longest run of
+    lost commands."""
+    from hicjax.replay import caption
+    from hicjax.study import metrics, plots
+
+    pl, clean, faulty, dropout, s = paired_rollouts
+    fc = np.asarray(faulty.fault_cycles)
+    k = int(np.flatnonzero(fc[:, FAULT_FLAGS.index("cam_ghost")])[0])
+    assert "FAULT: " in caption(0.1, 1, 10.0, fc[k]) and "cam ghost" in caption(0.1, 1, 10.0, fc[k])
+    assert "FAULT" not in caption(0.1, 1, 10.0, np.zeros(len(FAULT_FLAGS)))
+    import matplotlib.pyplot as plt
+    sizes = {}
+    for name, tr in (("clean", clean), ("faulty", faulty)):
+        plots.rollout_figure(tr, str(tmp_path / f"{name}.png"))
+        sizes[name] = plt.imread(str(tmp_path / f"{name}.png")).shape[0]
+    assert sizes["faulty"] > sizes["clean"], "one more row"
+    cfg = config.load(None, {"scenario.duration": 0.4})
+    m = metrics.rollout_metrics(faulty, cfg, pl.spec.dt)
+    i = faults.KINDS.index("cmd_burst")
+    longest = int(np.max(np.asarray(s.k1[i] - s.k0[i])))
+    assert m["command_lost_run"] >= longest and m["fault_cam_loss_time"] == pytest.approx(
+        fc[:, FAULT_FLAGS.index("cam_loss")].sum() * pl.spec.dt)
+    assert metrics.rollout_metrics(clean, cfg, pl.spec.dt)["command_lost_run"] == 0

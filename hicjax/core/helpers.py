@@ -137,8 +137,10 @@ def parse_cell(v: str):
 
 
 def read_csv(path: str) -> list[dict]:
-    """The rows of a CSV written by ``write_csv``, cells parsed (``parse_cell``)."""
-    with open(path, newline="") as fh:
+    """The rows of a CSV written by ``write_csv``, cells parsed (``parse_cell``); ``.xz`` compressed alike."""
+    import lzma
+
+    with (lzma.open(path, "rt", newline="") if path.endswith(".xz") else open(path, newline="")) as fh:
         return [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 

@@ -1,7 +1,7 @@
 """The closed loop: one control cycle as a pipeline of stages and a rollout of all cycles.
 
-    physics.read → humans → sensing → factors → modes → stiffness → tank.apply → controller → tank.inject
-    → robot → physics.step → sensing.observe → tank.settle → record
+    physics.read → faults → humans → sensing → factors → modes → stiffness → tank.apply → controller
+    → tank.inject → robot → physics.step → sensing.observe → tank.settle → record
 
 Every stage has one signature, ``state, sig = stage.step(ctx, state, sp, sig)`` (``signals``): its own state
 (``None`` for the stateless factors, stiffness and controller), the StudyParams, and the Signals record of what
@@ -66,13 +66,13 @@ class Carry(NamedTuple):
 
 
 # The cycle: (stage, the Carry field of its state or None); each is called as state, sig = stage(ctx, state, sp, sig)
-CYCLE = ((physics.read, "d"), (faults.step, "faults"), (humans.step, "humans"), (sensing.step, "sensing"), (factors.step, None),
-         (modes.step, "mode"), (stiffness.step, None), (tank.apply, "tank"), (ctl.step, "controller"),
+CYCLE = ((physics.read, "d"), (faults.step, "faults"), (humans.step, "humans"), (sensing.step, "sensing"),
+         (factors.step, None), (modes.step, "mode"), (stiffness.step, None), (tank.apply, "tank"), (ctl.step, "controller"),
          (tank.inject, "tank"), (robot.step, "robot"), (physics.step, "d"), (sensing.observe, "sensing"),
          (tank.settle, "tank"))
 # The stages' inits in the same order: state, sig = init(ctx, sp, sig)
-INIT = ((physics.init, "d"), (faults.init, "faults"), (humans.init, "humans"), (sensing.init, "sensing"), (factors.init, None),
-        (modes.init, "mode"), (stiffness.init, None), (tank.init, "tank"), (ctl.init, "controller"),
+INIT = ((physics.init, "d"), (faults.init, "faults"), (humans.init, "humans"), (sensing.init, "sensing"),
+        (factors.init, None), (modes.init, "mode"), (stiffness.init, None), (tank.init, "tank"), (ctl.init, "controller"),
         (robot.init, "robot"))
 
 
@@ -162,6 +162,7 @@ class Trajectory(NamedTuple):
     neck_over_cycles: Count  # (T, 4) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
     reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
     fault_cycles: Count  # (T, 5) cycles with each fault on (FAULT_FLAGS order)
+    misses_peak: Peak  # (T,) int32 the longest run of lost torque commands so far in the window
 
 
 FAULT_FLAGS = ("ft_dropout", "ft_spike", "cmd_lost", "cam_loss", "cam_ghost")  # Trajectory.fault_cycles' columns
@@ -267,7 +268,7 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         books_gap=jnp.abs(books.residual) - books.tol, passivity_tol=books.tol,
         neck_f_peak=y.f_neck, neck_over_cycles=count(neck_over),
         reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)),
-        fault_cycles=count(jnp.stack([getattr(sig.fault, n) for n in FAULT_FLAGS])))
+        fault_cycles=count(jnp.stack([getattr(sig.fault, n) for n in FAULT_FLAGS])), misses_peak=sig.sent.misses)
 
 
 def _signals(k: jax.Array, dt: float, key: jax.Array, sc: Scenario, mx_sim) -> Signals:

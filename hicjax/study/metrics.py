@@ -12,7 +12,8 @@ import numpy as np
 from hicjax.core.config import Config
 from hicjax.control import modes
 from hicjax.control.robot import TAU_RATE_STOP
-from hicjax.cycle.rollout import CONFOUND_S, Trajectory
+from hicjax.cycle.rollout import CONFOUND_S, FAULT_FLAGS, Trajectory
+from hicjax.sim.faults import FRANKA_MISSES_STOP
 from hicjax.study.statistics import mean_interval
 
 # ISO/TS 15066:2016, Annex A, Table A.2: maximum permissible quasi-static contact forces by body region
@@ -64,10 +65,13 @@ METRICS = {  # name: (unit, definition)
                                "|Δτ_d,raw| / dt, before the robot interface's rate limiter"),
     "would_stop": ("bool", f"the raw command's rate without gravity exceeded {TAU_RATE_STOP:g} N m/s on some joint in "
                            "some cycle: a real Panda without the rate limiter would have stopped (controller_torque_"
-                           "discontinuity)"),
+                           f"discontinuity); or {FRANKA_MISSES_STOP} torque commands in a row were lost "
+                           "(communication_constraints_violation; faults.cmd_*)"),
     "would_stop_cycles": ("1", "cycles in which the raw command's rate exceeded the limit"),
     "would_stop_time": ("s", "the time of the first such cycle (NaN when none)"),
     "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in the rollout (NaN without a stop)"),
+    "command_lost_run": ("1", "the longest run of consecutive lost torque commands (faults.cmd_*; 0 without)"),
+    **{f"fault_{n}_time": ("s", f"time with the fault {n} on (sim/faults.py; 0 without faults)") for n in FAULT_FLAGS},
     "dq_ratio_peak": ("1", "largest |q̇_j| / robot.dq_max_j (> 1: a joint-velocity limit excursion)"),
     "dq_over_time": ("s", "time with some |q̇_j| above robot.dq_max_j"),
     "q_excursion": ("rad", "largest excursion of a joint beyond its range (0 when inside)"),
@@ -107,7 +111,8 @@ METRICS = {  # name: (unit, definition)
                        "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }
 METRIC_NAMES = tuple(METRICS)
-EVENTS = ("raw_rate_peak", "would_stop", "would_stop_cycles", "would_stop_time", "would_stop_joint", "dq_ratio_peak",
+EVENTS = ("raw_rate_peak", "would_stop", "would_stop_cycles", "would_stop_time", "would_stop_joint", "command_lost_run",
+          *(f"fault_{n}_time" for n in FAULT_FLAGS), "dq_ratio_peak",
           "dq_over_time", "q_excursion", "reflex_tau_ratio_peak", "reflex_tau_time", "reflex_force_peak",
           "reflex_force_time", "transitions", *(f"time_{m}" for m in modes.MODE_NAMES))  # kept when a rollout fails
 
@@ -190,6 +195,8 @@ def _robot_events(tr: Trajectory, dt: float) -> dict:
         "reflex_tau_ratio_peak": float(np.max(tr.reflex_tau_peak)),
         "reflex_tau_time": float(np.sum(tr.reflex_tau_cycles) * dt),
         "reflex_force_peak": float(np.max(tr.f_ext_peak)), "reflex_force_time": float(np.sum(tr.reflex_force_cycles) * dt),
+        "command_lost_run": int(np.max(tr.misses_peak)),
+        **{f"fault_{n}_time": float(np.sum(np.asarray(tr.fault_cycles)[:, j]) * dt) for j, n in enumerate(FAULT_FLAGS)},
         "tau_rate_peak": float(np.max(tr.tau_rate_peak)), "tau_rate_over": float(np.sum(tr.rate_over_cycles) * dt),
         "transition_tau_jump": float(np.max(tr.tau_jump_peak)), "saturation_time": float(np.sum(tr.sat_cycles) * dt),
     }

@@ -9,6 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hicjax.control import modes
+from hicjax.cycle.rollout import FAULT_FLAGS
 
 MODE_COLORS = ("#b7e4b0", "#f4a6a6", "#fbe29a", "#a9c8f5", "#f7c6e0", "#c9b3f0")  # waiting green, scanning red,
 # recovery yellow, guiding blue (as in the paper's Fig. of experiment 1), avoiding pink, contacting purple
@@ -38,7 +39,17 @@ def rollout_figure(tr, path: str, kind: str = "experiment1", title: str = "", ta
                 ("$a_n$", a[:, 3]), ("$a_b$", a[:, 4]),
                 ("$q_1$, $x_{2d}$ [rad]", np.stack([q1, q1 - np.asarray(tr.x2_err)], axis=1)),
                 ("clearance [m]", np.minimum(np.asarray(tr.clearance), 0.5))]
-    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 1.25 * len(rows) + 1.1), sharex=True)
+    faults = np.asarray(getattr(tr, "fault_cycles", np.zeros((len(t), 0)))) > 0
+    n_rows = len(rows) + bool(faults.any())
+    fig, axes = plt.subplots(n_rows, 1, figsize=(7, 1.25 * n_rows + 1.1), sharex=True)
+    if faults.any():  # the faults' windows, one line each (the flags of rollout.FAULT_FLAGS)
+        ax = axes[-1]
+        for j, name in enumerate(FAULT_FLAGS):
+            ax.fill_between(t, j - 0.4, j + 0.4, where=faults[:, j], color="k", step="post", lw=0)
+        ax.set_yticks(range(len(FAULT_FLAGS)), [n.replace("_", " ") for n in FAULT_FLAGS], fontsize=6)
+        ax.set_ylim(-0.6, len(FAULT_FLAGS) - 0.4)
+        ax.set_ylabel("faults", fontsize=8)
+        ax.tick_params(labelsize=7)
     for ax, (label, y) in zip(axes, rows):
         _mode_bands(ax, t, mode)
         ax.plot(t, y, lw=1)

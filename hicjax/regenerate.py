@@ -1,0 +1,155 @@
+"""Generated regions of the Markdown documents: the tables of cited measurements, written from the raw files
+under docs/runs/ instead of typed, so that a number cannot drift from its data.
+
+A region is marked in the Markdown by an opening comment naming its generator and its arguments and a closing
+one::
+
+    <!-- generated: contest docs/runs/2026-12-21-h100/tune_gpu-evaluation.json -->
+    | … the table … |
+    <!-- end generated -->
+
+``hicjax report --update FILE …`` rewrites every region of the files from its generator (``GENERATORS``);
+``--check`` only says which regions differ from what their files give (tests/test_regenerate.py runs it on
+README.md and docs/results.md).  The text around the regions stays written by hand.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+
+import numpy as np
+from scipy import stats as st
+
+from hicjax.core.helpers import atomic_write, read_csv
+from hicjax.study.statistics import paired
+from hicjax.tuning.objective import FORCE_TOL
+from hicjax.tuning.tune import correct_for_methods
+
+REGION = re.compile(r"(<!-- generated: (?P<spec>[^>]*?) -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
+
+
+def _num(x: float, digits: int = 3) -> str:
+    """A number with ``digits`` significant digits, a minus sign, thousands separated."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "—"
+    if abs(x) >= 1000:
+        return f"{x:,.0f}".replace("-", "−")
+    return f"{x:.{digits}g}".replace("-", "−")
+
+
+def _signed(x: float, digits: int = 3) -> str:
+    return ("+" if x >= 0 else "") + _num(x, digits)
+
+
+def _interval(mean: float, lo: float, hi: float, digits: int = 3) -> str:
+    return f"{_signed(mean, digits)} [{_signed(lo, digits)}, {_signed(hi, digits)}]"
+
+
+def contest(path: str) -> str:
+    """The held-out table of a tuning contest (a tuning directory's evaluation.json): each method's objective,
+    its paired difference to the base config uncorrected and corrected for the methods compared (bold where the
+    interval excludes zero), the hard-limit events, the RMS scan-force error (FORCE_TOL √term), the null-space
+    leakage term, the tuned values and the training env-steps."""
+    with open(path) as fh:
+        ev = json.load(fh)
+    rows = ev["rows"] if "p_holm" in ev["rows"][0] else correct_for_methods(ev["rows"])
+    params = [k for k in rows[0] if k.startswith(("controller.", "factors.", "thresholds.", "modes."))]
+    units = ev.get("units", {})
+    head = ["candidate", "held-out objective (95 % CI)", "− base, paired (95 % CI)",
+            f"− base, corrected for {len(rows) - 1} methods (Holm p)", "force-limit / stop / joint-limit events",
+            "RMS scan-force error [N]", "null-space leakage term",
+            *(f"{k} [{units[k]}]" if units.get(k) else k for k in params), "training env-steps"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for i, r in enumerate(rows):
+        ci = r["objective_ci95"]
+        bold = lambda text, on: f"**{text}**" if on else text
+        diff = "—" if i == 0 else bold(_interval(r["diff_mean"], *r["diff_ci95"]), r["excludes_zero"])
+        corr = "—" if i == 0 else bold(_interval(r["diff_mean"], *r["diff_ci_corrected"]) + f" ({r['p_holm']:.2g})",
+                                       r["excludes_zero_corrected"])
+        cells = [r["candidate"], f"{_num(r['objective_mean'], 4)} [{_num(ci[0])}, {_num(ci[1])}]", diff, corr,
+                 f"{r['ev_force']} / {r['ev_stop']} / {r['ev_joint']}",
+                 _num(FORCE_TOL * math.sqrt(r["term_force_err"])), _num(r["term_null_leakage"], 2),
+                 *(_num(r[k], 4) for k in params),
+                 "—" if i == 0 else f"{r['train_env_steps'] / 1e6:.1f} M"]
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+def _wilson(k: int, n: int) -> tuple[float, float]:
+    ci = st.binomtest(k, n).proportion_ci(0.95, method="wilson")
+    return ci.low, ci.high
+
+
+def acceptance(path: str, base: str, other: str) -> str:
+    """The safety acceptance of ``other`` against ``base`` (two variants of a sweep's rollouts.csv, .xz or not,
+    paired on the same scenarios): per variant the rollouts, failures, would-stop rollouts (Wilson 95 %), the
+    controller's 20 N crossings (rollouts, the longest), passive and books closed, the largest passivity
+    tolerance; paired differences of the RMS scan-force error, the neck's peak force and scan completion."""
+    rows = read_csv(path)
+    by = {v: {r["rollout"]: r for r in rows if r["variant"] == v} for v in (base, other)}
+    common = sorted(set(by[base]) & set(by[other]))
+    col = lambda v, k: np.array([float(by[v][i][k]) if by[v][i][k] != "" else np.nan for i in common])
+    n = len(common)
+    lines = [f"| {n:,} rollouts per variant, paired | `{base}` | `{other}` |", "|---|---|---|"]
+
+    def rate(v, k):
+        c = int(np.nansum(col(v, k) > 0))
+        lo, hi = _wilson(c, n)
+        return f"{c} ({100 * c / n:.3g} % [{100 * lo:.2g}, {100 * hi:.2g}])"
+
+    ctrl = lambda v: col(v, "neck_over_controller")
+    per = {
+        "failed": lambda v: str(int(np.nansum(col(v, "failed")))),
+        "would stop a Panda (Wilson 95 %)": lambda v: rate(v, "would_stop"),
+        "the controller's 20 N crossings (Wilson 95 %)": lambda v: rate(v, "neck_over_controller"),
+        "its longest crossing [ms]": lambda v: _num(1e3 * float(np.nanmax(ctrl(v)))),
+        "passive and books closed": lambda v: f"{int(np.nansum(col(v, 'passive') * col(v, 'books_closed')))}",
+        "largest passivity tolerance [mJ]": lambda v: _num(1e3 * float(np.nanmax(col(v, "passivity_tol")))),
+    }
+    lines += [f"| {name} | {f(base)} | {f(other)} |" for name, f in per.items()]
+    for key, label, scale in (("scan_force_rms_err", "RMS scan-force error [N]", 1.0),
+                              ("neck_force_peak", "neck's peak force [N]", 1.0),
+                              ("scan_complete", "scan complete [%]", 100.0)):
+        a, b = scale * col(base, key), scale * col(other, key)
+        d = paired(a, b)
+        lines.append(f"| {label}: mean; `{other}` − `{base}`, paired (95 % CI, n = {d['n']:,}) | "
+                     f"{_num(float(np.nanmean(a)))} | {_num(float(np.nanmean(b)))}; "
+                     f"{_interval(d['mean'], *d['ci95'])} |")
+    return "\n".join(lines) + "\n"
+
+
+GENERATORS = {"contest": contest, "acceptance": acceptance}
+
+
+def _generate(spec: str, root: str) -> str:
+    name, *args = spec.split()
+    if name not in GENERATORS:
+        raise ValueError(f"generated region '{spec}': unknown generator {name!r}, one of {list(GENERATORS)}")
+    args = [os.path.join(root, a) if i == 0 else a for i, a in enumerate(args)]
+    if not os.path.exists(args[0]):
+        raise FileNotFoundError(f"generated region '{spec}': {args[0]!r} does not exist")
+    return GENERATORS[name](*args)
+
+
+def update(paths: list[str], check: bool = False, root: str = ".") -> list[str]:
+    """Rewrites every generated region of the Markdown files ``paths`` (file arguments relative to ``root``,
+    the repository); with ``check`` writes nothing.  Returns the regions that were (or would be) changed, as
+    'FILE: SPEC'."""
+    changed = []
+    for path in paths:
+        with open(path) as fh:
+            text = fh.read()
+
+        def repl(m):
+            body = _generate(m["spec"], root)
+            if body != m["body"]:
+                changed.append(f"{path}: {m['spec']}")
+            return m.group(1) + body + m.group(4)
+
+        new = REGION.sub(repl, text)
+        if new != text and not check:
+            atomic_write(path, new)
+    return changed

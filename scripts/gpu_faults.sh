@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# sweeps/faults.yaml on one GPU (10 variants × 10,240 rollouts of 12 s), resumable across calls: each call resumes
+# the sweep directory it is given back as runs/gpu-faults.tgz (carry it with .whl) and stops inside its limit, so
+#   bash scripts/gpu_faults.sh        # as often as it takes; $OUT/faults.txt says "done" when every point is in
+# writes $OUT/faults.tgz (the sweep directory: rollouts.csv with every rollout's scenario, points.csv,
+# paired.csv, the spec and its log).  FAULT_ROLLOUTS=N for another size.
+set -uo pipefail
+source scripts/gpu_env.sh
+work=/tmp/hicjax-faults
+mkdir -p "$work"
+if [ ! -d "$work/faults" ] && [ -f runs/gpu-faults.tgz ]; then tar -xzf runs/gpu-faults.tgz -C "$work"; fi
+timeout -s INT "${FAULT_LIMIT:-540}" python3 -m hicjax.cli sweep sweeps/faults.yaml --out "$work/faults" \
+  --rollouts "${FAULT_ROLLOUTS:-10240}" --json > "$work/faults-summary.json" 2>> "$work/faults.log"
+rc=$?
+cp "$work/faults.log" "$work/faults/sweep.log" 2>/dev/null
+[ $rc = 0 ] && mv "$work/faults-summary.json" "$work/faults/summary-cli.json"
+tar -czf "$OUT/faults.tgz" -C "$work" faults
+echo "faults: $([ $rc = 0 ] && echo done || echo "to resume (rc $rc)")" | tee "$OUT/faults.txt"
+grep -v Warning "$work/faults.log" | tail -5

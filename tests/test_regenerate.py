@@ -1,0 +1,26 @@
+"""The generated regions of README.md and docs/results.md are what their raw files under docs/runs/ give
+(hicjax report --check), and a deliberate edit of one cited number inside a region is caught."""
+
+import os
+import shutil
+
+from hicjax import regenerate
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+DOCS = [os.path.join(ROOT, "README.md"), os.path.join(ROOT, "docs", "results.md")]
+
+
+def test_every_generated_region_is_what_its_raw_tables_give_and_an_edit_is_caught(tmp_path):
+    assert regenerate.update(DOCS, check=True, root=ROOT) == [], (
+        "a generated region is stale: hicjax report --update README.md docs/results.md")
+    edited = tmp_path / "results.md"
+    shutil.copyfile(DOCS[1], edited)
+    text = edited.read_text()
+    cited = "| base config | 1.434 [1.25, 1.62] |"
+    assert text.count(cited) == 1, "the base config's held-out objective, in the contest's region"
+    edited.write_text(text.replace(cited, "| base config | 1.433 [1.25, 1.62] |"))
+    (changed,) = regenerate.update([str(edited)], check=True, root=ROOT)
+    assert "contest docs/runs/2026-12-21-h100/tune_gpu-evaluation.json" in changed
+    assert "1.433 [1.25" in edited.read_text(), "check writes nothing"
+    regenerate.update([str(edited)], root=ROOT)
+    assert regenerate.update([str(edited)], check=True, root=ROOT) == []
