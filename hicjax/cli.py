@@ -306,9 +306,8 @@ def _parser() -> argparse.ArgumentParser:
                     "resume)")
     p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
     p.add_argument("--no-search", action="store_true", help="skip the random, grid and CMA-ES baselines")
-    p.add_argument("--replicate", type=nonnegative_int, default=0, metavar="K",
-                   help="replicate K of the contest: other training and validation streams, the same held-out "
-                        "scenarios (default directory runs/tune-NAME-rK)")
+    p.add_argument("--replicate", type=nonnegative_int, default=0, metavar="K", help="replicate K of the contest: "
+                   "other training and validation streams, the same held-out scenarios (runs/tune-NAME-rK)")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("gradcheck", help="pathwise gradient of a tuning spec against finite differences, per batch size")
     p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune.yaml")

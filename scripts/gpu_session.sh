@@ -1,9 +1,17 @@
 #!/usr/bin/env bash
-# What one GPU lease measures, in the order that matters, each part tee'd to $OUT as it finishes:
+# The GPU work still to do, in the order that matters (one 10-minute call each line; carry .whl and the
+# runs/gpu-*.tgz the earlier calls of the same script returned):
+#   bash scripts/gpu_safety_study.sh acceptance 20261226   # the landing controller's acceptance, paired with
+#                                                          #   "previous", then sweeps/landing.yaml
+#   bash scripts/gpu_safety_study.sh study                 # every variant of sweeps/study.yaml ×1,024
+#   bash scripts/gpu_faults.sh                             # sweeps/faults.yaml ×10,240 per variant (resumes)
+#   bash scripts/gpu_contest.sh                            # tune_gpu at 3 replicates, tune_quality, tune_comfort
+#   bash scripts/gpu_perf.sh                               # the bench, the sweep kind included
+#   bash scripts/gpu_warp.sh                               # MuJoCo Warp against the JAX physics (its wheel in parts)
+# and the older parts of this script:
 #   bash scripts/gpu_session.sh safety   # the default mix ×10,240, then every study variant ×1,024
 #   bash scripts/gpu_session.sh tune     # sweeps/tune.yaml end to end (scripts/gpu_tune.sh tune)
 #   bash scripts/gpu_session.sh rest     # gradient quality, then the bench at the tuning and sweep batches
-#   bash scripts/gpu_warp.sh             # MuJoCo Warp against the JAX physics (its wheel comes in three parts)
 set -uo pipefail
 part=${1:?usage: gpu_session.sh safety|tune|rest}
 export OUT=${OUT:-runs/gpu}

@@ -4,14 +4,15 @@ A wrist F/T sensor drops packets (its reading frozen at the last one, or zero), 
 and spikes for a cycle; Franka's interface loses torque commands (the robot then holds the last torque it
 received, and stops after FRANKA_MISSES_STOP in a row); the camera that tracks the doctor's hands loses frames
 or reports a hand where there is none; the joint torques the external-torque observer reads carry noise and a
-bias.  Every rate is 0 by default (``config.FaultsCfg``): then nothing here changes a rollout.
+bias.  Every rate is 0 by default (``sections.FaultsCfg``): then nothing here changes a rollout.
 
 The schedule of a rollout (``Schedule``) is drawn once from its sensor-noise key (``fault_key``), so the same
 scenario with and without faults is a paired comparison: the scenario, the model variation and the sensor noise
-are the same draws.  Each windowed fault (``KINDS``) has up to config.FAULT_EPISODES_MAX episodes, their number
-Poisson with the configured rate over the rollout's length, their onsets uniform over its cycles and their
-durations uniform in the configured range, rounded to whole cycles (a spike lasts one cycle).  ``step`` gives the cycle's ``Faults`` signal, which
-sensing (the F/T reading, the camera, the observer's torque) and the robot interface (a lost command) apply.
+are the same draws.  Each windowed fault (``KINDS``) has up to sections.FAULT_EPISODES_MAX episodes, their
+number Poisson with the configured rate over the rollout's length, their onsets uniform over its cycles and their
+durations uniform in the configured range, rounded to whole cycles (a spike lasts one cycle).  ``step`` gives
+the cycle's ``Faults`` signal, which sensing (the F/T reading, the camera, the observer's torque) and the robot
+interface (a lost command) apply.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hicjax.core.config import FAULT_EPISODES_MAX
+from hicjax.core.sections import FAULT_EPISODES_MAX
 from hicjax.core.signals import Context, Faults, Signals
 
 KINDS = ("ft_dropout", "ft_spike", "cmd_burst", "cam_loss", "cam_ghost")  # the windowed faults, Schedule's rows
@@ -31,7 +32,7 @@ _TAG = 0x0FA17  # fault_key's fold: no other draw of a rollout uses it
 
 
 class FaultParams(NamedTuple):
-    """Traced fault parameters (config.FaultsCfg, same names and units): rates [1/min], durations (2,) [s]
+    """Traced fault parameters (sections.FaultsCfg, same names and units): rates [1/min], durations (2,) [s]
     ranges, sizes."""
 
     ft_dropout_rate: jax.Array
@@ -56,9 +57,9 @@ class FaultParams(NamedTuple):
 class Schedule(NamedTuple):
     """One rollout's faults: k0, k1 (len(KINDS), FAULT_EPISODES_MAX) int32 each episode's window of control cycles
     [k0, k1), at least one cycle (k1 = k0 for an episode that is not drawn; counted in whole cycles, as the
-    camera's timing is, so that no float rounding moves a window by a cycle); zero (FAULT_EPISODES_MAX,) bool, the F/T dropout reads zero (else the last
-    reading); spike (FAULT_EPISODES_MAX, 3) each spike's force [N] in the F/T frame; drift (3,) the F/T force
-    bias's rate [N/s]; tau_bias (7,) the observer's torque bias [N m]."""
+    camera's timing is, so that no float rounding moves a window by a cycle); zero (FAULT_EPISODES_MAX,) bool,
+    the F/T dropout reads zero (else the last reading); spike (FAULT_EPISODES_MAX, 3) each spike's force [N] in
+    the F/T frame; drift (3,) the F/T force bias's rate [N/s]; tau_bias (7,) the observer's torque bias [N m]."""
 
     k0: jax.Array
     k1: jax.Array

@@ -305,10 +305,9 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
     by_name = {r["candidate"]: r for r in evaluate(tu, cands, strategy=strategy, log=log)}
     train = {"gradient": res["env_steps"], **{m: s["env_steps"] for m, s in searches.items()}}
     rows = [{**by_name["base config"], "shipped": False, "train_env_steps": 0}]
-    for name, (m, b) in bests.items():  # a method that ships nothing stands at the base config's numbers
-        r = by_name.get(name) or {**by_name["base config"], "candidate": f"{name} (= base config)"}
-        rows.append({**r, "shipped": shipped(b), "train_env_steps": train[m]})
-    rows = correct_for_methods(rows)
+    rows = correct_for_methods(rows + [  # a method that ships nothing stands at the base config's numbers
+        {**(by_name.get(name) or {**by_name["base config"], "candidate": f"{name} (= base config)"}),
+         "shipped": shipped(b), "train_env_steps": train[m]} for name, (m, b) in bests.items()])
     units = {**tu.column_units(), "train_env_steps": "env-steps"}
     table = tables.evaluation_table(rows, units)
     budget = res["env_steps"]
@@ -317,9 +316,8 @@ def tune_and_compare(tu: Tune, out: str, *, search: bool = True, evaluate_: bool
              f"{budget:,} simulated env-steps, the gradient's ({tu.steps} steps × {tu.batch} scenarios), and every "
              f"other method's within one of its generations (train_env_steps); each method ships its best candidate "
              f"on validation ({tu.val_rollouts} scenarios, seed {tu.val_seed}, {len(res['validations']) - 1} "
-             f"checkpoints), the base config included: shipped = false where none beat it.  This table reports "
-             f"and never picks.  With {len(rows) - 1} methods compared to the base config, the corrected column is "
-             f"Bonferroni's interval (95 % family-wise) with Holm's adjusted p; bold where it excludes zero.\n", table, "",
+             f"checkpoints), the base config included: shipped = false where none beat it.  This table reports, never "
+             f"picks; corrected for the {len(rows) - 1} methods: Bonferroni's interval, Holm's p.\n", table, "",
              "| method | wall [s] | env-steps to half the best gain |", "|---|---|---|"]
     lines += [f"| {m} | {walls.get(m, float('nan')):.1f} | {half[m] if half[m] is not None else 'never'} |" for m in curves]
     vs_grad, vs_lines = _versus_gradient(rows)
