@@ -28,6 +28,7 @@ def replay(rec: dict, show: Callable[[np.ndarray, np.ndarray, str], bool], *, sp
     one second of simulated time takes 1/``speed`` s; ``loops`` passes over the recording (None: until ``show``
     returns False).  Returns the number of frames shown."""
     t = np.asarray(rec["t"], float)
+    faults = rec.get("fault_cycles")  # (T, len(FAULT_FLAGS)) where the run recorded faults
     shown, passes = 0, 0
     while loops is None or passes < loops:
         start = clock()
@@ -35,7 +36,7 @@ def replay(rec: dict, show: Callable[[np.ndarray, np.ndarray, str], bool], *, sp
             wait = (t[i] - t[0]) / speed - (clock() - start)
             if wait > 0:
                 sleep(wait)
-            text = caption(rec["t"][i], rec["mode"][i], rec["f_z"][i], rec["fault_cycles"][i])
+            text = caption(rec["t"][i], rec["mode"][i], rec["f_z"][i], faults[i] if faults is not None else ())
             if not show(rec["qpos"][i], rec["mocap_pos"][i], text):
                 return shown
             shown += 1

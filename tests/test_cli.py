@@ -221,6 +221,11 @@ def test_viewer_replay_paces_and_captions_every_window():
     assert sum(slept) == pytest.approx(2 * 0.04 / 0.5), "one pass of 0.04 s simulated takes 0.08 s at half speed"
     stop = lambda qpos, mocap, text: float(qpos[0]) < 2
     assert view.replay(rec, stop, sleep=lambda s: None, clock=lambda: 0.0) == 2, "closing the window ends it"
+    shown.clear()
+    faults = np.zeros((5, 5), int)
+    faults[3, 2] = 4  # a lost command in window 3
+    view.replay({**rec, "fault_cycles": faults}, show, sleep=lambda s: None, clock=lambda: 0.0)
+    assert "FAULT: cmd lost" in shown[3][1] and "FAULT" not in shown[2][1]
 
 
 def test_view_without_a_display_points_to_render(tmp_path, monkeypatch, capsys):
