@@ -28,7 +28,10 @@ from hicjax.study.statistics import paired
 from hicjax.tuning.objective import FORCE_TOL
 from hicjax.tuning.tune import correct_for_methods
 
-REGION = re.compile(r"(<!-- generated: (?P<spec>[^>]*?) -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
+# a body never spans another region's opening: a missing end marker is an error (``update``), not a merge
+REGION = re.compile(r"(<!-- generated: (?P<spec>[^>]*?) -->\n)(?P<body>(?:(?!<!-- generated:).)*?)"
+                    r"(<!-- end generated -->)", re.S)
+OPENING = "<!-- generated:"
 
 
 def _num(x: float, digits: int = 3) -> str:
@@ -67,7 +70,8 @@ def contest(path: str) -> str:
         ci = r["objective_ci95"]
         bold = lambda text, on: f"**{text}**" if on else text
         diff = "—" if i == 0 else bold(_interval(r["diff_mean"], *r["diff_ci95"]), r["excludes_zero"])
-        corr = "—" if i == 0 else bold(_interval(r["diff_mean"], *r["diff_ci_corrected"]) + f" ({r['p_holm']:.2g})",
+        holm = f" ({r['p_holm']:.2g})" if r.get("p_holm") is not None else ""
+        corr = "—" if i == 0 else bold(_interval(r["diff_mean"], *r["diff_ci_corrected"]) + holm,
                                        r["excludes_zero_corrected"])
         cells = [r["candidate"], f"{_num(r['objective_mean'], 4)} [{_num(ci[0])}, {_num(ci[1])}]", diff, corr,
                  f"{r['ev_force']} / {r['ev_stop']} / {r['ev_joint']}",
@@ -105,7 +109,8 @@ def acceptance(path: str, base: str, other: str) -> str:
         "failed": lambda v: str(int(np.nansum(col(v, "failed")))),
         "would stop a Panda (Wilson 95 %)": lambda v: rate(v, "would_stop"),
         "the controller's 20 N crossings (Wilson 95 %)": lambda v: rate(v, "neck_over_controller"),
-        "its longest crossing [ms]": lambda v: _num(1e3 * float(np.nanmax(ctrl(v)))),
+        "most controller-attributed time over the limit in one rollout [ms]":
+            lambda v: _num(1e3 * float(np.nanmax(ctrl(v)))),
         "passive and books closed": lambda v: f"{int(np.nansum(col(v, 'passive') * col(v, 'books_closed')))}",
         "largest passivity tolerance [mJ]": lambda v: _num(1e3 * float(np.nanmax(col(v, "passivity_tol")))),
     }
@@ -150,6 +155,9 @@ def update(paths: list[str], check: bool = False, root: str = ".") -> list[str]:
             return m.group(1) + body + m.group(4)
 
         new = REGION.sub(repl, text)
+        if len(REGION.findall(text)) != text.count(OPENING):
+            raise ValueError(f"{path}: a generated region's opening '{OPENING} …' has no '<!-- end generated -->' "
+                             f"before the next region (or is malformed); close it")
         if new != text and not check:
             atomic_write(path, new)
     return changed

@@ -65,15 +65,18 @@ def main(argv=None) -> int:
             rows = json.load(fh)["rows"]
         rows = rows if "p_holm" in rows[0] else tune.correct_for_methods(rows)
         by_name = {r["candidate"]: r for r in rows}
-        name = next((n for n in by_name if n == f"{method} search" or (method == "gradient" and n.startswith("gradient"))),
-                    None)
+        name = next((n for n in by_name
+                     if n == f"{method} search" or (method == "gradient" and n.startswith("gradient"))), None)
         if name:
             r, lo, hi = by_name[name], *by_name[name]["diff_ci_corrected"]
+            holm = "—" if r.get("p_holm") is None else f"{r['p_holm']:.3g}"
             print(f"held-out: objective {r['objective_mean']:.5g}, paired difference {r['diff_mean']:+.4g} "
                   f"[{r['diff_ci95'][0]:+.4g}, {r['diff_ci95'][1]:+.4g}], corrected for {len(rows) - 1} methods "
-                  f"[{lo:+.4g}, {hi:+.4g}] (Holm p {r['p_holm']:.3g}), events "
+                  f"[{lo:+.4g}, {hi:+.4g}] (Holm p {holm}), events "
                   + ", ".join(f"{k} {r[k]} (base {rows[0][k]})" for k in objective.EVENTS))
             refusals = selection.held_out_refusals(rows, name)
+        else:
+            refusals = [f"evaluation.json has no row of the picked method {method!r}"]
     print("held-out rule: " + ("may ship (then the 12 s acceptance and the widened model)" if not refusals
                                else "nothing ships: " + "; ".join(refusals)))
     if a.config:

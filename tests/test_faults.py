@@ -138,7 +138,7 @@ def paired_rollouts():
              "faults.ft_drift": 30.0}
     pl = plan.make_plan(cfg)
     sp_faulty = plan.study_params(config.load(None, {**over, **rates}), pl.scene)
-    b = pl.batch(1, 6)  # a seed whose schedule has every windowed fault, the first dropout at cycle 68
+    b = pl.batch(1, 4)  # a seed whose schedule has every windowed fault, the first dropout at cycle 68
     sc, var, key = jax.tree_util.tree_map(lambda x: x[0], (b.scenarios, b.variations, b.keys))
     run = jax.jit(pl.rollout)
     sp_dropout = plan.study_params(config.load(None, {**over, **{k: v for k, v in rates.items()
@@ -146,7 +146,8 @@ def paired_rollouts():
     _, clean = run(pl.params, sc, var, key)
     _, faulty = run(sp_faulty, sc, var, key)
     _, dropout = run(sp_dropout, sc, var, key)
-    sched = faults.draw(faults.fault_key(key), sp_faulty.faults, pl.spec.steps * pl.spec.dt, pl.spec.dt)
+    sched = faults.draw(jax.random.split(faults.fault_key(key))[0], sp_faulty.faults, pl.spec.steps * pl.spec.dt,
+                        pl.spec.dt)
     return pl, clean, faulty, dropout, sched
 
 
@@ -179,11 +180,11 @@ def test_each_drawn_episode_is_recorded_exactly_when_it_is_on_and_nothing_change
 def test_a_lost_command_holds_the_torque_in_the_rollout(paired_rollouts):
     pl, clean, faulty, dropout, s = paired_rollouts
     lost = np.asarray(faulty.fault_cycles)[:, FAULT_FLAGS.index("cmd_lost")] > 0
-    tau = np.asarray(faulty.tau)
-    k = np.flatnonzero(lost[1:]) + 1
-    np.testing.assert_array_equal(tau[k], tau[k - 1])
-    assert not np.array_equal(tau[~lost][1:], tau[~lost][:-1]), "between them the torque moves"
-    assert np.all(np.isfinite(tau))
+    rate = np.asarray(faulty.tau_rate_peak)  # stride 1: |Δτ_d| / dt of the user command the robot holds
+    assert lost[1:].sum() >= 3, "the constructed bursts lose commands"
+    np.testing.assert_array_equal(rate[1:][lost[1:]], 0.0)
+    assert np.all(rate[1:][~lost[1:]] > 0.0), "between them the command moves"
+    assert np.all(np.isfinite(np.asarray(faulty.tau)))
 
 
 def test_the_figure_and_the_render_caption_show_the_faults(paired_rollouts, tmp_path):

@@ -13,6 +13,9 @@ DOCS = [os.path.join(ROOT, "README.md"), os.path.join(ROOT, "docs", "results.md"
 def test_every_generated_region_is_what_its_raw_tables_give_and_an_edit_is_caught(tmp_path):
     assert regenerate.update(DOCS, check=True, root=ROOT) == [], (
         "a generated region is stale: hicjax report --update README.md docs/results.md")
+    specs = [m["spec"] for m in regenerate.REGION.finditer(open(DOCS[1]).read())]
+    assert any(s.startswith("contest ") for s in specs) and any(s.startswith("acceptance ") for s in specs), (
+        "docs/results.md's cited tables stay generated")
     edited = tmp_path / "results.md"
     shutil.copyfile(DOCS[1], edited)
     text = edited.read_text()
@@ -24,3 +27,14 @@ def test_every_generated_region_is_what_its_raw_tables_give_and_an_edit_is_caugh
     assert "1.433 [1.25" in edited.read_text(), "check writes nothing"
     regenerate.update([str(edited)], root=ROOT)
     assert regenerate.update([str(edited)], check=True, root=ROOT) == []
+
+
+def test_a_region_without_its_end_is_refused_not_merged_with_the_next(tmp_path):
+    doc = tmp_path / "doc.md"
+    region = "<!-- generated: contest docs/runs/2026-12-21-h100/tune_gpu-evaluation.json -->\n"
+    doc.write_text(region + "old\n\nhand-written text\n" + region + "old\n<!-- end generated -->\n")
+    import pytest
+
+    with pytest.raises(ValueError, match="has no '<!-- end generated -->'"):
+        regenerate.update([str(doc)], root=ROOT)
+    assert "hand-written text" in doc.read_text()

@@ -549,7 +549,11 @@ def test_the_held_out_table_lets_ship_only_what_survives_the_correction_for_the_
     (tmp_path / "evaluation.json").write_text(json.dumps({"rows": rows}))
     out = tmp_path / "tuned.yaml"
     assert tv.main([spec_path, str(tmp_path), "--config", str(out)]) == 1 and not out.exists()
-    assert "nothing ships" in capsys.readouterr().out
+    assert "nothing ships: its objective's difference" in capsys.readouterr().out
+    rows[1]["candidate"], rows[4]["candidate"] = "a", "random search"  # now the pick is "d", far better
+    (tmp_path / "evaluation.json").write_text(json.dumps({"rows": rows}))
+    assert tv.main([spec_path, str(tmp_path), "--config", str(out)]) == 0 and out.exists()
+    assert "held-out rule passed" in out.read_text() and "may ship" in capsys.readouterr().out
 
 
 def test_a_resumed_search_refuses_scores_of_other_candidates(tmp_path):

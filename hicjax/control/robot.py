@@ -57,15 +57,18 @@ def init(ctx: Context, sp, sig: Signals) -> tuple[RobotState, Signals]:
 
 def step(ctx: Context, state: RobotState, sp, sig: Signals) -> tuple[RobotState, Signals]:
     """What the interface sends for the cycle's command (``limit``), gravity from the law's model.  A command
-    lost on its way (``sig.fault.cmd_lost``) never reaches the robot, which holds the last torque it received
-    (zero-order hold over the cycle); the next one that arrives is rate-checked against the last that did."""
-    new, sent = limit(state, sig.tau_raw, sig.dec.kin.g, sp.robot, ctx.tau_max, ctx.dt)
+    lost on its way (``sig.fault.cmd_lost``) never reaches the robot, which holds the last user command it
+    received (zero-order hold over the cycle) and adds its own gravity compensation at the current pose; the
+    next one that arrives is rate-checked against the last that did."""
+    g = sig.dec.kin.g
+    new, sent = limit(state, sig.tau_raw, g, sp.robot, ctx.tau_max, ctx.dt)
     lost = sig.fault.cmd_lost
     misses = jnp.where(lost, state.misses + 1, 0)
-    held = Sent(tau=state.tau, raw_rate=jnp.zeros_like(sent.raw_rate), saturation=jnp.zeros_like(sent.saturation),
+    tau_held, sat_held = saturate(g + state.tau_d, ctx.tau_max)
+    held = Sent(tau=tau_held, raw_rate=jnp.zeros_like(sent.raw_rate), saturation=sat_held,
                 jump=jnp.zeros_like(sent.jump), misses=misses)
     sent = jax.tree_util.tree_map(lambda a, b: jnp.where(lost, a, b), held, sent._replace(misses=misses))
-    new = jax.tree_util.tree_map(lambda a, b: jnp.where(lost, a, b), state._replace(misses=misses),
+    new = jax.tree_util.tree_map(lambda a, b: jnp.where(lost, a, b), state._replace(tau=tau_held, misses=misses),
                                  new._replace(misses=misses))
     return new, sig._replace(sent=sent)
 

@@ -28,7 +28,7 @@ from hicjax.core.signals import Context, Faults, Signals
 KINDS = ("ft_dropout", "ft_spike", "cmd_burst", "cam_loss", "cam_ghost")  # the windowed faults, Schedule's rows
 FRANKA_MISSES_STOP = 20  # consecutive lost command packets after which a Panda stops with
 #                          communication_constraints_violation (Polymetis troubleshooting, after Franka's FCI)
-_TAG = 0x0FA17  # fault_key's fold: no other draw of a rollout uses it
+_TAG = 2**31 - 7  # fault_key's fold of the noise key: sensing folds it with cycle indices, which never get there
 
 
 class FaultParams(NamedTuple):
@@ -70,7 +70,8 @@ class Schedule(NamedTuple):
 
 
 def fault_key(key: jax.Array) -> jax.Array:
-    """The faults' own key from a rollout's sensor-noise key."""
+    """The faults' own key from a rollout's sensor-noise key; its two halves (``split``) draw the schedule and
+    the per-cycle faults, so that no draw of one reuses the bits of the other."""
     return jax.random.fold_in(key, _TAG)
 
 
@@ -111,7 +112,7 @@ def active(s: Schedule, k: jax.Array, name: str) -> tuple[jax.Array, jax.Array]:
 
 def init(ctx: Context, sp, sig: Signals) -> tuple[Schedule, Signals]:
     """Draws the rollout's schedule; no fault before the first cycle."""
-    s = draw(fault_key(sig.key), sp.faults, ctx.rs.steps * ctx.dt, ctx.dt)
+    s = draw(jax.random.split(fault_key(sig.key))[0], sp.faults, ctx.rs.steps * ctx.dt, ctx.dt)
     return s, sig._replace(fault=_signal(s, sp.faults, sig.key, jnp.int32(-1), jnp.asarray(0.0)))
 
 
@@ -120,7 +121,8 @@ def _signal(s: Schedule, fp: FaultParams, key: jax.Array, k: jax.Array, t: jax.A
     dropout, which = active(s, k, "ft_dropout")
     spike, spikes = active(s, k, "ft_spike")
     burst, _ = active(s, k, "cmd_burst")
-    k_miss, k_tau = jax.random.split(jax.random.fold_in(fault_key(key), jnp.maximum(k, 0)))
+    per_cycle = jax.random.split(fault_key(key))[1]
+    k_miss, k_tau = jax.random.split(jax.random.fold_in(per_cycle, jnp.maximum(k, 0)))
     lost = burst | (jax.random.uniform(k_miss) < fp.cmd_miss)
     return Faults(ft_dropout=dropout, ft_zero=jnp.any(which & s.zero),
                   ft_bias=jnp.concatenate([s.drift * t, jnp.zeros(3)])

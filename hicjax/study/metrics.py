@@ -67,9 +67,11 @@ METRICS = {  # name: (unit, definition)
                            "some cycle: a real Panda without the rate limiter would have stopped (controller_torque_"
                            f"discontinuity); or {FRANKA_MISSES_STOP} torque commands in a row were lost "
                            "(communication_constraints_violation; faults.cmd_*)"),
-    "would_stop_cycles": ("1", "cycles in which the raw command's rate exceeded the limit"),
+    "would_stop_cycles": ("1", "cycles in which the raw command's rate exceeded the limit or the run of lost commands "
+                               "had reached the stop count"),
     "would_stop_time": ("s", "the time of the first such cycle (NaN when none)"),
-    "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in the rollout (NaN without a stop)"),
+    "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in the rollout (NaN without a stop; for a "
+                              "stop from lost commands alone it names no cause)"),
     "command_lost_run": ("1", "the longest run of consecutive lost torque commands (faults.cmd_*; 0 without)"),
     **{f"fault_{n}_time": ("s", f"time with the fault {n} on (sim/faults.py; 0 without faults)") for n in FAULT_FLAGS},
     "dq_ratio_peak": ("1", "largest |q̇_j| / robot.dq_max_j (> 1: a joint-velocity limit excursion)"),
