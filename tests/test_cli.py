@@ -224,7 +224,7 @@ def test_viewer_replay_paces_and_captions_every_window():
     shown.clear()
     faults = np.zeros((5, 5), int)
     faults[3, 2] = 4  # a lost command in window 3
-    view.replay({**rec, "fault_cycles": faults}, show, sleep=lambda s: None, clock=lambda: 0.0)
+    view.replay({**rec, "fault_cycles": faults}, show, sleep=lambda s: None, clock=lambda: 0.0, loops=1)
     assert "FAULT: cmd lost" in shown[3][1] and "FAULT" not in shown[2][1]
 
 
