@@ -126,16 +126,71 @@ def acceptance(path: str, base: str, other: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-GENERATORS = {"contest": contest, "acceptance": acceptance}
+# a line of ``hicjax bench``'s log (tables.bench_line): kind [physics], strategy, batch, rate, ratio, compile, memory
+BENCH_LINE = re.compile(r"^\s*(?P<kind>\S+(?: \[warp\])?)\s+(?P<strategy>loop|vmap) batch\s+(?P<batch>\d+):\s+"
+                        r"(?P<rate>[\d,]+) env-steps/s\s+ratio to bare\s+(?P<ratio>\S+)\s+compile\s+(?P<compile>[\d.]+) s"
+                        r"\s+(?P<mem>\S+) MiB\s*$")
+
+
+def bench_rows(path: str) -> list[dict]:
+    """The rows of one ``hicjax bench`` run: its --json file, or the rows its log printed (older runs kept only
+    the log)."""
+    if path.endswith(".json"):
+        with open(path) as fh:
+            return json.load(fh)
+    rows = []
+    with open(path) as fh:
+        for line in fh:
+            m = BENCH_LINE.match(line)
+            if m:
+                kind, warp = m["kind"].removesuffix(" [warp]"), m["kind"].endswith("[warp]")
+                rows.append({"kind": kind, "physics": "warp" if warp else "jax", "strategy": m["strategy"],
+                             "batch": int(m["batch"]), "env_steps_per_s": float(m["rate"].replace(",", "")),
+                             "ratio_to_bare": None if m["ratio"] == "—" else float(m["ratio"]),
+                             "compile_s": float(m["compile"]),
+                             "memory_bytes": None if m["mem"] == "—" else float(m["mem"]) * 2**20})
+    if not rows:
+        raise ValueError(f"{path}: no line of hicjax bench's rows in it")
+    return rows
+
+
+def bench(*paths: str) -> str:
+    """The rows of ``hicjax bench`` runs (``bench_rows`` of each file, in order) as one table."""
+    from hicjax.study.tables import bench_table
+
+    return bench_table([r for p in paths for r in bench_rows(p)]) + "\n"
+
+
+CHUNK_LINE = re.compile(r"^chunk (?P<i>\d+): (?P<n>\d+) rollouts simulated with their metrics (?P<s>[\d.]+) s after "
+                        r"their start \((?P<rate>[\d,]+) env-steps/s\)")
+
+
+def sweep_rates(*paths: str) -> str:
+    """The throughput of ``hicjax sweep`` runs, chunk by chunk, from their logs (sweep.log): rollouts, seconds
+    from the chunk's start to its metrics on the host, env-steps/s (the compile inside the first chunk's)."""
+    out = ["| sweep log | chunk | rollouts | s | env-steps/s |", "|---|---|---|---|---|"]
+    for path in paths:
+        with open(path) as fh:
+            found = [m for m in map(CHUNK_LINE.match, fh) if m]
+        if not found:
+            raise ValueError(f"{path}: no chunk line of hicjax sweep's log in it")
+        out += [f"| {os.path.basename(path)} | {m['i']} | {int(m['n']):,} | {m['s']} | {m['rate']} |" for m in found]
+    return "\n".join(out) + "\n"
+
+
+GENERATORS = {"contest": contest, "acceptance": acceptance, "bench": bench, "sweep_rates": sweep_rates}
+PATH_ARGS = {"contest": 1, "acceptance": 1, "bench": None, "sweep_rates": None}  # how many leading arguments are files (None: all)
 
 
 def _generate(spec: str, root: str) -> str:
     name, *args = spec.split()
     if name not in GENERATORS:
         raise ValueError(f"generated region '{spec}': unknown generator {name!r}, one of {list(GENERATORS)}")
-    args = [os.path.join(root, a) if i == 0 else a for i, a in enumerate(args)]
-    if not os.path.exists(args[0]):
-        raise FileNotFoundError(f"generated region '{spec}': {args[0]!r} does not exist")
+    n_paths = len(args) if PATH_ARGS[name] is None else PATH_ARGS[name]
+    args = [os.path.join(root, a) if i < n_paths else a for i, a in enumerate(args)]
+    for a in args[:n_paths]:
+        if not os.path.exists(a):
+            raise FileNotFoundError(f"generated region '{spec}': {a!r} does not exist")
     return GENERATORS[name](*args)
 
 

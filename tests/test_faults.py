@@ -28,7 +28,7 @@ def _params(**over) -> faults.FaultParams:
 
 def _quiet(**over) -> Faults:
     z = jnp.zeros((), bool)
-    base = dict(ft_dropout=z, ft_zero=z, ft_bias=jnp.zeros(6), ft_spike=z, cmd_lost=z, cam_loss=z, cam_ghost=z,
+    base = dict(ft_dropout=z, ft_zero=z, ft_bias=jnp.zeros(6), ft_spike=z, cmd_lost=z, cam_loss=z, cam_late=z, cam_ghost=z,
                 tau_offset=jnp.zeros(7))
     return Faults(**{**base, **over})
 
@@ -59,6 +59,8 @@ def test_a_rate_that_would_overflow_the_episodes_a_rollout_holds_is_refused():
         config.load(None, {"faults.ft_spike_rate": 60.0, "scenario.duration": 12.0})
     with pytest.raises(ConfigError, match="low 0.3 is above high 0.1"):
         config.load(None, {"faults.cam_loss_duration": [0.3, 0.1]})
+    with pytest.raises(ConfigError, match="faults.cam_late_extra 0.6 s is above the 0.5 s"):
+        config.load(None, {"faults.cam_late_extra": 0.6})
     config.load(None, {"faults.ft_spike_rate": 6.0})  # 1.2 expected in 12 s: P(more than 8) ≈ 1e-6
 
 
@@ -115,7 +117,7 @@ def test_a_lost_command_holds_the_last_torque_and_twenty_in_a_row_stop_the_robot
 def test_a_camera_outage_delivers_no_new_frame_and_a_ghost_is_reported_near():
     step = jax.jit(lambda cam, v, k, lost: sensing.camera_step(cam, v, k, jax.random.PRNGKey(0), jnp.float32(0.0),
                                                                33, 20, lost))
-    cam = sensing.camera_init(jnp.zeros(5))
+    cam = sensing.camera_init(jnp.zeros(5), sensing.camera_slots(33, 20, DT))
     held = []
     for k in range(200):
         cam = step(cam, jnp.full(5, float(k)), jnp.int32(k), jnp.asarray(30 <= k < 120))
@@ -134,7 +136,7 @@ def paired_rollouts():
     rates = {"faults.ft_dropout_rate": 300.0, "faults.ft_dropout_duration": [0.01, 0.03],
              "faults.ft_spike_rate": 300.0, "faults.cmd_burst_rate": 300.0, "faults.cmd_burst_duration": [0.003, 0.01],
              "faults.cam_loss_rate": 300.0, "faults.cam_loss_duration": [0.05, 0.1], "faults.cam_ghost_rate": 300.0,
-             "faults.cam_ghost_duration": [0.05, 0.1], "faults.tau_noise": 0.2, "faults.tau_bias": 0.5,
+             "faults.cam_ghost_duration": [0.05, 0.1], "faults.cam_late_rate": 300.0, "faults.cam_late_duration": [0.05, 0.1], "faults.tau_noise": 0.2, "faults.tau_bias": 0.5,
              "faults.ft_drift": 30.0}
     pl = plan.make_plan(cfg)
     sp_faulty = plan.study_params(config.load(None, {**over, **rates}), pl.scene)

@@ -1,5 +1,5 @@
 
-"""The camera's frame timing in whole control cycles, NumPy and JAX alike."""
+"""The camera's delay line in whole control cycles: every frame's latency, the held frame, latency spikes."""
 
 import jax
 import jax.numpy as jnp
@@ -11,46 +11,64 @@ from hicjax.sim import sensing
 pytestmark = pytest.mark.quick
 
 PERIOD, LATENCY = 33, 20  # cycles: the default 30 Hz camera and 20 ms latency at 1 ms
+SLOTS = sensing.camera_slots(PERIOD, LATENCY, 1e-3)
 
 
-def _deliveries(k_all, step):
-    """The cycles at which a new frame is delivered, and the cycle of the sample each came from."""
-    due, delivered_at, sampled_at, last = 0, [], [], None
-    for k in k_all:
-        sample, due, delivered = step(k, due)
-        if sample:
-            last = k
-        if delivered and (not delivered_at or sampled_at[-1] != last):
-            delivered_at.append(int(k))
-            sampled_at.append(int(last))
-    return np.array(delivered_at), np.array(sampled_at)
+def _held(n: int, lost=None, late=None) -> tuple[np.ndarray, np.ndarray]:
+    """(held value, held stamp) (n,) of a camera whose true value at cycle k is k (noise-free), run for n
+    cycles in one compiled scan; ``lost``, ``late`` (n,) the outage flags and extra latency [cycles]."""
+    lost = np.zeros(n, bool) if lost is None else lost
+    late = np.zeros(n, np.int32) if late is None else late
+
+    def body(cam, x):
+        k, lo, la = x
+        cam = sensing.camera_step(cam, jnp.full(5, k, jnp.float32), k, jax.random.PRNGKey(0), jnp.float32(0.0),
+                                  PERIOD, LATENCY, lo, la)
+        return cam, (cam.held[0], cam.stamp)
+
+    ks = jnp.arange(n, dtype=jnp.int32)
+    _, (held, stamp) = jax.jit(lambda xs: jax.lax.scan(body, sensing.camera_init(jnp.full(5, -1.0), SLOTS), xs))(
+        (ks, jnp.asarray(lost), jnp.asarray(late, jnp.int32)))
+    return np.asarray(held), np.asarray(stamp)
 
 
 def test_every_frame_arrives_exactly_its_latency_after_its_sample():
-    """16,000 cycles (485 frames): each frame is delivered exactly LATENCY cycles after it was sampled, with the
-    timing evaluated in NumPy (int32) and in JAX.  Compared as float32 seconds (t ≥ t_sample + latency − 1e-9)
-    the same schedule delivers 122 of the 485 frames a cycle late in NumPy float32."""
-    ks = np.arange(16_000, dtype=np.int32)
-    np_step = lambda k, due: sensing.frame_timing(np.int32(k), np.int32(due), PERIOD, LATENCY)
-    jax_timing = jax.jit(lambda k, due: sensing.frame_timing(k, due, PERIOD, LATENCY))
-    jax_step = lambda k, due: tuple(np.asarray(x) for x in jax_timing(jnp.int32(k), jnp.int32(due)))
-    for step in (np_step, jax_step):
-        delivered_at, sampled_at = _deliveries(ks, step)
-        assert len(delivered_at) == 485
-        np.testing.assert_array_equal(delivered_at - sampled_at, LATENCY)
-        np.testing.assert_array_equal(sampled_at, np.arange(485) * PERIOD)
+    """16,000 cycles (485 frames): the held value changes exactly at each frame's sample + LATENCY, to the value
+    sampled then (counted in int32 cycles; compared as float32 seconds, t ≥ t_sample + latency − 1e-9, the same
+    schedule delivered 122 of the 485 frames a cycle late)."""
+    held, stamp = _held(16_000)
+    changes = np.flatnonzero(np.diff(held)) + 1
+    np.testing.assert_array_equal(changes, np.arange(485) * PERIOD + LATENCY)
+    np.testing.assert_array_equal(held[changes], np.arange(485) * PERIOD)
+    np.testing.assert_array_equal(stamp[changes], held[changes])
+    assert np.all(held[:LATENCY] == -1.0)  # the initial truth until the first frame arrives
 
 
 def test_camera_step_holds_the_delivered_frame_between_deliveries():
     """The held value changes only at the delivery cycles, to the value sampled LATENCY cycles before."""
-    step = jax.jit(lambda cam, v, k: sensing.camera_step(cam, v, k, jax.random.PRNGKey(0), jnp.float32(0.0),
-                                                         PERIOD, LATENCY))
-    cam = sensing.camera_init(jnp.zeros(5))
-    held = []
-    for k in range(100):
-        cam = step(cam, jnp.full(5, float(k)), jnp.int32(k))
-        held.append(float(cam.held[0]))
-    held = np.array(held)
+    held, _ = _held(100)
     changes = np.flatnonzero(np.diff(held)) + 1
-    np.testing.assert_array_equal(changes, [33 + LATENCY, 66 + LATENCY])  # frame 0 (value 0) is already held
+    np.testing.assert_array_equal(changes, [LATENCY, 33 + LATENCY, 66 + LATENCY])
     assert held[LATENCY] == 0.0 and held[99] == 66.0
+
+
+def test_a_latency_spike_delays_its_frames_and_a_newer_frame_supersedes_them():
+    """Frames sampled in a spike of 100 extra cycles (cycles 60–140: the frames of 66, 99, 132) are due 120
+    cycles after their sample (186, 219, 252); the frame of 165 arrives on time at 185, newer than every late
+    one, so those are dropped when they come: the frame of 33 is held from 53 to 185."""
+    late = np.where((np.arange(400) >= 60) & (np.arange(400) < 140), 100, 0).astype(np.int32)
+    held, stamp = _held(400, late=late)
+    changes = np.flatnonzero(np.diff(held)) + 1
+    np.testing.assert_array_equal(changes, [20, 53, 185, 218, 251, 284, 317, 350, 383])
+    np.testing.assert_array_equal(held[changes], [0, 33, 165, 198, 231, 264, 297, 330, 363])
+    assert np.all(stamp[185:218] == 165)  # the late frames of 66 (186) and 99 (219) never replace it
+    assert np.all(held[53:185] == 33.0)
+
+
+def test_slots_hold_the_longest_spike():
+    """No frame is overwritten before it is due: S periods exceed the latency plus CAM_LATE_MAX."""
+    assert SLOTS * PERIOD > LATENCY + sensing.CAM_LATE_MAX / 1e-3
+    late = np.full(2000, int(sensing.CAM_LATE_MAX / 1e-3), np.int32)
+    held, _ = _held(2000, late=late)
+    changes = np.flatnonzero(np.diff(held)) + 1
+    np.testing.assert_array_equal(changes - held[changes], LATENCY + 500)  # every frame, 520 cycles late

@@ -11,7 +11,7 @@ from typing import Any
 import yaml
 
 from hicjax.core.helpers import seed_problem, suggest
-from hicjax.core.sections import EVENTS, FAULT_EPISODES_MAX, Config  # noqa: F401 (re-exported)
+from hicjax.core.sections import CAM_LATE_MAX, EVENTS, FAULT_EPISODES_MAX, Config  # noqa: F401 (re-exported)
 
 
 class ConfigError(ValueError):
@@ -130,13 +130,16 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"sensing.camera_latency must lie in [0, 1/camera_rate = {1 / s.camera_rate:.4f}) s, "
                           f"got {s.camera_latency}")
     fc = cfg.faults
-    for name in ("ft_dropout", "cmd_burst", "cam_loss", "cam_ghost"):
+    for name in ("ft_dropout", "cmd_burst", "cam_loss", "cam_late", "cam_ghost"):
         lo, hi = getattr(fc, f"{name}_duration")
         if lo > hi:
             raise ConfigError(f"faults.{name}_duration: low {lo} is above high {hi}")
     from scipy.stats import poisson
 
-    for name in ("ft_dropout", "ft_spike", "cmd_burst", "cam_loss", "cam_ghost"):
+    if fc.cam_late_extra > CAM_LATE_MAX:
+        raise ConfigError(f"faults.cam_late_extra {fc.cam_late_extra} s is above the {CAM_LATE_MAX} s the camera's "
+                          f"delay line holds (core/sections.py CAM_LATE_MAX); lower it")
+    for name in ("ft_dropout", "ft_spike", "cmd_burst", "cam_loss", "cam_late", "cam_ghost"):
         mean = getattr(fc, f"{name}_rate") * cfg.scenario.duration / 60.0
         if poisson.sf(FAULT_EPISODES_MAX, mean) > 1e-3:
             raise ConfigError(f"faults.{name}_rate: {getattr(fc, f'{name}_rate')}/min over {cfg.scenario.duration} s "

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 
 FAULT_EPISODES_MAX = 8  # episodes of each windowed fault a rollout holds (sim/faults.py)
+CAM_LATE_MAX = 0.5  # [s] the longest extra latency of a camera frame the delay line holds (sim/sensing.py)
 
 
 def _field(default, *, doc="", positive=False, nonnegative=False, unit_interval=False, choices=None, traced=False,
@@ -177,6 +178,11 @@ class FaultsCfg:
     cam_loss_rate: float = _field(0.0, nonnegative=True, traced=True,
                                   doc="camera outages, no frame delivered [1/min]; 0: none")
     cam_loss_duration: list = _field([0.1, 0.5], positive=True, traced=True, doc="their duration [s]")
+    cam_late_rate: float = _field(0.0, nonnegative=True, traced=True,
+                                  doc="camera latency spikes, frames sampled in one come late [1/min]; 0: none")
+    cam_late_duration: list = _field([0.1, 1.0], positive=True, traced=True, doc="their duration [s]")
+    cam_late_extra: float = _field(0.2, nonnegative=True, traced=True,
+                                   doc=f"a late frame's extra latency [s], at most {CAM_LATE_MAX:g} s")
     cam_ghost_rate: float = _field(0.0, nonnegative=True, traced=True,
                                    doc="a hand reported near the probe where there is none [1/min]; 0: none")
     cam_ghost_duration: list = _field([0.1, 0.5], positive=True, traced=True, doc="their duration [s]")

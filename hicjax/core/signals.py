@@ -221,7 +221,8 @@ class Faults(NamedTuple):
     """One cycle's faults (``sim/faults``): ft_dropout () bool the F/T driver delivers no new reading, ft_zero ()
     bool it then reads zero (else the last one), ft_bias (6,) added to the F/T reading [N, N m] (drift and
     spikes), ft_spike () bool a spike this cycle; cmd_lost () bool the torque command does not reach the robot;
-    cam_loss () bool no camera frame is sampled, cam_ghost () bool a hand is reported near the probe; tau_offset
+    cam_loss () bool no camera frame is sampled, cam_late () bool a frame sampled now comes faults.cam_late_extra
+    late, cam_ghost () bool a hand is reported near the probe; tau_offset
     (7,) added to the joint torques the observer reads [N m]."""
 
     ft_dropout: jax.Array
@@ -230,6 +231,7 @@ class Faults(NamedTuple):
     ft_spike: jax.Array
     cmd_lost: jax.Array
     cam_loss: jax.Array
+    cam_late: jax.Array
     cam_ghost: jax.Array
     tau_offset: jax.Array
 

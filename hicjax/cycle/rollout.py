@@ -161,11 +161,11 @@ class Trajectory(NamedTuple):
     neck_f_peak: Peak  # (T,) max probe–neck contact force along the probe axis [N]
     neck_over_cycles: Count  # (T, 4) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
     reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
-    fault_cycles: Count  # (T, 5) cycles with each fault on (FAULT_FLAGS order)
+    fault_cycles: Count  # (T, 6) cycles with each fault on (FAULT_FLAGS order)
     misses_peak: Peak  # (T,) int32 the longest run of lost torque commands so far in the window
 
 
-FAULT_FLAGS = ("ft_dropout", "ft_spike", "cmd_lost", "cam_loss", "cam_ghost")  # Trajectory.fault_cycles' columns
+FAULT_FLAGS = ("ft_dropout", "ft_spike", "cmd_lost", "cam_loss", "cam_late", "cam_ghost")  # Trajectory.fault_cycles' columns
 
 
 def _stops(raw_rate: jax.Array, sent) -> jax.Array:

@@ -3,7 +3,7 @@
 A wrist F/T sensor drops packets (its reading frozen at the last one, or zero), saturates at its range, drifts,
 and spikes for a cycle; Franka's interface loses torque commands (the robot then holds the last torque it
 received, and stops after FRANKA_MISSES_STOP in a row); the camera that tracks the doctor's hands loses frames
-or reports a hand where there is none; the joint torques the external-torque observer reads carry noise and a
+or delivers them late (a latency spike) or reports a hand where there is none; the joint torques the external-torque observer reads carry noise and a
 bias.  Every rate is 0 by default (``sections.FaultsCfg``): then nothing here changes a rollout.
 
 The schedule of a rollout (``Schedule``) is drawn once from its sensor-noise key (``fault_key``), so the same
@@ -25,7 +25,7 @@ import jax.numpy as jnp
 from hicjax.core.sections import FAULT_EPISODES_MAX
 from hicjax.core.signals import Context, Faults, Signals
 
-KINDS = ("ft_dropout", "ft_spike", "cmd_burst", "cam_loss", "cam_ghost")  # the windowed faults, Schedule's rows
+KINDS = ("ft_dropout", "ft_spike", "cmd_burst", "cam_loss", "cam_late", "cam_ghost")  # the windowed faults, Schedule's rows
 FRANKA_MISSES_STOP = 20  # consecutive lost command packets after which a Panda stops with
 #                          communication_constraints_violation (Polymetis troubleshooting, after Franka's FCI)
 _TAG = 2**31 - 7  # fault_key's fold of the noise key: sensing folds it with cycle indices, which never get there
@@ -47,6 +47,9 @@ class FaultParams(NamedTuple):
     cmd_burst_duration: jax.Array
     cam_loss_rate: jax.Array
     cam_loss_duration: jax.Array
+    cam_late_rate: jax.Array
+    cam_late_duration: jax.Array
+    cam_late_extra: jax.Array
     cam_ghost_rate: jax.Array
     cam_ghost_duration: jax.Array
     cam_ghost_distance: jax.Array
@@ -86,7 +89,7 @@ def draw(key: jax.Array, fp: FaultParams, horizon: float, dt: float) -> Schedule
     k = jax.random.split(key, 3 * len(KINDS) + 4)
     spans = {"ft_dropout": fp.ft_dropout_duration, "ft_spike": jnp.stack([dt, dt]),
              "cmd_burst": fp.cmd_burst_duration, "cam_loss": fp.cam_loss_duration,
-             "cam_ghost": fp.cam_ghost_duration}
+             "cam_late": fp.cam_late_duration, "cam_ghost": fp.cam_ghost_duration}
     k0, k1 = [], []
     for i, name in enumerate(KINDS):
         count = jax.random.poisson(k[3 * i], getattr(fp, f"{name}_rate") * horizon / 60.0)
@@ -128,7 +131,7 @@ def _signal(s: Schedule, fp: FaultParams, key: jax.Array, k: jax.Array, t: jax.A
                   ft_bias=jnp.concatenate([s.drift * t, jnp.zeros(3)])
                   + jnp.concatenate([jnp.sum(jnp.where(spikes[:, None], s.spike, 0.0), axis=0), jnp.zeros(3)]),
                   ft_spike=spike, cmd_lost=lost & (k >= 0), cam_loss=active(s, k, "cam_loss")[0],
-                  cam_ghost=active(s, k, "cam_ghost")[0],
+                  cam_late=active(s, k, "cam_late")[0],                  cam_ghost=active(s, k, "cam_ghost")[0],
                   tau_offset=s.tau_bias + fp.tau_noise * jax.random.normal(k_tau, (7,)))
 
 

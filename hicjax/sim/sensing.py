@@ -22,8 +22,9 @@ against the integral through cycle k would read K_O dt (M q̈) as an external to
 accelerates the arm at K_O = 100 /s, 1 ms.)
 
 Camera: d_h, d_b and the probe position in the neck frame d_p, sampled at the camera rate with Gaussian
-noise, delivered after a latency shorter than one period (both counted in whole control cycles), and held
-between samples.
+noise, delivered after a latency shorter than one period (both counted in whole control cycles; a latency spike,
+faults.cam_late_*, delays a frame by up to CAM_LATE_MAX more), and the newest arrived frame held between
+deliveries.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax.core.linalg import fold, mm, safe_norm
+from hicjax.core.sections import CAM_LATE_MAX
 from hicjax.core.signals import Context, Decoupled, Humans, Kinematics, Sensed, Signals
 from hicjax.core.world import Scene
 from hicjax.sim import faults
@@ -103,38 +105,48 @@ def observer_integrate(obs: ObserverState, dec: Decoupled, qd: jax.Array, tau: j
 
 
 class CameraState(NamedTuple):
-    """held: (5,) delivered (d_h, d_b, d_p); pending: (5,) sampled, not yet delivered; due: () int32 the cycle
-    it is delivered at."""
+    """held: (5,) the newest delivered (d_h, d_b, d_p); stamp: () int32 the cycle it was sampled at.  The delay
+    line, a ring of the last S sampled frames (frame number mod S): frames (S, 5), sampled (S,) int32 the cycle
+    each was sampled at, due (S,) int32 the cycle it is delivered at."""
 
     held: jax.Array
-    pending: jax.Array
+    stamp: jax.Array
+    frames: jax.Array
+    sampled: jax.Array
     due: jax.Array
 
 
-def camera_init(true_values: jax.Array) -> CameraState:
-    return CameraState(held=true_values, pending=true_values, due=jnp.zeros((), jnp.int32))
+def camera_slots(period_cycles: int, latency_cycles: int, dt: float) -> int:
+    """S: enough slots that no frame is overwritten before it is due, even CAM_LATE_MAX late."""
+    return (latency_cycles + int(np.ceil(CAM_LATE_MAX / dt))) // period_cycles + 2
 
 
-def frame_timing(k, due, period_cycles: int, latency_cycles: int):
-    """(sampled now, the pending frame's due cycle, delivered now) at control cycle k (int): a frame is sampled
-    every ``period_cycles`` cycles and delivered ``latency_cycles`` later, counted in whole cycles (times in
-    seconds carry float32 rounding: compared in seconds, a quarter of the frames arrived a cycle late).  NumPy
-    in, NumPy out; JAX in, JAX out."""
-    xp = np if isinstance(k, (np.ndarray, np.integer, int)) else jnp
-    sample = (k % period_cycles) == 0
-    due = xp.where(sample, k + latency_cycles, due)
-    return sample, due, k >= due
+def camera_init(true_values: jax.Array, slots: int) -> CameraState:
+    """Holding the true values, no frame in the line (sampled −1 is never newer than the held stamp −1)."""
+    never = jnp.full((slots,), -1, jnp.int32)
+    return CameraState(held=true_values, stamp=jnp.int32(-1), frames=jnp.tile(true_values, (slots, 1)),
+                       sampled=never, due=never)
 
 
 def camera_step(cam: CameraState, true_values: jax.Array, k: jax.Array, key: jax.Array, noise_std: jax.Array,
-                period_cycles: int, latency_cycles: int, lost: jax.Array = False) -> CameraState:
-    """Control cycle k: sample every ``period_cycles`` cycles, deliver ``latency_cycles`` later; a frame due to
-    be sampled while ``lost`` (a camera outage) never is, so the last delivered one stays."""
-    sample, due, delivered = frame_timing(k, cam.due, period_cycles, latency_cycles)
+                period_cycles: int, latency_cycles: int, lost: jax.Array = False, late: jax.Array = 0
+                ) -> CameraState:
+    """Control cycle k (int32): a frame is sampled every ``period_cycles`` cycles with Gaussian noise, unless
+    ``lost`` (a camera outage), and delivered ``latency_cycles`` + ``late`` (a latency spike, int32 cycles ≤
+    CAM_LATE_MAX) later, counted in whole cycles (times in seconds carry float32 rounding: compared in seconds, a
+    quarter of the frames arrived a cycle late).  The newest frame that has arrived is held; one that arrives
+    after a newer one is dropped, as a tracker keeps its latest pose."""
+    slot = (k // period_cycles) % cam.due.shape[0]
+    sample = ((k % period_cycles) == 0) & ~lost
     noisy = true_values + noise_std * jax.random.normal(jax.random.fold_in(key, k), true_values.shape)
-    pending = jnp.where(sample & ~lost, noisy, cam.pending)
-    held = jnp.where(delivered, pending, cam.held)
-    return CameraState(held=held, pending=pending, due=due)
+    frames = jnp.where(sample, cam.frames.at[slot].set(noisy), cam.frames)
+    sampled = jnp.where(sample, cam.sampled.at[slot].set(k), cam.sampled)
+    due = jnp.where(sample, cam.due.at[slot].set(k + latency_cycles + late), cam.due)
+    arrived = (due <= k) & (sampled > cam.stamp)
+    newest = jnp.argmax(jnp.where(arrived, sampled, -1))
+    new = jnp.any(arrived)
+    return CameraState(held=jnp.where(new, frames[newest], cam.held), stamp=jnp.where(new, sampled[newest], cam.stamp),
+                       frames=frames, sampled=sampled, due=due)
 
 
 class SensingState(NamedTuple):
@@ -179,7 +191,7 @@ def init(ctx: Context, sp, sig: Signals) -> tuple[SensingState, Signals]:
     dec, qd = sig.dec, sig.qd
     truth = camera_truth(dec.kin, sig.hum, ctx.patient_R)
     state = SensingState(ft_held=jnp.zeros(6), ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
-                         cam=camera_init(truth))
+                         cam=camera_init(truth, camera_slots(ctx.rs.camera_period, ctx.rs.camera_latency, ctx.dt)))
     z = jnp.zeros((), qd.dtype)
     y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7),
                d_h=truth[0], d_b=truth[1], d_p=truth[2:], qd_f=qd)
@@ -210,7 +222,8 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     obs = observer_estimate(state.obs, kin, qd, se.observer_gain)
     tau_e = tau_e_true if rs.ideal_tau_e else obs.r
     cam = camera_step(state.cam, camera_truth(kin, sig.hum, ctx.patient_R), sig.k, k_cam, se.camera_noise,
-                      rs.camera_period, rs.camera_latency, sig.fault.cam_loss)
+                      rs.camera_period, rs.camera_latency, sig.fault.cam_loss,
+                      jnp.where(sig.fault.cam_late, jnp.round(sp.faults.cam_late_extra / dt).astype(jnp.int32), 0))
     d_h = jnp.where(sig.fault.cam_ghost, jnp.minimum(cam.held[0], sp.faults.cam_ghost_distance), cam.held[0])
     T_qd = sp.controller.velocity_filter
     qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
