@@ -24,7 +24,7 @@ import numpy as np
 from scipy import stats as st
 
 from hicjax.core.helpers import atomic_write, read_csv
-from hicjax.study.statistics import paired
+from hicjax.study.statistics import paired, paired_events
 from hicjax.tuning.objective import FORCE_TOL
 from hicjax.tuning.tune import correct_for_methods
 
@@ -92,10 +92,10 @@ def acceptance(path: str, base: str, other: str) -> str:
     paired on the same scenarios): per variant the rollouts, failures, would-stop rollouts (Wilson 95 %), the
     controller's 20 N crossings (rollouts, the longest), passive and books closed, the largest passivity
     tolerance; paired differences of the RMS scan-force error, the neck's peak force and scan completion."""
-    rows = read_csv(path)
-    by = {v: {r["rollout"]: r for r in rows if r["variant"] == v} for v in (base, other)}
+    by, _ = _by_variant(path, ("failed", "would_stop", "neck_over_controller", "passive", "books_closed",
+                               "passivity_tol", "scan_force_rms_err", "neck_force_peak", "scan_complete"))
     common = sorted(set(by[base]) & set(by[other]))
-    col = lambda v, k: np.array([float(by[v][i][k]) if by[v][i][k] != "" else np.nan for i in common])
+    col = lambda v, k: np.array([_value(by[v][i][k]) for i in common])
     n = len(common)
     lines = [f"| {n:,} rollouts per variant, paired | `{base}` | `{other}` |", "|---|---|---|"]
 
@@ -123,6 +123,64 @@ def acceptance(path: str, base: str, other: str) -> str:
         lines.append(f"| {label}: mean; `{other}` − `{base}`, paired (95 % CI, n = {d['n']:,}) | "
                      f"{_num(float(np.nanmean(a)))} | {_num(float(np.nanmean(b)))}; "
                      f"{_interval(d['mean'], *d['ci95'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def _by_variant(path: str, keys: tuple) -> tuple[dict, list]:
+    """({variant: {rollout: row}}, the variants in the file's order) of a sweep's rollouts.csv (.xz or not),
+    the rows holding ``keys`` only (the tables are large)."""
+    rows = read_csv(path, ("variant", "rollout", *keys))
+    order = list(dict.fromkeys(r["variant"] for r in rows))
+    return {v: {r["rollout"]: r for r in rows if r["variant"] == v} for v in order}, order
+
+
+def _value(x) -> float:
+    """A parsed cell as a float: True/False 1/0, an empty cell NaN."""
+    return np.nan if x == "" else float(x)
+
+
+def _fixed(mean: float, lo: float, hi: float, decimals: int) -> str:
+    """A paired difference and its interval with a fixed number of decimals (tiny ones read as ±0.000)."""
+    f = lambda x: (f"{x:+.{decimals}f}" if round(x, decimals) != 0 else f"{0:.{decimals}f}").replace("-", "−")
+    return f"{f(mean)} [{f(lo)}, {f(hi)}]"
+
+
+def variants(path: str, base: str, *names: str) -> str:
+    """Each variant of a sweep's rollouts.csv (``names``, default all but ``base``) paired with ``base`` on the
+    same scenarios: would-stop rollouts (of them, those with FRANKA_MISSES_STOP lost commands in a row, a stop no
+    law can prevent), the controller's 20 N crossings (rollouts; of them with a head turn; the longest; the
+    discordant pairs against ``base`` and McNemar's p), any crossing of the neck's limit, passive and books
+    closed, the least tank level, and the paired differences of scan completion and the RMS scan-force error."""
+    from hicjax.sim.faults import FRANKA_MISSES_STOP
+
+    by, order = _by_variant(path, ("would_stop", "command_lost_run", "neck_over_controller", "turn",
+                                   "time_neck_over_limit", "passive", "books_closed", "tank_min", "scan_complete",
+                                   "scan_force_rms_err"))
+    names = names or tuple(v for v in order if v != base)
+    common = sorted(set.intersection(*(set(by[v]) for v in (base, *names))))
+    col = lambda v, k: np.array([_value(by[v][i][k]) for i in common])
+    lines = [f"| variant ({len(common):,} rollouts each, paired) | would stop (of them ≥ {FRANKA_MISSES_STOP} lost "
+             f"commands in a row) | the controller's 20 N crossings (with a head turn; longest [ms]) | crossings "
+             f"only here / only in `{base}` (McNemar p) | any 20 N crossing | passive and books closed | least tank "
+             f"level [J] | scan complete − `{base}` [points] (95 % CI) | RMS scan-force error − `{base}` [N] "
+             f"(95 % CI) |", "|---|---|---|---|---|---|---|---|---|"]
+    for v in (base, *names):
+        stop, lost = col(v, "would_stop") > 0, col(v, "command_lost_run") >= FRANKA_MISSES_STOP
+        ctrl = col(v, "neck_over_controller")
+        turn = col(v, "turn") > 0
+        if v == base:
+            dc = de = mc = "—"
+        else:
+            c, e = paired(100 * col(base, "scan_complete"), 100 * col(v, "scan_complete")), \
+                paired(col(base, "scan_force_rms_err"), col(v, "scan_force_rms_err"))
+            dc, de = _fixed(c["mean"], *c["ci95"], 2), _fixed(e["mean"], *e["ci95"], 3)
+            m = paired_events(col(base, "neck_over_controller"), ctrl)
+            mc = f"{m['only_other']} / {m['only_base']} ({m['p']:.2g})"
+        lines.append(f"| `{v}` | {int(stop.sum())} ({int((stop & lost).sum())}) | {int((ctrl > 0).sum())} "
+                     f"({int(((ctrl > 0) & turn).sum())}; {_num(1e3 * float(np.nanmax(ctrl)))}) | {mc} | "
+                     f"{int((col(v, 'time_neck_over_limit') > 0).sum())} | "
+                     f"{int(np.nansum(col(v, 'passive') * col(v, 'books_closed')))} | "
+                     f"{_num(float(np.nanmin(col(v, 'tank_min'))))} | {dc} | {de} |")
     return "\n".join(lines) + "\n"
 
 
@@ -178,8 +236,9 @@ def sweep_rates(*paths: str) -> str:
     return "\n".join(out) + "\n"
 
 
-GENERATORS = {"contest": contest, "acceptance": acceptance, "bench": bench, "sweep_rates": sweep_rates}
-PATH_ARGS = {"contest": 1, "acceptance": 1, "bench": None, "sweep_rates": None}  # how many leading arguments are files (None: all)
+GENERATORS = {"contest": contest, "acceptance": acceptance, "variants": variants, "bench": bench,
+              "sweep_rates": sweep_rates}
+PATH_ARGS = {"contest": 1, "acceptance": 1, "variants": 1, "bench": None, "sweep_rates": None}  # how many leading arguments are files (None: all)
 
 
 def _generate(spec: str, root: str) -> str:

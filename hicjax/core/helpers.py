@@ -136,12 +136,18 @@ def parse_cell(v: str):
         return v
 
 
-def read_csv(path: str) -> list[dict]:
-    """The rows of a CSV written by ``write_csv``, cells parsed (``parse_cell``); ``.xz`` compressed alike."""
+def read_csv(path: str, columns=None) -> list[dict]:
+    """The rows of a CSV written by ``write_csv``, cells parsed (``parse_cell``); ``.xz`` compressed alike.
+    ``columns``: only these (a KeyError names the first the file lacks), for a large table read in part."""
     import lzma
 
     with (lzma.open(path, "rt", newline="") if path.endswith(".xz") else open(path, newline="")) as fh:
-        return [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+        reader = csv.DictReader(fh)
+        keep = reader.fieldnames if columns is None else list(columns)
+        missing = [k for k in keep if k not in (reader.fieldnames or ())]
+        if missing:
+            raise KeyError(f"{path} has no column {missing[0]!r} (it has {len(reader.fieldnames or ())} columns)")
+        return [{k: parse_cell(r[k]) for k in keep} for r in reader]
 
 
 SEED_MAX = 2**32 - 1  # jax.random.PRNGKey keeps a seed's low 32 bits in 32-bit mode: 2**32 + 5 draws seed 5's scenarios
