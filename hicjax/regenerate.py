@@ -150,12 +150,13 @@ def variants(path: str, base: str, *names: str) -> str:
     same scenarios: would-stop rollouts (of them, those with FRANKA_MISSES_STOP lost commands in a row, a stop no
     law can prevent), the controller's 20 N crossings (rollouts; of them with a head turn; the longest; the
     discordant pairs against ``base`` and McNemar's p), any crossing of the neck's limit, passive and books
-    closed, the least tank level, and the paired differences of scan completion and the RMS scan-force error."""
+    closed, the least tank level, and the paired differences of scan completion, the RMS scan-force error and the
+    neck's peak force."""
     from hicjax.sim.faults import FRANKA_MISSES_STOP
 
     by, order = _by_variant(path, ("would_stop", "command_lost_run", "neck_over_controller", "turn",
                                    "time_neck_over_limit", "passive", "books_closed", "tank_min", "scan_complete",
-                                   "scan_force_rms_err"))
+                                   "scan_force_rms_err", "neck_force_peak"))
     names = names or tuple(v for v in order if v != base)
     common = sorted(set.intersection(*(set(by[v]) for v in (base, *names))))
     col = lambda v, k: np.array([_value(by[v][i][k]) for i in common])
@@ -163,24 +164,25 @@ def variants(path: str, base: str, *names: str) -> str:
              f"commands in a row) | the controller's 20 N crossings (with a head turn; longest [ms]) | crossings "
              f"only here / only in `{base}` (McNemar p) | any 20 N crossing | passive and books closed | least tank "
              f"level [J] | scan complete − `{base}` [points] (95 % CI) | RMS scan-force error − `{base}` [N] "
-             f"(95 % CI) |", "|---|---|---|---|---|---|---|---|---|"]
+             f"(95 % CI) | the neck's peak force − `{base}` [N] (95 % CI) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for v in (base, *names):
         stop, lost = col(v, "would_stop") > 0, col(v, "command_lost_run") >= FRANKA_MISSES_STOP
         ctrl = col(v, "neck_over_controller")
         turn = col(v, "turn") > 0
         if v == base:
-            dc = de = mc = "—"
+            dc = de = dp = mc = "—"
         else:
-            c, e = paired(100 * col(base, "scan_complete"), 100 * col(v, "scan_complete")), \
-                paired(col(base, "scan_force_rms_err"), col(v, "scan_force_rms_err"))
-            dc, de = _fixed(c["mean"], *c["ci95"], 2), _fixed(e["mean"], *e["ci95"], 3)
+            c, e, pk = (paired(scale * col(base, k), scale * col(v, k)) for k, scale in
+                        (("scan_complete", 100.0), ("scan_force_rms_err", 1.0), ("neck_force_peak", 1.0)))
+            dc, de, dp = _fixed(c["mean"], *c["ci95"], 2), _fixed(e["mean"], *e["ci95"], 3), \
+                _fixed(pk["mean"], *pk["ci95"], 2)
             m = paired_events(col(base, "neck_over_controller"), ctrl)
             mc = f"{m['only_other']} / {m['only_base']} ({m['p']:.2g})"
         lines.append(f"| `{v}` | {int(stop.sum())} ({int((stop & lost).sum())}) | {int((ctrl > 0).sum())} "
                      f"({int(((ctrl > 0) & turn).sum())}; {_num(1e3 * float(np.nanmax(ctrl)))}) | {mc} | "
                      f"{int((col(v, 'time_neck_over_limit') > 0).sum())} | "
                      f"{int(np.nansum(col(v, 'passive') * col(v, 'books_closed')))} | "
-                     f"{_num(float(np.nanmin(col(v, 'tank_min'))))} | {dc} | {de} |")
+                     f"{_num(float(np.nanmin(col(v, 'tank_min'))))} | {dc} | {de} | {dp} |")
     return "\n".join(lines) + "\n"
 
 

@@ -42,16 +42,17 @@ def write_gif(images: list, path: str, fps: float) -> None:
 
 
 class SceneRenderer:
-    """MuJoCo's offscreen renderer of the packaged scene, looking from the side at the point halfway between
-    the arm's base and the patient's neck (its position in ``mocap_pos`` (nmocap, 3))."""
+    """MuJoCo's offscreen renderer of the packaged scene whose positions are ``nq`` wide (``scene_for_qpos``),
+    looking from the side at the point halfway between the arm's base and the patient's neck (its position in
+    ``mocap_pos`` (nmocap, 3))."""
 
-    def __init__(self, width: int, height: int, mocap_pos: np.ndarray):
+    def __init__(self, width: int, height: int, mocap_pos: np.ndarray, nq: int):
         import mujoco
 
-        from hicjax.sim.scene import load_scene
+        from hicjax.sim.scene import scene_for_qpos
 
         self.mujoco = mujoco
-        scene = load_scene()
+        scene = scene_for_qpos(nq)
         self.m = scene.mj
         self.d = mujoco.MjData(self.m)
         try:
@@ -81,7 +82,7 @@ def render(run_dir: str, rollout: int, out: str, *, fps: float = 20.0, width: in
     rec = load_rollout(run_dir, rollout)
     rows = frame_rows(rec["t"], fps)
     own = renderer is None
-    renderer = SceneRenderer(width, height, rec["mocap_pos"][0]) if own else renderer
+    renderer = SceneRenderer(width, height, rec["mocap_pos"][0], rec["qpos"].shape[-1]) if own else renderer
     try:
         images = []
         for j, i in enumerate(rows):

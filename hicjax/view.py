@@ -57,9 +57,9 @@ def view(run_dir: str, rollout: int = 0, *, speed: float = 1.0) -> int:
     import mujoco
     import mujoco.viewer
 
-    from hicjax.sim.scene import load_scene
+    from hicjax.sim.scene import scene_for_qpos
 
-    m = load_scene().mj
+    m = scene_for_qpos(rec["qpos"].shape[-1]).mj
     d = mujoco.MjData(m)
     try:
         handle = mujoco.viewer.launch_passive(m, d)

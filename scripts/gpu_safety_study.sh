@@ -4,6 +4,9 @@
 #     the default controller paired with "previous" (the one before the landing changes) on the same scenarios of
 #     seed SEED (default 20261226, used by no earlier measurement), then sweeps/landing.yaml (each change alone) at
 #     2,048 per variant (LANDING=0 leaves it out)
+#   bash scripts/gpu_safety_study.sh tissue [SEED]       # the neck's lateral tissue (the default scene) paired with
+#     the axial one (scenario.neck_tissue: axial, the scene before) on the 12 s default mix at 10,240 rollouts of
+#     seed SEED (default 20261229, used by no earlier measurement)
 #   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
 #   bash scripts/gpu_safety_study.sh study               # every variant of sweeps/study.yaml at 1,024 rollouts
 #     (STUDY_SPEC=FILE for another spec, e.g. one whose tuned variant scripts/tuned_variant.py wrote; STUDY_ROLLOUTS=N
@@ -12,8 +15,8 @@
 # but without MuJoCo, and writes each sweep's tables (rollouts.csv with the scenario of every rollout, points.csv,
 # paired.csv, summary.json, the spec and the log) as $OUT/NAME.tgz (default OUT: runs/gpu).
 set -euo pipefail
-part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | default [SEED] | study}
-seed=${2:-20261226}
+part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | tissue [SEED] | default [SEED] | study}
+seed=${2:-$([ "$part" = tissue ] && echo 20261229 || echo 20261226)}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
 sweep() {  # NAME SPEC ARGS...: one sweep into $work/NAME, its log beside its tables, packed into $OUT/NAME.tgz
@@ -32,6 +35,10 @@ case "$part" in
       "$seed" > "$work/acceptance.yaml"
     sweep acceptance "$work/acceptance.yaml" --rollouts 10240 --chunk 5120
     if [ "${LANDING:-1}" != 0 ]; then sweep landing sweeps/landing.yaml; fi ;;
+  tissue)
+    printf 'base: configs/default.yaml\nvariants:\n  lateral: {}\n  axial: {scenario.neck_tissue: axial}\nseed: %s\n' \
+      "$seed" > "$work/tissue.yaml"
+    sweep tissue "$work/tissue.yaml" --rollouts 10240 --chunk 5120 ;;
   default)
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
     sweep default "$work/default.yaml" --rollouts 10240 --chunk 5120 ;;

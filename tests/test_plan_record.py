@@ -43,7 +43,7 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     static = config.static_keys()
     assert set(static) == {"scenario.duration", "run.stride", "sensing.camera_rate", "sensing.camera_latency",
                            "sensing.tau_e", "scenario.force_limit", "controller.damping", "scenario.solver_iterations",
-                           "run.physics", "run.warp_graph"}
+                           "scenario.neck_tissue", "run.physics", "run.warp_graph"}
     base = plan.rollout_spec(config.Config(), scene)
     changes = {"scenario.duration": 2.0, "run.stride": 20, "sensing.camera_rate": 15.0, "sensing.camera_latency": 0.01,
                "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda"}
@@ -58,6 +58,11 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     assert int(more.scene.mj.opt.iterations) == 4 and more.rollout is not plan.make_plan(config.Config()).rollout
     with pytest.raises(config.ConfigError, match="solver_iterations"):
         plan.make_plan(config.load(overrides={"scenario.solver_iterations": 4}), scene)
+    # so does the neck's tissue: the axial scene's plan, and a scene that does not match the config refused
+    axial = plan.make_plan(config.load(overrides={"scenario.neck_tissue": "axial"}))
+    assert axial.scene.mj.nq == scene.mj.nq - 1
+    with pytest.raises(config.ConfigError, match="neck_tissue"):
+        plan.make_plan(config.load(overrides={"scenario.neck_tissue": "axial"}), scene)
     # so does the physics' implementation (tests/test_physics_backend.py)
     with pytest.raises(config.ConfigError, match="run.physics is warp"):
         plan.make_plan(config.load(overrides={"run.physics": "warp"}), scene)

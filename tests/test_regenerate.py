@@ -62,20 +62,21 @@ def test_the_variants_table_counts_what_a_constructed_table_holds(tmp_path):
     from hicjax.core.helpers import read_csv, write_csv
 
     fields = ["variant", "rollout", "would_stop", "command_lost_run", "neck_over_controller", "turn",
-              "time_neck_over_limit", "passive", "books_closed", "tank_min", "scan_complete", "scan_force_rms_err"]
+              "time_neck_over_limit", "passive", "books_closed", "tank_min", "scan_complete", "scan_force_rms_err",
+              "neck_force_peak"]
     rows = [dict(variant="none", rollout=i, would_stop=False, command_lost_run=0, neck_over_controller=c, turn=True,
                  time_neck_over_limit=c, passive=True, books_closed=True, tank_min=0.2, scan_complete=True,
-                 scan_force_rms_err=1.0 + 0.1 * i) for i, c in enumerate([0.0, 0.001, 0.0])]
+                 scan_force_rms_err=1.0 + 0.1 * i, neck_force_peak=12.0) for i, c in enumerate([0.0, 0.001, 0.0])]
     rows += [dict(variant="lossy", rollout=i, would_stop=s, command_lost_run=n, neck_over_controller=c, turn=True,
                   time_neck_over_limit=c, passive=i != 2, books_closed=True, tank_min=0.1 + 0.01 * i,
-                  scan_complete=i != 0, scan_force_rms_err=1.1 + 0.1 * i)
+                  scan_complete=i != 0, scan_force_rms_err=1.1 + 0.1 * i, neck_force_peak=11.5)
              for i, (s, n, c) in enumerate([(True, 25, 0.004), (True, 12, 0.0), (False, 3, 0.0)])]
     path = tmp_path / "rollouts.csv"
     write_csv(str(path), rows, fields)
     lines = regenerate.variants(str(path), "none").splitlines()
-    assert lines[2].startswith("| `none` | 0 (0) | 1 (1; 1) | — | 1 | 3 | 0.2 | — | — |")
+    assert lines[2] == "| `none` | 0 (0) | 1 (1; 1) | — | 1 | 3 | 0.2 | — | — | — |"
     # 2 stops, 1 of them after 25 lost in a row; one crossing of 4 ms, only here, and the base's only there
     assert lines[3] == ("| `lossy` | 2 (1) | 1 (1; 4) | 1 / 1 (1) | 1 | 2 | 0.1 | −33.33 [−176.76, +110.09] | "
-                        "+0.100 [+0.100, +0.100] |")
+                        "+0.100 [+0.100, +0.100] | −0.50 [−0.50, −0.50] |")
     with pytest.raises(KeyError, match="no column 'tank_max'"):
         read_csv(str(path), ("variant", "tank_max"))

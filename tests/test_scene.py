@@ -231,3 +231,43 @@ def test_simulated_model_rederives_the_inverse_weights_of_a_varied_probe(scene):
     np.testing.assert_allclose(mx_sim.dof_invweight0[arm], mj.dof_invweight0[arm], rtol=1e-4)
     w_nominal = physics.arm_invweights(scene.mx, bodies, arm)
     np.testing.assert_allclose(w_nominal[0], scene.mj.body_invweight0[bodies], rtol=1e-4, atol=1e-7)
+
+
+def _push_flank(scene, force_n, steps=2000):
+    """Native MuJoCo: the patient at rest (its driven slides held), a force_n [N] push on the neck body along the
+    neck frame's y (sideways, as a turning neck meets the probe's flank), the arm away.  Returns the neck
+    body's sideways displacement [m]."""
+    m = scene.mj
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    neck = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "neck")
+    mujoco.mj_forward(m, d)
+    y = d.site_xmat[scene.ids.neck_site].reshape(3, 3)[:, 1]  # the neck frame's y in the world
+    p0 = d.xpos[neck].copy()
+    for _ in range(steps):
+        d.qpos[list(scene.ids.patient_qpos)], d.qvel[list(scene.ids.patient_dof)] = 0.0, 0.0
+        d.xfrc_applied[neck, :3] = force_n * y
+        mujoco.mj_step(m, d)
+    return float((d.xpos[neck] - p0) @ y)
+
+
+def test_the_neck_tissue_yields_sideways_and_the_axial_scene_keeps_the_flank_rigid(scene):
+    """The lateral tissue spring: a 10 N sideways push moves the neck 10 mm (k = 1000 N/m, as along z); with
+    scenario.neck_tissue: axial the flank is rigid (the driven slides only) and the model is the one without
+    neck_y; the randomized neck stiffness scales both springs."""
+    from hicjax.sim import physics, scenario
+
+    assert abs(_push_flank(scene, 10.0) - 0.010) < 2e-4
+    axial = hicjax.load_scene(neck_tissue="axial")
+    assert axial.mj.nq == scene.mj.nq - 1 and len(axial.ids.tissue_joints) == 1
+    assert abs(_push_flank(axial, 10.0)) < 2e-4
+    var = scenario.nominal_variation()._replace(neck_stiffness=jnp.float32(1.3))
+    k = np.asarray(physics.simulated_model(scene, var).jnt_stiffness)[list(scene.ids.tissue_joints)]
+    np.testing.assert_allclose(k, [1300.0, 1300.0], rtol=1e-6)
+    with pytest.raises(ValueError, match="neck_tissue must be one of"):
+        hicjax.load_scene(neck_tissue="soft")
+    from hicjax.sim.scene import scene_for_qpos
+
+    assert scene_for_qpos(scene.mj.nq) is scene and scene_for_qpos(axial.mj.nq) is axial, "a replay's model"
+    with pytest.raises(ValueError, match="recorded with another scene"):
+        scene_for_qpos(5)

@@ -128,12 +128,18 @@
          0.05 kg (damping 10 N s/m, ζ ≈ 0.7; its weight is compensated, gravcomp, so it rests at its
          reference): with the earlier 0.5 kg behind a stiff contact the probe hammered the tissue mass — 60-80 N
          impact peaks at first contact and chatter between 0.6 and 14 N while scanning at 10 N (measured; the
-         chatter also made the rollout's objective non-differentiable in practice). -->
+         chatter also made the rollout's objective non-differentiable in practice).  The tissue yields sideways
+         too (neck_y, the same spring): a head turn moves the neck 8-12 cm sideways, and on a neck rigid across
+         its axis the probe's flank met it through the stiff contact alone - one-cycle spikes of 20-23 N between
+         cycles of no force, booked to the controller because the compliant counterfactual (humans.compliant_probe)
+         assumes this tissue along the contact's normal (measured on five such rollouts: 16 N at most with it).
+         scenario.neck_tissue: axial removes neck_y (load_scene), the scene as it was before 2026-12-22. -->
     <body name="neck" pos="0.5 0 0.20" quat="0.70710678 0 0 0.70710678" gravcomp="1">
       <joint name="patient_x" type="slide" axis="1 0 0" armature="1000"/>
       <joint name="patient_y" type="slide" axis="0 1 0" armature="1000"/>
       <joint name="patient_z" type="slide" axis="0 0 1" armature="1000"/>
       <joint name="neck_z" type="slide" axis="0 0 1" stiffness="1000" damping="10" armature="0"/>
+      <joint name="neck_y" type="slide" axis="0 1 0" stiffness="1000" damping="10" armature="0"/>
       <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
       <geom name="neck" type="capsule" fromto="-0.06 0 0 0.06 0 0" size="0.055" rgba="0.95 0.75 0.65 1"/>
     </body>

@@ -219,6 +219,10 @@ class ScenarioCfg:
     solver_iterations: int = _field(1, positive=True, static="it changes the simulated model",
                                     doc="MuJoCo's constraint-solver iterations (1: reverse-mode gradients work; "
                                         "more: a converged contact solve for forward runs, docs/design.md §7)")
+    neck_tissue: str = _field("lateral", choices=("lateral", "axial"), static="it changes the simulated model",
+                              doc="the neck's soft tissue: 'lateral' springs along the neck frame's z and y, so a "
+                                  "contact on the neck's flank (a turning neck meets the probe's side) meets tissue; "
+                                  "'axial' along z only, the flank rigid (the scene before 2026-12-22)")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
     path_depth: float = _field(0.0, nonnegative=True, doc="depth of the scan path below the neck surface [m]; 0: "

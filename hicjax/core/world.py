@@ -38,6 +38,7 @@ class SceneIds:
     arm_dof: tuple[int, ...]  # dof addresses of joint1..joint7
     neck_qpos: int  # qpos address of the neck's slide joint
     neck_dof: int
+    tissue_joints: tuple[int, ...]  # the neck's tissue springs: neck_z, and neck_y where the tissue is lateral
     patient_qpos: tuple[int, int, int]  # qpos addresses of the neck's driven joints (patient motion, neck frame)
     patient_dof: tuple[int, int, int]
     tcp_site: int  # probe tip (TCP), the main-task frame {E}

@@ -144,12 +144,16 @@ def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
     if scene is None:
         try:
             scene = load_scene(solver_iterations=None if iterations == 1 else iterations, physics=cfg.run.physics,
-                               warp_graph=cfg.run.warp_graph)
+                               warp_graph=cfg.run.warp_graph, neck_tissue=cfg.scenario.neck_tissue)
         except ValueError as e:
             raise ConfigError(str(e)) from None
     if int(scene.mj.opt.iterations) != iterations:
         raise ConfigError(f"scenario.solver_iterations is {iterations} but the scene given solves with "
                           f"{int(scene.mj.opt.iterations)}: load it with load_scene(solver_iterations={iterations})")
+    if (len(scene.ids.tissue_joints) > 1) != (cfg.scenario.neck_tissue == "lateral"):
+        raise ConfigError(f"scenario.neck_tissue is {cfg.scenario.neck_tissue} but the scene given has "
+                          f"{'a lateral' if len(scene.ids.tissue_joints) > 1 else 'no lateral'} tissue spring: load "
+                          f"it with load_scene(neck_tissue={cfg.scenario.neck_tissue!r})")
     if is_warp(scene) != (cfg.run.physics == "warp"):
         raise ConfigError(f"run.physics is {cfg.run.physics} but the scene given simulates with "
                           f"{'warp' if is_warp(scene) else 'jax'}: load it with "

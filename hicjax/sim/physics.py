@@ -27,12 +27,12 @@ def simulated_model(scene: Scene, var: ModelVariation):
     (``arm_invweights``): the contact rows' regularization uses body_invweight0, the joint limits'
     dof_invweight0, and a heavier probe changes both."""
     ids = scene.ids
-    neck_j = int(scene.mj.dof_jntid[ids.neck_dof])
+    tissue = np.array(ids.tissue_joints)
     arm = np.array(ids.arm_dof)
 
     def varied(mx):
         return mx.replace(
-            jnt_stiffness=mx.jnt_stiffness.at[neck_j].multiply(var.neck_stiffness),
+            jnt_stiffness=mx.jnt_stiffness.at[tissue].multiply(var.neck_stiffness),
             body_mass=mx.body_mass.at[ids.probe_body].multiply(var.probe_mass),
             body_inertia=mx.body_inertia.at[ids.probe_body].multiply(var.probe_mass),
             dof_damping=mx.dof_damping.at[arm].multiply(var.joint_damping),

@@ -75,6 +75,7 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
         arm_dof=tuple(int(m.jnt_dofadr[j]) for j in joints),
         neck_qpos=int(m.jnt_qposadr[neck_j]),
         neck_dof=int(m.jnt_dofadr[neck_j]),
+        tissue_joints=(neck_j,) + ((lat,) if (lat := mujoco.mj_name2id(m, J, "neck_y")) >= 0 else ()),
         patient_qpos=tuple(int(m.jnt_qposadr[j]) for j in drive),
         patient_dof=tuple(int(m.jnt_dofadr[j]) for j in drive),
         tcp_site=obj(S, "tcp"),
@@ -98,8 +99,11 @@ def _ids(m: mujoco.MjModel) -> SceneIds:
 _PACKAGED: dict = {}  # the packaged scene, loaded once per process, float width and solver iterations
 
 
+NECK_TISSUES = ("lateral", "axial")  # scenario.neck_tissue: the lateral spring neck_y kept or removed
+
+
 def load_scene(path: str | None = None, *, solver_iterations: int | None = None, physics: str = "jax",
-               warp_graph: str = "auto") -> Scene:
+               warp_graph: str = "auto", neck_tissue: str = "lateral") -> Scene:
     """Loads the MJCF scene and builds its ``mjx.Model``.  The packaged scene is loaded once per process and
     solver setting and shared (so rollouts made from it share their compiles).
 
@@ -110,13 +114,30 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None,
       physics: MJX's implementation, "jax" or "warp" (MuJoCo Warp: no autodiff; needs warp-lang).
       warp_graph: MuJoCo Warp's CUDA-graph mode ("auto": MJX's default for the device; "none", "warp",
         "warp_staged", "warp_staged_ex").
+      neck_tissue: "lateral", the scene as written (the neck's tissue springs along z and y); "axial", its
+        lateral spring ``neck_y`` removed (the neck's flank rigid, as the scene was before 2026-12-22).
     """
+    if neck_tissue not in NECK_TISSUES:
+        raise ValueError(f"neck_tissue must be one of {list(NECK_TISSUES)}, got {neck_tissue!r}")
     if path is None:
-        key = (bool(jax.config.jax_enable_x64), solver_iterations, physics, warp_graph)
+        key = (bool(jax.config.jax_enable_x64), solver_iterations, physics, warp_graph, neck_tissue)
         if key not in _PACKAGED:
-            _PACKAGED[key] = _load(scene_path(), solver_iterations, physics, warp_graph)
+            _PACKAGED[key] = _load(scene_path(), solver_iterations, physics, warp_graph, neck_tissue)
         return _PACKAGED[key]
-    return _load(path, solver_iterations, physics, warp_graph)
+    return _load(path, solver_iterations, physics, warp_graph, neck_tissue)
+
+
+def scene_for_qpos(nq: int) -> Scene:
+    """The packaged scene whose positions are ``nq`` wide, so that a recorded rollout replays in the model it ran
+    in (the axial tissue's has one position fewer than the lateral's; rollouts recorded before 2026-12-22 are
+    axial)."""
+    for tissue in NECK_TISSUES:
+        scene = load_scene(neck_tissue=tissue)
+        if scene.mj.nq == nq:
+            return scene
+    raise ValueError(f"the recorded positions are {nq} wide, but the packaged scene has "
+                     f"{[load_scene(neck_tissue=t).mj.nq for t in NECK_TISSUES]} ({list(NECK_TISSUES)}): the run "
+                     f"was recorded with another scene")
 
 
 _JAX_MODELS: dict = {}  # id(native model) -> (the native model, kept alive with its id, its mjx.Model on JAX)
@@ -158,12 +179,20 @@ def _put_model(mj: mujoco.MjModel, physics: str, warp_graph: str) -> mjx.Model:
     return mjx.put_model(mj, impl="warp", graph_mode=mode)
 
 
-def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_graph: str = "auto") -> Scene:
+def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_graph: str = "auto",
+          neck_tissue: str = "lateral") -> Scene:
     patch_mjx_line_search()
     try:
-        mj = mujoco.MjModel.from_xml_path(path)
+        spec = mujoco.MjSpec.from_file(path)
     except ValueError as e:  # mujoco raises ValueError for missing files and bad XML alike
         raise ValueError(f"could not load the scene {path!r}: {e}") from None
+    lateral = spec.joint("neck_y")
+    if neck_tissue == "lateral" and lateral is None:
+        raise ValueError(f"the scene {path!r} has no lateral tissue joint 'neck_y': load it with "
+                         f"neck_tissue='axial' (scenario.neck_tissue: axial)")
+    if neck_tissue == "axial" and lateral is not None:
+        spec.delete(lateral)
+    mj = spec.compile()
     if solver_iterations is not None:
         if solver_iterations < 1:
             raise ValueError(f"solver_iterations must be >= 1, got {solver_iterations}")

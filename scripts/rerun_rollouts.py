@@ -1,0 +1,94 @@
+"""Chosen rollouts of a seed rerun under named variants, paired (rollout r is the same scenario in every variant):
+for asking, of the rollouts a GPU table picked out (a crossing, a stop), what a change does to them.
+
+    python scripts/rerun_rollouts.py --seed 20261226 --rollouts 8734,794,305 --out runs/rerun.csv \
+        --variant lateral --variant axial scenario.neck_tissue=axial
+
+``--rollouts`` takes indices, or ``FILE[@VARIANT]:COLUMN>VALUE``: the rollouts of a per-rollout table (a sweep's
+rollouts.csv, .xz or not; only VARIANT's rows) whose COLUMN exceeds VALUE; ``--limit N`` keeps the first N in
+index order.  Every variant is the default config with its own KEY=VALUE overrides (the 12 s default mix unless
+one changes it).  Writes one row per variant and rollout: the metrics of docs/metrics.md and the scenario's
+descriptors.  Prints progress.
+
+A rerun on another machine is not the GPU's rollout bit for bit (float rounding differs): a crossing within a
+fraction of a newton of the limit may not repeat, which is why the variants are compared with each other here,
+never with the table the rollouts were picked from.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import time
+
+import jax
+import numpy as np
+
+from hicjax.core import config as config_mod
+from hicjax.core.helpers import read_csv, write_csv
+from hicjax.cycle.batch import broadcast_params, run_items
+from hicjax.cycle.plan import make_plan
+from hicjax.sim.scenario import DESCRIPTORS, Batch, describe
+from hicjax.study.metrics import METRIC_NAMES, batch_metrics
+
+PICK = re.compile(r"^(?P<file>[^@:]+)(?:@(?P<variant>[^:]+))?:(?P<column>\w+)>(?P<value>[-+.\deE]+)$")
+
+
+def indices(arg: str) -> list[int]:
+    """The rollout indices of ``--rollouts``: a comma list, or FILE[@VARIANT]:COLUMN>VALUE."""
+    m = PICK.match(arg)
+    if m is None:
+        try:
+            return [int(x) for x in arg.split(",") if x]
+        except ValueError:
+            sys.exit(f"--rollouts: expected indices (3,17,20) or FILE[@VARIANT]:COLUMN>VALUE, got {arg!r}")
+    keys = ("rollout", m["column"]) + (("variant",) if m["variant"] else ())
+    try:
+        rows = read_csv(m["file"], keys)
+    except (FileNotFoundError, KeyError) as e:
+        sys.exit(f"--rollouts: {e}")
+    return sorted({int(r["rollout"]) for r in rows
+                  if (not m["variant"] or r["variant"] == m["variant"]) and r[m["column"]] != ""
+                  and float(r[m["column"]]) > float(m["value"])})
+
+
+def chosen(pl, seed: int, idx: list[int]) -> Batch:
+    """Rollouts idx of ``seed`` as one batch (each drawn as rollout i of the seed, as the sweep draws it)."""
+    parts = [pl.batch(1, seed=seed, first=i) for i in idx]
+    return jax.tree_util.tree_map(lambda *x: np.concatenate([np.asarray(a) for a in x]), *parts)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, required=True)
+    ap.add_argument("--rollouts", required=True)
+    ap.add_argument("--variant", nargs="+", action="append", required=True, metavar=("NAME", "KEY=VALUE"))
+    ap.add_argument("--limit", type=int, default=None)
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args(argv)
+    idx = indices(a.rollouts)[:a.limit]
+    if not idx:
+        sys.exit("--rollouts picked no rollout")
+    rows = []
+    for name, *items in a.variant:
+        try:
+            cfg = config_mod.load(None, config_mod.parse_overrides(items))
+        except config_mod.ConfigError as e:
+            sys.exit(f"variant {name}: {e}")
+        pl = make_plan(cfg)
+        b = chosen(pl, a.seed, idx)
+        t0 = time.time()
+        done = lambda k, n: print(f"\r{name}: {k}/{n} rollouts, {time.time() - t0:.0f} s", end="", file=sys.stderr,
+                                  flush=True)
+        traj = run_items(pl.rollout, broadcast_params(pl.params, len(idx)), b, progress=done)
+        print(file=sys.stderr)
+        for j, (i, m) in enumerate(zip(idx, batch_metrics(traj, cfg, float(pl.scene.mj.opt.timestep)))):
+            sc, var = jax.tree_util.tree_map(lambda x: x[j], (b.scenarios, b.variations))
+            rows.append({"variant": name, "rollout": i, "seed": a.seed, **m, **describe(sc, var)})
+    write_csv(a.out, rows, ["variant", "rollout", "seed", *METRIC_NAMES, "failure", *DESCRIPTORS])
+    print(f"wrote {len(rows)} rows to {a.out}")
+
+
+if __name__ == "__main__":
+    main()
