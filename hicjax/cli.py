@@ -16,11 +16,17 @@ from hicjax.core.helpers import check_output_path, nonnegative_int, positive_flo
 def _cmd_scene(args: argparse.Namespace) -> int:
     from hicjax.sim.scene import load_scene, summary
 
-    info = summary(load_scene(args.scene))
+    try:
+        scene = load_scene(args.scene)
+    except ValueError as e:  # a scene of its own without the lateral tissue joint: describe it as it is
+        if "neck_y" not in str(e) or args.scene is None:
+            raise
+        scene = load_scene(args.scene, neck_tissue="axial")
+    info = summary(scene)
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
-    print(f"hicjax scene: {info['arm_dofs']} arm DOFs ({info['total_dofs']} in all, the neck's tissue spring included)")
+    print(f"hicjax scene: {info['arm_dofs']} arm DOFs ({info['total_dofs']} in all, the neck's tissue springs included)")
     print("link masses [kg]: " + ", ".join(f"{k} {v:.3f}" for k, v in info["link_masses_kg"].items()))
     print(f"moving mass [kg]: arm {info['arm_moving_mass_kg']:.3f} + probe {info['probe_mass_kg']:.3f}")
     print("torque limits [N m]: " + ", ".join(f"{x:g}" for x in info["torque_limits_Nm"]))

@@ -158,6 +158,9 @@ def variants(path: str, base: str, *names: str) -> str:
                                    "time_neck_over_limit", "passive", "books_closed", "tank_min", "scan_complete",
                                    "scan_force_rms_err", "neck_force_peak"))
     names = names or tuple(v for v in order if v != base)
+    unknown = [v for v in (base, *names) if v not in by]
+    if unknown:
+        raise ValueError(f"{path} has no variant {unknown[0]!r} (it has {order})")
     common = sorted(set.intersection(*(set(by[v]) for v in (base, *names))))
     col = lambda v, k: np.array([_value(by[v][i][k]) for i in common])
     lines = [f"| variant ({len(common):,} rollouts each, paired) | would stop (of them ≥ {FRANKA_MISSES_STOP} lost "
@@ -174,8 +177,8 @@ def variants(path: str, base: str, *names: str) -> str:
         else:
             c, e, pk = (paired(scale * col(base, k), scale * col(v, k)) for k, scale in
                         (("scan_complete", 100.0), ("scan_force_rms_err", 1.0), ("neck_force_peak", 1.0)))
-            dc, de, dp = _fixed(c["mean"], *c["ci95"], 2), _fixed(e["mean"], *e["ci95"], 3), \
-                _fixed(pk["mean"], *pk["ci95"], 2)
+            dc, de, dp = (_fixed(d["mean"], *d["ci95"], k) if "mean" in d else "—"  # < 2 finite pairs
+                          for d, k in ((c, 2), (e, 3), (pk, 2)))
             m = paired_events(col(base, "neck_over_controller"), ctrl)
             mc = f"{m['only_other']} / {m['only_base']} ({m['p']:.2g})"
         lines.append(f"| `{v}` | {int(stop.sum())} ({int((stop & lost).sum())}) | {int((ctrl > 0).sum())} "

@@ -32,7 +32,7 @@ from hicjax.cycle.plan import make_plan
 from hicjax.sim.scenario import DESCRIPTORS, Batch, describe
 from hicjax.study.metrics import METRIC_NAMES, batch_metrics
 
-PICK = re.compile(r"^(?P<file>[^@:]+)(?:@(?P<variant>[^:]+))?:(?P<column>\w+)>(?P<value>[-+.\deE]+)$")
+PICK = re.compile(r"^(?P<file>.+?)(?:@(?P<variant>[^@:]+))?:(?P<column>\w+)>(?P<value>\S+)$")
 
 
 def indices(arg: str) -> list[int]:
@@ -40,17 +40,24 @@ def indices(arg: str) -> list[int]:
     m = PICK.match(arg)
     if m is None:
         try:
-            return [int(x) for x in arg.split(",") if x]
+            return sorted({int(x) for x in arg.split(",") if x})
         except ValueError:
             sys.exit(f"--rollouts: expected indices (3,17,20) or FILE[@VARIANT]:COLUMN>VALUE, got {arg!r}")
+    try:
+        value = float(m["value"])
+    except ValueError:
+        sys.exit(f"--rollouts: {m['value']!r} is not a number")
     keys = ("rollout", m["column"]) + (("variant",) if m["variant"] else ())
     try:
         rows = read_csv(m["file"], keys)
     except (FileNotFoundError, KeyError) as e:
         sys.exit(f"--rollouts: {e}")
-    return sorted({int(r["rollout"]) for r in rows
-                  if (not m["variant"] or r["variant"] == m["variant"]) and r[m["column"]] != ""
-                  and float(r[m["column"]]) > float(m["value"])})
+    try:
+        return sorted({int(r["rollout"]) for r in rows
+                       if (not m["variant"] or r["variant"] == m["variant"]) and r[m["column"]] != ""
+                       and float(r[m["column"]]) > value})
+    except (TypeError, ValueError):
+        sys.exit(f"--rollouts: column {m['column']!r} of {m['file']} is not numeric")
 
 
 def chosen(pl, seed: int, idx: list[int]) -> Batch:
@@ -67,6 +74,8 @@ def main(argv=None) -> None:
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
+    if a.limit is not None and a.limit < 1:
+        sys.exit(f"--limit must be at least 1, got {a.limit}")
     idx = indices(a.rollouts)[:a.limit]
     if not idx:
         sys.exit("--rollouts picked no rollout")

@@ -42,6 +42,7 @@ def test_rollouts_are_picked_by_a_tables_condition(rerun, tmp_path):
     assert rerun.indices(f"{path}@b:x>0.5") == [0, 2]
     assert rerun.indices(f"{path}:x>2.5") == [0, 3], "every variant's rows without @"
     assert rerun.indices(f"{path}:x>0.5") == [0, 1, 2, 3], "a rollout once however many variants pick it"
-    assert rerun.indices("7,3") == [7, 3]
+    assert rerun.indices("7,3,7") == [3, 7], "in index order, once each"
+    assert rerun.indices(f"{path}:x>2.5") == rerun.indices(f"{tmp_path}/./rollouts.csv:x>2.5")
     with pytest.raises(SystemExit, match="no column 'y'"):
         rerun.indices(f"{path}@a:y>0")

@@ -182,6 +182,24 @@ def test_scene_cli(capsys):
     assert "could not load the scene" in capsys.readouterr().err
 
 
+def test_a_scene_file_without_the_lateral_tissue_loads_as_axial_and_a_mismatched_one_is_refused(tmp_path, capsys):
+    from hicjax.cli import main
+    from hicjax.sim.scene import scene_path
+
+    xml = open(scene_path()).read()
+    line = next(ln for ln in xml.splitlines(keepends=True) if 'name="neck_y"' in ln)
+    old = tmp_path / "old.xml"
+    old.write_text(xml.replace(line, ""))
+    with pytest.raises(ValueError, match="neck_tissue='axial'"):
+        hicjax.load_scene(str(old))
+    assert main(["scene", "--scene", str(old)]) == 0, "hicjax scene describes it as it is"
+    assert "(11 in all" in capsys.readouterr().out
+    odd = tmp_path / "odd.xml"
+    odd.write_text(xml.replace(line, line.replace('stiffness="1000"', 'stiffness="3000"')))
+    with pytest.raises(ValueError, match="must have neck_z's stiffness"):
+        hicjax.load_scene(str(odd))
+
+
 def test_import_is_quiet():
     import subprocess
     import sys
@@ -260,6 +278,16 @@ def test_the_neck_tissue_yields_sideways_and_the_axial_scene_keeps_the_flank_rig
     assert abs(_push_flank(scene, 10.0) - 0.010) < 2e-4
     axial = hicjax.load_scene(neck_tissue="axial")
     assert axial.mj.nq == scene.mj.nq - 1 and len(axial.ids.tissue_joints) == 1
+    # bit for bit the scene written without the neck_y element (the file as it was before that joint)
+    from hicjax.sim.scene import scene_path
+
+    xml = open(scene_path()).read()
+    line = next(ln for ln in xml.splitlines(keepends=True) if 'name="neck_y"' in ln)
+    before = mujoco.MjModel.from_xml_string(xml.replace(line, ""))
+    arrays = [k for k in dir(before) if not k.startswith("_") and isinstance(getattr(before, k), np.ndarray)]
+    assert len(arrays) > 100
+    for k in arrays:
+        np.testing.assert_array_equal(getattr(axial.mj, k), getattr(before, k), err_msg=k)
     assert abs(_push_flank(axial, 10.0)) < 2e-4
     var = scenario.nominal_variation()._replace(neck_stiffness=jnp.float32(1.3))
     k = np.asarray(physics.simulated_model(scene, var).jnt_stiffness)[list(scene.ids.tissue_joints)]

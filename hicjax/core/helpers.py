@@ -143,7 +143,7 @@ def read_csv(path: str, columns=None) -> list[dict]:
 
     with (lzma.open(path, "rt", newline="") if path.endswith(".xz") else open(path, newline="")) as fh:
         reader = csv.DictReader(fh)
-        keep = reader.fieldnames if columns is None else list(columns)
+        keep = list(reader.fieldnames or ()) if columns is None else list(columns)
         missing = [k for k in keep if k not in (reader.fieldnames or ())]
         if missing:
             raise KeyError(f"{path} has no column {missing[0]!r} (it has {len(reader.fieldnames or ())} columns)")

@@ -192,6 +192,13 @@ def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_g
                          f"neck_tissue='axial' (scenario.neck_tissue: axial)")
     if neck_tissue == "axial" and lateral is not None:
         spec.delete(lateral)
+    axial = spec.joint("neck_z")
+    if neck_tissue == "lateral" and axial is not None and (
+            lateral.stiffness[0] != axial.stiffness[0] or lateral.damping[0] != axial.damping[0]):
+        # humans.compliant_probe rests the counterfactual probe on neck_z's spring along any contact normal
+        raise ValueError(f"the scene {path!r}: the lateral tissue joint neck_y must have neck_z's stiffness and "
+                         f"damping (humans.compliant_probe assumes one tissue), got {lateral.stiffness[0]:g} and "
+                         f"{lateral.damping[0]:g} against {axial.stiffness[0]:g} and {axial.damping[0]:g}")
     mj = spec.compile()
     if solver_iterations is not None:
         if solver_iterations < 1:
