@@ -189,6 +189,89 @@ def variants(path: str, base: str, *names: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+# the study table's columns: (metric, label, scale, how): "rate" the % of rollouts with it > 0, "mean" its mean
+# over the rollouts with a value (event metrics: with their number), "sum" a count
+STUDY_COLUMNS = (
+    ("would_stop", "would stop the real robot [% of rollouts]", 100.0, "rate"),
+    ("raw_rate_peak", "peak raw τ̇ [kN m/s]", 1e-3, "mean"),
+    ("transition_tau_jump", "τ step at a mode change [N m]", 1.0, "mean"),
+    ("passive", "passive, books closed [% of rollouts]", 100.0, "rate"),
+    ("tank_min", "lowest tank [J]", 1.0, "mean"),
+    ("time_neck_over_limit", "neck > 20 N [% of rollouts]", 100.0, "rate"),
+    ("neck_over_controller", "the controller's 20 N crossings [rollouts]", 1.0, "sum"),
+    ("neck_force_peak", "peak probe–neck force [N]", 1.0, "mean"),
+    ("scan_force_rms_err", "RMS ᴱf_z error [N]", 1.0, "mean"),
+    ("null_leakage", "null-space leakage [mm] (rollouts)", 1e3, "event"),
+    ("scan_complete", "scan completed [%]", 100.0, "mean"),
+)
+# the paired differences the study's text cites: (metric, label, scale, decimals)
+STUDY_PAIRED = (
+    ("would_stop", "would stop [points of %]", 100.0, 1),
+    ("raw_rate_peak", "peak raw τ̇ [kN m/s]", 1e-3, 2),
+    ("passive", "passive [points of %]", 100.0, 1),
+    ("neck_force_peak", "peak neck force [N]", 1.0, 2),
+    ("scan_force_rms_err", "RMS ᴱf_z error [N]", 1.0, 3),
+    ("null_leakage", "null-space leakage [mm]", 1e3, 2),
+    ("scan_complete", "scan completed [points of %]", 100.0, 1),
+    ("failed", "failed [points of %]", 100.0, 1),
+)
+
+
+def study(path: str, base: str) -> str:
+    """The study's two tables from a sweep's rollouts.csv (.xz or not), every variant on the same scenarios: per
+    variant the means of STUDY_COLUMNS (rates as % of rollouts; "passive" needs the books closed as well;
+    quality metrics over the rollouts that did not fail, as the sweep's points.csv) and the failures; then each
+    variant minus ``base`` (paired-t 95 % interval over the scenarios where both have a value; bold where it
+    excludes zero) for STUDY_PAIRED."""
+    keys = {k for k, *_ in STUDY_COLUMNS} | {k for k, *_ in STUDY_PAIRED} | {"books_closed"}
+    by, order = _by_variant(path, tuple(sorted(keys)))
+    if base not in by:
+        raise ValueError(f"{path} has no variant {base!r} (it has {order})")
+    common = sorted(set.intersection(*(set(by[v]) for v in order)))
+    n = len(common)
+
+    def col(v, k):
+        x = np.array([_value(by[v][i][k]) for i in common])
+        if k in ("passive",):  # passive within the tolerance and the books closed
+            x = x * np.array([_value(by[v][i]["books_closed"]) for i in common])
+        failed = np.array([_value(by[v][i]["failed"]) for i in common]) > 0
+        return x if k == "failed" else np.where(failed, np.nan, x)
+
+    lines = [f"| variant ({n:,} rollouts each) | " + " | ".join(lab for _, lab, _, _ in STUDY_COLUMNS)
+             + " | failed |", "|---" * (len(STUDY_COLUMNS) + 2) + "|"]
+    for v in order:
+        cells = []
+        for k, _, scale, how in STUDY_COLUMNS:
+            x = col(v, k)
+            ok = x[np.isfinite(x)]
+            if how == "rate":
+                cells.append(_num(scale * float(np.mean(ok > 0))) if ok.size else "—")
+            elif how == "sum":
+                cells.append(str(int(np.sum(ok > 0))))
+            elif how == "event":
+                cells.append(f"{_num(scale * float(ok.mean())) if ok.size else '—'} ({ok.size})")
+            else:
+                cells.append(_num(scale * float(ok.mean())) if ok.size else "—")
+        fails = int(np.nansum(col(v, "failed") > 0))
+        lines.append(f"| `{v}` | " + " | ".join(cells) + f" | {fails}/{n} |")
+    lines += ["", f"| `variant` − `{base}`, paired (95 % CI) | " + " | ".join(lab for _, lab, _, _ in STUDY_PAIRED)
+              + " |", "|---" * (len(STUDY_PAIRED) + 1) + "|"]
+    for v in (v for v in order if v != base):
+        cells = []
+        for k, _, scale, dec in STUDY_PAIRED:
+            a, b = col(base, k), col(v, k)
+            if k in ("would_stop", "passive", "failed"):  # rates: the paired difference of the 0/1 events
+                a, b = np.where(np.isfinite(a), a > 0, np.nan), np.where(np.isfinite(b), b > 0, np.nan)
+            d = paired(scale * a, scale * b)
+            if "mean" not in d:
+                cells.append("—")
+                continue
+            text = _fixed(d["mean"], *d["ci95"], dec) + ("" if d["n"] == n else f" (n = {d['n']})")
+            cells.append(f"**{text}**" if d["excludes_zero"] else text)
+        lines.append(f"| `{v}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 # a line of ``hicjax bench``'s log (tables.bench_line): kind [physics], strategy, batch, rate, ratio, compile, memory
 BENCH_LINE = re.compile(r"^\s*(?P<kind>\S+(?: \[warp\])?)\s+(?P<strategy>loop|vmap) batch\s+(?P<batch>\d+):\s+"
                         r"(?P<rate>[\d,]+) env-steps/s\s+ratio to bare\s+(?P<ratio>\S+)\s+compile\s+(?P<compile>[\d.]+) s"
@@ -241,9 +324,10 @@ def sweep_rates(*paths: str) -> str:
     return "\n".join(out) + "\n"
 
 
-GENERATORS = {"contest": contest, "acceptance": acceptance, "variants": variants, "bench": bench,
+GENERATORS = {"contest": contest, "acceptance": acceptance, "variants": variants, "study": study, "bench": bench,
               "sweep_rates": sweep_rates}
-PATH_ARGS = {"contest": 1, "acceptance": 1, "variants": 1, "bench": None, "sweep_rates": None}  # how many leading arguments are files (None: all)
+PATH_ARGS = {"contest": 1, "acceptance": 1, "variants": 1, "study": 1, "bench": None,
+             "sweep_rates": None}  # how many leading arguments are files (None: all)
 
 
 def _generate(spec: str, root: str) -> str:

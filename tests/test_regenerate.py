@@ -80,3 +80,39 @@ def test_the_variants_table_counts_what_a_constructed_table_holds(tmp_path):
                         "+0.100 [+0.100, +0.100] | −0.50 [−0.50, −0.50] |")
     with pytest.raises(KeyError, match="no column 'tank_max'"):
         read_csv(str(path), ("variant", "tank_max"))
+
+
+def test_the_study_table_means_and_pairs_what_a_constructed_table_holds(tmp_path):
+    """Two variants on four scenarios, values chosen by hand: rates over the rollouts that did not fail (passive
+    needs the books closed), event metrics with their count, failures over all, and the paired differences (0/1
+    events as points of %, bold only where the interval excludes zero)."""
+    from hicjax.core.helpers import write_csv
+
+    fields = ["variant", "rollout", "failed", "would_stop", "raw_rate_peak", "transition_tau_jump", "passive",
+              "books_closed", "tank_min", "time_neck_over_limit", "neck_over_controller", "neck_force_peak",
+              "scan_force_rms_err", "null_leakage", "scan_complete"]
+    base = dict(failed=False, would_stop=False, raw_rate_peak=200.0, transition_tau_jump=0.1, passive=True,
+                books_closed=True, tank_min=4.0, time_neck_over_limit=0.0, neck_over_controller=0.0,
+                neck_force_peak=12.0, scan_force_rms_err=1.0, null_leakage="", scan_complete=True)
+    rows = [dict(base, variant="default", rollout=i, null_leakage=0.002 if i < 2 else "") for i in range(4)]
+    rows += [dict(base, variant="literal", rollout=0, would_stop=True, raw_rate_peak=4200.0, neck_force_peak=13.0,
+                  null_leakage=0.004),
+             dict(base, variant="literal", rollout=1, would_stop=True, raw_rate_peak=4000.0, books_closed=False,
+                  time_neck_over_limit=0.003, neck_over_controller=0.003, neck_force_peak=21.0, null_leakage=0.006),
+             dict(base, variant="literal", rollout=2, raw_rate_peak=200.0, neck_force_peak=12.0),
+             dict(base, variant="literal", rollout=3, failed=True, would_stop=True, raw_rate_peak=float("nan"),
+                  neck_force_peak=float("nan"))]
+    rows += [dict(base, variant="shifted", rollout=i, scan_force_rms_err=1.5, null_leakage=r["null_leakage"])
+             for i, r in enumerate(rows[:4])]
+    path = tmp_path / "rollouts.csv"
+    write_csv(str(path), rows, fields)
+    lines = regenerate.study(str(path), "default").splitlines()
+    assert lines[0].startswith("| variant (4 rollouts each) | would stop the real robot [% of rollouts] |")
+    assert lines[2] == "| `default` | 0 | 0.2 | 0.1 | 100 | 4 | 0 | 0 | 12 | 1 | 2 (2) | 100 | 0/4 |"
+    # 2 of the 3 that ran would stop; 1 of 3 passive with the books closed fails; leakage over its 2 events
+    assert lines[3] == "| `literal` | 66.7 | 2.8 | 0.1 | 66.7 | 4 | 33.3 | 1 | 15.3 | 1 | 5 (2) | 100 | 1/4 |"
+    # the paired t intervals, checked by hand (t 4.303 at 2 degrees of freedom, 12.71 at 1)
+    assert lines[8] == ("| `literal` | +66.7 [−76.8, +210.1] (n = 3) | +2.60 [−3.00, +8.20] (n = 3) | "
+                        "−33.3 [−176.8, +110.1] (n = 3) | +3.33 [−8.92, +15.59] (n = 3) | 0.000 [0.000, 0.000] (n = 3) | "
+                        "+3.00 [−9.71, +15.71] (n = 2) | 0.0 [0.0, 0.0] (n = 3) | +25.0 [−54.6, +104.6] |")
+    assert "| **+0.500 [+0.500, +0.500]** |" in lines[9], "a difference whose interval excludes zero is bold"
