@@ -272,6 +272,48 @@ def study(path: str, base: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _display(metric: str) -> tuple[float, str]:
+    """The scale and unit a metric is shown in: lengths in mm, booleans in % of rollouts, else its own unit."""
+    from hicjax.study.metrics import METRICS
+
+    if metric not in METRICS:
+        raise ValueError(f"no metric {metric!r}: one of docs/metrics.md")
+    unit = METRICS[metric][0]
+    return {"m": (1e3, "mm"), "bool": (100.0, "% of rollouts")}.get(unit, (1.0, unit))
+
+
+def paired_metrics(path: str, base: str, *metrics: str) -> str:
+    """For each variant of a sweep's rollouts.csv but ``base`` and each of ``metrics``: the variant's mean and the
+    base's over the same scenarios, and the paired difference variant − base (paired-t 95 % interval, n pairs:
+    event metrics count only the scenarios where both have the event; bold where the interval excludes zero)."""
+    if not metrics:
+        raise ValueError("paired FILE BASE METRIC…: name the metrics")
+    shown = {m: _display(m) for m in metrics}
+    by, order = _by_variant(path, ("failed", *metrics))
+    if base not in by:
+        raise ValueError(f"{path} has no variant {base!r} (it has {order})")
+    lines = [f"| variant − `{base}` (paired, 95 % CI) | " + " | ".join(f"{m} [{u}]: `{base}` → variant; difference (n)"
+                                                               for m, (_, u) in shown.items()) + " |",
+             "|---" * (len(metrics) + 1) + "|"]
+    for v in (v for v in order if v != base):
+        common = sorted(set(by[base]) & set(by[v]))
+        cells = []
+        for m, (scale, _) in shown.items():
+            def col(w):
+                x = np.array([_value(by[w][i][m]) for i in common])
+                return scale * np.where(np.array([_value(by[w][i]["failed"]) for i in common]) > 0, np.nan, x)
+            a, b = col(base), col(v)
+            ok = np.isfinite(a) & np.isfinite(b)
+            d = paired(a, b)
+            if "mean" not in d:
+                cells.append(f"— ({d['n']})")
+                continue
+            text = f"{_num(float(a[ok].mean()))} → {_num(float(b[ok].mean()))}; {_interval(d['mean'], *d['ci95'])}"
+            cells.append((f"**{text}**" if d["excludes_zero"] else text) + f" ({d['n']})")
+        lines.append(f"| `{v}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 # a line of ``hicjax bench``'s log (tables.bench_line): kind [physics], strategy, batch, rate, ratio, compile, memory
 BENCH_LINE = re.compile(r"^\s*(?P<kind>\S+(?: \[warp\])?)\s+(?P<strategy>loop|vmap) batch\s+(?P<batch>\d+):\s+"
                         r"(?P<rate>[\d,]+) env-steps/s\s+ratio to bare\s+(?P<ratio>\S+)\s+compile\s+(?P<compile>[\d.]+) s"
@@ -324,9 +366,9 @@ def sweep_rates(*paths: str) -> str:
     return "\n".join(out) + "\n"
 
 
-GENERATORS = {"contest": contest, "acceptance": acceptance, "variants": variants, "study": study, "bench": bench,
-              "sweep_rates": sweep_rates}
-PATH_ARGS = {"contest": 1, "acceptance": 1, "variants": 1, "study": 1, "bench": None,
+GENERATORS = {"contest": contest, "acceptance": acceptance, "variants": variants, "study": study,
+              "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates}
+PATH_ARGS = {"contest": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
              "sweep_rates": None}  # how many leading arguments are files (None: all)
 
 

@@ -116,3 +116,26 @@ def test_the_study_table_means_and_pairs_what_a_constructed_table_holds(tmp_path
                         "−33.3 [−176.8, +110.1] (n = 3) | +3.33 [−8.92, +15.59] (n = 3) | 0.000 [0.000, 0.000] (n = 3) | "
                         "+3.00 [−9.71, +15.71] (n = 2) | 0.0 [0.0, 0.0] (n = 3) | +25.0 [−54.6, +104.6] |")
     assert "| **+0.500 [+0.500, +0.500]** |" in lines[9], "a difference whose interval excludes zero is bold"
+
+
+def test_the_paired_metrics_table_shows_means_and_differences_in_display_units(tmp_path):
+    """Lengths in mm and booleans in % of rollouts; an event metric pairs only the scenarios where both have it;
+    a failed rollout drops out of both sides; an unknown metric is named."""
+    import pytest
+
+    from hicjax.core.helpers import write_csv
+
+    rows = [dict(variant="default", rollout=i, failed=False, null_leakage=[0.002, 0.004, "", 0.001][i],
+                 scan_complete=[True, True, False, True][i]) for i in range(4)]
+    rows += [dict(variant="no_avoiding", rollout=i, failed=i == 3, null_leakage=[0.001, 0.002, 0.003, 0.0][i],
+                  scan_complete=[True, False, False, False][i]) for i in range(4)]
+    path = tmp_path / "rollouts.csv"
+    write_csv(str(path), rows, ["variant", "rollout", "failed", "null_leakage", "scan_complete"])
+    lines = regenerate.paired_metrics(str(path), "default", "null_leakage", "scan_complete").splitlines()
+    assert lines[0].startswith("| variant − `default` (paired, 95 % CI) | null_leakage [mm]: ")
+    assert "scan_complete [% of rollouts]" in lines[0]
+    # leakage over rollouts 0 and 1 (2 → 1, 4 → 2 mm: −1.5 ± 12.71 · 0.5); completion over 0–2 (t 4.303)
+    assert lines[2] == ("| `no_avoiding` | 3 → 1.5; −1.5 [−7.85, +4.85] (2) | "
+                        "66.7 → 33.3; −33.3 [−177, +110] (3) |")
+    with pytest.raises(ValueError, match="no metric 'leakage'"):
+        regenerate.paired_metrics(str(path), "default", "leakage")
