@@ -5,20 +5,24 @@
 # the stiffness filter and the damping-velocity filter, a recovery that lands on the neck at a bounded speed and
 # restarts from the probe's pose when pushed off, and a rate-bounded damping; "previous" is the controller
 # before those three; "literal" is the paper's law switching set-points and stiffness at once, unfiltered, on
-# a robot without the limiter (its raw command is what would stop the robot).
+# a robot without the limiter (its raw command is what would stop the robot).  The variants whose stiffness steps
+# (literal, hard_switching, prior_work) run without the rate-bounded damping, which cannot follow a step: with it,
+# hard switching left a joint's range in 13 of 32 rollouts, 4 without it (sweeps/hard_switching.yaml).
 base: configs/default.yaml
 variants:
   default: {}
   previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
   literal: {modes.handover_time: 0.0, controller.stiffness_filter: 0.0, controller.velocity_filter: 0.0,
             robot.rate_limit: false, modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
-  hard_switching: {modes.switching: hard, modes.handover_time: 0.0, controller.stiffness_filter: 0.0}  # thresholded factors, stiffness switched in one cycle
+  hard_switching: {modes.switching: hard, modes.handover_time: 0.0, controller.stiffness_filter: 0.0,
+                   controller.damping_rate: 0.0}  # thresholded factors, stiffness switched in one cycle
   no_tau_d: {controller.tau_d: false}                # no dynamic decoupling compensation
   kinematic_null: {controller.null_space: kinematic} # projector I - J1^T J1^T+ and C qd, as common impedance controllers
   paper_stiffness: {modes.stiffness_law: paper}      # the printed K1 = (1-a_h)(1-a_f)(1-a_p) K1g
   cancel_external: {controller.cancel_external: true} # the printed law's -tau_e
   no_tank: {tank.enabled: false}
-  prior_work: {modes.stiffness_law: per_mode, modes.handover_time: 0.0, controller.stiffness_filter: 0.0}  # one fixed impedance per mode, switched with it
+  prior_work: {modes.stiffness_law: per_mode, modes.handover_time: 0.0, controller.stiffness_filter: 0.0,
+               controller.damping_rate: 0.0}  # one fixed impedance per mode, switched with it
   no_avoiding: {modes.delta: 0.0}                     # x2d does not move away from an approaching hand
   no_an_compliance: {modes.an_compliance: false}     # K2 does not drop when the doctor touches the arm
   or_grouped: {modes.condition: or_grouped}          # Algorithm 1's task test read as A and (B or C)

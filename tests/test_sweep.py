@@ -51,6 +51,8 @@ def test_spec_errors(tmp_path):
         sweepspec.Sweep({**GRID, "axes": {"factors.f_0": 12.0}})
     with pytest.raises(ConfigError, match="objective.metric .* did you mean scan_force_rms_err"):
         sweepspec.Sweep({**GRID, "objective": {"metric": "scan_force_rms"}})
+    with pytest.raises(ConfigError, match="'failed' is not averaged per point"):  # it crashed the sweep's end
+        sweepspec.Sweep({**GRID, "objective": {"metric": "failed"}})
     with pytest.raises(ConfigError, match="does not exist"):
         sweepspec.load(str(tmp_path / "missing.yaml"))
     with pytest.raises(ConfigError, match="base config .* does not exist"):

@@ -126,6 +126,9 @@ def _objective(obj) -> dict:
     if obj["metric"] not in metrics.METRIC_NAMES:
         raise SweepError(f"objective.metric {obj['metric']!r} is not a metric; "
                          f"{suggest(obj['metric'], metrics.METRIC_NAMES)}")
+    if obj["metric"] == "failed":  # points.csv counts failures rather than averaging them; they rank a point last
+        raise SweepError("objective.metric 'failed' is not averaged per point (a point with a failed rollout ranks "
+                         "last under any objective); choose a metric of docs/metrics.md, e.g. would_stop")
     if obj.get("goal", "min") not in ("min", "max"):
         raise SweepError(f"objective.goal: {obj['goal']!r} is not one of ['min', 'max']")
     return {"metric": obj["metric"], "goal": obj.get("goal", "min")}
