@@ -141,7 +141,7 @@ def _value(x) -> float:
 
 def _fixed(mean: float, lo: float, hi: float, decimals: int) -> str:
     """A paired difference and its interval with a fixed number of decimals (tiny ones read as ±0.000)."""
-    f = lambda x: (f"{x:+.{decimals}f}" if round(x, decimals) != 0 else f"{0:.{decimals}f}").replace("-", "−")
+    f = lambda x: (f"{x:+,.{decimals}f}" if round(x, decimals) != 0 else f"{0:.{decimals}f}").replace("-", "−")
     return f"{f(mean)} [{f(lo)}, {f(hi)}]"
 
 
@@ -149,13 +149,15 @@ def variants(path: str, base: str, *names: str) -> str:
     """Each variant of a sweep's rollouts.csv (``names``, default all but ``base``) paired with ``base`` on the
     same scenarios: would-stop rollouts (of them, those with FRANKA_MISSES_STOP lost commands in a row, a stop no
     law can prevent), the controller's 20 N crossings (rollouts; of them with a head turn; the longest; the
-    discordant pairs against ``base`` and McNemar's p), any crossing of the neck's limit, passive and books
+    discordant pairs against ``base`` and McNemar's p), any crossing of the neck's limit, the F/T reading's
+    crossings the neck does not feel (a push on the probe), passive and books
     closed, the least tank level, and the paired differences of scan completion, the RMS scan-force error and the
     neck's peak force."""
     from hicjax.sim.faults import FRANKA_MISSES_STOP
 
     by, order = _by_variant(path, ("would_stop", "command_lost_run", "neck_over_controller", "turn",
-                                   "time_neck_over_limit", "passive", "books_closed", "tank_min", "scan_complete",
+                                   "time_neck_over_limit", "time_reading_only_over", "passive", "books_closed",
+                                   "tank_min", "scan_complete",
                                    "scan_force_rms_err", "neck_force_peak"))
     names = names or tuple(v for v in order if v != base)
     unknown = [v for v in (base, *names) if v not in by]
@@ -165,9 +167,10 @@ def variants(path: str, base: str, *names: str) -> str:
     col = lambda v, k: np.array([_value(by[v][i][k]) for i in common])
     lines = [f"| variant ({len(common):,} rollouts each, paired) | would stop (of them ≥ {FRANKA_MISSES_STOP} lost "
              f"commands in a row) | the controller's 20 N crossings (with a head turn; longest [ms]) | crossings "
-             f"only here / only in `{base}` (McNemar p) | any 20 N crossing | passive and books closed | least tank "
+             f"only here / only in `{base}` (McNemar p) | any 20 N crossing | the F/T reading's alone | passive and "
+             f"books closed | least tank "
              f"level [J] | scan complete − `{base}` [points] (95 % CI) | RMS scan-force error − `{base}` [N] "
-             f"(95 % CI) | the neck's peak force − `{base}` [N] (95 % CI) |", "|---|---|---|---|---|---|---|---|---|---|"]
+             f"(95 % CI) | the neck's peak force − `{base}` [N] (95 % CI) |", "|---" * 11 + "|"]
     for v in (base, *names):
         stop, lost = col(v, "would_stop") > 0, col(v, "command_lost_run") >= FRANKA_MISSES_STOP
         ctrl = col(v, "neck_over_controller")
@@ -184,19 +187,21 @@ def variants(path: str, base: str, *names: str) -> str:
         lines.append(f"| `{v}` | {int(stop.sum())} ({int((stop & lost).sum())}) | {int((ctrl > 0).sum())} "
                      f"({int(((ctrl > 0) & turn).sum())}; {_num(1e3 * float(np.nanmax(ctrl)))}) | {mc} | "
                      f"{int((col(v, 'time_neck_over_limit') > 0).sum())} | "
+                     f"{int((col(v, 'time_reading_only_over') > 0).sum())} | "
                      f"{int(np.nansum(col(v, 'passive') * col(v, 'books_closed')))} | "
                      f"{_num(float(np.nanmin(col(v, 'tank_min'))))} | {dc} | {de} | {dp} |")
     return "\n".join(lines) + "\n"
 
 
 # the study table's columns: (metric, label, scale, how): "rate" the % of rollouts with it > 0, "mean" its mean
-# over the rollouts with a value (event metrics: with their number), "sum" a count
+# (event metrics: with their number), "sum" a count; events of the robot interface (metrics.EVENTS) over every
+# rollout, the rest over those that did not fail
 STUDY_COLUMNS = (
     ("would_stop", "would stop the real robot [% of rollouts]", 100.0, "rate"),
     ("raw_rate_peak", "peak raw τ̇ [kN m/s]", 1e-3, "mean"),
     ("transition_tau_jump", "τ step at a mode change [N m]", 1.0, "mean"),
     ("passive", "passive, books closed [% of rollouts]", 100.0, "rate"),
-    ("tank_min", "lowest tank [J]", 1.0, "mean"),
+    ("tank_min", "each rollout's lowest tank, mean [J]", 1.0, "mean"),
     ("time_neck_over_limit", "neck > 20 N [% of rollouts]", 100.0, "rate"),
     ("neck_over_controller", "the controller's 20 N crossings [rollouts]", 1.0, "sum"),
     ("neck_force_peak", "peak probe–neck force [N]", 1.0, "mean"),
@@ -204,25 +209,31 @@ STUDY_COLUMNS = (
     ("null_leakage", "null-space leakage [mm] (rollouts)", 1e3, "event"),
     ("scan_complete", "scan completed [%]", 100.0, "mean"),
 )
-# the paired differences the study's text cites: (metric, label, scale, decimals)
+# the paired differences the study's text cites: (metric, label, scale, decimals); the 0/1 events (STUDY_EVENTS)
+# as their discordant pairs with McNemar's exact p instead of a mean difference
 STUDY_PAIRED = (
-    ("would_stop", "would stop [points of %]", 100.0, 1),
+    ("would_stop", "would stop: only here / only in base (McNemar)", 1.0, 0),
     ("raw_rate_peak", "peak raw τ̇ [kN m/s]", 1e-3, 2),
-    ("passive", "passive [points of %]", 100.0, 1),
+    ("passive", "passive: only here / only in base (McNemar)", 1.0, 0),
     ("neck_force_peak", "peak neck force [N]", 1.0, 2),
     ("scan_force_rms_err", "RMS ᴱf_z error [N]", 1.0, 3),
     ("null_leakage", "null-space leakage [mm]", 1e3, 2),
-    ("scan_complete", "scan completed [points of %]", 100.0, 1),
-    ("failed", "failed [points of %]", 100.0, 1),
+    ("scan_complete", "scan completed: only here / only in base (McNemar)", 1.0, 0),
+    ("failed", "failed: only here / only in base (McNemar)", 1.0, 0),
 )
+STUDY_EVENTS = ("would_stop", "passive", "scan_complete", "failed")
 
 
 def study(path: str, base: str) -> str:
     """The study's two tables from a sweep's rollouts.csv (.xz or not), every variant on the same scenarios: per
-    variant the means of STUDY_COLUMNS (rates as % of rollouts; "passive" needs the books closed as well;
-    quality metrics over the rollouts that did not fail, as the sweep's points.csv) and the failures; then each
-    variant minus ``base`` (paired-t 95 % interval over the scenarios where both have a value; bold where it
-    excludes zero) for STUDY_PAIRED."""
+    variant the means of STUDY_COLUMNS (rates as % of rollouts; "passive" needs the books closed as well; the
+    robot interface's events, metrics.EVENTS, over every rollout, as they are kept when one fails, the quality
+    metrics over the rollouts that did not fail, as the sweep's points.csv) and the failures; then each variant
+    against ``base`` on the same scenarios: the 0/1 events as discordant pairs with McNemar's exact p, the rest as
+    the paired difference (paired-t 95 % interval over the scenarios where both have a value); bold where p < 0.05
+    or the interval excludes zero."""
+    from hicjax.study.metrics import EVENTS
+
     keys = {k for k, *_ in STUDY_COLUMNS} | {k for k, *_ in STUDY_PAIRED} | {"books_closed"}
     by, order = _by_variant(path, tuple(sorted(keys)))
     if base not in by:
@@ -232,10 +243,11 @@ def study(path: str, base: str) -> str:
 
     def col(v, k):
         x = np.array([_value(by[v][i][k]) for i in common])
-        if k in ("passive",):  # passive within the tolerance and the books closed
+        if k == "passive":  # passive within the tolerance and the books closed
             x = x * np.array([_value(by[v][i]["books_closed"]) for i in common])
-        failed = np.array([_value(by[v][i]["failed"]) for i in common]) > 0
-        return x if k == "failed" else np.where(failed, np.nan, x)
+        if k == "failed" or k in EVENTS:
+            return x
+        return np.where(np.array([_value(by[v][i]["failed"]) for i in common]) > 0, np.nan, x)
 
     lines = [f"| variant ({n:,} rollouts each) | " + " | ".join(lab for _, lab, _, _ in STUDY_COLUMNS)
              + " | failed |", "|---" * (len(STUDY_COLUMNS) + 2) + "|"]
@@ -254,14 +266,19 @@ def study(path: str, base: str) -> str:
                 cells.append(_num(scale * float(ok.mean())) if ok.size else "—")
         fails = int(np.nansum(col(v, "failed") > 0))
         lines.append(f"| `{v}` | " + " | ".join(cells) + f" | {fails}/{n} |")
-    lines += ["", f"| `variant` − `{base}`, paired (95 % CI) | " + " | ".join(lab for _, lab, _, _ in STUDY_PAIRED)
-              + " |", "|---" * (len(STUDY_PAIRED) + 1) + "|"]
+    lines += ["", f"| `variant` − `{base}`, paired | " + " | ".join(lab for _, lab, _, _ in STUDY_PAIRED) + " |",
+              "|---" * (len(STUDY_PAIRED) + 1) + "|"]
     for v in (v for v in order if v != base):
         cells = []
         for k, _, scale, dec in STUDY_PAIRED:
             a, b = col(base, k), col(v, k)
-            if k in ("would_stop", "passive", "failed"):  # rates: the paired difference of the 0/1 events
-                a, b = np.where(np.isfinite(a), a > 0, np.nan), np.where(np.isfinite(b), b > 0, np.nan)
+            if k in STUDY_EVENTS:
+                ok = np.isfinite(a) & np.isfinite(b)
+                m = paired_events(a[ok], b[ok])
+                text = (f"{m['only_other']} / {m['only_base']} (p {m['p']:.2g}"
+                        + (")" if ok.sum() == n else f", n = {int(ok.sum())})"))
+                cells.append(f"**{text}**" if m["p"] < 0.05 else text)
+                continue
             d = paired(scale * a, scale * b)
             if "mean" not in d:
                 cells.append("—")
@@ -285,9 +302,13 @@ def _display(metric: str) -> tuple[float, str]:
 def paired_metrics(path: str, base: str, *metrics: str) -> str:
     """For each variant of a sweep's rollouts.csv but ``base`` and each of ``metrics``: the variant's mean and the
     base's over the same scenarios, and the paired difference variant − base (paired-t 95 % interval, n pairs:
-    event metrics count only the scenarios where both have the event; bold where the interval excludes zero)."""
+    event metrics count only the scenarios where both have the event; bold where the interval excludes zero); the
+    robot interface's events (metrics.EVENTS) and ``failed`` over every rollout, the rest over those that did not
+    fail."""
     if not metrics:
         raise ValueError("paired FILE BASE METRIC…: name the metrics")
+    from hicjax.study.metrics import EVENTS
+
     shown = {m: _display(m) for m in metrics}
     by, order = _by_variant(path, ("failed", *metrics))
     if base not in by:
@@ -299,9 +320,11 @@ def paired_metrics(path: str, base: str, *metrics: str) -> str:
         common = sorted(set(by[base]) & set(by[v]))
         cells = []
         for m, (scale, _) in shown.items():
-            def col(w):
-                x = np.array([_value(by[w][i][m]) for i in common])
-                return scale * np.where(np.array([_value(by[w][i]["failed"]) for i in common]) > 0, np.nan, x)
+            def col(w):  # the robot interface's events over every rollout, the rest over those that ran
+                x = scale * np.array([_value(by[w][i][m]) for i in common])
+                if m == "failed" or m in EVENTS:
+                    return x
+                return np.where(np.array([_value(by[w][i]["failed"]) for i in common]) > 0, np.nan, x)
             a, b = col(base), col(v)
             ok = np.isfinite(a) & np.isfinite(b)
             d = paired(a, b)

@@ -62,30 +62,34 @@ def test_the_variants_table_counts_what_a_constructed_table_holds(tmp_path):
     from hicjax.core.helpers import read_csv, write_csv
 
     fields = ["variant", "rollout", "would_stop", "command_lost_run", "neck_over_controller", "turn",
-              "time_neck_over_limit", "passive", "books_closed", "tank_min", "scan_complete", "scan_force_rms_err",
-              "neck_force_peak"]
+              "time_neck_over_limit", "time_reading_only_over", "passive", "books_closed", "tank_min", "scan_complete",
+              "scan_force_rms_err", "neck_force_peak"]
     rows = [dict(variant="none", rollout=i, would_stop=False, command_lost_run=0, neck_over_controller=c, turn=True,
-                 time_neck_over_limit=c, passive=True, books_closed=True, tank_min=0.2, scan_complete=True,
+                 time_neck_over_limit=c, time_reading_only_over=0.0, passive=True, books_closed=True, tank_min=0.2,
+                 scan_complete=True,
                  scan_force_rms_err=1.0 + 0.1 * i, neck_force_peak=12.0) for i, c in enumerate([0.0, 0.001, 0.0])]
     rows += [dict(variant="lossy", rollout=i, would_stop=s, command_lost_run=n, neck_over_controller=c, turn=True,
-                  time_neck_over_limit=c, passive=i != 2, books_closed=True, tank_min=0.1 + 0.01 * i,
+                  time_neck_over_limit=c, time_reading_only_over=0.002 * i, passive=i != 2, books_closed=True,
+                  tank_min=0.1 + 0.01 * i,
                   scan_complete=i != 0, scan_force_rms_err=1.1 + 0.1 * i, neck_force_peak=11.5)
              for i, (s, n, c) in enumerate([(True, 25, 0.004), (True, 12, 0.0), (False, 3, 0.0)])]
     path = tmp_path / "rollouts.csv"
     write_csv(str(path), rows, fields)
     lines = regenerate.variants(str(path), "none").splitlines()
-    assert lines[2] == "| `none` | 0 (0) | 1 (1; 1) | — | 1 | 3 | 0.2 | — | — | — |"
+    assert lines[2] == "| `none` | 0 (0) | 1 (1; 1) | — | 1 | 0 | 3 | 0.2 | — | — | — |"
     # 2 stops, 1 of them after 25 lost in a row; one crossing of 4 ms, only here, and the base's only there
-    assert lines[3] == ("| `lossy` | 2 (1) | 1 (1; 4) | 1 / 1 (1) | 1 | 2 | 0.1 | −33.33 [−176.76, +110.09] | "
+    # the F/T reading alone over the limit in rollouts 1 and 2
+    assert lines[3] == ("| `lossy` | 2 (1) | 1 (1; 4) | 1 / 1 (1) | 1 | 2 | 2 | 0.1 | −33.33 [−176.76, +110.09] | "
                         "+0.100 [+0.100, +0.100] | −0.50 [−0.50, −0.50] |")
     with pytest.raises(KeyError, match="no column 'tank_max'"):
         read_csv(str(path), ("variant", "tank_max"))
 
 
 def test_the_study_table_means_and_pairs_what_a_constructed_table_holds(tmp_path):
-    """Two variants on four scenarios, values chosen by hand: rates over the rollouts that did not fail (passive
-    needs the books closed), event metrics with their count, failures over all, and the paired differences (0/1
-    events as points of %, bold only where the interval excludes zero)."""
+    """Three variants on four scenarios, values chosen by hand: the robot interface's events over every rollout
+    (a failed rollout keeps its stop and its raw rate), the quality metrics over those that did not fail, passive
+    only with the books closed, event metrics with their count; the 0/1 events paired as discordant pairs with
+    McNemar's p, the rest as paired-t intervals, bold only where the interval excludes zero."""
     from hicjax.core.helpers import write_csv
 
     fields = ["variant", "rollout", "failed", "would_stop", "raw_rate_peak", "transition_tau_jump", "passive",
@@ -100,8 +104,8 @@ def test_the_study_table_means_and_pairs_what_a_constructed_table_holds(tmp_path
              dict(base, variant="literal", rollout=1, would_stop=True, raw_rate_peak=4000.0, books_closed=False,
                   time_neck_over_limit=0.003, neck_over_controller=0.003, neck_force_peak=21.0, null_leakage=0.006),
              dict(base, variant="literal", rollout=2, raw_rate_peak=200.0, neck_force_peak=12.0),
-             dict(base, variant="literal", rollout=3, failed=True, would_stop=True, raw_rate_peak=float("nan"),
-                  neck_force_peak=float("nan"))]
+             dict(base, variant="literal", rollout=3, failed=True, would_stop=True, raw_rate_peak=9600.0,
+                  neck_force_peak=40.0, scan_force_rms_err=9.0)]
     rows += [dict(base, variant="shifted", rollout=i, scan_force_rms_err=1.5, null_leakage=r["null_leakage"])
              for i, r in enumerate(rows[:4])]
     path = tmp_path / "rollouts.csv"
@@ -109,12 +113,14 @@ def test_the_study_table_means_and_pairs_what_a_constructed_table_holds(tmp_path
     lines = regenerate.study(str(path), "default").splitlines()
     assert lines[0].startswith("| variant (4 rollouts each) | would stop the real robot [% of rollouts] |")
     assert lines[2] == "| `default` | 0 | 0.2 | 0.1 | 100 | 4 | 0 | 0 | 12 | 1 | 2 (2) | 100 | 0/4 |"
-    # 2 of the 3 that ran would stop; 1 of 3 passive with the books closed fails; leakage over its 2 events
-    assert lines[3] == "| `literal` | 66.7 | 2.8 | 0.1 | 66.7 | 4 | 33.3 | 1 | 15.3 | 1 | 5 (2) | 100 | 1/4 |"
-    # the paired t intervals, checked by hand (t 4.303 at 2 degrees of freedom, 12.71 at 1)
-    assert lines[8] == ("| `literal` | +66.7 [−76.8, +210.1] (n = 3) | +2.60 [−3.00, +8.20] (n = 3) | "
-                        "−33.3 [−176.8, +110.1] (n = 3) | +3.33 [−8.92, +15.59] (n = 3) | 0.000 [0.000, 0.000] (n = 3) | "
-                        "+3.00 [−9.71, +15.71] (n = 2) | 0.0 [0.0, 0.0] (n = 3) | +25.0 [−54.6, +104.6] |")
+    # 3 of 4 would stop and the raw rate's mean over all 4 (the failed one's kept); passive 2 of the 3 that ran
+    # (one with its books open); the neck's force and the RMS error over the 3 that ran; leakage over its 2 events
+    assert lines[3] == "| `literal` | 75 | 4.5 | 0.1 | 66.7 | 4 | 33.3 | 1 | 15.3 | 1 | 5 (2) | 100 | 1/4 |"
+    # stops 3 / 0 (p 0.25); raw rate +4.3 over 4 pairs (t 3.182 at 3 degrees of freedom); passive over the 3 that
+    # ran; the neck's force over 3 (t 4.303); leakage over 2 (t 12.71); the failure 1 / 0
+    assert lines[8] == ("| `literal` | 3 / 0 (p 0.25) | +4.30 [−1.85, +10.45] | 0 / 1 (p 1, n = 3) | "
+                        "+3.33 [−8.92, +15.59] (n = 3) | 0.000 [0.000, 0.000] (n = 3) | +3.00 [−9.71, +15.71] (n = 2) | "
+                        "0 / 0 (p 1, n = 3) | 1 / 0 (p 1) |")
     assert "| **+0.500 [+0.500, +0.500]** |" in lines[9], "a difference whose interval excludes zero is bold"
 
 

@@ -1,4 +1,4 @@
-digest: f85ac1d56024acd6
+digest: 9e1c85267bf7cf59
 base_config:
   controller:
     K1g:
@@ -288,6 +288,7 @@ variants:
     modes.switching: hard
     modes.handover_time: 0.0
     controller.stiffness_filter: 0.0
+    controller.damping_rate: 0.0
   no_tau_d:
     controller.tau_d: false
   kinematic_null:
@@ -302,6 +303,7 @@ variants:
     modes.stiffness_law: per_mode
     modes.handover_time: 0.0
     controller.stiffness_filter: 0.0
+    controller.damping_rate: 0.0
   no_avoiding:
     modes.delta: 0.0
   no_an_compliance:
