@@ -43,6 +43,6 @@ case "$part" in
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
     sweep default "$work/default.yaml" --rollouts 10240 --chunk 5120 ;;
   study)
-    sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" ;;
+    sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" --chunk 4096 ;;
   *) echo "unknown part $part" >&2; exit 2 ;;
 esac

@@ -15,4 +15,3 @@ variants:
 rollouts: 256
 seed: 5
 objective: {metric: null_leakage, goal: min}
-chunk: 1024

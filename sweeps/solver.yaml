@@ -8,4 +8,3 @@ variants:
 rollouts: 256
 seed: 13
 objective: {metric: scan_force_rms_err, goal: min}
-chunk: 1024

@@ -31,4 +31,3 @@ variants:
 rollouts: 1024
 seed: 11
 objective: {metric: scan_force_rms_err, goal: min}
-chunk: 1024

@@ -187,7 +187,7 @@ def test_a_study_of_variants_and_its_report(tmp_path):
     spec = {"overrides": {**QUIET, "scenario.approach.prob": 1.0, "scenario.approach.onset": [2.5, 2.5],
                           "scenario.contact.prob": 1.0, "scenario.contact.onset": [4.5, 4.5]},
             "variants": {"default": {}, "hard_switching": {"modes.switching": "hard", "modes.handover_time": 0.0,
-                                                           "controller.stiffness_filter": 0.0}},  # as sweeps/study.yaml
+                                                           "controller.stiffness_filter": 0.0}},  # study.yaml also drops damping_rate
             "rollouts": 1, "seed": 2}
     out = str(tmp_path / "study")
     sweep.run(sweepspec.Sweep(spec), out, log=lambda *_: None)
