@@ -87,6 +87,18 @@ def _value(x) -> float:
     return np.nan if x == "" else float(x)
 
 
+def _ran(rows: dict, common: list, key: str) -> np.ndarray:
+    """``key`` of one variant's rows ({rollout: row}) at the rollouts ``common`` as floats: the robot interface's
+    events (metrics.EVENTS) and ``failed`` for every rollout, as they are kept when one fails; any other metric
+    NaN where the rollout failed (its quality metrics are blank there, as in the sweep's points.csv)."""
+    from hicjax.study.metrics import EVENTS
+
+    x = np.array([_value(rows[i][key]) for i in common])
+    if key == "failed" or key in EVENTS:
+        return x
+    return np.where(np.array([_value(rows[i]["failed"]) for i in common]) > 0, np.nan, x)
+
+
 def _fixed(mean: float, lo: float, hi: float, decimals: int) -> str:
     """A paired difference and its interval with a fixed number of decimals (tiny ones read as ±0.000)."""
     f = lambda x: (f"{x:+,.{decimals}f}" if round(x, decimals) != 0 else f"{0:.{decimals}f}").replace("-", "−")
@@ -197,8 +209,6 @@ def study(path: str, base: str) -> str:
     against ``base`` on the same scenarios: the 0/1 events as discordant pairs with McNemar's exact p, the rest as
     the paired difference (paired-t 95 % interval over the scenarios where both have a value); bold where p < 0.05
     or the interval excludes zero."""
-    from hicjax.study.metrics import EVENTS
-
     keys = {k for k, *_ in STUDY_COLUMNS} | {k for k, *_ in STUDY_PAIRED} | {"books_closed"}
     by, order = _by_variant(path, tuple(sorted(keys)))
     if base not in by:
@@ -206,13 +216,9 @@ def study(path: str, base: str) -> str:
     common = sorted(set.intersection(*(set(by[v]) for v in order)))
     n = len(common)
 
-    def col(v, k):
-        x = np.array([_value(by[v][i][k]) for i in common])
-        if k == "passive":  # passive within the tolerance and the books closed
-            x = x * np.array([_value(by[v][i]["books_closed"]) for i in common])
-        if k == "failed" or k in EVENTS:
-            return x
-        return np.where(np.array([_value(by[v][i]["failed"]) for i in common]) > 0, np.nan, x)
+    def col(v, k):  # "passive": within the tolerance and the books closed
+        x = _ran(by[v], common, k)
+        return x * _ran(by[v], common, "books_closed") if k == "passive" else x
 
     lines = [f"| variant ({n:,} rollouts each) | " + " | ".join(lab for _, lab, _, _ in STUDY_COLUMNS)
              + " | failed |", "|---" * (len(STUDY_COLUMNS) + 2) + "|"]
@@ -259,8 +265,6 @@ def paired_metrics(path: str, base: str, *metrics: str) -> str:
     fail."""
     if not metrics:
         raise ValueError("paired FILE BASE METRIC…: name the metrics")
-    from hicjax.study.metrics import EVENTS
-
     shown = {m: _display(m) for m in metrics}
     by, order = _by_variant(path, ("failed", *metrics))
     if base not in by:
@@ -272,12 +276,7 @@ def paired_metrics(path: str, base: str, *metrics: str) -> str:
         common = sorted(set(by[base]) & set(by[v]))
         cells = []
         for m, (scale, _) in shown.items():
-            def col(w):  # the robot interface's events over every rollout, the rest over those that ran
-                x = scale * np.array([_value(by[w][i][m]) for i in common])
-                if m == "failed" or m in EVENTS:
-                    return x
-                return np.where(np.array([_value(by[w][i]["failed"]) for i in common]) > 0, np.nan, x)
-            a, b = col(base), col(v)
+            a, b = scale * _ran(by[base], common, m), scale * _ran(by[v], common, m)
             ok = np.isfinite(a) & np.isfinite(b)
             d = paired(a, b)
             if "mean" not in d:
