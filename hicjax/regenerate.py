@@ -21,7 +21,7 @@ import os
 import re
 
 from hicjax.core.helpers import atomic_write
-from hicjax.study.rowtables import _interval, _num, acceptance, paired_metrics, study, variants
+from hicjax.study.rowtables import _display, _interval, _num, acceptance, paired_metrics, study, variants
 from hicjax.tuning.objective import FORCE_TOL
 from hicjax.tuning.tune import correct_for_methods
 
@@ -114,10 +114,45 @@ def sweep_rates(*paths: str) -> str:
     return "\n".join(out) + "\n"
 
 
+# columns that are not metrics, (scale, unit) shown: scripts/rerun_rollouts.py --trace's and scenario descriptors'
+COLUMN_UNITS = {"t": (1e3, "ms"), "neck_force": (1.0, "N"), "f_contact": (1.0, "N"), "push_mag": (1.0, "N"),
+                "turn_mag": (1e3, "mm")}
+
+
+def rows(path: str, *columns: str) -> str:
+    """The rows of a small per-rollout or per-cycle table (a rerun's rows, .xz or not): each row's variant and
+    rollout, then ``columns``, metrics in their display units (lengths in mm, booleans in %), numbers to 3 digits.
+    A column given as ``COLUMN=VALUE`` keeps only the rows whose COLUMN reads VALUE (``rollout=794``)."""
+    from hicjax.core.helpers import read_csv
+    from hicjax.study.metrics import METRICS
+
+    where = dict(c.split("=", 1) for c in columns if "=" in c)
+    columns = tuple(c for c in columns if "=" not in c)
+    if not columns:
+        raise ValueError("rows FILE [COLUMN=VALUE…] COLUMN…: name the columns")
+    table = [r for r in read_csv(path, ("variant", "rollout", *where, *columns))
+             if all(str(r[k]) == v for k, v in where.items())]
+    if not table:
+        raise ValueError(f"{path}: no row has {where}")
+    shown = {c: _display(c) if c in METRICS else COLUMN_UNITS.get(c, (1.0, "")) for c in columns}
+
+    def cell(v, scale: float) -> str:
+        if v is None or v == "":
+            return "—"
+        if isinstance(v, bool):
+            return "yes" if v else "no"
+        return _num(scale * float(v) + 0.0) if isinstance(v, (int, float)) else str(v)  # + 0.0: no "−0"
+    head = ["variant", "rollout", *(f"{c} [{u}]" if u else c for c, (_, u) in shown.items())]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join([f"`{r['variant']}`", str(r["rollout"]), *(cell(r[c], shown[c][0]) for c in columns)]) + " |"
+            for r in table]
+    return "\n".join(out) + "\n"
+
+
 GENERATORS = {"contest": contest, "acceptance": acceptance, "variants": variants, "study": study,
-              "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates}
+              "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates, "rows": rows}
 PATH_ARGS = {"contest": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
-             "sweep_rates": None}  # how many leading arguments are files (None: all)
+             "sweep_rates": None, "rows": 1}  # how many leading arguments are files (None: all)
 
 
 def _generate(spec: str, root: str) -> str:

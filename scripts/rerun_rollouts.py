@@ -8,7 +8,9 @@ for asking, of the rollouts a GPU table picked out (a crossing, a stop), what a 
 rollouts.csv, .xz or not; only VARIANT's rows) whose COLUMN exceeds VALUE; ``--limit N`` keeps the first N in
 index order.  Every variant is the default config with its own KEY=VALUE overrides (the 12 s default mix unless
 one changes it).  Writes one row per variant and rollout: the metrics of docs/metrics.md and the scenario's
-descriptors.  Prints progress.
+descriptors.  Prints progress.  ``--trace FILE`` also writes, per variant and rollout, the control cycles around
+the neck's largest force (``--window`` cycles either side; every cycle recorded, ``run.stride=1``, which leaves
+the metrics as they are): the time, the probe–neck force, the F/T reading along the probe axis and the mode.
 
 A rerun on another machine is not the GPU's rollout bit for bit (float rounding differs): a crossing within a
 fraction of a newton of the limit may not repeat, which is why the variants are compared with each other here,
@@ -28,6 +30,7 @@ import numpy as np
 from hicjax.core import config as config_mod
 from hicjax.core.helpers import read_csv, write_csv
 from hicjax.cycle.batch import broadcast_params, run_items
+from hicjax.control.modes import MODE_NAMES
 from hicjax.cycle.plan import make_plan
 from hicjax.sim.scenario import DESCRIPTORS, Batch, describe
 from hicjax.study.metrics import METRIC_NAMES, batch_metrics
@@ -66,6 +69,19 @@ def chosen(pl, seed: int, idx: list[int]) -> Batch:
     return jax.tree_util.tree_map(lambda *x: np.concatenate([np.asarray(a) for a in x]), *parts)
 
 
+TRACE_FIELDS = ["variant", "rollout", "cycle", "t", "neck_force", "f_contact", "mode"]
+
+
+def trace_rows(name: str, i: int, traj, j: int, window: int) -> list[dict]:
+    """The cycles of rollout j of a per-cycle ``traj`` (stride 1) within ``window`` of its largest neck force:
+    t [s], the probe–neck force [N], the F/T reading's true ᴱf_z [N], the mode."""
+    f = np.asarray(traj.neck_f_peak[j])
+    k = int(np.argmax(f))
+    return [{"variant": name, "rollout": i, "cycle": c, "t": float(traj.t[j, c]), "neck_force": float(f[c]),
+             "f_contact": float(traj.f_contact[j, c]), "mode": MODE_NAMES[int(traj.mode[j, c])]}
+            for c in range(max(k - window, 0), min(k + window + 1, f.shape[0]))]
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, required=True)
@@ -73,16 +89,18 @@ def main(argv=None) -> None:
     ap.add_argument("--variant", nargs="+", action="append", required=True, metavar=("NAME", "KEY=VALUE"))
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--trace", default=None, help="also write the cycles around each rollout's neck-force peak here")
+    ap.add_argument("--window", type=int, default=5, help="--trace: cycles either side of the peak")
     a = ap.parse_args(argv)
     if a.limit is not None and a.limit < 1:
         sys.exit(f"--limit must be at least 1, got {a.limit}")
     idx = indices(a.rollouts)[:a.limit]
     if not idx:
         sys.exit("--rollouts picked no rollout")
-    rows = []
+    rows, traces = [], []
     for name, *items in a.variant:
         try:
-            cfg = config_mod.load(None, config_mod.parse_overrides(items))
+            cfg = config_mod.load(None, config_mod.parse_overrides(items + (["run.stride=1"] if a.trace else [])))
         except config_mod.ConfigError as e:
             sys.exit(f"variant {name}: {e}")
         pl = make_plan(cfg)
@@ -95,8 +113,13 @@ def main(argv=None) -> None:
         for j, (i, m) in enumerate(zip(idx, batch_metrics(traj, cfg, float(pl.scene.mj.opt.timestep)))):
             sc, var = jax.tree_util.tree_map(lambda x: x[j], (b.scenarios, b.variations))
             rows.append({"variant": name, "rollout": i, "seed": a.seed, **m, **describe(sc, var)})
+            if a.trace:
+                traces += trace_rows(name, i, traj, j, a.window)
     write_csv(a.out, rows, ["variant", "rollout", "seed", *METRIC_NAMES, "failure", *DESCRIPTORS])
     print(f"wrote {len(rows)} rows to {a.out}")
+    if a.trace:
+        write_csv(a.trace, traces, TRACE_FIELDS)
+        print(f"wrote {len(traces)} cycles to {a.trace}")
 
 
 if __name__ == "__main__":

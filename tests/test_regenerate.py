@@ -54,6 +54,27 @@ def test_a_bench_log_is_read_back_to_the_rows_it_printed():
     assert [bench_line(r) for r in rows] == lines
 
 
+def test_the_rows_table_lists_every_row_in_display_units(tmp_path):
+    """A constructed rerun table: each row's variant and rollout, metrics in their display units (m as mm),
+    trace columns with their own units, text as it is, a blank cell as a dash."""
+    from hicjax.core.helpers import write_csv
+
+    path = str(tmp_path / "rerun.csv")
+    write_csv(path, [{"variant": "a", "rollout": 213, "neck_force_peak": 31.651, "null_leakage": 0.0152, "mode": "recovery",
+                      "t": 3.1}, {"variant": "b", "rollout": 213, "neck_force_peak": 17.914, "null_leakage": None,
+                                  "mode": "scanning", "t": 3.1}],
+              ["variant", "rollout", "neck_force_peak", "null_leakage", "mode", "t"])
+    table = regenerate.rows(path, "neck_force_peak", "null_leakage", "mode", "t").splitlines()
+    assert table[0] == "| variant | rollout | neck_force_peak [N] | null_leakage [mm] | mode | t [ms] |"
+    assert table[2:] == ["| `a` | 213 | 31.7 | 15.2 | recovery | 3,100 |",
+                         "| `b` | 213 | 17.9 | — | scanning | 3,100 |"]
+    assert regenerate.rows(path, "variant=b", "mode").splitlines()[2:] == ["| `b` | 213 | scanning |"]
+    import pytest
+
+    with pytest.raises(ValueError, match="no row has"):
+        regenerate.rows(path, "variant=c", "mode")
+
+
 def test_the_variants_table_counts_what_a_constructed_table_holds(tmp_path):
     """Two variants on three scenarios, values chosen by hand: the would-stop split by the run of lost commands,
     the controller's crossings with their discordant pairs, passivity, the least tank and the paired differences."""

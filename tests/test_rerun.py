@@ -46,3 +46,18 @@ def test_rollouts_are_picked_by_a_tables_condition(rerun, tmp_path):
     assert rerun.indices(f"{path}:x>2.5") == rerun.indices(f"{tmp_path}/./rollouts.csv:x>2.5")
     with pytest.raises(SystemExit, match="no column 'y'"):
         rerun.indices(f"{path}@a:y>0")
+
+
+def test_a_trace_is_the_cycles_around_the_neck_force_peak(rerun):
+    """A constructed per-cycle record: the trace holds the window around the largest neck force, clipped at the
+    rollout's ends, with each cycle's own time, forces and mode name."""
+    from types import SimpleNamespace
+
+    f = np.array([[0.0, 0.0, 23.3, 0.0, 0.0, 0.0], [9.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
+    traj = SimpleNamespace(neck_f_peak=f, t=np.tile(np.arange(6) * 1e-3, (2, 1)), f_contact=f + 0.5,
+                           mode=np.array([[1, 1, 2, 2, 1, 1], [0, 0, 0, 0, 0, 0]]))
+    rows = rerun.trace_rows("v", 794, traj, 0, 1)
+    assert [r["cycle"] for r in rows] == [1, 2, 3]
+    assert [r["neck_force"] for r in rows] == [0.0, 23.3, 0.0] and rows[1]["f_contact"] == 23.8
+    assert [r["mode"] for r in rows] == ["scanning", "recovery", "recovery"] and rows[1]["t"] == 0.002
+    assert [r["cycle"] for r in rerun.trace_rows("v", 3, traj, 1, 2)] == [0, 1, 2], "clipped at the start"
