@@ -328,6 +328,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--diagnose", action="store_true",
                    help="per interaction type and objective term, pathwise against FD at h and h/4, and the tangent's "
                         "growth over the horizon (hicjax/tuning/diagnose.py), on the first batch size")
+    p.add_argument("--interactions", default=None, help="--diagnose: comma-separated interaction types (default all)")
     p.add_argument("--out", default=None, help="output directory (default runs/gradcheck-NAME)")
     p.set_defaults(func=_cmd_gradcheck)
     _tool_commands(sub)
@@ -351,13 +352,13 @@ def _cmd_gradcheck(args: argparse.Namespace) -> int:
     keys = args.params.split(",") if args.params else None
     unknown = set(keys or []) - {p.key for p in tu.params}
     if unknown:
-        raise config.ConfigError(f"--params: {sorted(unknown)} are not parameters of {args.spec} "
-                                 f"({[p.key for p in tu.params]})")
+        raise config.ConfigError(f"--params: {sorted(unknown)} are not parameters of {args.spec} ({[p.key for p in tu.params]})")
     if args.diagnose:
         from hicjax.tuning import diagnose
 
         out = _out(args, "gradcheck", "diagnose-" + os.path.splitext(os.path.basename(args.spec))[0])
-        diagnose.run(tu, out, batches[0], args.h, strategy, keys=keys)
+        diagnose.run(tu, out, batches[0], args.h, strategy, keys=keys, interactions=(args.interactions or None)
+                     and args.interactions.split(","))
         print(f"diagnosis directory: {out} (diagnosis.csv, diagnosis.md, diagnosis.png)")
         return 0
     if not 2 <= args.repeats <= 1000:

@@ -62,6 +62,23 @@ def contest(path: str) -> str:
     return "\n".join(out) + "\n"
 
 
+def contest_budget(path: str) -> str:
+    """The budget side of a tuning contest (evaluation.json): per method its training env-steps, wall time,
+    the env-steps it needed for half of the best validation gain, its best validation objective within the
+    contest's budget and its validation curve (env-steps in millions: objective) at every checkpoint."""
+    with open(path) as fh:
+        ev = json.load(fh)
+    budget = ev["budget_env_steps"]
+    out = [f"| method | training env-steps | wall [s] | env-steps to half the best gain | best validation within "
+           f"{budget / 1e6:.1f} M | validation curve (M env-steps: objective) |", "|---|---|---|---|---|---|"]
+    for m, curve in ev["curves"].items():
+        within = min(v for steps, v in curve if steps <= budget)
+        points = ", ".join(f"{steps / 1e6:.1f}: {_num(v, 4)}" for steps, v in curve)
+        out.append(f"| {m} | {ev['train_env_steps'][m] / 1e6:.1f} M | {ev['wall_s'][m]:.0f} | "
+                   f"{ev['half_gain'][m] / 1e6:.1f} M | {_num(within, 4)} | {points} |")
+    return "\n".join(out) + "\n"
+
+
 # a line of ``hicjax bench``'s log (tables.bench_line): kind [physics], strategy, batch, rate, ratio, compile, memory
 BENCH_LINE = re.compile(r"^\s*(?P<kind>\S+(?: \[warp\])?)\s+(?P<strategy>loop|vmap) batch\s+(?P<batch>\d+):\s+"
                         r"(?P<rate>[\d,]+) env-steps/s\s+ratio to bare\s+(?P<ratio>\S+)\s+compile\s+(?P<compile>[\d.]+) s"
@@ -149,9 +166,9 @@ def rows(path: str, *columns: str) -> str:
     return "\n".join(out) + "\n"
 
 
-GENERATORS = {"contest": contest, "acceptance": acceptance, "variants": variants, "study": study,
+GENERATORS = {"contest": contest, "contest_budget": contest_budget, "acceptance": acceptance, "variants": variants, "study": study,
               "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates, "rows": rows}
-PATH_ARGS = {"contest": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
+PATH_ARGS = {"contest": 1, "contest_budget": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
              "sweep_rates": None, "rows": 1}  # how many leading arguments are files (None: all)
 
 

@@ -115,13 +115,19 @@ def summary(rows: list[dict], tangents: dict, weights: dict) -> list[dict]:
     return out
 
 
-def run(tu: Tune, out: str, n: int, h: float, strategy: str, log=print, keys: list[str] | None = None
-        ) -> list[dict]:
+def run(tu: Tune, out: str, n: int, h: float, strategy: str, log=print, keys: list[str] | None = None,
+        interactions: list[str] | None = None) -> list[dict]:
+    """``measure`` on ``interactions`` (names of INTERACTIONS; default all) into ``out``: diagnosis.csv,
+    diagnosis.md (the cosines per interaction and term), diagnosis.png."""
     from hicjax.study import plots
 
+    unknown = sorted(set(interactions or ()) - set(INTERACTIONS))
+    if unknown:
+        raise config_mod.ConfigError(f"--interactions: {unknown} are not interaction types ({list(INTERACTIONS)})")
     keys = keys or [p.key for p in tu.params]
     os.makedirs(out, exist_ok=True)
-    rows, tangents = measure(tu, n, h, strategy, log=log, keys=keys)
+    chosen = {k: INTERACTIONS[k] for k in (interactions or INTERACTIONS)}
+    rows, tangents = measure(tu, n, h, strategy, chosen, log=log, keys=keys)
     write_csv(os.path.join(out, "diagnosis.csv"), rows, list(rows[0]))
     table = summary(rows, tangents, tu.weights)
     lines = [f"Pathwise against central FD (h = {h:g} and h/4 in z) per interaction type ({n} scenarios each, "
