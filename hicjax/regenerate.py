@@ -21,6 +21,7 @@ import os
 import re
 
 from hicjax.core.helpers import atomic_write
+from hicjax.study.findings import render as findings
 from hicjax.study.rowtables import _display, _interval, _num, acceptance, paired_metrics, study, variants
 from hicjax.tuning.objective import FORCE_TOL
 from hicjax.tuning.tune import correct_for_methods
@@ -167,9 +168,11 @@ def rows(path: str, *columns: str) -> str:
 
 
 GENERATORS = {"contest": contest, "contest_budget": contest_budget, "acceptance": acceptance, "variants": variants, "study": study,
-              "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates, "rows": rows}
+              "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates, "rows": rows,
+              "findings": findings}
+ROOTED = {"findings"}  # generators whose file names the tables they read, relative to the repository
 PATH_ARGS = {"contest": 1, "contest_budget": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
-             "sweep_rates": None, "rows": 1}  # how many leading arguments are files (None: all)
+             "sweep_rates": None, "rows": 1, "findings": 1}  # how many leading arguments are files (None: all)
 
 
 def _generate(spec: str, root: str) -> str:
@@ -181,7 +184,7 @@ def _generate(spec: str, root: str) -> str:
     for a in args[:n_paths]:
         if not os.path.exists(a):
             raise FileNotFoundError(f"generated region '{spec}': {a!r} does not exist")
-    return GENERATORS[name](*args)
+    return GENERATORS[name](*args, root=root) if name in ROOTED else GENERATORS[name](*args)
 
 
 def update(paths: list[str], check: bool = False, root: str = ".") -> list[str]:

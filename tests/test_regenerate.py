@@ -166,3 +166,45 @@ def test_the_paired_metrics_table_shows_means_and_differences_in_display_units(t
                         "66.7 → 33.3; −33.3 [−177, +110] (3) |")
     with pytest.raises(ValueError, match="no metric 'leakage'"):
         regenerate.paired_metrics(str(path), "default", "leakage")
+
+
+def test_the_contest_budget_table_reads_curves_and_budgets(tmp_path):
+    """A constructed evaluation.json: a method's best validation within the budget ignores checkpoints past it."""
+    import json
+
+    ev = {"budget_env_steps": 20e6, "curves": {"cmaes": [[0, 2.0], [12e6, 1.5], [24e6, 1.2]]},
+          "train_env_steps": {"cmaes": 24e6}, "wall_s": {"cmaes": 57.4}, "half_gain": {"cmaes": 12e6}}
+    path = tmp_path / "evaluation.json"
+    path.write_text(json.dumps(ev))
+    table = regenerate.contest_budget(str(path)).splitlines()
+    assert "best validation within 20.0 M" in table[0]
+    assert table[2] == "| cmaes | 24.0 M | 57 | 12.0 M | 1.5 | 0.0: 2, 12.0: 1.5, 24.0: 1.2 |"
+
+
+def test_the_findings_placeholders_compute_what_a_constructed_table_holds(tmp_path):
+    """Each op of hicjax/study/findings.py on four scenarios of two variants, values chosen by hand; a bullet
+    ends with the files it read, and a placeholder of an unknown op or file is an error."""
+    import pytest
+
+    from hicjax.core.helpers import write_csv
+    from hicjax.study import findings
+
+    rows = [{"variant": v, "rollout": i, "failed": False, "would_stop": stop, "neck_over_controller": over,
+             "scan_force_rms_err": rms}
+            for v, vals in (("a", [(True, 0.0, 1.0), (False, 0.002, 1.5), (False, 0.0, 2.0), (False, 0.004, 1.0)]),
+                            ("b", [(False, 0.0, 1.5), (False, 0.0, 2.0), (False, 0.0, 2.0), (False, 0.001, 2.5)]))
+            for i, (stop, over, rms) in enumerate(vals)]
+    write_csv(str(tmp_path / "r.csv"), rows, list(rows[0]))
+    v = lambda spec: findings.value(spec, str(tmp_path))
+    assert v("count r.csv variant=a neck_over_controller>0") == "2"
+    assert v("count r.csv") == "8" and v("count r.csv would_stop=True") == "1"
+    assert v("percent r.csv neck_over_controller>0 / variant=a") == "50 %"
+    assert v("wilson r.csv neck_over_controller>0 / variant=b").startswith("25 % [4.6, 70]")
+    assert v("max r.csv neck_over_controller 1000 variant=a") == "4"
+    assert v("paired r.csv a b scan_force_rms_err") == "+0.625 [−0.376, +1.63]"  # d = 0.5, 0.5, 0, 1.5
+    with pytest.raises(ValueError, match="unknown op"):
+        v("median r.csv x")
+    with pytest.raises(FileNotFoundError):
+        v("count missing.csv")
+    (tmp_path / "f.yaml").write_text("- >-\n  {{count r.csv variant=b}} rollouts of b\n")
+    assert findings.render(str(tmp_path / "f.yaml"), str(tmp_path)) == "- 4 rollouts of b (r.csv)\n"

@@ -1,0 +1,49 @@
+# README's findings: each bullet's text by hand, each number a placeholder computed from the raw tables under
+# docs/runs/ (hicjax/study/findings.py lists the ops) when `hicjax report --update README.md` rewrites the region.
+- >-
+  **The patient's 20 N limit** (one NVIDIA H100, 2026-12-22, the 12 s default mix,
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral}} rollouts of a fresh seed, paired): the
+  controller's own crossings of 20 N fall from
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=axial neck_over_controller>0}} rollouts to
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral neck_over_controller>0}}
+  ({{wilson docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz neck_over_controller>0 / variant=lateral}}) with the
+  neck's tissue yielding sideways as well as along its axis (now the default, `scenario.neck_tissue`): they were
+  one-cycle impacts on a neck the scene made rigid across its axis.  Would stop a Panda in
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz would_stop=True}} of
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz}}, passive with the books closed in
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz passive=True books_closed=True}}; the landing on the
+  neck had earlier cut the controller's longest time over the limit in a rollout from
+  {{max docs/runs/2026-12-22-h100/acceptance-rollouts.csv.xz neck_over_controller 1000 variant=previous}} to
+  {{max docs/runs/2026-12-22-h100/acceptance-rollouts.csv.xz neck_over_controller 1000 variant=default}} ms
+- >-
+  **Faults** (same card, {{count docs/runs/2026-12-22-h100-b/faults-rollouts.csv.xz variant=none}} rollouts per
+  fault, paired): no fault moves the controller's crossings or breaks passivity (passive with the books closed in
+  {{count docs/runs/2026-12-22-h100-b/faults-rollouts.csv.xz passive=True books_closed=True}} of
+  {{count docs/runs/2026-12-22-h100-b/faults-rollouts.csv.xz}}); stops come only with lost commands
+  ({{percent docs/runs/2026-12-22-h100-b/faults-rollouts.csv.xz would_stop=True / variant=cmd_loss}} of the
+  lost-commands variant's rollouts, {{percent docs/runs/2026-12-22-h100-b/faults-rollouts.csv.xz would_stop=True command_lost_run>19 / variant=cmd_loss}}
+  after ≥ 20 in a row, libfranka's own stop); ghost hands change the completed scans by
+  {{paired docs/runs/2026-12-22-h100-b/faults-rollouts.csv.xz none cam_ghost scan_complete}} points, F/T dropouts
+  the RMS force error by {{paired docs/runs/2026-12-22-h100-b/faults-rollouts.csv.xz none ft_dropout scan_force_rms_err}} N
+- >-
+  **The study** (same card, {{count docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz variant=default}} scenarios per
+  variant, paired): the paper's literal Algorithm 1 would stop a real Panda in
+  {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz would_stop=True / variant=literal}} of rollouts, hard
+  switching in {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz would_stop=True / variant=hard_switching}},
+  per-mode impedances in {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz would_stop=True / variant=prior_work}},
+  the default in {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz would_stop=True / variant=default}}; the
+  energy tank makes every rollout passive
+  ({{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz passive=True books_closed=True / variant=default}} with
+  it, {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz passive=True / variant=no_tank}} without); the
+  printed stiffness law goes soft on the neck (RMS scan-force error
+  {{paired docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz default paper_stiffness scan_force_rms_err}} N);
+  cancelling τ_e presses the neck
+  {{paired docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz default cancel_external neck_force_peak}} N harder at
+  peak; τ_d off changes the mix's null-space leakage by
+  {{paired docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz default no_tau_d null_leakage}} mm (its events are
+  gentle; in isolation it keeps the TCP still where the kinematic projector does not: tests/test_controller.py)
+- >-
+  **Tuning** (one H100, 2026-12-21): no method beats the defaults on held-out scenarios once the five comparisons
+  are corrected (Holm); the best, CMA-ES with gradient steps injected,
+  {{holm docs/runs/2026-12-21-h100/tune_gpu-evaluation.json cmaes_grad search}}, had more budget than the others and
+  a worse scan force, so nothing ships
