@@ -1,5 +1,5 @@
 # README's findings: each bullet's text by hand, each number a placeholder computed from the raw tables under
-# docs/runs/ (hicjax/study/findings.py lists the ops) when `hicjax report --update README.md` rewrites the region.
+# docs/runs/ (hicjax/findings.py lists the ops) when `hicjax report --update README.md` rewrites the region.
 - >-
   **The patient's 20 N limit** (one NVIDIA H100, 2026-12-22, the 12 s default mix,
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral}} rollouts of a fresh seed, paired): the

@@ -322,9 +322,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=positive_int, default=3, help="independent batches per size (default 3)")
     p.add_argument("--h", type=positive_float, default=0.05, help="central-difference step in z (default 0.05)")
     p.add_argument("--params", default=None, help="comma-separated parameters to difference (default: all)")
-    p.add_argument("--per-call", type=positive_int, default=None,
-                   help="on a GPU, rollouts per compiled call of the finite differences (default 4096; more "
-                        "candidates per call cost little more while the cycle's latency sets the time)")
+    p.add_argument("--per-call", type=positive_int, default=None, help="on a GPU, rollouts per compiled call "
+                   "of the finite differences (default 4096; more cost little more while the cycle's latency rules)")
     p.add_argument("--diagnose", action="store_true",
                    help="per interaction type and objective term, pathwise against FD at h and h/4, and the tangent's "
                         "growth over the horizon (hicjax/tuning/diagnose.py), on the first batch size")

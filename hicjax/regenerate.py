@@ -21,7 +21,7 @@ import os
 import re
 
 from hicjax.core.helpers import atomic_write
-from hicjax.study.findings import render as findings
+from hicjax.findings import render as findings
 from hicjax.study.rowtables import _display, _interval, _num, acceptance, paired_metrics, study, variants
 from hicjax.tuning.objective import FORCE_TOL
 from hicjax.tuning.tune import correct_for_methods

@@ -182,12 +182,12 @@ def test_the_contest_budget_table_reads_curves_and_budgets(tmp_path):
 
 
 def test_the_findings_placeholders_compute_what_a_constructed_table_holds(tmp_path):
-    """Each op of hicjax/study/findings.py on four scenarios of two variants, values chosen by hand; a bullet
+    """Each op of hicjax/findings.py on four scenarios of two variants, values chosen by hand; a bullet
     ends with the files it read, and a placeholder of an unknown op or file is an error."""
     import pytest
 
     from hicjax.core.helpers import write_csv
-    from hicjax.study import findings
+    from hicjax import findings
 
     rows = [{"variant": v, "rollout": i, "failed": False, "would_stop": stop, "neck_over_controller": over,
              "scan_force_rms_err": rms}
