@@ -138,9 +138,9 @@ COLUMN_UNITS = {"t": (1e3, "ms"), "neck_force": (1.0, "N"), "f_contact": (1.0, "
 
 
 def rows(path: str, *columns: str) -> str:
-    """The rows of a small per-rollout or per-cycle table (a rerun's rows, .xz or not): each row's variant and
-    rollout, then ``columns``, metrics in their display units (lengths in mm, booleans in %), numbers to 3 digits.
-    A column given as ``COLUMN=VALUE`` keeps only the rows whose COLUMN reads VALUE (``rollout=794``)."""
+    """The rows of a small table (a rerun's rows or cycles, a diagnosis; .xz or not): its ``columns``, metrics in
+    their display units (lengths in mm, booleans in %), numbers to 3 digits.  A column given as ``COLUMN=VALUE``
+    keeps only the rows whose COLUMN reads VALUE, or one of VALUE,VALUE… (``rollout=794``), and is not shown."""
     from hicjax.core.helpers import read_csv
     from hicjax.study.metrics import METRICS
 
@@ -148,22 +148,25 @@ def rows(path: str, *columns: str) -> str:
     columns = tuple(c for c in columns if "=" not in c)
     if not columns:
         raise ValueError("rows FILE [COLUMN=VALUE…] COLUMN…: name the columns")
-    table = [r for r in read_csv(path, ("variant", "rollout", *where, *columns))
-             if all(str(r[k]) == v for k, v in where.items())]
+    table = [r for r in read_csv(path, tuple(dict.fromkeys([*where, *columns])))
+             if all(str(r[k]) in v.split(",") for k, v in where.items())]
     if not table:
         raise ValueError(f"{path}: no row has {where}")
     shown = {c: _display(c) if c in METRICS else COLUMN_UNITS.get(c, (1.0, "")) for c in columns}
 
-    def cell(v, scale: float) -> str:
+    def cell(v, scale: float, column: str) -> str:
+        if column == "variant":
+            return f"`{v}`"
         if v is None or v == "":
             return "—"
         if isinstance(v, bool):
             return "yes" if v else "no"
-        return _num(scale * float(v) + 0.0) if isinstance(v, (int, float)) else str(v)  # + 0.0: no "−0"
-    head = ["variant", "rollout", *(f"{c} [{u}]" if u else c for c, (_, u) in shown.items())]
+        if column == "rollout" or not isinstance(v, (int, float)):
+            return str(v)
+        return _num(scale * float(v) + 0.0)  # + 0.0: no "−0"
+    head = [f"{c} [{u}]" if u else c for c, (_, u) in shown.items()]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    out += ["| " + " | ".join([f"`{r['variant']}`", str(r["rollout"]), *(cell(r[c], shown[c][0]) for c in columns)]) + " |"
-            for r in table]
+    out += ["| " + " | ".join(cell(r[c], shown[c][0], c) for c in columns) + " |" for r in table]
     return "\n".join(out) + "\n"
 
 

@@ -64,11 +64,11 @@ def test_the_rows_table_lists_every_row_in_display_units(tmp_path):
                       "t": 3.1}, {"variant": "b", "rollout": 213, "neck_force_peak": 17.914, "null_leakage": None,
                                   "mode": "scanning", "t": 3.1}],
               ["variant", "rollout", "neck_force_peak", "null_leakage", "mode", "t"])
-    table = regenerate.rows(path, "neck_force_peak", "null_leakage", "mode", "t").splitlines()
+    table = regenerate.rows(path, "variant", "rollout", "neck_force_peak", "null_leakage", "mode", "t").splitlines()
     assert table[0] == "| variant | rollout | neck_force_peak [N] | null_leakage [mm] | mode | t [ms] |"
     assert table[2:] == ["| `a` | 213 | 31.7 | 15.2 | recovery | 3,100 |",
                          "| `b` | 213 | 17.9 | — | scanning | 3,100 |"]
-    assert regenerate.rows(path, "variant=b", "mode").splitlines()[2:] == ["| `b` | 213 | scanning |"]
+    assert regenerate.rows(path, "variant=b", "rollout", "mode").splitlines()[2:] == ["| 213 | scanning |"]
     import pytest
 
     with pytest.raises(ValueError, match="no row has"):
