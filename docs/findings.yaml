@@ -8,10 +8,11 @@
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral neck_over_controller>0}}
   ({{wilson docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz neck_over_controller>0 / variant=lateral}}) with the
   neck's tissue yielding sideways as well as along its axis (now the default, `scenario.neck_tissue`): they were
-  one-cycle impacts on a neck the scene made rigid across its axis.  Would stop a Panda in
-  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz would_stop=True}} of
-  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz}}, passive with the books closed in
-  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz passive=True books_closed=True}}; the landing on the
+  one-cycle impacts on a neck the scene made rigid across its axis.  On the lateral scene it would stop a Panda in
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral would_stop=True}} of
+  {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral}} rollouts and is passive with the
+  books closed in {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral passive=True books_closed=True}};
+  the landing on the
   neck had earlier cut the controller's longest time over the limit in a rollout from
   {{max docs/runs/2026-12-22-h100/acceptance-rollouts.csv.xz neck_over_controller 1000 variant=previous}} to
   {{max docs/runs/2026-12-22-h100/acceptance-rollouts.csv.xz neck_over_controller 1000 variant=default}} ms
@@ -32,9 +33,10 @@
   switching in {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz would_stop=True / variant=hard_switching}},
   per-mode impedances in {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz would_stop=True / variant=prior_work}},
   the default in {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz would_stop=True / variant=default}}; the
-  energy tank makes every rollout passive
-  ({{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz passive=True books_closed=True / variant=default}} with
-  it, {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz passive=True / variant=no_tank}} without); the
+  energy tank makes the default passive with the books closed
+  ({{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz passive=True books_closed=True / variant=default}} of
+  rollouts with it, {{percent docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz passive=True books_closed=True / variant=no_tank}}
+  without; a stepping law is not, even with it); the
   printed stiffness law goes soft on the neck (RMS scan-force error
   {{paired docs/runs/2026-12-22-h100-b/study-rollouts.csv.xz default paper_stiffness scan_force_rms_err}} N);
   cancelling τ_e presses the neck

@@ -19,15 +19,15 @@ The ops, over a per-rollout table (a sweep's rollouts.csv, .xz or not) filtered 
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 
-import numpy as np
-
 from hicjax.core.helpers import read_csv
-from hicjax.study.rowtables import _by_variant, _display, _interval, _num, _ran, _wilson
+from hicjax.study.rowtables import _display, _interval, _num, _ran, _wilson
 from hicjax.study.statistics import paired
 
+OPS = ("count", "percent", "wilson", "max", "paired", "holm")
 PLACEHOLDER = re.compile(r"\{\{(.+?)\}\}")
 CONDITION = re.compile(r"^(?P<col>\w+)(?P<op>[=>])(?P<value>.+)$")
 
@@ -42,18 +42,33 @@ def _conditions(args) -> list[tuple]:
     return out
 
 
+def _float(x) -> float:
+    """A parsed cell as a float: an empty or missing cell NaN."""
+    return math.nan if x is None or x == "" else float(x)
+
+
 def _meets(row: dict, conds: list[tuple]) -> bool:
     for col, op, value in conds:
         x = row[col]
         if op == "=" and str(x) != value:
             return False
-        if op == ">" and (x is None or x == "" or not float(x) > float(value)):
+        if op == ">" and not _float(x) > float(value):
             return False
     return True
 
 
-def _rows(path: str, conds: list[tuple], extra=()) -> list[dict]:
-    return [r for r in read_csv(path, tuple(dict.fromkeys([*(c for c, _, _ in conds), *extra]))) if _meets(r, conds)]
+def _columns(op: str, args: list) -> list[str]:
+    """The columns a placeholder reads (none for a JSON op)."""
+    if op == "paired":
+        return ["variant", "rollout", "failed", args[2]]
+    if op == "holm":
+        return []
+    conds = [a for a in (args[2:] if op == "max" else args) if a != "/"]
+    return [*(args[:1] if op == "max" else []), *(c for c, _, _ in _conditions(conds))]
+
+
+def _rows(table: list[dict], conds: list[tuple]) -> list[dict]:
+    return [r for r in table if _meets(r, conds)]
 
 
 def _split(args) -> tuple[list, list]:
@@ -68,18 +83,24 @@ def _percent(x: float) -> str:
     return f"{x:.0f}" if x >= 10 else _num(x, 2)
 
 
-def value(spec: str, root: str = ".") -> str:
-    """The text of one placeholder ``OP FILE ARG…`` (FILE relative to ``root``)."""
+def value(spec: str, root: str = ".", tables: dict | None = None) -> str:
+    """The text of one placeholder ``OP FILE ARG…`` (FILE relative to ``root``); ``tables``: {path: rows} already
+    read with every column the placeholders of a document need (``render``), else the file is read here."""
     op, path, *args = spec.split()
+    if op not in OPS:
+        raise ValueError(f"{{{{{spec}}}}}: unknown op {op!r} ({', '.join(OPS)})")
     path = os.path.join(root, path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{{{{{spec}}}}}: {path!r} does not exist")
+    table = (tables or {}).get(path)
+    if table is None and op != "holm":
+        table = read_csv(path, tuple(dict.fromkeys(_columns(op, args))) or None)
     if op == "count":
-        return f"{len(_rows(path, _conditions(args))):,}"
+        return f"{len(_rows(table, _conditions(args))):,}"
     if op in ("percent", "wilson"):
         top, of = _split(args)
-        n = len(_rows(path, of))
-        k = len(_rows(path, top + of))
+        n = len(_rows(table, of))
+        k = len(_rows(table, top + of))
         if n == 0:
             raise ValueError(f"{{{{{spec}}}}}: no row meets {of}")
         if op == "percent":
@@ -88,14 +109,22 @@ def value(spec: str, root: str = ".") -> str:
         return f"{_percent(100.0 * k / n)} % [{_percent(100.0 * lo)}, {_percent(100.0 * hi)}]"
     if op == "max":
         col, scale, *conds = args
-        xs = [float(r[col]) for r in _rows(path, _conditions(conds), (col,)) if r[col] not in (None, "")]
+        xs = [x for x in (_float(r[col]) for r in _rows(table, _conditions(conds))) if math.isfinite(x)]
+        if not xs:
+            raise ValueError(f"{{{{{spec}}}}}: no row has a value of {col}")
         return _num(float(scale) * max(xs))
     if op == "paired":
         base, variant, metric = args
         scale = _display(metric)[0]
-        by, _ = _by_variant(path, ("failed", metric))
+        by = {}
+        for r in table:
+            by.setdefault(r["variant"], {})[r["rollout"]] = r
+        if base not in by or variant not in by:
+            raise ValueError(f"{{{{{spec}}}}}: the file's variants are {list(by)}")
         common = sorted(set(by[base]) & set(by[variant]))
         d = paired(scale * _ran(by[base], common, metric), scale * _ran(by[variant], common, metric))
+        if "mean" not in d:
+            raise ValueError(f"{{{{{spec}}}}}: {d['n']} pairs with a value, too few for an interval")
         return _interval(d["mean"], *d["ci95"])
     if op == "holm":
         from hicjax.tuning.tune import correct_for_methods
@@ -105,7 +134,6 @@ def value(spec: str, root: str = ".") -> str:
         rows = rows if "p_holm" in rows[0] else correct_for_methods(rows)
         (r,) = [r for r in rows if r["candidate"] == " ".join(args)]
         return f"{_interval(r['diff_mean'], *r['diff_ci_corrected'])} (p {r['p_holm']:.2g})"
-    raise ValueError(f"{{{{{spec}}}}}: unknown op {op!r} (count, percent, wilson, max, paired, holm)")
 
 
 def render(path: str, root: str = ".") -> str:
@@ -119,11 +147,16 @@ def render(path: str, root: str = ".") -> str:
         items = yaml.safe_load(fh)
     if not isinstance(items, list) or not all(isinstance(t, str) for t in items):
         raise ValueError(f"{path}: expected a YAML list of bullet texts")
+    specs = [m.group(1).split() for item in items for m in PLACEHOLDER.finditer(item)]
+    needed = {}  # each table read once, with every column its placeholders need
+    for op, path, *args in specs:
+        needed.setdefault(os.path.join(root, path), []).extend(_columns(op, args))
+    tables = {p: read_csv(p, tuple(dict.fromkeys(cols))) for p, cols in needed.items() if cols and os.path.exists(p)}
     out = []
     for item in items:
         text = " ".join(item.split())
         files = list(dict.fromkeys(m.group(1).split()[1] for m in PLACEHOLDER.finditer(text)))
-        text = PLACEHOLDER.sub(lambda m: value(m.group(1), root), text)
+        text = PLACEHOLDER.sub(lambda m: value(m.group(1), root, tables), text)
         text += f" ({', '.join(files)})" if files else ""
         out.append(textwrap.fill(text, 116, initial_indent="- ", subsequent_indent="  ", break_on_hyphens=False))
     return "\n".join(out) + "\n"

@@ -73,10 +73,12 @@ def contest_budget(path: str) -> str:
     out = [f"| method | training env-steps | wall [s] | env-steps to half the best gain | best validation within "
            f"{budget / 1e6:.1f} M | validation curve (M env-steps: objective) |", "|---|---|---|---|---|---|"]
     for m, curve in ev["curves"].items():
-        within = min(v for steps, v in curve if steps <= budget)
+        within = [v for steps, v in curve if steps <= budget]
         points = ", ".join(f"{steps / 1e6:.1f}: {_num(v, 4)}" for steps, v in curve)
-        out.append(f"| {m} | {ev['train_env_steps'][m] / 1e6:.1f} M | {ev['wall_s'][m]:.0f} | "
-                   f"{ev['half_gain'][m] / 1e6:.1f} M | {_num(within, 4)} | {points} |")
+        half, wall = ev["half_gain"].get(m), ev["wall_s"].get(m)  # None: never reached half the gain
+        out.append(f"| {m} | {ev['train_env_steps'][m] / 1e6:.1f} M | {'—' if wall is None else f'{wall:.0f}'} | "
+                   f"{'never' if half is None else f'{half / 1e6:.1f} M'} | {_num(min(within), 4) if within else '—'} "
+                   f"| {points} |")
     return "\n".join(out) + "\n"
 
 
@@ -139,7 +141,7 @@ COLUMN_UNITS = {"t": (1e3, "ms"), "neck_force": (1.0, "N"), "f_contact": (1.0, "
 
 def rows(path: str, *columns: str) -> str:
     """The rows of a small table (a rerun's rows or cycles, a diagnosis; .xz or not): its ``columns``, metrics in
-    their display units (lengths in mm, booleans in %), numbers to 3 digits.  A column given as ``COLUMN=VALUE``
+    their display units (lengths in mm), booleans as yes/no, numbers to 3 digits.  A column given as ``COLUMN=VALUE``
     keeps only the rows whose COLUMN reads VALUE, or one of VALUE,VALUE… (``rollout=794``), and is not shown."""
     from hicjax.core.helpers import read_csv
     from hicjax.study.metrics import METRICS
@@ -153,6 +155,7 @@ def rows(path: str, *columns: str) -> str:
     if not table:
         raise ValueError(f"{path}: no row has {where}")
     shown = {c: _display(c) if c in METRICS else COLUMN_UNITS.get(c, (1.0, "")) for c in columns}
+    shown = {c: (1.0, "") if u == "% of rollouts" else (k, u) for c, (k, u) in shown.items()}  # a row: yes/no
 
     def cell(v, scale: float, column: str) -> str:
         if column == "variant":

@@ -2,7 +2,6 @@
 (hicjax report --check), and a deliberate edit of one cited number inside a region is caught."""
 
 import os
-import shutil
 
 from hicjax import regenerate
 
@@ -19,8 +18,11 @@ def test_every_generated_region_is_what_its_raw_tables_give_and_an_edit_is_caugh
     specs = [m["spec"] for m in regenerate.REGION.finditer(open(DOCS[1]).read())]
     assert any(s.startswith("contest ") for s in specs) and any(s.startswith("acceptance ") for s in specs), (
         "docs/results.md's cited tables stay generated")
+    # the edit on the contest's region of docs/results.md alone (regenerating the whole document twice more costs a
+    # minute of CI): the region as it stands in the document, hand-written text around it
+    region = next(m.group(0) for m in regenerate.REGION.finditer(open(DOCS[1]).read()) if m["spec"].startswith("contest "))
     edited = tmp_path / "results.md"
-    shutil.copyfile(DOCS[1], edited)
+    edited.write_text("Text by hand.\n" + region + "\nMore text.\n")
     text = edited.read_text()
     cited = "| base config | 1.434 [1.25, 1.62] |"
     assert text.count(cited) == 1, "the base config's held-out objective, in the contest's region"
@@ -179,6 +181,9 @@ def test_the_contest_budget_table_reads_curves_and_budgets(tmp_path):
     table = regenerate.contest_budget(str(path)).splitlines()
     assert "best validation within 20.0 M" in table[0]
     assert table[2] == "| cmaes | 24.0 M | 57 | 12.0 M | 1.5 | 0.0: 2, 12.0: 1.5, 24.0: 1.2 |"
+    ev["half_gain"]["cmaes"] = None  # never reached half the best gain
+    path.write_text(json.dumps(ev))
+    assert "| cmaes | 24.0 M | 57 | never | 1.5 |" in regenerate.contest_budget(str(path))
 
 
 def test_the_findings_placeholders_compute_what_a_constructed_table_holds(tmp_path):
@@ -192,7 +197,7 @@ def test_the_findings_placeholders_compute_what_a_constructed_table_holds(tmp_pa
     rows = [{"variant": v, "rollout": i, "failed": False, "would_stop": stop, "neck_over_controller": over,
              "scan_force_rms_err": rms}
             for v, vals in (("a", [(True, 0.0, 1.0), (False, 0.002, 1.5), (False, 0.0, 2.0), (False, 0.004, 1.0)]),
-                            ("b", [(False, 0.0, 1.5), (False, 0.0, 2.0), (False, 0.0, 2.0), (False, 0.001, 2.5)]))
+                            ("b", [(False, 0.0, None), (False, 0.0, 2.0), (False, 0.0, 2.0), (False, 0.001, 2.5)]))
             for i, (stop, over, rms) in enumerate(vals)]
     write_csv(str(tmp_path / "r.csv"), rows, list(rows[0]))
     v = lambda spec: findings.value(spec, str(tmp_path))
@@ -201,7 +206,10 @@ def test_the_findings_placeholders_compute_what_a_constructed_table_holds(tmp_pa
     assert v("percent r.csv neck_over_controller>0 / variant=a") == "50 %"
     assert v("wilson r.csv neck_over_controller>0 / variant=b").startswith("25 % [4.6, 70]")
     assert v("max r.csv neck_over_controller 1000 variant=a") == "4"
-    assert v("paired r.csv a b scan_force_rms_err") == "+0.625 [−0.376, +1.63]"  # d = 0.5, 0.5, 0, 1.5
+    assert v("max r.csv scan_force_rms_err 1 variant=b") == "2.5"
+    assert v("paired r.csv a b scan_force_rms_err") == "+0.667 [−1.23, +2.56]"  # d = 0.5, 0, 1.5: a blank cell out
+    with pytest.raises(ValueError, match="variants are"):
+        v("paired r.csv a c scan_force_rms_err")
     with pytest.raises(ValueError, match="unknown op"):
         v("median r.csv x")
     with pytest.raises(FileNotFoundError):

@@ -299,3 +299,37 @@ def test_the_neck_tissue_yields_sideways_and_the_axial_scene_keeps_the_flank_rig
     assert scene_for_qpos(scene.mj.nq) is scene and scene_for_qpos(axial.mj.nq) is axial, "a replay's model"
     with pytest.raises(ValueError, match="recorded with another scene"):
         scene_for_qpos(5)
+
+
+# two successive recorded positions (qpos: arm, patient x/y/z, neck_z, neck_y) of rollout 794 of seed 20261226 on
+# the lateral scene while scanning at 12 N, the second the cycle whose probe–neck force is 0
+# (docs/runs/2026-12-22-cpu-tissue/flank-cycles.csv.xz)
+FLICKER_QPOS = (
+    [-9.339732059743255e-05, -0.016507381573319435, -0.03247477114200592, -2.3505165576934814, -0.000753236236050725,
+     2.332507371902466, -0.032051488757133484, 1.1185180559536434e-10, -0.01025362592190504, -1.2315360287118438e-08,
+     -0.01423910167068243, -0.010037454776465893],
+    [-9.214952297043055e-05, -0.01664072647690773, -0.0324741005897522, -2.3505301475524902, -0.0007575099007226527,
+     2.332385301589966, -0.032047782093286514, 1.1365262897466977e-10, -0.009833177551627159, -1.243053660004989e-08,
+     -0.014452438801527023, -0.009999589994549751])
+
+
+def test_a_one_cycle_contact_drop_out_is_a_separation_native_mujoco_computes_too(scene, forward):
+    """The lateral scene's one-cycle drop-outs of the probe–neck force: at the recorded positions the probe and the
+    neck are in contact (a few µm deep), then 0.1 mm apart, in MJX's collision as in native MuJoCo's — the scene's
+    dynamics part them, not a missed collision."""
+    m = scene.mj
+    pair = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("probe_tip", "neck")}
+    d0 = hicjax.init_data(scene)
+    dists = []
+    for q in FLICKER_QPOS:
+        d = mujoco.MjData(m)
+        d.qpos[:] = q
+        mujoco.mj_forward(m, d)
+        nat = [d.contact[i].dist for i in range(d.ncon) if {d.contact[i].geom1, d.contact[i].geom2} == pair]
+        c = forward(d0.replace(qpos=jnp.asarray(q, d0.qpos.dtype)))._impl.contact
+        ours = [float(x) for x, g in zip(np.asarray(c.dist), np.asarray(c.geom)) if set(g.tolist()) == pair]
+        assert len(ours) == 1
+        dists.append((nat, ours[0]))
+    (nat0, ours0), (nat1, ours1) = dists
+    assert len(nat0) == 1 and -1e-5 < nat0[0] < 0 and ours0 == pytest.approx(nat0[0], abs=1e-6)
+    assert nat1 == [] and 0.9e-4 < ours1 < 1.3e-4, "apart by 0.1 mm: no contact in native MuJoCo (margin 0)"
