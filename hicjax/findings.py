@@ -10,6 +10,7 @@ The ops, over a per-rollout table (a sweep's rollouts.csv, .xz or not) filtered 
 - ``percent FILE COND… / COND…``: the first set's rows as a share of the second's, in % (2 digits, whole from 10 %);
 - ``wilson FILE COND… / COND…``: the same with its Wilson 95 % interval;
 - ``max FILE COLUMN SCALE COND…``: the largest value of COLUMN × SCALE among the rows (3 digits);
+- ``sum FILE COLUMN COND…``: the sum of COLUMN over the rows (blank cells left out);
 - ``paired FILE BASE VARIANT METRIC``: the paired difference VARIANT − BASE of METRIC in its display unit (paired-t
   95 % interval; the rows as ``rowtables.paired_metrics`` takes them);
 - ``holm FILE CANDIDATE…``: a tuning evaluation.json's difference of CANDIDATE to the base, its interval corrected
@@ -27,7 +28,7 @@ from hicjax.core.helpers import read_csv
 from hicjax.study.rowtables import _display, _interval, _num, _ran, _wilson
 from hicjax.study.statistics import paired
 
-OPS = ("count", "percent", "wilson", "max", "paired", "holm")
+OPS = ("count", "percent", "wilson", "max", "sum", "paired", "holm")
 PLACEHOLDER = re.compile(r"\{\{(.+?)\}\}")
 CONDITION = re.compile(r"^(?P<col>\w+)(?P<op>[=>])(?P<value>.+)$")
 
@@ -63,8 +64,9 @@ def _columns(op: str, args: list) -> list[str]:
         return ["variant", "rollout", "failed", args[2]]
     if op == "holm":
         return []
-    conds = [a for a in (args[2:] if op == "max" else args) if a != "/"]
-    return [*(args[:1] if op == "max" else []), *(c for c, _, _ in _conditions(conds))]
+    first = {"max": 2, "sum": 1}.get(op, 0)  # the arguments before the conditions
+    conds = [a for a in args[first:] if a != "/"]
+    return [*args[:min(first, 1)], *(c for c, _, _ in _conditions(conds))]
 
 
 def _rows(table: list[dict], conds: list[tuple]) -> list[dict]:
@@ -113,6 +115,10 @@ def value(spec: str, root: str = ".", tables: dict | None = None) -> str:
         if not xs:
             raise ValueError(f"{{{{{spec}}}}}: no row has a value of {col}")
         return _num(float(scale) * max(xs))
+    if op == "sum":
+        col, *conds = args
+        xs = [x for x in (_float(r[col]) for r in _rows(table, _conditions(conds))) if math.isfinite(x)]
+        return _num(sum(xs), 4)
     if op == "paired":
         base, variant, metric = args
         scale = _display(metric)[0]

@@ -10,7 +10,9 @@ index order.  Every variant is the default config with its own KEY=VALUE overrid
 one changes it).  Writes one row per variant and rollout: the metrics of docs/metrics.md and the scenario's
 descriptors.  Prints progress.  ``--trace FILE`` also writes, per variant and rollout, the control cycles around
 the neck's largest force (``--window`` cycles either side; every cycle recorded, ``run.stride=1``, which leaves
-the metrics as they are): the time, the probe–neck force, the F/T reading along the probe axis and the mode.
+the metrics as they are): the time, the probe–neck force, the F/T reading along the probe axis and the mode; and
+each rollout's row then counts its cycles in contact (neck force > 5 N) and its one-cycle contact drop-outs
+(< 1 N between two cycles in contact), which no metric of docs/metrics.md counts.
 
 A rerun on another machine is not the GPU's rollout bit for bit (float rounding differs): a crossing within a
 fraction of a newton of the limit may not repeat, which is why the variants are compared with each other here,
@@ -82,6 +84,14 @@ def trace_rows(name: str, i: int, traj, j: int, window: int) -> list[dict]:
             for c in range(max(k - window, 0), min(k + window + 1, f.shape[0]))]
 
 
+def dropouts(f: np.ndarray) -> dict:
+    """One rollout's per-cycle probe–neck force f (T,) [N]: its cycles in contact (> 5 N) and its one-cycle
+    drop-outs (< 1 N between two cycles in contact)."""
+    f = np.asarray(f)
+    return {"contact_cycles": int((f > 5.0).sum()),
+            "contact_dropouts": int(((f[1:-1] < 1.0) & (f[:-2] > 5.0) & (f[2:] > 5.0)).sum())}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, required=True)
@@ -115,7 +125,9 @@ def main(argv=None) -> None:
             rows.append({"variant": name, "rollout": i, "seed": a.seed, **m, **describe(sc, var)})
             if a.trace:
                 traces += trace_rows(name, i, traj, j, a.window)
-    write_csv(a.out, rows, ["variant", "rollout", "seed", *METRIC_NAMES, "failure", *DESCRIPTORS])
+                rows[-1].update(dropouts(traj.neck_f_peak[j]))
+    extra = ["contact_cycles", "contact_dropouts"] if a.trace else []
+    write_csv(a.out, rows, ["variant", "rollout", "seed", *METRIC_NAMES, "failure", *DESCRIPTORS, *extra])
     print(f"wrote {len(rows)} rows to {a.out}")
     if a.trace:
         write_csv(a.trace, traces, TRACE_FIELDS)

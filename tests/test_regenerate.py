@@ -207,6 +207,7 @@ def test_the_findings_placeholders_compute_what_a_constructed_table_holds(tmp_pa
     assert v("wilson r.csv neck_over_controller>0 / variant=b").startswith("25 % [4.6, 70]")
     assert v("max r.csv neck_over_controller 1000 variant=a") == "4"
     assert v("max r.csv scan_force_rms_err 1 variant=b") == "2.5"
+    assert v("sum r.csv scan_force_rms_err variant=b") == "6.5", "the blank cell left out"
     assert v("paired r.csv a b scan_force_rms_err") == "+0.667 [−1.23, +2.56]"  # d = 0.5, 0, 1.5: a blank cell out
     with pytest.raises(ValueError, match="variants are"):
         v("paired r.csv a c scan_force_rms_err")

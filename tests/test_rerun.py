@@ -61,3 +61,10 @@ def test_a_trace_is_the_cycles_around_the_neck_force_peak(rerun):
     assert [r["neck_force"] for r in rows] == [0.0, 23.3, 0.0] and rows[1]["f_contact"] == 23.8
     assert [r["mode"] for r in rows] == ["scanning", "recovery", "recovery"] and rows[1]["t"] == 0.002
     assert [r["cycle"] for r in rerun.trace_rows("v", 3, traj, 1, 2)] == [0, 1, 2], "clipped at the start"
+
+
+def test_one_cycle_contact_drop_outs_are_counted_and_lift_offs_are_not(rerun):
+    """A constructed force trace [N]: a one-cycle drop between cycles in contact counts; a lift-off of several
+    cycles and the first touch do not."""
+    f = np.array([0.0, 12.0, 12.0, 0.0, 12.0, 12.0, 0.0, 0.0, 0.0, 12.0, 3.0, 12.0])
+    assert rerun.dropouts(f) == {"contact_cycles": 6, "contact_dropouts": 1}, "3 N is not a drop-out"
