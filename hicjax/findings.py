@@ -25,7 +25,7 @@ import os
 import re
 
 from hicjax.core.helpers import read_csv
-from hicjax.study.rowtables import _display, _interval, _num, _ran, _wilson
+from hicjax.study.rowtables import _display, _group, _interval, _num, _ran, _value, _wilson
 from hicjax.study.statistics import paired
 
 OPS = ("count", "percent", "wilson", "max", "sum", "paired", "holm")
@@ -43,17 +43,12 @@ def _conditions(args) -> list[tuple]:
     return out
 
 
-def _float(x) -> float:
-    """A parsed cell as a float: an empty or missing cell NaN."""
-    return math.nan if x is None or x == "" else float(x)
-
-
 def _meets(row: dict, conds: list[tuple]) -> bool:
     for col, op, value in conds:
         x = row[col]
         if op == "=" and str(x) != value:
             return False
-        if op == ">" and not _float(x) > float(value):
+        if op == ">" and not _value(x) > float(value):
             return False
     return True
 
@@ -71,6 +66,11 @@ def _columns(op: str, args: list) -> list[str]:
 
 def _rows(table: list[dict], conds: list[tuple]) -> list[dict]:
     return [r for r in table if _meets(r, conds)]
+
+
+def _finite(table: list[dict], col: str, conds: list[str]) -> list[float]:
+    """COLUMN's values in the rows that meet the conditions, blank cells left out."""
+    return [x for x in (_value(r[col]) for r in _rows(table, _conditions(conds))) if math.isfinite(x)]
 
 
 def _split(args) -> tuple[list, list]:
@@ -111,22 +111,20 @@ def value(spec: str, root: str = ".", tables: dict | None = None) -> str:
         return f"{_percent(100.0 * k / n)} % [{_percent(100.0 * lo)}, {_percent(100.0 * hi)}]"
     if op == "max":
         col, scale, *conds = args
-        xs = [x for x in (_float(r[col]) for r in _rows(table, _conditions(conds))) if math.isfinite(x)]
+        xs = _finite(table, col, conds)
         if not xs:
             raise ValueError(f"{{{{{spec}}}}}: no row has a value of {col}")
         return _num(float(scale) * max(xs))
     if op == "sum":
         col, *conds = args
-        xs = [x for x in (_float(r[col]) for r in _rows(table, _conditions(conds))) if math.isfinite(x)]
+        xs = _finite(table, col, conds)
         return _num(sum(xs), 4)
     if op == "paired":
         base, variant, metric = args
         scale = _display(metric)[0]
-        by = {}
-        for r in table:
-            by.setdefault(r["variant"], {})[r["rollout"]] = r
+        by, order = _group(table)
         if base not in by or variant not in by:
-            raise ValueError(f"{{{{{spec}}}}}: the file's variants are {list(by)}")
+            raise ValueError(f"{{{{{spec}}}}}: the file's variants are {order}")
         common = sorted(set(by[base]) & set(by[variant]))
         d = paired(scale * _ran(by[base], common, metric), scale * _ran(by[variant], common, metric))
         if "mean" not in d:

@@ -77,14 +77,18 @@ def acceptance(path: str, base: str, other: str) -> str:
 def _by_variant(path: str, keys: tuple) -> tuple[dict, list]:
     """({variant: {rollout: row}}, the variants in the file's order) of a sweep's rollouts.csv (.xz or not),
     the rows holding ``keys`` only (the tables are large)."""
-    rows = read_csv(path, ("variant", "rollout", *keys))
+    return _group(read_csv(path, ("variant", "rollout", *keys)))
+
+
+def _group(rows: list[dict]) -> tuple[dict, list]:
+    """({variant: {rollout: row}}, the variants in the rows' order) of per-rollout rows."""
     order = list(dict.fromkeys(r["variant"] for r in rows))
     return {v: {r["rollout"]: r for r in rows if r["variant"] == v} for v in order}, order
 
 
 def _value(x) -> float:
-    """A parsed cell as a float: True/False 1/0, an empty cell NaN."""
-    return np.nan if x == "" else float(x)
+    """A parsed cell as a float: True/False 1/0, an empty or missing cell NaN."""
+    return np.nan if x is None or x == "" else float(x)
 
 
 def _ran(rows: dict, common: list, key: str) -> np.ndarray:
