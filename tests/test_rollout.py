@@ -342,6 +342,35 @@ def test_every_metric_is_the_same_for_any_stride(sim):
     assert coarse["passivity"] == fine["passivity"] and coarse["tank_min"] == fine["tank_min"]
 
 
+def test_the_folded_record_gives_every_metric_of_the_windowed_one():
+    """The record a sweep keeps (``fold``: the accumulators only, one window of the whole rollout, float sums
+    compensated) against the windowed record ``hicjax run`` keeps, on 8 rollouts of the default mix with every
+    interaction likely: counts, peaks, least values, booleans and the last task progress bit-equal; float sums
+    within float32 rounding (2e-6 relative)."""
+    over = {"scenario.duration": DURATION, **{f"scenario.{e}.prob": 0.7 for e in config.EVENTS}}
+    cfg = config.load(overrides=over)
+    win, fold = plan.make_plan(cfg), plan.make_plan(cfg, fold=True)
+    assert fold.spec.fold and not win.spec.fold
+    b = win.batch(8, 29)
+    rows = {}
+    for name, pl in (("win", win), ("fold", fold)):
+        tr = batch.run_batch(pl.rollout, pl.params, b, strategy="loop")
+        rows[name] = metrics.batch_metrics(tr, cfg, pl.spec.dt)
+        if name == "fold":
+            assert all(np.shape(x)[1] == 1 for x in tr), "one window per rollout"
+            assert sum(np.asarray(x[0]).nbytes for x in tr) < 2048, "a few hundred bytes per rollout"
+    sums = {"scan_force_mean", "scan_force_rms_err", "scan_tracking_err", "guiding_effort", "null_leakage", "null_force_change"}
+    for a, f in zip(rows["win"], rows["fold"]):
+        for k in metrics.METRIC_NAMES:
+            x, y = a[k], f[k]
+            if k in sums:
+                np.testing.assert_allclose(y, x, rtol=2e-6, atol=1e-12, err_msg=k)
+            else:
+                assert x == y or (isinstance(x, float) and np.isnan(x) and np.isnan(y)), (k, x, y)
+    modes_seen = {m for r in rows["win"] for m in modes.MODE_NAMES if r[f"time_{m}"] > 0}
+    assert modes_seen == set(modes.MODE_NAMES), modes_seen
+
+
 def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, quiet):
     """The paper's printed law K1 = (1−a_h)(1−a_f)(1−a_p)K1g goes soft wherever a_p ≈ 1, i.e. on the neck, and
     the scan loses its force; cancelling the measured τ_e (the printed law's −τ_e) removes the neck's reaction

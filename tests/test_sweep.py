@@ -6,6 +6,7 @@ import copy
 import csv
 import os
 
+import jax
 import numpy as np
 import pytest
 import yaml
@@ -79,7 +80,8 @@ def test_memory_check_suggests_a_chunk(tmp_path):
     sweep.check_memory(traj_bytes=150_000, carry_bytes=20_000, chunk=1000, strategy="loop", available=24 * 2**30)
     sw = sweepspec.Sweep({**GRID, "rollouts": 2_000_000, "chunk": 2_000_000})
     with pytest.raises(ConfigError, match=r"a chunk of 2000000 rollouts needs about .* GiB.*use --chunk \d+"):
-        sweep.run(sw, str(tmp_path / "big"), log=lambda *_: None)
+        # vmapped, every item holds its simulator state's working set (a sweep's record is folded: small)
+        sweep.run(sw, str(tmp_path / "big"), strategy="vmap", log=lambda *_: None)
 
 
 class Interrupt(Exception):
@@ -136,6 +138,10 @@ def test_grid_recovers_the_predicted_effects(grid):
         assert p["scan_force_mean_lo"] <= p["scan_force_mean_mean"] <= p["scan_force_mean_hi"]
 
 
+FOLDED_SUMS = {"scan_force_mean", "scan_force_rms_err", "scan_tracking_err", "guiding_effort", "null_leakage",
+               "null_force_change"}
+
+
 def test_sweep_points_equal_separate_runs(grid, tmp_path):
     sw, _, _, _, rows, _ = grid
     for i in (0, 3):
@@ -143,9 +149,12 @@ def test_sweep_points_equal_separate_runs(grid, tmp_path):
         cfg.run.rollouts, cfg.run.seed = sw.rollouts, sw.seed
         alone, _ = experiment.run(cfg, str(tmp_path / f"point{i}"))
         mine = sorted((r for r in rows if r["point"] == i), key=lambda r: r["rollout"])
-        for a, b in zip(alone, mine):
+        for a, b in zip(alone, mine):  # a sweep folds its record on the device: float sums to float32 rounding
             for k in metrics.METRIC_NAMES:
-                assert a[k] == b[k] or (np.isnan(a[k]) and np.isnan(b[k])), (i, k, a[k], b[k])
+                if k in FOLDED_SUMS:
+                    np.testing.assert_allclose(b[k], a[k], rtol=1e-5, err_msg=f"{i} {k}")
+                else:
+                    assert a[k] == b[k] or (np.isnan(a[k]) and np.isnan(b[k])), (i, k, a[k], b[k])
 
 
 def test_best_yaml_is_a_config_hicjax_run_accepts(grid):
@@ -206,3 +215,42 @@ def test_a_study_of_variants_and_its_report(tmp_path):
     assert float(pts["hard_switching"]["tau_rate_peak_mean"]) > float(pts["default"]["tau_rate_peak_mean"])
     with pytest.raises(FileNotFoundError, match="neither a study"):
         report.report([str(tmp_path)], str(tmp_path / "docs"))
+
+
+def test_a_vmapped_sweep_overlaps_chunks_and_keeps_them_in_order(tmp_path):
+    """The vmapped path (a GPU's): chunk k + 1 runs on the device thread while the host writes chunk k.  On 30-cycle
+    rollouts on the CPU: interrupted after its first chunk, it keeps that chunk and resumes; its files hold the
+    items in order; its rows equal the same items run as one plain batch of the same compiled program; the log
+    gives each chunk's device and host seconds apart."""
+    spec = {"overrides": {"scenario.duration": 0.03, "scenario.known_at": [0.0, 0.01]},
+            "variants": {"default": {}, "stiff": {"controller.K2g": 80.0}}, "rollouts": 3, "seed": 4, "chunk": 2}
+    out, lines = str(tmp_path / "vm"), []
+
+    def stop(done, total):
+        if done >= 2:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        sweep.run(sweepspec.Sweep(spec), out, strategy="vmap", progress=stop, log=lines.append)
+    assert sorted(os.listdir(os.path.join(out, "chunks"))) == ["00000.csv"], "the finished chunk is kept"
+    summary = sweep.run(sweepspec.Sweep(spec), out, strategy="vmap", log=lines.append)
+    assert summary["computed_now"] == 4 and summary["device_s"] > 0 and summary["env_steps"] == 4 * 30
+    chunk_lines = [ln for ln in lines if ln.startswith("chunk ")]
+    assert len(chunk_lines) == 3 and all("device" in ln and "host" in ln for ln in chunk_lines)
+    order = [(int(r["point"]), int(r["rollout"])) for f in sorted(os.listdir(os.path.join(out, "chunks")))
+             for r in csv.DictReader(open(os.path.join(out, "chunks", f)))]
+    assert order == [(i, r) for i in range(2) for r in range(3)]
+    from hicjax.cycle import batch
+
+    sw = sweepspec.Sweep(spec)
+    rows = {(r["point"], r["rollout"]): r for r in read_csv(os.path.join(out, "rollouts.csv"))}
+    for i in range(2):
+        pl = plan.make_plan(sw.configs[i], fold=True)
+        b = pl.batch(3, 4)
+        for first in (0, 2):  # as the sweep's chunks of 2 (the same padded shapes: the same program)
+            part = jax.tree_util.tree_map(lambda x: np.asarray(x)[first:first + 2], b)
+            tr = batch.run_batch(pl.rollout, pl.params, part, strategy="vmap", pad_to=2)
+            for j, m in enumerate(metrics.batch_metrics(tr, sw.configs[i], pl.spec.dt)):
+                r = rows[(i, first + j)]
+                for k in metrics.METRIC_NAMES:
+                    assert r[k] == m[k] or (np.isnan(r[k]) and np.isnan(m[k])), (i, first + j, k, r[k], m[k])

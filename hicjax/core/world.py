@@ -153,3 +153,4 @@ class RolloutSpec:
     inertia_damping: bool = False  # controller.damping is "lambda": the law computes Λ1^½
     remat: bool = False  # jax.checkpoint each cycle (reverse-mode gradients: memory of one carry per cycle)
     grad_window: int = 0  # > 0: truncated backpropagation, the carry's gradient is cut every this many cycles
+    fold: bool = False  # the record folded over the whole rollout (T = 1): the metrics' accumulators only (sweeps)

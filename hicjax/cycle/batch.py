@@ -74,44 +74,46 @@ def to_host(x: jax.Array) -> np.ndarray:
     return np.asarray(x)
 
 
-COMPILE_S: dict = {}  # (id(rollout), shapes) -> seconds its batched program took to compile (or load from cache)
+COMPILE_S: dict = {}  # (id(rollout), strategy, shapes) -> seconds its program took to compile (or load from cache)
 _COMPILED: dict = {}  # the same key -> (rollout, compiled program); the rollout is kept so its id stays unique
 
 
-def _compiled_vmap(rollout, args):
-    """The batched program for these (padded, sharded) arguments, compiled ahead of time once, so its compile
-    time is measured apart from its runs (COMPILE_S)."""
+def compiled(rollout, strategy: str, args):
+    """The jitted form of ``rollout`` (``jitted``) compiled ahead of time for these arguments (padded and sharded,
+    vmapped; one item, looped) once, so its compile time is measured apart from its runs (COMPILE_S)."""
     leaves = jax.tree_util.tree_leaves(args)
-    key = (id(rollout), jax.tree_util.tree_structure(args), tuple((x.shape, str(x.dtype)) for x in leaves))
+    key = (id(rollout), strategy, jax.tree_util.tree_structure(args),
+           tuple((x.shape, str(x.dtype)) for x in leaves))
     if key not in _COMPILED:
         t0 = time.perf_counter()
-        _COMPILED[key] = (rollout, jitted(rollout, "vmap").lower(*args).compile())
+        _COMPILED[key] = (rollout, jitted(rollout, strategy).lower(*args).compile())
         COMPILE_S[key] = time.perf_counter() - t0
     return _COMPILED[key][1]
 
 
-def dispatch_vmap(rollout, args, n, devices, pad_to) -> Callable:
-    """Starts the batched program on the devices and returns without waiting: a function that waits and
-    returns the Trajectory as host arrays (the host can compute on the previous chunk meanwhile)."""
+def dispatch_vmap(rollout, args, n, devices, pad_to):
+    """Starts the batched program on the devices: the Trajectory as (padded, sharded) device arrays, its first
+    n items the batch's.  On a GPU the call returns only once XLA's while loop has ended (it reads the loop's
+    condition on the host), so a caller that overlaps host work runs it from a thread (``sweep``)."""
     size = max(n, pad_to or 0)
     size += (-size) % len(devices)  # the sharded axis divides evenly
     args = jax.tree_util.tree_map(
         lambda x: np.concatenate([np.asarray(x), np.repeat(np.asarray(x)[-1:], size - n, 0)]), args)
     args = jax.device_put(args, batch_sharding(devices))
-    out = _compiled_vmap(rollout, args)(*args)
-    return lambda: jax.tree_util.tree_map(lambda x: to_host(x)[:n], out)
+    return compiled(rollout, "vmap", args)(*args)
 
 
 def _run_loop(rollout, args, n, devices, counter: Counter):
-    f = jitted(rollout, "loop")
+    item = lambda i: jax.device_put(jax.tree_util.tree_map(lambda x: x[i], args), devices[i % len(devices)])
+    # one device: compiled ahead of time (timed in COMPILE_S); several (forced host devices) compile per device
+    f = compiled(rollout, "loop", item(0)) if len(devices) == 1 else jitted(rollout, "loop")
     results: list = [None] * n
 
     def one(i):
-        item = jax.device_put(jax.tree_util.tree_map(lambda x: x[i], args), devices[i % len(devices)])
-        results[i] = jax.tree_util.tree_map(np.asarray, f(*item))
+        results[i] = jax.tree_util.tree_map(np.asarray, f(*item(i)))
         counter.add()
 
-    one(0)  # compiles once, before the threads start
+    one(0)  # compiles, when not yet, before the threads start
     with ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, n - 1))) as pool:
         list(pool.map(one, range(1, n)))
     return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *results)
@@ -135,10 +137,10 @@ def start_items(rollout: Callable, sps, batch: Batch, *, strategy: str = "auto",
     devices = list(devices) if devices is not None else jax.devices()
     args = (sps, batch.scenarios, batch.variations, batch.keys)
     if strategy == "vmap":
-        wait = dispatch_vmap(rollout, args, n, devices, pad_to)
+        out = dispatch_vmap(rollout, args, n, devices, pad_to)
 
         def result():
-            traj = wait()
+            traj = jax.tree_util.tree_map(lambda x: to_host(x)[:n], out)
             if progress:
                 progress(n, n)
             return traj

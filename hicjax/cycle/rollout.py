@@ -124,6 +124,7 @@ class Trajectory(NamedTuple):
     mode_cycles: Count  # (T, 6) cycles in each mode (modes.MODE_NAMES order)
     scan_f: Sum  # (T,) Σ measured ᴱf_z over the scanning cycles [N]
     scan_f_sq: Sum  # (T,) Σ (measured ᴱf_z)² over them [N²]
+    scan_f_err_sq: Sum  # (T,) Σ (measured ᴱf_z − scenario.target_force)² over them [N²] (centred: no cancellation)
     scan_true_f: Sum  # (T,) Σ true ᴱf_z over them [N]
     scan_track: Sum  # (T,) Σ ‖p − p_d‖ over them [m]
     scan_leak: Sum  # (T,) Σ leak over them [m]
@@ -247,7 +248,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
     count = lambda m: m.astype(jnp.int32)
     return dict(
         mode_cycles=count(jnp.arange(6) == mode), scan_f=where(scan, y.f_E[2], 0.0),
-        scan_f_sq=where(scan, y.f_E[2] ** 2, 0.0), scan_true_f=where(scan, f_true, 0.0),
+        scan_f_sq=where(scan, y.f_E[2] ** 2, 0.0), scan_f_err_sq=where(scan, (y.f_E[2] - sp.per_mode.f_scan) ** 2, 0.0),
+        scan_true_f=where(scan, f_true, 0.0),
         scan_track=where(scan, linalg.safe_norm(kin.p - sig.des.p), 0.0), scan_leak=where(scan, leak, 0.0),
         scan_f_peak=where(scan, f_true, -inf), null_cycles=count(null), doctor_cycles=count(doctor),
         doctor_leak=where(doctor, leak, 0.0), null_leak_peak=where(null, leak, -inf),
@@ -304,6 +306,7 @@ def make_rollout(scene: Scene, geo: Geometry, rs: RolloutSpec) -> Callable:
         sc = scenario.at_depth(sc, depth)
         mx_sim = physics.simulated_model(scene, var)
         return record.scan(lambda c, k: cycle(ctx, c, sp, sc, mx_sim, key, k), initial(ctx, sp, sc, mx_sim, key),
-                           rs.steps, rs.stride, Trajectory, remat=rs.remat, grad_window=rs.grad_window)
+                           rs.steps, rs.stride, Trajectory, remat=rs.remat, grad_window=rs.grad_window,
+                           fold=rs.fold)
 
     return rollout

@@ -147,107 +147,134 @@ unit.  `summary.json` holds n, mean, std, min, max and the interval of every met
 """.replace("{rows}", rows)
 
 
-def _peak(x) -> float:
-    """The largest of a Peak field over the rollout; NaN where its mask never held (−inf)."""
-    v = float(np.max(x))
-    return v if np.isfinite(v) else float("nan")
+# Every function below reads a batch: Trajectory fields of shape (B, T, ...), reduced over the windows (axis 1),
+# one value per rollout (arrays of B), so a sweep's chunk of 10⁵ folded records is read in one pass.
+
+def _peak(x) -> np.ndarray:
+    """The largest of a Peak field over each rollout; NaN where its mask never held (−inf)."""
+    v = np.max(np.asarray(x), axis=1).astype(np.float64)
+    return np.where(np.isfinite(v), v, np.nan)
 
 
-def _least(x) -> float:
-    """The least of a Least field over the rollout; NaN where its mask never held (inf)."""
-    v = float(np.min(x))
-    return v if np.isfinite(v) else float("nan")
+def _least(x) -> np.ndarray:
+    """The least of a Least field over each rollout; NaN where its mask never held (inf)."""
+    v = np.min(np.asarray(x), axis=1).astype(np.float64)
+    return np.where(np.isfinite(v), v, np.nan)
 
 
-def _mean(total, cycles) -> float:
-    return float(np.sum(total, dtype=np.float64) / cycles) if cycles else float("nan")
+def _sum(x) -> np.ndarray:
+    return np.sum(np.asarray(x), axis=1)
 
 
-def _scan(tr: Trajectory, target_force: float, dt: float) -> dict:
-    """The scanning and null-space metrics from the masked sums."""
-    n_scan = int(np.sum(tr.mode_cycles[:, modes.SCANNING]))
-    mean_f, mean_sq = _mean(tr.scan_f, n_scan), _mean(tr.scan_f_sq, n_scan)
+def _mean(total, cycles) -> np.ndarray:
+    s = np.sum(np.asarray(total), axis=1, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(cycles > 0, s / np.maximum(cycles, 1), np.nan)
+
+
+def _scan(tr: Trajectory, dt: float) -> dict:
+    """The scanning and null-space metrics from the masked sums (the force error's about the config's target,
+    summed on the device: ``Trajectory.scan_f_err_sq``)."""
+    mode_cycles = _sum(tr.mode_cycles)  # (B, 6)
+    n_scan = mode_cycles[:, modes.SCANNING]
+    mean_f = _mean(tr.scan_f, n_scan)
     f_true, leak = _mean(tr.scan_true_f, n_scan), _mean(tr.scan_leak, n_scan)
-    n_null = int(np.sum(tr.null_cycles))
-    null = lambda v: v if n_null else float("nan")
+    f_true0, leak0 = np.where(n_scan > 0, f_true, 0.0), np.where(n_scan > 0, leak, 0.0)
+    has_null = _sum(tr.null_cycles) > 0
+    null = lambda v: np.where(has_null, v, np.nan)
     return {
         "scan_force_mean": mean_f,
-        "scan_force_rms_err": float(np.sqrt(max(mean_sq - 2 * target_force * mean_f + target_force**2, 0.0))),
+        "scan_force_rms_err": np.sqrt(_mean(tr.scan_f_err_sq, n_scan)),
         "scan_force_peak": _peak(tr.scan_f_peak), "scan_tracking_err": _mean(tr.scan_track, n_scan),
-        "null_leakage": null(_peak(tr.null_leak_peak) - (leak if n_scan else 0.0)),
-        "null_force_change": null(max(abs(_peak(tr.null_f_peak) - (f_true if n_scan else 0.0)),
-                                      abs((f_true if n_scan else 0.0) - _least(tr.null_f_least)))),
-        "guiding_effort": _mean(tr.guide_f, int(np.sum(tr.mode_cycles[:, modes.GUIDING]))),
+        "null_leakage": null(_peak(tr.null_leak_peak) - leak0),
+        "null_force_change": null(np.maximum(np.abs(_peak(tr.null_f_peak) - f_true0),
+                                             np.abs(f_true0 - _least(tr.null_f_least)))),
+        "guiding_effort": _mean(tr.guide_f, mode_cycles[:, modes.GUIDING]),
         "avoid_clearance": _least(tr.avoid_clearance), "contact_force": _peak(tr.contact_f_peak),
         "contact_yield": _peak(tr.contact_x2_peak) - _least(tr.contact_x2_least),
-        **{f"time_{m}": float(np.sum(tr.mode_cycles[:, i]) * dt) for i, m in enumerate(modes.MODE_NAMES)},
+        **{f"time_{m}": mode_cycles[:, i] * dt for i, m in enumerate(modes.MODE_NAMES)},
     }
 
 
 def _robot_events(tr: Trajectory, dt: float) -> dict:
     """The robot-interface metrics: the raw command's rate, joint limits, collision-reflex thresholds."""
-    raw = np.asarray(tr.raw_rate_peak)  # (T, 7)
+    raw = np.max(np.asarray(tr.raw_rate_peak), axis=1)  # (B, 7)
     stop_t = _least(tr.stop_t)
+    stopped = np.isfinite(stop_t)
+    fault = _sum(tr.fault_cycles)  # (B, 6)
     return {
-        "raw_rate_peak": float(np.max(raw)), "would_stop": bool(np.isfinite(stop_t)),
-        "would_stop_cycles": int(np.sum(tr.would_stop_cycles)), "would_stop_time": stop_t,
-        "would_stop_joint": int(np.argmax(np.max(raw, axis=0))) + 1 if np.isfinite(stop_t) else float("nan"),
-        "dq_ratio_peak": float(np.max(tr.dq_ratio_peak)), "dq_over_time": float(np.sum(tr.dq_over_cycles) * dt),
-        "q_excursion": float(np.max(tr.q_excursion_peak)),
-        "reflex_tau_ratio_peak": float(np.max(tr.reflex_tau_peak)),
-        "reflex_tau_time": float(np.sum(tr.reflex_tau_cycles) * dt),
-        "reflex_force_peak": float(np.max(tr.f_ext_peak)), "reflex_force_time": float(np.sum(tr.reflex_force_cycles) * dt),
-        "command_lost_run": int(np.max(tr.misses_peak)),
-        **{f"fault_{n}_time": float(np.sum(np.asarray(tr.fault_cycles)[:, j]) * dt) for j, n in enumerate(FAULT_FLAGS)},
-        "tau_rate_peak": float(np.max(tr.tau_rate_peak)), "tau_rate_over": float(np.sum(tr.rate_over_cycles) * dt),
-        "transition_tau_jump": float(np.max(tr.tau_jump_peak)), "saturation_time": float(np.sum(tr.sat_cycles) * dt),
+        "raw_rate_peak": np.max(raw, axis=1), "would_stop": stopped,
+        "would_stop_cycles": _sum(tr.would_stop_cycles), "would_stop_time": stop_t,
+        "would_stop_joint": np.where(stopped, np.argmax(raw, axis=1) + 1.0, np.nan),
+        "dq_ratio_peak": np.max(tr.dq_ratio_peak, axis=1), "dq_over_time": _sum(tr.dq_over_cycles) * dt,
+        "q_excursion": np.max(tr.q_excursion_peak, axis=1),
+        "reflex_tau_ratio_peak": np.max(tr.reflex_tau_peak, axis=1),
+        "reflex_tau_time": _sum(tr.reflex_tau_cycles) * dt,
+        "reflex_force_peak": np.max(tr.f_ext_peak, axis=1), "reflex_force_time": _sum(tr.reflex_force_cycles) * dt,
+        "command_lost_run": np.max(tr.misses_peak, axis=1),
+        **{f"fault_{n}_time": fault[:, j] * dt for j, n in enumerate(FAULT_FLAGS)},
+        "tau_rate_peak": np.max(tr.tau_rate_peak, axis=1), "tau_rate_over": _sum(tr.rate_over_cycles) * dt,
+        "transition_tau_jump": np.max(tr.tau_jump_peak, axis=1), "saturation_time": _sum(tr.sat_cycles) * dt,
     }
 
 
 def _energy(tr: Trajectory, tank_on: bool) -> dict:
     """Passivity, its exact balance and float bound, the tank's least energy (every cycle)."""
-    margin = -float(np.max(tr.passivity_over))
-    tank_min = float(np.min(tr.tank_least))
-    return {"passivity": float(np.max(tr.passivity)), "passivity_sampling": float(np.max(tr.sampling)),
-            "passivity_residual": float(np.max(tr.passivity_residual)), "passivity_tol": float(np.max(tr.passivity_tol)),
-            "passivity_margin": margin, "books_closed": bool(np.max(tr.books_gap) <= 0.0),
-            "passivity_loop": float(np.max(tr.passivity_loop)), "tank_min": tank_min,
-            "passive": bool(margin >= 0.0 and (not tank_on or tank_min >= 0.0))}
+    margin = -np.max(tr.passivity_over, axis=1).astype(np.float64)
+    tank_min = np.min(tr.tank_least, axis=1)
+    return {"passivity": np.max(tr.passivity, axis=1), "passivity_sampling": np.max(tr.sampling, axis=1),
+            "passivity_residual": np.max(tr.passivity_residual, axis=1),
+            "passivity_tol": np.max(tr.passivity_tol, axis=1),
+            "passivity_margin": margin, "books_closed": np.max(tr.books_gap, axis=1) <= 0.0,
+            "passivity_loop": np.max(tr.passivity_loop, axis=1), "tank_min": tank_min,
+            "passive": (margin >= 0.0) & ((not tank_on) | (tank_min >= 0.0))}
+
+
+FAILURES = ("NaN/inf state", "joint limit", "MuJoCo Warp buffer overflow (contacts skipped)")
+INTEGERS = ("transitions", "would_stop_cycles", "command_lost_run")  # metrics written as integers
+BOOLEANS = tuple(k for k, (u, _) in METRICS.items() if u == "bool")
 
 
 def rollout_metrics(tr: Trajectory, cfg: Config, dt: float) -> dict:
     """Metrics of one rollout (Trajectory fields of shape (T, ...)) of config ``cfg`` at control period dt [s]."""
-    scan_T = cfg.scenario.scan_T
-    complete_t = _least(tr.complete_t)
-    neck_over = np.sum(tr.neck_over_cycles, axis=0) * dt  # (4,) by cause
-    out = {
-        "force_peak": float(np.max(tr.f_z_peak)), "time_over_force_limit": float(np.sum(tr.over_limit_cycles) * dt),
-        "neck_force_peak": float(np.max(tr.neck_f_peak)), "time_neck_over_limit": float(np.sum(neck_over)),
-        **{f"neck_over_{c}": float(v) for c, v in zip(FORCE_CAUSES, neck_over)},
-        "time_reading_only_over": float(np.sum(tr.reading_over_cycles) * dt),
-        "scan_progress": float(tr.t_p[-1] / scan_T), "scan_complete": bool(np.isfinite(complete_t)),
-        "time_to_complete": complete_t, "transitions": int(np.sum(tr.transitions)),
-        "link_force_peak": float(np.max(tr.link_force_peak)),
-        **_scan(tr, cfg.scenario.target_force, dt), **_robot_events(tr, dt), **_energy(tr, cfg.tank.enabled),
-    }
-    out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["neck_force_peak"]
-    out["iso_hand_margin"] = ISO_TS_15066_N["hand"] - out["link_force_peak"]
-    firsts = {"NaN/inf state": float(np.min(tr.nonfinite_t)), "joint limit": float(np.min(tr.limit_t)),
-              "MuJoCo Warp buffer overflow (contacts skipped)": float(np.min(tr.overflow_t))}  # inf: never
-    what, when = min(firsts.items(), key=lambda kv: kv[1])
-    out["failed"] = bool(np.isfinite(when))
-    out["failure"] = f"{what} at t = {when:.3f} s" if out["failed"] else ""
-    if out["failed"]:  # quality metrics of a diverged rollout are meaningless: blank them, keep the events
-        for k in METRIC_NAMES:
-            if k not in ("failed", *EVENTS):
-                out[k] = float("nan")
-    return {k: out[k] for k in (*METRIC_NAMES, "failure")}
+    return batch_metrics(Trajectory(*(np.asarray(x)[None] for x in tr)), cfg, dt)[0]
 
 
 def batch_metrics(traj: Trajectory, cfg: Config, dt: float) -> list[dict]:
-    """Metrics of every rollout of a batch (Trajectory fields of shape (B, T, ...))."""
-    n = np.asarray(traj.t).shape[0]
-    return [rollout_metrics(Trajectory(*(np.asarray(x)[i] for x in traj)), cfg, dt) for i in range(n)]
+    """Metrics of every rollout of a batch (Trajectory fields of shape (B, T, ...)): a row of Python values each."""
+    tr = Trajectory(*(np.asarray(x) for x in traj))
+    complete_t = _least(tr.complete_t)
+    neck_over = _sum(tr.neck_over_cycles) * dt  # (B, 4) by cause
+    out = {
+        "force_peak": np.max(tr.f_z_peak, axis=1), "time_over_force_limit": _sum(tr.over_limit_cycles) * dt,
+        "neck_force_peak": np.max(tr.neck_f_peak, axis=1), "time_neck_over_limit": np.sum(neck_over, axis=1),
+        **{f"neck_over_{c}": neck_over[:, j] for j, c in enumerate(FORCE_CAUSES)},
+        "time_reading_only_over": _sum(tr.reading_over_cycles) * dt,
+        "scan_progress": tr.t_p[:, -1] / cfg.scenario.scan_T, "scan_complete": np.isfinite(complete_t),
+        "time_to_complete": complete_t, "transitions": _sum(tr.transitions),
+        "link_force_peak": np.max(tr.link_force_peak, axis=1),
+        **_scan(tr, dt), **_robot_events(tr, dt), **_energy(tr, cfg.tank.enabled),
+    }
+    out["iso_neck_margin"] = ISO_TS_15066_N["neck"] - out["neck_force_peak"].astype(np.float64)
+    out["iso_hand_margin"] = ISO_TS_15066_N["hand"] - out["link_force_peak"].astype(np.float64)
+    firsts = np.stack([np.min(tr.nonfinite_t, axis=1), np.min(tr.limit_t, axis=1), np.min(tr.overflow_t, axis=1)],
+                      axis=1).astype(np.float64)  # (B, 3), inf: never
+    which, when = np.argmin(firsts, axis=1), np.min(firsts, axis=1)
+    out["failed"] = np.isfinite(when)
+    cols = {k: (np.asarray(out[k]).astype(bool).tolist() if k in BOOLEANS else
+                np.asarray(out[k]).astype(np.int64).tolist() if k in INTEGERS else
+                np.asarray(out[k], dtype=np.float64).tolist()) for k in METRIC_NAMES}
+    cols["would_stop_joint"] = [int(j) if j == j else j for j in cols["would_stop_joint"]]  # 1–7, or NaN
+    rows = []
+    for b in range(tr.t.shape[0]):
+        row = {k: cols[k][b] for k in METRIC_NAMES}
+        row["failure"] = f"{FAILURES[which[b]]} at t = {when[b]:.3f} s" if row["failed"] else ""
+        if row["failed"]:  # quality metrics of a diverged rollout are meaningless: blank them, keep the events
+            for k in METRIC_NAMES:
+                if k not in ("failed", *EVENTS):
+                    row[k] = float("nan")
+        rows.append(row)
+    return rows
 
 
 def summarize(rows: list[dict]) -> dict:

@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import glob
 import os
+import threading
 import time
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import jax
 import numpy as np
@@ -28,7 +29,7 @@ from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, claim_dir, is_writer, write_csv
 from hicjax.sim import scenario
 from hicjax.sim.scene import init_data
-from hicjax.cycle.batch import COMPILE_S, jitted, resolve_strategy, start_items, take
+from hicjax.cycle.batch import COMPILE_S, dispatch_vmap, jitted, resolve_strategy, start_items, take, to_host
 from hicjax.cycle.plan import make_plan
 from hicjax.cycle.rollout import Trajectory
 from hicjax.study import metrics
@@ -76,11 +77,14 @@ def prepare(sw: Sweep, out: str, force: bool = False) -> dict:
 def _group_chunk(plan, chunk: int | None, items: int, strategy: str) -> int:
     """The chunk of one group: the given one, checked by check_memory, or (None) the largest that uses half
     the available memory vmapped (DEFAULT_CHUNK in a CPU loop, where it only sets how often a file is
-    written).  The per-item sizes are one item's Trajectory (this trace is cached and reused by the loop
-    form's first call) and the simulator state, which dominates the carry."""
-    traj = jax.eval_shape(jitted(plan.rollout, "loop"), plan.params, *take(plan.batch(1, 0), 0))
+    written).  The per-item sizes are one item's record with its inputs (this trace is cached and reused by
+    the loop form's first call) and the simulator state, which dominates the carry.  A sweep's record is
+    folded (a few hundred bytes), so on a GPU the carry alone sets the chunk."""
+    item = take(plan.batch(1, 0), 0)
+    traj = jax.eval_shape(jitted(plan.rollout, "loop"), plan.params, *item)
     nbytes = lambda tree: sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tree))
-    traj_b, carry_b = nbytes(traj), nbytes(jax.eval_shape(lambda: init_data(plan.scene)))
+    traj_b = nbytes(traj) + nbytes(plan.params) + nbytes(item)  # its record and its inputs, on the host
+    carry_b = nbytes(jax.eval_shape(lambda: init_data(plan.scene)))
     if chunk is None:
         per_item = traj_b + (8 * carry_b if strategy == "vmap" else 0)
         chunk = max(1, int(0.5 * _available_bytes(strategy) // per_item)) if strategy == "vmap" else DEFAULT_CHUNK
@@ -96,88 +100,149 @@ class _Inputs:
     def __init__(self, sw: Sweep, plans: list):
         self.sw, self.plans, self.batches, self.points = sw, plans, {}, {}
 
-    def __call__(self, i: int, r: int):
+    def point(self, i: int) -> tuple:
+        """(params, Batch of every rollout) of point i."""
         if i not in self.points:
             plan = self.plans[i]
             key = yaml.safe_dump({"scenario": config_mod.to_dict(plan.cfg)["scenario"]})
             if key not in self.batches:
                 self.batches[key] = jax.device_get(plan.batch(self.sw.rollouts, self.sw.seed))
             self.points[i] = (plan.params, self.batches[key])
-        sp, batch = self.points[i]
-        return sp, take(batch, r)
+        return self.points[i]
+
+    def stack(self, part: list) -> tuple:
+        """The stacked inputs of the (point, rollout) items ``part``: (params with an item axis, Batch), sliced a
+        point at a time (items of one point are contiguous in a part)."""
+        runs: list = []  # [point, [rollouts]] in order
+        for i, r in part:
+            if not runs or runs[-1][0] != i:
+                runs.append([i, []])
+            runs[-1][1].append(r)
+        sps, batches = [], []
+        for i, rs in runs:
+            sp, batch = self.point(i)
+            idx = np.asarray(rs)
+            sps.append(jax.tree_util.tree_map(lambda x: np.broadcast_to(np.asarray(x), (len(rs), *np.shape(x))), sp))
+            batches.append(jax.tree_util.tree_map(lambda x: np.asarray(x)[idx], batch))
+        cat = lambda *xs: np.concatenate(xs)
+        return jax.tree_util.tree_map(cat, *sps), jax.tree_util.tree_map(cat, *batches)
 
 
-def _start_chunk(sw: Sweep, plan, part: list, inputs: _Inputs, strategy: str, chunk: int, progress) -> Callable:
-    """Starts the (point, rollout) items ``part``, all of one static group; returns a function that waits for
-    them and returns their metric rows (on a GPU the next chunk runs while the host computes these)."""
-    stack = lambda *xs: np.stack([np.asarray(x) for x in xs])
-    sps, items = zip(*(inputs(i, r) for i, r in part))
-    sc, var, keys = jax.tree_util.tree_map(stack, *items)
-    wait = start_items(plan.rollout, jax.tree_util.tree_map(stack, *sps), scenario.Batch(sc, var, keys),
-                       strategy=strategy, progress=progress, pad_to=chunk)
+class _Simulated(NamedTuple):
+    """A chunk whose rollouts are done: its items, their folded records on the host and the seconds spent."""
 
-    def rows():
-        traj = wait()
-        out = []
-        for j, (i, r) in enumerate(part):
-            m = metrics.rollout_metrics(Trajectory(*(x[j] for x in traj)), sw.configs[i], plan.spec.dt)
-            out.append({"point": i, "rollout": r, "seed": sw.seed, **sw.points[i], **m,
-                        **scenario.describe(*items[j][:2])})
-        return out
+    part: list
+    batch: scenario.Batch  # the items' inputs (host arrays)
+    traj: Trajectory  # (len(part), 1, ...) host arrays
+    device_s: float  # dispatch to ready, its compile excluded
+    copy_s: float  # device to host
+    compile_s: float  # the batched program's compile, when this chunk paid it
 
-    return rows
+
+def _simulate(plan, part: list, stacked: tuple, strategy: str, chunk: int, progress) -> _Simulated:
+    """Runs one chunk to its host arrays (a vmapped program from the device thread; a CPU loop in place)."""
+    sps, batch = stacked
+    before = dict(COMPILE_S)
+    t0 = time.perf_counter()
+    if strategy == "vmap":
+        out = dispatch_vmap(plan.rollout, (sps, batch.scenarios, batch.variations, batch.keys), len(part),
+                            jax.devices(), chunk)
+        jax.block_until_ready(out)  # (the dispatch itself may already have waited)
+        t1 = time.perf_counter()
+        traj = jax.tree_util.tree_map(lambda x: to_host(x)[:len(part)], out)
+    else:
+        traj = start_items(plan.rollout, sps, batch, strategy=strategy, progress=progress, pad_to=chunk)()
+        t1 = time.perf_counter()
+    compile_s = sum(v for k, v in COMPILE_S.items() if k not in before)
+    return _Simulated(part, batch, traj, t1 - t0 - compile_s, time.perf_counter() - t1, compile_s)
+
+
+class _DeviceThread:
+    """One chunk at a time on the devices from a daemon thread: a dispatch of XLA's while loops on a GPU blocks
+    until the loop ends, so the host's work on chunk k (metrics, files) and the inputs of chunk k + 1 are done on
+    the main thread meanwhile.  A daemon, so an interrupt does not wait for a chunk in flight."""
+
+    def __init__(self, fn: Callable, *args):
+        self.done, self.value, self.error = threading.Event(), None, None
+        threading.Thread(target=self._run, args=(fn, *args), daemon=True).start()
+
+    def _run(self, fn, *args):
+        try:
+            self.value = fn(*args)
+        except BaseException as e:  # noqa: BLE001 — handed to the main thread by result()
+            self.error = e
+        self.done.set()
+
+    def result(self):
+        while not self.done.wait(0.1):  # waits in short steps, so Ctrl-C reaches the main thread
+            pass
+        if self.error is not None:
+            raise self.error
+        return self.value
 
 
 class _Chunks:
     """Writes each finished chunk's rows to chunks/NNNNN.csv (atomically, so a rerun resumes after it) and logs
-    its rate; counts the items computed."""
+    its device and host times apart; counts the items computed and adds up the seconds."""
 
     def __init__(self, sw: Sweep, out: str, log):
-        self.out, self.log, self.computed = out, log, 0
+        self.sw, self.out, self.log, self.computed = sw, out, log, 0
         self.fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure", *scenario.DESCRIPTORS]
         self.n = len(glob.glob(os.path.join(out, "chunks", "*.csv")))
+        self.seconds = {"device": 0.0, "host": 0.0, "compile": 0.0}
 
-    def finish(self, started: tuple, steps: int) -> None:
-        """``started``: (items, the function that waits for their rows, their start time without compiles)."""
-        part, rows_of, t0 = started
-        rows = rows_of()
-        t_done = time.perf_counter()
+    def finish(self, done: _Simulated, plan) -> None:
+        """The rows of a simulated chunk (metrics on the host), written; its times logged."""
+        t0 = time.perf_counter()
+        rows = []
+        for j, (i, r) in enumerate(done.part):
+            m = metrics.rollout_metrics(Trajectory(*(x[j] for x in done.traj)), self.sw.configs[i], plan.spec.dt)
+            rows.append({"point": i, "rollout": r, "seed": self.sw.seed, **self.sw.points[i], **m,
+                         **scenario.describe(*take(done.batch, j)[:2])})
+        t1 = time.perf_counter()
         write_csv(os.path.join(self.out, "chunks", f"{self.n:05d}.csv"), rows, self.fields)
-        self.log(f"chunk {self.n}: {len(part)} rollouts simulated with their metrics {t_done - t0:.1f} s after "
-                 f"their start ({len(part) * steps / (t_done - t0):,.0f} env-steps/s), writing "
-                 f"{time.perf_counter() - t_done:.1f} s")
+        host = done.copy_s + time.perf_counter() - t0
+        steps = len(done.part) * plan.spec.steps
+        self.log(f"chunk {self.n}: {len(done.part)} rollouts, device {done.device_s:.1f} s "
+                 f"({steps / max(done.device_s, 1e-9):,.0f} env-steps/s; dispatch to ready, compile excluded), host "
+                 f"{host:.1f} s (copy {done.copy_s:.1f}, metrics {t1 - t0:.1f}, write {time.perf_counter() - t1:.1f})")
+        self.seconds["device"] += done.device_s
+        self.seconds["host"] += host
+        self.seconds["compile"] += done.compile_s
         self.n += 1
-        self.computed += len(part)
+        self.computed += len(done.part)
 
 
 def _run_group(sw: Sweep, plan, items: list, inputs: _Inputs, strategy: str, chunks: _Chunks, progress, log
                ) -> None:
-    """The items of one static group, chunk by chunk; vmapped, a chunk's metrics and file are done on the
-    host while the next chunk runs."""
+    """The items of one static group, chunk by chunk.  Vmapped, chunk k + 1 runs on the device thread while the
+    main thread computes chunk k's metrics and writes its file; files keep their order.  An interrupt keeps
+    every chunk that finished simulating (the one in flight is lost)."""
     chunk = _group_chunk(plan, sw.chunk, len(items), strategy)
-    compiled, pending, base = dict(COMPILE_S), None, chunks.computed
-    for c0 in range(0, len(items), chunk):
-        part = items[c0:c0 + chunk]
-        shown = (lambda k, _n, b=base + c0: progress(b + k)) if progress else None
-        if pending is not None and strategy != "vmap":  # a CPU loop runs at once: nothing to overlap
-            chunks.finish(pending, plan.spec.steps)
-            pending = None
-        t0 = time.perf_counter()
-        try:
-            rows_of = _start_chunk(sw, plan, part, inputs, strategy, chunk, shown)
-        except BaseException:  # interrupted: the previous chunk's results are still written
-            if pending is not None:
-                chunks.finish(pending, plan.spec.steps)
-            raise
-        new_compiles = {k: v for k, v in COMPILE_S.items() if k not in compiled}
-        if new_compiles:
-            log(f"compiled the batched rollout in {sum(new_compiles.values()):.1f} s (not in the rates below)")
-            compiled.update(new_compiles)
-        started = (part, rows_of, t0 + sum(new_compiles.values()))
-        if pending is not None:  # the host's share of the previous chunk, while this one runs
-            chunks.finish(pending, plan.spec.steps)
-        pending = started
-    chunks.finish(pending, plan.spec.steps)
+    parts = [items[c0:c0 + chunk] for c0 in range(0, len(items), chunk)]
+    base = chunks.computed
+    shown = lambda c0: (lambda k, _n, b=base + c0: progress(b + k)) if progress else None
+    if strategy != "vmap":  # a CPU loop uses every core: nothing to overlap
+        for c0, part in zip(range(0, len(items), chunk), parts):
+            chunks.finish(_simulate(plan, part, inputs.stack(part), strategy, chunk, shown(c0)), plan)
+        return
+    pending, done = _DeviceThread(_simulate, plan, parts[0], inputs.stack(parts[0]), strategy, chunk,
+                                  None), None
+    try:
+        for k in range(len(parts)):
+            stacked = inputs.stack(parts[k + 1]) if k + 1 < len(parts) else None  # while chunk k runs
+            done = pending.result()
+            if done.compile_s:
+                log(f"compiled the batched rollout in {done.compile_s:.1f} s (not in the rates below)")
+            if stacked is not None:
+                pending = _DeviceThread(_simulate, plan, parts[k + 1], stacked, strategy, chunk, None)
+            chunks.finish(done, plan)
+            done = None
+            if progress:
+                progress(base + sum(len(p) for p in parts[:k + 1]))
+    finally:
+        if done is not None:  # interrupted after its simulation: its rows are still written
+            chunks.finish(done, plan)
 
 
 def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=print, force: bool = False) -> dict:
@@ -185,7 +250,7 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
     summary dict (also summary.json)."""
     done = prepare(sw, out, force)
     strategy = resolve_strategy(strategy or sw.base_cfg.run.strategy)
-    plans = [make_plan(cfg) for cfg in sw.configs]
+    plans = [make_plan(cfg, fold=True) for cfg in sw.configs]  # metrics only: the record folded on the device
     groups: dict = {}
     for i, plan in enumerate(plans):
         groups.setdefault(id(plan.rollout), []).append(i)  # one rollout function per (scene, RolloutSpec)
@@ -202,6 +267,19 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
         if items:
             _run_group(sw, plans[members[0]], items, inputs, strategy, chunks, shown, log)
     wall = time.perf_counter() - t_start
+    timing = _rates(chunks, wall, plans[0].spec.steps)
+    if chunks.computed:
+        log(f"sweep: {chunks.computed} rollouts in {wall:.1f} s, {timing['compile_s']:.1f} s of it compiling: "
+            f"{timing['env_steps_per_s_wall']:,.0f} env-steps/s over wall − compile, "
+            f"{timing['env_steps_per_s_device']:,.0f} over device time")
     if not is_writer():  # under jax.distributed, process 0 writes the tables
-        return {"computed_now": chunks.computed, "wall_time_s": wall}
-    return finish(sw, out, computed=chunks.computed, wall=wall, strategy=strategy)
+        return {"computed_now": chunks.computed, "wall_time_s": wall, **timing}
+    return finish(sw, out, computed=chunks.computed, wall=wall, strategy=strategy, timing=timing)
+
+
+def _rates(chunks: _Chunks, wall: float, steps: int) -> dict:
+    """The run's seconds (device, host, compile) and env-steps/s over wall − compile and over device time."""
+    s, env_steps = chunks.seconds, chunks.computed * steps
+    rate = lambda t: env_steps / t if env_steps and t > 0 else None
+    return {"device_s": s["device"], "host_s": s["host"], "compile_s": s["compile"], "env_steps": env_steps,
+            "env_steps_per_s_wall": rate(wall - s["compile"]), "env_steps_per_s_device": rate(s["device"])}

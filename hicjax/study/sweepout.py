@@ -84,7 +84,7 @@ def ranked(sw: Sweep, table: list[dict]) -> list[dict]:
                                         sign * r[m] if np.isfinite(r[m]) else 0.0))
 
 
-def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) -> dict:
+def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str, timing: dict | None = None) -> dict:
     from hicjax.study import plots
 
     raw = read_chunks(out)
@@ -114,7 +114,7 @@ def finish(sw: Sweep, out: str, *, computed: int, wall: float, strategy: str) ->
     summary = {
         "points": len(sw.points), "rollouts_per_point": sw.rollouts, "items": sw.n_items,
         "computed_now": computed, "wall_time_s": wall, "strategy": strategy, "devices": len(jax.devices()),
-        "s_per_item": wall / computed if computed else None, "objective": sw.objective,
+        "s_per_item": wall / computed if computed else None, **(timing or {}), "objective": sw.objective,
         "best": [{k: r[k] for k in ("point", *sw.axes, sw.objective["metric"] + "_mean",
                                     sw.objective["metric"] + "_lo", sw.objective["metric"] + "_hi", "failed")}
                  for r in best[:5]],
