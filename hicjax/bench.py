@@ -6,9 +6,11 @@ In one process, for each batch size and execution strategy, it measures env-step
                      sampled arm states (no physics),
   (c) ``closed``     the full closed-loop cycle of a rollout (sensing, factors, modes, tank, law, mjx.step), of
                      whose record only ᴱf_z is returned, so XLA drops the rest of the record and its folds,
-  (c') ``sweep``     the program a sweep runs: the same rollout returning its whole record (every field, fold
-                     and energy book kept); give it a horizon that reaches the neck (--steps 3000: the start-up
-                     recovery lands at ≈ 1.7 s),
+  (c') ``sweep``     the program a sweep runs: the same rollout returning its record folded over the whole
+                     rollout (every field's accumulator and energy book kept, ``RolloutSpec.fold``); give it a
+                     horizon that reaches the neck (--steps 3000: the start-up recovery lands at ≈ 1.7 s),
+  (c'') ``record``   the same rollout returning its record in windows of 10 cycles (``hicjax run``'s program; a
+                     sweep's before its record was folded),
   (d) ``grad_fwd``, ``grad_rev``  one gradient of a tuning objective (two parameters, K1g and K2g) through a
                      rollout of the same horizon, forward and reverse engine, per simulated step,
 and, on a CPU, (e) ``reference``: the float64 NumPy law on native MuJoCo (hicjax.control.reference.regulate: the law
@@ -48,7 +50,7 @@ from hicjax.cycle.plan import make_plan
 from hicjax.study import tables
 from hicjax.tuning import engines, tunespec
 
-KINDS = ("bare", "controller", "closed", "sweep", "grad_fwd", "grad_rev", "reference")
+KINDS = ("bare", "controller", "closed", "sweep", "record", "grad_fwd", "grad_rev", "reference")
 
 
 def _program_bytes(jitted, args) -> int | None:
@@ -131,10 +133,15 @@ def programs(steps: int, overrides: dict | None = None):
     def closed(sc, var, k):
         return pl.rollout(sp, sc, var, k)[1].f_z
 
-    def sweep(sc, var, k):  # the program a sweep runs: every record field, fold and book kept
+    folded = make_plan(pl.cfg, fold=True)
+
+    def sweep(sc, var, k):  # the program a sweep runs: every record field folded over the rollout, books kept
+        return folded.rollout(sp, sc, var, k)[1]
+
+    def record(sc, var, k):  # hicjax run's program, and a sweep's before 2026-12-24: the record in windows of 10
         return pl.rollout(sp, sc, var, k)[1]
 
-    return pl, {"bare": bare, "controller": controller, "closed": closed, "sweep": sweep}
+    return pl, {"bare": bare, "controller": controller, "closed": closed, "sweep": sweep, "record": record}
 
 
 def _tune_spec(pl, overrides: dict | None = None) -> tunespec.Tune:
@@ -166,7 +173,7 @@ def _runner(kind: str, strategy: str, n: int, steps: int, pl, progs: dict, input
 
 def _skip(kind: str, strategy: str, n: int, backend: str, grad_batches, physics: str = "jax") -> str:
     """Why a measurement is not made ("" when it is)."""
-    if physics == "warp" and kind not in ("bare", "closed", "sweep"):
+    if physics == "warp" and kind not in ("bare", "closed", "sweep", "record"):
         return "MuJoCo Warp runs the physics only, forward"
     if physics == "warp" and kind == "bare" and strategy != "vmap":
         return "MuJoCo Warp's bare step is measured vmapped (its batched Data does not split per environment)"
@@ -220,7 +227,8 @@ def bench(batches, steps: int = 200, repeat: int = 3, strategies=None, kinds=KIN
         pl0 = plans[physics[0]][0]
         b = pl0.batch(n, 0)
         rollouts = (b.scenarios, b.variations, b.keys)
-        shared = {"controller": _sampled_states(pl0.scene, n, steps), "closed": rollouts, "sweep": rollouts}
+        shared = {"controller": _sampled_states(pl0.scene, n, steps), "closed": rollouts, "sweep": rollouts,
+                  "record": rollouts}
         inputs = {ph: {**shared, "bare": (jax.vmap(lambda _: init_data(pl.scene, worlds=n))(jnp.arange(n)),)}
                   for ph, (pl, _) in plans.items()}
         for strategy in strategies:

@@ -119,18 +119,24 @@ def bench(*paths: str) -> str:
 
 CHUNK_LINE = re.compile(r"^chunk (?P<i>\d+): (?P<n>\d+) rollouts simulated with their metrics (?P<s>[\d.]+) s after "
                         r"their start \((?P<rate>[\d,]+) env-steps/s\)")
+DEVICE_LINE = re.compile(r"^chunk (?P<i>\d+): (?P<n>\d+) rollouts, device (?P<s>[\d.]+) s \((?P<rate>[\d,]+) env-steps/s;"
+                         r".*host (?P<host>[\d.]+) s")
 
 
 def sweep_rates(*paths: str) -> str:
-    """The throughput of ``hicjax sweep`` runs, chunk by chunk, from their logs (sweep.log): rollouts, seconds
-    from the chunk's start to its metrics on the host, env-steps/s (the compile inside the first chunk's)."""
-    out = ["| sweep log | chunk | rollouts | s | env-steps/s |", "|---|---|---|---|---|"]
+    """The throughput of ``hicjax sweep`` runs, chunk by chunk, from their logs (sweep.log): rollouts, seconds and
+    env-steps/s.  Logs since 2026-12-24 give each chunk's device seconds (dispatch to ready) and host seconds
+    apart; older ones the seconds from the chunk's start to its metrics on the host (the compile inside the
+    first chunk's), shown with the host column blank."""
+    out = ["| sweep log | chunk | rollouts | device or start-to-metrics s | env-steps/s | host s |",
+           "|---|---|---|---|---|---|"]
     for path in paths:
         with open(path) as fh:
-            found = [m for m in map(CHUNK_LINE.match, fh) if m]
+            found = [m for line in fh for m in (DEVICE_LINE.match(line) or CHUNK_LINE.match(line),) if m]
         if not found:
             raise ValueError(f"{path}: no chunk line of hicjax sweep's log in it")
-        out += [f"| {os.path.basename(path)} | {m['i']} | {int(m['n']):,} | {m['s']} | {m['rate']} |" for m in found]
+        out += [f"| {os.path.basename(path)} | {m['i']} | {int(m['n']):,} | {m['s']} | {m['rate']} | "
+                f"{m.groupdict().get('host') or ''} |" for m in found]
     return "\n".join(out) + "\n"
 
 

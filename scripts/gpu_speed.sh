@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# A sweep's speed on one GPU (docs/performance.md), one 10-minute call each (carry .whl: scripts/gpu_wheels.sh):
+#   bash scripts/gpu_speed.sh e2e     # sweeps/speed.yaml (3 variants × 10,240 rollouts of 12 s, chunk from
+#                                     #   memory) from an empty compilation cache, then again warm; then the bench's
+#                                     #   closed, sweep (folded record) and record (windowed) kinds at that batch
+#   bash scripts/gpu_speed.sh graphs  # XLA's command buffers with WHILE and CONDITIONAL against the default flags:
+#                                     #   the closed loop at 256 … 32,768 and a forward-gradient step at 256
+# Writes to $OUT: e2e-{cold,warm}.{json,log,wall}, e2e-bench.json; graphs-{default,cmdbuf}.json and .log.
+set -uo pipefail
+source scripts/gpu_env.sh
+part=${1:?usage: gpu_speed.sh e2e|graphs}
+w=$(mktemp -d)
+case "$part" in
+  e2e)
+    export JAX_COMPILATION_CACHE_DIR="$w/cache"
+    for run in cold warm; do
+      t0=$(date +%s.%N)
+      timeout 200 python3 -m hicjax.cli sweep sweeps/speed.yaml --out "$w/$run" --json > "$OUT/e2e-$run.json" \
+        2> "$OUT/e2e-$run.log"
+      python3 -c "print(round($(date +%s.%N) - $t0, 1))" > "$OUT/e2e-$run.wall"
+      echo "$run: $(cat "$OUT/e2e-$run.wall") s wall"; grep -v "^Module\|Warning" "$OUT/e2e-$run.log" | tail -4
+    done
+    timeout 220 python3 -m hicjax.bench --batch 30720 --steps 3000 --repeat 1 --kind closed sweep record \
+      --json "$OUT/e2e-bench.json" 2>&1 | grep -v "^Module" | tail -5 ;;
+  graphs)
+    buffers="--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL"
+    for name in default cmdbuf; do
+      flags=""; [ "$name" = cmdbuf ] && flags="$buffers"
+      XLA_FLAGS="$flags" timeout 270 python3 -m hicjax.bench --batch 256 1024 4096 32768 --steps 200 --kind closed \
+        grad_fwd --grad-batch 256 --json "$OUT/graphs-$name.json" > "$OUT/graphs-$name.log" 2>&1
+      echo "$name (XLA_FLAGS=$flags):"; grep -v "^Module" "$OUT/graphs-$name.log" | tail -7
+    done ;;
+esac
