@@ -72,3 +72,17 @@ def test_slots_hold_the_longest_spike():
     held, _ = _held(2000, late=late)
     changes = np.flatnonzero(np.diff(held)) + 1
     np.testing.assert_array_equal(changes - held[changes], LATENCY + 500)  # every frame, 520 cycles late
+
+
+def test_the_drop_out_counter_counts_contact_lost_for_one_or_two_cycles():
+    """sensing.contact_gap on a constructed neck-force sequence [N]: contact (> 5 N) lost below 1 N for one cycle
+    and for two cycles, then back, is a drop-out each; three cycles off, a gap through 3 N (a soft landing, not a
+    separation) and the first touch are not."""
+    from hicjax.sim.sensing import contact_gap
+
+    f = [0, 0, 12, 12, 0, 11.5, 12, 0, 0, 12, 12, 0, 0, 0, 12, 12, 3, 0, 12, 12]
+    gap, backs = jnp.int32(3), []
+    for x in f:
+        gap, back = contact_gap(gap, jnp.float32(x))
+        backs.append(bool(back))
+    assert [i for i, b in enumerate(backs) if b] == [5, 9], "after one cycle off and after two; not after three"

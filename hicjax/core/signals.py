@@ -103,8 +103,10 @@ class Humans(NamedTuple):
       f_grasp: () hand–probe coupling force [N].  f_link: () doctor–link contact force [N].
       side: () ±1, the sign of Δ that turns joint 1 away from the nearer hand (``avoid_side``).
       f_patient: () [N] the force the patient's motion alone would put on the neck under a perfectly compliant
-        arm (``compliant_probe``, along the contact's normal; 0 while the probe is off the neck), its part along
-        the probe axis.
+        arm (``compliant_probe``, along the contact's normal; 0 while the probe is off the neck).
+      n_neck: (3,) unit, world: the contact's normal, the direction of the probe's force on the neck in the last
+        step (the probe axis while it scans, sideways when a turning neck meets the probe's flank), kept between
+        contacts; the neck's force is split into shares along it (``rollout.neck_force_causes``).
     """
 
     patient_p: jax.Array
@@ -121,6 +123,7 @@ class Humans(NamedTuple):
     f_link: jax.Array
     side: jax.Array
     f_patient: jax.Array
+    n_neck: jax.Array
 
 
 class Sensed(NamedTuple):
@@ -130,8 +133,10 @@ class Sensed(NamedTuple):
       f_E: (3,) filtered probe force in {E} [N].  F_1e: (6,) the external wrench at the TCP, world frame
         (``tcp_wrench``), through the same first-order lag as the observer's τ̂_e (a_n compares the two).
       f_z_true: () the unfiltered, noise-free ᴱf_z [N] (the sensor's: the patient's and the doctor's forces on the
-        probe and its inertia are in it).  f_neck: () the probe–neck contact force along the probe axis [N], > 0
-        pressing: what the patient's neck feels (``neck_force``).
+        probe and its inertia are in it).  f_neck: () the magnitude of the probe–neck contact force, normal and
+        friction [N]: what the patient's neck feels (``neck_force``); f_neck_axial: () its component along the
+        probe axis z_E, > 0 pressing [N].  dropout: () bool, the contact came back after 1–2 cycles off
+        (``sensing.contact_gap``).  f_neck_step, f_z_step: () [N] the one-cycle change of f_neck and of f_z_true.
       tau_e: (7,) external torque the controller sees (observer or ideal) [N m].  tau_e_true: (7,) the simulator's.
       d_h, d_b: () camera distances hand–probe and hand–arm [m].  d_p: (3,) probe in the neck frame [m].
       qd_f: (7,) the low-pass filtered joint velocity [rad/s] (``controller.velocity_filter``).
@@ -141,6 +146,10 @@ class Sensed(NamedTuple):
     F_1e: jax.Array
     f_z_true: jax.Array
     f_neck: jax.Array
+    f_neck_axial: jax.Array
+    dropout: jax.Array
+    f_neck_step: jax.Array
+    f_z_step: jax.Array
     tau_e: jax.Array
     tau_e_true: jax.Array
     d_h: jax.Array

@@ -159,7 +159,12 @@ class Trajectory(NamedTuple):
     passivity_over: Peak  # (T,) that residual less the running bound of its float rounding (> 0: not passive) [J]
     books_gap: Peak  # (T,) |residual| less that bound (> 0: a flow, injected or dissipated, that no book holds) [J]
     passivity_tol: Peak  # (T,) the running bound of the residual's float rounding [J]
-    neck_f_peak: Peak  # (T,) max probe–neck contact force along the probe axis [N]
+    neck_f_peak: Peak  # (T,) max magnitude of the probe–neck contact force (normal and friction) [N]
+    neck_f_axial_peak: Peak  # (T,) max of its component along the probe axis [N]
+    contact_cycles: Count  # (T,) cycles with the probe on the neck (its force above sensing.CONTACT_N)
+    dropout_cycles: Count  # (T,) cycles at which contact came back after 1–2 cycles off (sensing.contact_gap)
+    neck_step_peak: Peak  # (T,) max one-cycle change of the probe–neck force [N]
+    ft_step_peak: Peak  # (T,) max one-cycle change of the true ᴱf_z [N]
     neck_over_cycles: Count  # (T, 4) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
     reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
     fault_cycles: Count  # (T, 6) cycles with each fault on (FAULT_FLAGS order)
@@ -184,16 +189,17 @@ def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
 
 
 def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float) -> jax.Array:
-    """(4,) bool, one cause of a cycle whose probe–neck force f_neck [N] exceeds ``limit``: the patient, the doctor,
-    the controller or their combination (``metrics.FORCE_CAUSES`` order).  Shares along the probe axis z_E: the
-    patient's, the force the patient's motion alone would press the neck with under a perfectly compliant arm (its
-    inertia against the tissue: ``humans.compliant_probe``); the doctor's, the grasp's push on the probe into the
-    neck and the main-task part Z1 τ_link of a push on a link; the controller's, the rest.  A share explains the
+    """(4,) bool, one cause of a cycle whose probe–neck force f_neck [N] (its magnitude) exceeds ``limit``: the
+    patient, the doctor, the controller or their combination (``metrics.FORCE_CAUSES`` order).  Shares along the
+    contact's normal ``hum.n_neck``, the direction of that force: the patient's, the force the patient's motion
+    alone would press the neck with under a perfectly compliant arm (its inertia against the tissue:
+    ``humans.compliant_probe``); the doctor's, the grasp's push on the probe into the neck and the main-task part
+    Z1 τ_link of a push on a link; the controller's, the rest.  A share explains the
     crossing only if it alone exceeds the limit: the controller's first (so that no crossing the law could have
     caused alone is booked to a human), then the larger human share's; a crossing no single share explains is
     "combined" (20.3 N of 19.8 N from the controller and 0.5 N from the patient is nobody's alone)."""
-    z_E = dec.kin.R[:, 2]
-    doctor = jnp.maximum(linalg.mm(hum.f_probe - hum.f_push, z_E) + linalg.mm(linalg.mm(dec.Z1, hum.tau_link)[:3], z_E),
+    n = hum.n_neck
+    doctor = jnp.maximum(linalg.mm(hum.f_probe - hum.f_push, n) + linalg.mm(linalg.mm(dec.Z1, hum.tau_link)[:3], n),
                          0.0)
     controller = f_neck - hum.f_patient - doctor
     over = f_neck > limit
@@ -268,7 +274,9 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         passivity_loop=books.passivity_loop, tank_least=c.tank.energy, sampling=books.sampling,
         passivity_residual=books.residual, passivity_over=books.residual - books.tol,
         books_gap=jnp.abs(books.residual) - books.tol, passivity_tol=books.tol,
-        neck_f_peak=y.f_neck, neck_over_cycles=count(neck_over),
+        neck_f_peak=y.f_neck, neck_f_axial_peak=y.f_neck_axial, neck_over_cycles=count(neck_over),
+        contact_cycles=count(y.f_neck > sensing.CONTACT_N), dropout_cycles=count(y.dropout),
+        neck_step_peak=y.f_neck_step, ft_step_peak=y.f_z_step,
         reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)),
         fault_cycles=count(jnp.stack([getattr(sig.fault, n) for n in FAULT_FLAGS])), misses_peak=sig.sent.misses)
 

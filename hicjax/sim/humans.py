@@ -220,8 +220,8 @@ def step(ctx: Context, state: HumansState, sp, sig: Signals) -> tuple[HumansStat
     v_in = -linalg.mm(linalg.mm(ctx.patient_R, hum.neck_v), n)  # the neck's velocity into the probe [m/s]
     state, f_n = compliant_probe(state, v_in, axis_mass(sig.dec, n), sig.model.jnt_stiffness[neck_j],
                                  sig.model.dof_damping[ctx.scene.ids.neck_dof], ctx.dt, off < OFF_CYCLES)
-    # its part along the probe axis, the axis the neck's force is compared on (rollout.neck_force_causes)
-    return state, sig._replace(hum=hum._replace(f_patient=f_n * jnp.maximum(linalg.mm(n, z_E), 0.0)))
+    # along the contact's normal, the direction the neck's force is split along (rollout.neck_force_causes)
+    return state, sig._replace(hum=hum._replace(f_patient=f_n, n_neck=n))
 
 
 def axis_mass(dec: dynamics.Decoupled, axis: jax.Array) -> jax.Array:
@@ -272,7 +272,7 @@ def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     return state, Humans(patient_p=patient_p, neck_q=neck_q, neck_v=neck_v, neck_origin=neck_origin,
                          hands=hands, hand_links=hand_links, f_probe=f_probe, f_push=f_push, xfrc=xfrc, tau_link=tau_link,
                          f_grasp=linalg.safe_norm(f_grasp), f_link=f_link, side=avoid_side(kin, hands),
-                         f_patient=jnp.zeros(()))
+                         f_patient=jnp.zeros(()), n_neck=kin.R[:, 2])
 
 
 def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
@@ -282,7 +282,8 @@ def parked(geo: Geometry, kin: dynamics.Kinematics) -> Humans:
     return Humans(patient_p=jnp.asarray(geo.patient_p, float), neck_q=z3, neck_v=z3,
                   neck_origin=jnp.asarray(geo.patient_p, float), hands=hands,
                   hand_links=tuple(hand_link(geo, kin, h) for h in hands), f_probe=z3, f_push=z3, xfrc=jnp.zeros(6),
-                  tau_link=jnp.zeros(7), f_grasp=z, f_link=z, side=avoid_side(kin, hands), f_patient=z)
+                  tau_link=jnp.zeros(7), f_grasp=z, f_link=z, side=avoid_side(kin, hands), f_patient=z,
+                  n_neck=kin.R[:, 2])
 
 
 def avoid_side(kin: dynamics.Kinematics, hands) -> jax.Array:

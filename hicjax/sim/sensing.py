@@ -156,11 +156,27 @@ class SensingState(NamedTuple):
     delivered, before the low-pass [N, N m] (what a dropout freezes)."""
 
     ft_held: jax.Array
+    f_neck: jax.Array  # () the probe–neck force of the cycle before [N] (its one-cycle step)
+    f_z_true: jax.Array  # () the true ᴱf_z of the cycle before [N]
+    neck_gap: jax.Array  # () int32 cycles since the neck's force was last above CONTACT_N, all below LOST_N (3: none)
     ft: jax.Array
     F_n: jax.Array
     qd: jax.Array
     obs: ObserverState
     cam: CameraState
+
+
+CONTACT_N, LOST_N = 5.0, 1.0  # [N] the probe is on the neck above this force, off it below that
+DROPOUT_CYCLES = 2  # a contact lost for 1 to this many cycles, then back, is a drop-out
+
+
+def contact_gap(gap: jax.Array, f_neck: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """One cycle of the drop-out counter: ``gap`` () int32 (cycles since the force was last above CONTACT_N, each
+    of them below LOST_N; DROPOUT_CYCLES + 1 when none or when one lay between) and this cycle's neck force [N].
+    Returns (the new gap, () bool: contact came back after a gap of 1 to DROPOUT_CYCLES cycles)."""
+    on, off, never = f_neck > CONTACT_N, f_neck < LOST_N, DROPOUT_CYCLES + 1
+    back = on & (gap >= 1) & (gap <= DROPOUT_CYCLES)
+    return jnp.where(on, 0, jnp.where(off, jnp.minimum(gap + 1, never), never)).astype(jnp.int32), back
 
 
 def neck_contact(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array) -> jax.Array:
@@ -171,10 +187,12 @@ def neck_contact(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array)
     return mm(patient_R, qfrc_constraint[jnp.array([ids.patient_dof[0], ids.patient_dof[1], ids.neck_dof])])
 
 
-def neck_force(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array, z_E: jax.Array) -> jax.Array:
-    """() [N] the contact force of the probe on the neck along the probe axis z_E (3,) (world), > 0 pressing
-    (``neck_contact``)."""
-    return mm(neck_contact(scene, qfrc_constraint, patient_R), z_E)
+def neck_force(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array, z_E: jax.Array
+               ) -> tuple[jax.Array, jax.Array]:
+    """The probe's contact force on the neck (``neck_contact``): () its magnitude, normal and friction together,
+    what the patient feels [N]; () its component along the probe axis z_E (3,) (world), > 0 pressing [N]."""
+    f_c = neck_contact(scene, qfrc_constraint, patient_R)
+    return safe_norm(f_c), mm(f_c, z_E)
 
 
 def camera_truth(kin: Kinematics, hum: Humans, patient_R: jax.Array) -> jax.Array:
@@ -190,11 +208,12 @@ def init(ctx: Context, sp, sig: Signals) -> tuple[SensingState, Signals]:
     measurements before the first cycle (no force, no external torque)."""
     dec, qd = sig.dec, sig.qd
     truth = camera_truth(dec.kin, sig.hum, ctx.patient_R)
-    state = SensingState(ft_held=jnp.zeros(6), ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
-                         cam=camera_init(truth, camera_slots(ctx.rs.camera_period, ctx.rs.camera_latency, ctx.dt)))
     z = jnp.zeros((), qd.dtype)
-    y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7),
-               d_h=truth[0], d_b=truth[1], d_p=truth[2:], qd_f=qd)
+    state = SensingState(ft_held=jnp.zeros(6), f_neck=z, f_z_true=z, neck_gap=jnp.int32(DROPOUT_CYCLES + 1),
+                         ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
+                         cam=camera_init(truth, camera_slots(ctx.rs.camera_period, ctx.rs.camera_latency, ctx.dt)))
+    y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, f_neck_axial=z, dropout=jnp.bool_(False),
+               f_neck_step=z, f_z_step=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7), d_h=truth[0], d_b=truth[1], d_p=truth[2:], qd_f=qd)
     return state, sig._replace(y=y)
 
 
@@ -227,10 +246,12 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     d_h = jnp.where(sig.fault.cam_ghost, jnp.minimum(cam.held[0], sp.faults.cam_ghost_distance), cam.held[0])
     T_qd = sp.controller.velocity_filter
     qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
-    y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=neck_force(scene, d.qfrc_constraint, ctx.patient_R,
-                                                                         kin.R[:, 2]),
-               tau_e=tau_e, tau_e_true=tau_e_true, d_h=d_h, d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
-    return state._replace(ft_held=w_meas, ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
+    f_neck, f_neck_axial = neck_force(scene, d.qfrc_constraint, ctx.patient_R, kin.R[:, 2])
+    gap, dropout = contact_gap(state.neck_gap, f_neck)
+    y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=f_neck, f_neck_axial=f_neck_axial, dropout=dropout,
+               f_neck_step=jnp.abs(f_neck - state.f_neck), f_z_step=jnp.abs(w_E[2] - state.f_z_true), tau_e=tau_e,
+               tau_e_true=tau_e_true, d_h=d_h, d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
+    return state._replace(ft_held=w_meas, f_neck=f_neck, f_z_true=w_E[2], neck_gap=gap, ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
 
 
 def observe(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingState, Signals]:

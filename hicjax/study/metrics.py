@@ -30,9 +30,16 @@ METRICS = {  # name: (unit, definition)
     "force_peak": ("N", "largest true ᴱf_z, the F/T sensor's noise-free reading along the probe axis (it includes "
                         "the patient's push and the doctor's on the probe), in any mode"),
     "time_over_force_limit": ("s", "time with the true ᴱf_z above scenario.force_limit, all modes"),
-    "neck_force_peak": ("N", "largest probe–neck contact force along the probe axis (the simulator's contact: what "
-                             "the patient's neck feels)"),
-    "time_neck_over_limit": ("s", "time with the probe–neck contact force above scenario.force_limit"),
+    "neck_force_peak": ("N", "largest magnitude of the probe–neck contact force, normal and friction together (the "
+                             "simulator's contact: what the patient's neck feels, from any side)"),
+    "neck_force_axial_peak": ("N", "largest component of that force along the probe axis (the neck's force as "
+                                   "counted before 2026-12-24; a turned neck's flank and friction are not in it)"),
+    "contact_time": ("s", "time with the probe on the neck (its contact force above 5 N)"),
+    "contact_dropouts": ("1", "contact drop-outs: the probe–neck force below 1 N for 1–2 cycles between cycles above "
+                              "5 N (sensing.contact_gap)"),
+    "neck_force_step_peak": ("N", "largest one-cycle change of the probe–neck contact force's magnitude"),
+    "ft_step_peak": ("N", "largest one-cycle change of the true ᴱf_z (the F/T reading before noise and low-pass)"),
+    "time_neck_over_limit": ("s", "time with the probe–neck contact force's magnitude above scenario.force_limit"),
     **{f"neck_over_{c}": ("s", f"the part of time_neck_over_limit attributed to the {c} (rollout.neck_force_causes: "
                                "a cycle is the controller's when its own share alone exceeds the limit, else the "
                                "patient's or the doctor's when that share alone does, else combined: no single share "
@@ -231,7 +238,7 @@ def _energy(tr: Trajectory, tank_on: bool) -> dict:
 
 
 FAILURES = ("NaN/inf state", "joint limit", "MuJoCo Warp buffer overflow (contacts skipped)")
-INTEGERS = ("transitions", "would_stop_cycles", "command_lost_run")  # metrics written as integers
+INTEGERS = ("transitions", "would_stop_cycles", "command_lost_run", "contact_dropouts")  # metrics written as integers
 BOOLEANS = tuple(k for k, (u, _) in METRICS.items() if u == "bool")
 
 
@@ -247,7 +254,10 @@ def batch_metrics(traj: Trajectory, cfg: Config, dt: float) -> list[dict]:
     neck_over = _sum(tr.neck_over_cycles) * dt  # (B, 4) by cause
     out = {
         "force_peak": np.max(tr.f_z_peak, axis=1), "time_over_force_limit": _sum(tr.over_limit_cycles) * dt,
-        "neck_force_peak": np.max(tr.neck_f_peak, axis=1), "time_neck_over_limit": np.sum(neck_over, axis=1),
+        "neck_force_peak": np.max(tr.neck_f_peak, axis=1), "neck_force_axial_peak": np.max(tr.neck_f_axial_peak, axis=1),
+        "time_neck_over_limit": np.sum(neck_over, axis=1),
+        "contact_time": _sum(tr.contact_cycles) * dt, "contact_dropouts": _sum(tr.dropout_cycles),
+        "neck_force_step_peak": np.max(tr.neck_step_peak, axis=1), "ft_step_peak": np.max(tr.ft_step_peak, axis=1),
         **{f"neck_over_{c}": neck_over[:, j] for j, c in enumerate(FORCE_CAUSES)},
         "time_reading_only_over": _sum(tr.reading_over_cycles) * dt,
         "scan_progress": tr.t_p[:, -1] / cfg.scenario.scan_T, "scan_complete": np.isfinite(complete_t),
