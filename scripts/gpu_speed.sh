@@ -4,8 +4,10 @@
 #                                     #   memory) from an empty compilation cache, then again warm; then the bench's
 #                                     #   closed, sweep (folded record) and record (windowed) kinds at that batch
 #   bash scripts/gpu_speed.sh graphs  # XLA's command buffers with WHILE and CONDITIONAL against the default flags:
-#                                     #   the closed loop at 256 … 32,768 and a forward-gradient step at 256
-# Writes to $OUT: e2e-{cold,warm}.{json,log,wall}, e2e-bench.json; graphs-{default,cmdbuf}.json and .log.
+#                                     #   the closed loop at $BATCHES (default 1,024 and 30,720), 1,000 steps
+#   bash scripts/gpu_speed.sh folded  # the bench's sweep kind (folded record) against record (windowed), 30,720
+# Writes to $OUT: e2e-{cold,warm}.{json,log,wall}, e2e-bench.json; graphs-{cmdbuf,default}.json and .log;
+# folded-bench.json.
 set -uo pipefail
 source scripts/gpu_env.sh
 part=${1:?usage: gpu_speed.sh e2e|graphs}
@@ -23,11 +25,16 @@ case "$part" in
     timeout 220 python3 -m hicjax.bench --batch 30720 --steps 3000 --repeat 1 --kind closed sweep record \
       --json "$OUT/e2e-bench.json" 2>&1 | grep -v "^Module" | tail -5 ;;
   graphs)
+    # command buffers first (the new flags), then the default, each in its own process (XLA reads its flags once)
     buffers="--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL"
-    for name in default cmdbuf; do
+    for name in cmdbuf default; do
       flags=""; [ "$name" = cmdbuf ] && flags="$buffers"
-      XLA_FLAGS="$flags" timeout 270 python3 -m hicjax.bench --batch 256 1024 4096 32768 --steps 200 --kind closed \
-        grad_fwd --grad-batch 256 --json "$OUT/graphs-$name.json" > "$OUT/graphs-$name.log" 2>&1
-      echo "$name (XLA_FLAGS=$flags):"; grep -v "^Module" "$OUT/graphs-$name.log" | tail -7
+      XLA_FLAGS="$flags" timeout 200 python3 -m hicjax.bench --batch ${BATCHES:-1024 30720} --steps 1000 --repeat 1 \
+        --kind closed --json "$OUT/graphs-$name.json" > "$OUT/graphs-$name.log" 2>&1
+      echo "$name (XLA_FLAGS=$flags):"; grep -v "^Module" "$OUT/graphs-$name.log" | tail -4
     done ;;
+  folded)
+    # the sweep's folded record against the windowed one (before/after in one process)
+    timeout 230 python3 -m hicjax.bench --batch 30720 --steps 1000 --repeat 1 --kind sweep record \
+      --json "$OUT/folded-bench.json" 2>&1 | grep -v "^Module" | tail -4 ;;
 esac

@@ -126,6 +126,13 @@ def parse_cell(v: str):
     """A CSV cell back to its value: JSON (numbers, lists, true/false), Python's True/False and nan."""
     if v in ("True", "False"):
         return v == "True"
+    if v[1:].isdigit() if v[:1] == "-" else v.isdigit():  # the common cells first: json.loads is 5× slower
+        return int(v)
+    if v[:1] in "-.0123456789nN" and v[:1]:
+        try:
+            return float(v)
+        except ValueError:
+            pass
     try:
         return json.loads(v)
     except (json.JSONDecodeError, TypeError):

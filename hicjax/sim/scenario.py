@@ -135,15 +135,23 @@ def describe(sc: Scenario, var: ModelVariation) -> dict:
     and side (``push_t0`` [s], ``push_dur`` [s], ``push_mag`` in the event's unit, ``push_side`` ±1; blank
     otherwise); when the scan path became known [s]; the simulated model's variation (scales of the nominal
     neck stiffness, probe mass, and each joint's damping as a list)."""
-    out = {}
+    return describe_batch(jax.tree_util.tree_map(lambda x: np.asarray(x)[None], sc),
+                          jax.tree_util.tree_map(lambda x: np.asarray(x)[None], var))[0]
+
+
+def describe_batch(sc: Scenario, var: ModelVariation) -> list[dict]:
+    """``describe`` of every rollout of a batch (leaves with a leading axis of B), one pass per column."""
+    r = lambda x: np.round(np.asarray(x, np.float64), 6).tolist()
+    cols = {}
     for e in EVENTS:
         ev = sc.events[e]
-        on = bool(np.asarray(ev.on))
-        out[e] = on
+        on = np.asarray(ev.on).astype(bool).tolist()
+        cols[e] = on
         for part, x in (("_t0", ev.t0), ("_dur", ev.dur), ("_mag", ev.mag), ("_side", ev.side)):
-            out[e + part] = round(float(np.asarray(x)), 6) if on else ""
-    out["path_known_at"] = round(float(np.asarray(sc.path.known_at)), 6)
-    out["neck_stiffness"] = round(float(np.asarray(var.neck_stiffness)), 6)
-    out["probe_mass"] = round(float(np.asarray(var.probe_mass)), 6)
-    out["joint_damping"] = [round(float(x), 6) for x in np.asarray(var.joint_damping)]
-    return out
+            cols[e + part] = [v if o else "" for v, o in zip(r(x), on)]
+    cols["path_known_at"] = r(sc.path.known_at)
+    cols["neck_stiffness"] = r(var.neck_stiffness)
+    cols["probe_mass"] = r(var.probe_mass)
+    cols["joint_damping"] = r(var.joint_damping)
+    n = len(cols["path_known_at"])
+    return [{k: v[b] for k, v in cols.items()} for b in range(n)]

@@ -194,11 +194,14 @@ class _Chunks:
     def finish(self, done: _Simulated, plan) -> None:
         """The rows of a simulated chunk (metrics on the host), written; its times logged."""
         t0 = time.perf_counter()
-        rows = []
-        for j, (i, r) in enumerate(done.part):
-            m = metrics.rollout_metrics(Trajectory(*(x[j] for x in done.traj)), self.sw.configs[i], plan.spec.dt)
-            rows.append({"point": i, "rollout": r, "seed": self.sw.seed, **self.sw.points[i], **m,
-                         **scenario.describe(*take(done.batch, j)[:2])})
+        described = scenario.describe_batch(done.batch.scenarios, done.batch.variations)
+        rows, points = [], [i for i, _ in done.part]
+        for i in dict.fromkeys(points):  # a point's items at once (one config each)
+            js = [j for j, p in enumerate(points) if p == i]
+            ms = metrics.batch_metrics(Trajectory(*(x[js] for x in done.traj)), self.sw.configs[i], plan.spec.dt)
+            rows += [(j, {"point": i, "rollout": done.part[j][1], "seed": self.sw.seed, **self.sw.points[i], **m,
+                          **described[j]}) for j, m in zip(js, ms)]
+        rows = [row for _, row in sorted(rows, key=lambda jr: jr[0])]
         t1 = time.perf_counter()
         write_csv(os.path.join(self.out, "chunks", f"{self.n:05d}.csv"), rows, self.fields)
         host = done.copy_s + time.perf_counter() - t0
