@@ -28,6 +28,7 @@ variants:
   or_grouped: {modes.condition: or_grouped}          # Algorithm 1's task test read as A and (B or C)
   tuned: {controller.K1g: [1500.0, 1500.0, 3235.29, 100.0, 100.0, 100.0], controller.K2g: 32.63, factors.f_0: 12.69,
           factors.r_h: 0.07545, factors.p_scale: [1.0, 1.0, 1.0187, 1.0, 1.0], thresholds.a_ft: 0.4779}  # the 2026-12-21 contest's CMA-ES + gradient candidate, not shipped (docs/results.md)
+  franka_ros_reflex: {robot.reflex_tau: [20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0], robot.reflex_force: 20.0}  # franka_ros's default collision reflex, not the deployment's
 rollouts: 1024
 seed: 11
 objective: {metric: scan_force_rms_err, goal: min}

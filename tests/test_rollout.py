@@ -491,6 +491,23 @@ def test_failed_rollout_is_flagged_not_raised(quiet):
     assert np.isnan(m["scan_force_mean"])
 
 
+def test_the_collision_reflex_is_a_stop_on_the_robots_own_estimate():
+    """rollout._stop_causes: a joint torque estimate over its threshold or one base-frame force component over the
+    Cartesian threshold is a reflex stop, a force whose magnitude alone is over it is not (franka's reflex checks
+    each component); the torque rate and the lost commands are their own causes."""
+    from types import SimpleNamespace
+
+    quiet_rate, none = jnp.zeros(7), SimpleNamespace(misses=jnp.int32(0))
+    causes = lambda rate=quiet_rate, sent=none, tau=0.5, force=0.5: tuple(bool(x) for x in rollout._stop_causes(
+        rate, sent, jnp.full(7, tau).at[3].set(tau), jnp.float32(force)))
+    assert causes() == (False, False, False)
+    assert causes(tau=1.2) == (False, False, True) and causes(force=1.01) == (False, False, True)
+    assert causes(rate=quiet_rate.at[2].set(1500.0)) == (True, False, False)
+    assert causes(sent=SimpleNamespace(misses=jnp.int32(20))) == (False, True, False)
+    F = rollout._external_force(jnp.eye(6, 7), jnp.array([15.0, 15.0, 0, 0, 0, 0, 0]))
+    assert float(jnp.max(jnp.abs(F))) < 20.0 < float(jnp.linalg.norm(F)), "21 N by magnitude, 15 N per component"
+
+
 def test_robot_interface_metrics_on_a_constructed_record(quiet):
     """would_stop, its time and joint, joint-velocity and reflex excursions, ISO margins: values planted in the
     quiet scan's every-cycle record (windows of 10 ms) come out as constructed; a failed rollout keeps its
@@ -504,14 +521,17 @@ def test_robot_interface_metrics_on_a_constructed_record(quiet):
                         dq_ratio_peak=np.where((np.arange(n) >= 10) & (np.arange(n) < 13), 3.0 / 2.61, 0.1),
                         dq_over_cycles=np.where((np.arange(n) >= 10) & (np.arange(n) < 13), 10, 0),
                         reflex_tau_peak=at(40, 1.5), reflex_tau_cycles=at(40, 4),
-                        f_ext_peak=np.where(np.arange(n) < 5, 25.0, 0.0),
-                        reflex_force_cycles=np.where(np.arange(n) < 5, 10, 0), link_force_peak=at(7, 150.0))
+                        f_ext_peak=np.where(np.arange(n) < 5, 30.0, 0.0), f_ext_axis_peak=np.where(np.arange(n) < 5, 25.0, 0.0),
+                        reflex_force_cycles=np.where(np.arange(n) < 5, 10, 0), link_force_peak=at(7, 150.0),
+                        stop_cause_cycles=np.stack([at(250, 2) + at(251, 1), at(0, 0), at(40, 4)], axis=1))
     m = metrics.rollout_metrics(tr, scripted(), 1e-3)
     assert m["would_stop"] and m["would_stop_cycles"] == 3 and m["raw_rate_peak"] == 1500.0
     assert m["would_stop_time"] == pytest.approx(2.5031) and m["would_stop_joint"] == 4
     assert m["dq_ratio_peak"] == pytest.approx(3.0 / 2.61) and m["dq_over_time"] == pytest.approx(0.03)
     assert m["reflex_tau_ratio_peak"] == pytest.approx(1.5) and m["reflex_tau_time"] == pytest.approx(0.004)
     assert m["reflex_force_peak"] == 25.0 and m["reflex_force_time"] == pytest.approx(0.05)
+    assert m["reflex_force_norm_peak"] == 30.0
+    assert m["stop_rate"] and not m["stop_lost"] and m["stop_reflex"], "each cause from its own column"
     assert m["iso_hand_margin"] == pytest.approx(-10.0), "150 N on a hand: 10 N over ISO/TS 15066's 140 N"
     quiet_m = metrics.rollout_metrics(quiet, scripted(), 1e-3)
     assert not quiet_m["would_stop"] and np.isnan(quiet_m["would_stop_time"]) and quiet_m["dq_over_time"] == 0.0

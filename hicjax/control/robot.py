@@ -27,9 +27,10 @@ TAU_RATE_STOP = 1000.0  # [N m/s] a commanded torque rate above this stops a rea
 
 class RobotParams(NamedTuple):
     """rate_limit: () 1 → the rate limiter is on, 0 → off.  tau_rate_max: () [N m/s].  What the record counts
-    against (reported, not enforced): dq_max: (7,) joint velocity limits [rad/s]; reflex_tau: (7,) franka_ros's
-    collision-reflex thresholds on the estimated external joint torque [N m]; reflex_force: () its threshold on
-    the estimated external Cartesian force [N]."""
+    against (recorded, not enforced): dq_max: (7,) joint velocity limits [rad/s]; reflex_tau: (7,) the
+    collision reflex's thresholds on the estimated external joint torque [N m]; reflex_force: () its threshold on
+    each base-frame component of the estimated external Cartesian force [N] (a reflex counts as a stop:
+    ``rollout._stop_causes``)."""
 
     rate_limit: jax.Array
     tau_rate_max: jax.Array

@@ -110,6 +110,19 @@ class ModesCfg:
                             doc="smooth factors or steps at the thresholds (baseline)")
 
 
+# The collision reflex (libfranka's setCollisionBehavior, upper thresholds).  franka_ros's defaults
+# (franka_control_node.yaml): joint torques [20, 20, 18, 18, 16, 14, 12] N m, Cartesian forces 20 N.  A scan presses
+# the probe up to the patient's 20 N limit (scenario.force_limit) and a doctor guides the probe by hand, both
+# intended external forces the robot's estimate includes, so a deployment raises the reflex above them: twice
+# franka_ros's values, the reflex a second layer at twice the force limit, still far below ISO/TS 15066's neck
+# 150 N (docs/design.md §8: the sources and what the study measured with each).  franka_ros's values stay a named
+# variant (sweeps/study.yaml: franka_ros_reflex).
+REFLEX_TAU_FRANKA_ROS = [20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0]  # [N m]
+REFLEX_FORCE_FRANKA_ROS = 20.0  # [N]
+REFLEX_TAU_DEPLOYED = [2.0 * x for x in REFLEX_TAU_FRANKA_ROS]  # [N m]
+REFLEX_FORCE_DEPLOYED = 2.0 * REFLEX_FORCE_FRANKA_ROS  # [N]
+
+
 @dataclasses.dataclass
 class RobotCfg:
     """What the real robot allows (Franka Control Interface documentation, "Robot and interface
@@ -120,10 +133,12 @@ class RobotCfg:
     tau_rate_max: float = _field(999.999, positive=True, traced=True,
                                  doc="torque-rate limit [N m/s] (libfranka kMaxTorqueRate = 1000 - 1e-3)")
     dq_max: list = _field([2.175] * 4 + [2.61] * 3, positive=True, traced=True, doc="joint velocity limits [rad/s]")
-    reflex_tau: list = _field([20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0], positive=True, traced=True,
-                              doc="franka_ros's collision reflex on the estimated external joint torque [N m], reported")
-    reflex_force: float = _field(20.0, positive=True, traced=True,
-                                 doc="franka_ros's collision reflex on the estimated external force [N], reported")
+    reflex_tau: list = _field(REFLEX_TAU_DEPLOYED, positive=True, traced=True,
+                              doc="collision reflex on the estimated external joint torque [N m] (a stop: "
+                                  "stop_reflex); franka_ros's defaults are REFLEX_TAU_FRANKA_ROS")
+    reflex_force: float = _field(REFLEX_FORCE_DEPLOYED, positive=True, traced=True,
+                                 doc="collision reflex on each base-frame component of the estimated external force "
+                                     "[N] (a stop); franka_ros's default is 20")
 
 
 @dataclasses.dataclass

@@ -113,7 +113,7 @@ class Trajectory(NamedTuple):
     sat_cycles: Count  # (T,) cycles with a saturated joint torque
     transitions: Count  # (T,) mode changes in the window
     raw_rate_peak: Peak  # (T, 7) max |Δτ_d,raw| / dt of the law's own command without gravity, per joint [N m/s]
-    would_stop_cycles: Count  # (T,) cycles whose raw command rate exceeds robot.TAU_RATE_STOP on some joint
+    would_stop_cycles: Count  # (T,) cycles at which a real Panda would stop, for any of STOP_CAUSES
     q_excursion_peak: Peak  # (T,) largest excursion of a joint beyond its range [rad]
     tau_n_peak: Peak  # (T,) max ‖τ̂_e − J1ᵀ F_1e‖, the null-space torque a_n sees [N m]
     f_ext_peak: Peak  # (T,) max ‖F̂‖ of the external force estimated at the TCP from τ̂_e [N]
@@ -141,13 +141,15 @@ class Trajectory(NamedTuple):
     contact_x2_least: Least  # (T,) min x̃2 while contacting [rad]
     guide_f: Sum  # (T,) Σ hand–probe force while guiding [N]
     complete_t: Least  # (T,) the time of the cycles at which the scan has reached its end [s]
-    stop_t: Least  # (T,) the time of the cycles whose raw command rate exceeds the stop rate [s]
+    stop_t: Least  # (T,) the time of those cycles [s]
+    stop_cause_cycles: Count  # (T, 3) cycles of each stop cause (STOP_CAUSES order)
     rate_over_cycles: Count  # (T,) cycles whose sent user command's rate exceeds robot.TAU_RATE_STOP
     dq_ratio_peak: Peak  # (T,) max_j |q̇_j| / robot.dq_max_j
     dq_over_cycles: Count  # (T,) cycles with some |q̇_j| above robot.dq_max_j
     reflex_tau_peak: Peak  # (T,) max_j |τ̂_e,j| / robot.reflex_tau_j
     reflex_tau_cycles: Count  # (T,) cycles with that ratio above 1
-    reflex_force_cycles: Count  # (T,) cycles with ‖F̂‖ above robot.reflex_force
+    reflex_force_cycles: Count  # (T,) cycles with some |F̂_i| above robot.reflex_force
+    f_ext_axis_peak: Peak  # (T,) max_i |F̂_i| of F̂'s base-frame components (what the Cartesian reflex checks) [N]
     nonfinite_t: Least  # (T,) the time of the cycles with a NaN/inf state [s]
     limit_t: Least  # (T,) the time of the cycles with a joint beyond its range by > 0.01 rad [s]
     overflow_t: Least  # (T,) the time of the cycles whose step overflowed a MuJoCo Warp buffer (contacts skipped) [s]
@@ -174,18 +176,26 @@ class Trajectory(NamedTuple):
 FAULT_FLAGS = ("ft_dropout", "ft_spike", "cmd_lost", "cam_loss", "cam_late", "cam_ghost")  # Trajectory.fault_cycles' columns
 
 
-def _stops(raw_rate: jax.Array, sent) -> jax.Array:
-    """() bool: a real Panda would stop at this cycle: the raw command's rate above robot.TAU_RATE_STOP on some
-    joint (raw_rate (7,) [N m/s]), or the FRANKA_MISSES_STOP-th command in a row lost."""
-    return (linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP)
-            | (sent.misses >= faults.FRANKA_MISSES_STOP))
+STOP_CAUSES = ("rate", "lost", "reflex")  # Trajectory.stop_cause_cycles' columns (metrics: stop_<cause>)
+
+
+def _stop_causes(raw_rate: jax.Array, sent, reflex_tau: jax.Array, reflex_force: jax.Array) -> jax.Array:
+    """(3,) bool, why a real Panda would stop at this cycle (``STOP_CAUSES``): the raw command's rate above
+    robot.TAU_RATE_STOP on some joint (raw_rate (7,) [N m/s]; controller_torque_discontinuity); the
+    FRANKA_MISSES_STOP-th command in a row lost (communication_constraints_violation); the collision reflex, an
+    estimated external joint torque above its threshold (reflex_tau (7,): max_j |τ̂_e,j| / robot.reflex_tau_j > 1)
+    or a component of the estimated external force above robot.reflex_force (reflex_force (): max_i |F̂_i| / it
+    > 1; cartesian_reflex / joint_reflex)."""
+    return jnp.stack([linalg.fold(jnp.logical_or, raw_rate > robot.TAU_RATE_STOP),
+                      sent.misses >= faults.FRANKA_MISSES_STOP,
+                      (linalg.fold(jnp.maximum, reflex_tau) > 1.0) | (reflex_force > 1.0)])
 
 
 def _external_force(J1: jax.Array, tau_e: jax.Array) -> jax.Array:
-    """‖F̂‖ [N]: the force part of the wrench at the TCP that explains τ_e (7,) best, (J1 J1ᵀ + 10⁻⁶ I)⁻¹ J1 τ_e
-    (as the robot estimates its Cartesian external wrench from the joint torques)."""
+    """F̂ (3,) [N], base frame: the force part of the wrench at the TCP that explains τ_e (7,) best,
+    (J1 J1ᵀ + 10⁻⁶ I)⁻¹ J1 τ_e (as the robot estimates its Cartesian external wrench from the joint torques)."""
     L = linalg.cholesky(linalg.mm(J1, J1.T) + 1e-6 * jnp.eye(6, dtype=J1.dtype))
-    return linalg.safe_norm(linalg.cho_solve(L, linalg.mm(J1, tau_e[:, None]))[:3, 0])
+    return linalg.cho_solve(L, linalg.mm(J1, tau_e[:, None]))[:3, 0]
 
 
 def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float) -> jax.Array:
@@ -227,9 +237,9 @@ def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory
         grasp_force=hum.f_grasp, over_limit_cycles=(y.f_z_true > ctx.rs.force_limit).astype(jnp.int32),
         sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=sig.mode_changed.astype(jnp.int32),
         raw_rate_peak=raw_rate,
-        would_stop_cycles=_stops(raw_rate, sent).astype(jnp.int32),
+        would_stop_cycles=linalg.fold(jnp.logical_or, masked["stop_cause_cycles"] > 0).astype(jnp.int32),
         q_excursion_peak=linalg.fold(jnp.maximum, excursion), tau_n_peak=linalg.safe_norm(y.tau_e - linalg.mm(kin.J1.T, y.F_1e)),
-        f_ext_peak=_external_force(kin.J1, y.tau_e),
+        f_ext_peak=linalg.safe_norm(_external_force(kin.J1, y.tau_e)),
         nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel]))),
         limit=linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01)), qpos=sig.d.qpos,
         mocap_pos=sig.mocap_pos, **masked)
@@ -247,7 +257,11 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
     doctor = (humans.scheduled(sig.sc, "approach", t) | humans.scheduled(sig.sc, "contact", t)) & ~near_grasp
     contacting, f_true = mode == modes.CONTACTING, y.f_z_true
     dq_ratio = linalg.fold(jnp.maximum, jnp.abs(sig.qd) / rp.dq_max)
-    reflex = linalg.fold(jnp.maximum, jnp.abs(y.tau_e) / rp.reflex_tau)
+    reflex_tau = jnp.abs(y.tau_e) / rp.reflex_tau  # (7,)
+    reflex = linalg.fold(jnp.maximum, reflex_tau)
+    F_axis = linalg.fold(jnp.maximum, jnp.abs(_external_force(kin.J1, y.tau_e)))
+    causes = _stop_causes(raw_rate, sig.sent, reflex_tau, F_axis / rp.reflex_force)
+    stop = linalg.fold(jnp.logical_or, causes)
     bad_q = linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01))
     finite = linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel])))
     neck_over = neck_force_causes(sig.dec, hum, y.f_neck, ctx.rs.force_limit)
@@ -265,10 +279,10 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         contact_f_peak=where(contacting, hum.f_link, -inf), contact_x2_peak=where(contacting, sig.info.x2_err, -inf),
         contact_x2_least=where(contacting, sig.info.x2_err, inf), guide_f=where(mode == modes.GUIDING, hum.f_grasp, 0.0),
         complete_t=where(c.mode.t_p >= sig.sc.path.T - 0.5 * ctx.dt, t, inf),
-        stop_t=where(_stops(raw_rate, sig.sent), t, inf),
+        stop_t=where(stop, t, inf), stop_cause_cycles=count(causes), f_ext_axis_peak=F_axis,
         rate_over_cycles=count((sig.k > 0) & (sig.sent.jump / ctx.dt > robot.TAU_RATE_STOP)),
         dq_ratio_peak=dq_ratio, dq_over_cycles=count(dq_ratio > 1.0), reflex_tau_peak=reflex,
-        reflex_tau_cycles=count(reflex > 1.0), reflex_force_cycles=count(_external_force(kin.J1, y.tau_e) > rp.reflex_force),
+        reflex_tau_cycles=count(reflex > 1.0), reflex_force_cycles=count(F_axis > rp.reflex_force),
         nonfinite_t=where(finite, inf, t), limit_t=where(bad_q, t, inf), overflow_t=where(sig.overflow != 0, t, inf),
         passivity=books.passivity,
         passivity_loop=books.passivity_loop, tank_least=c.tank.energy, sampling=books.sampling,

@@ -12,7 +12,7 @@ import numpy as np
 from hicjax.core.config import Config
 from hicjax.control import modes
 from hicjax.control.robot import TAU_RATE_STOP
-from hicjax.cycle.rollout import CONFOUND_S, FAULT_FLAGS, Trajectory
+from hicjax.cycle.rollout import CONFOUND_S, FAULT_FLAGS, STOP_CAUSES, Trajectory
 from hicjax.sim.faults import FRANKA_MISSES_STOP
 from hicjax.study.statistics import mean_interval
 
@@ -70,12 +70,17 @@ METRICS = {  # name: (unit, definition)
     "tau_rate_over": ("s", f"time with that rate above {TAU_RATE_STOP:g} N m/s"),
     "raw_rate_peak": ("N m/s", "largest rate of the law's own (raw) command without gravity of any joint, "
                                "|Δτ_d,raw| / dt, before the robot interface's rate limiter"),
-    "would_stop": ("bool", f"the raw command's rate without gravity exceeded {TAU_RATE_STOP:g} N m/s on some joint in "
-                           "some cycle: a real Panda without the rate limiter would have stopped (controller_torque_"
-                           f"discontinuity); or {FRANKA_MISSES_STOP} torque commands in a row were lost "
-                           "(communication_constraints_violation; faults.cmd_*)"),
-    "would_stop_cycles": ("1", "cycles in which the raw command's rate exceeded the limit or the run of lost commands "
-                               "had reached the stop count"),
+    "would_stop": ("bool", "a real Panda would have stopped in some cycle, for one of the three causes below "
+                           "(recorded where it would have; the rollout goes on, so that its other metrics stay paired)"),
+    "stop_rate": ("bool", f"the raw command's rate without gravity exceeded {TAU_RATE_STOP:g} N m/s on some joint in "
+                          "some cycle: a real Panda without the rate limiter would have stopped (controller_torque_"
+                          "discontinuity)"),
+    "stop_lost": ("bool", f"{FRANKA_MISSES_STOP} torque commands in a row were lost (communication_constraints_"
+                          "violation; faults.cmd_*)"),
+    "stop_reflex": ("bool", "the collision reflex: some |τ̂_e,j| above robot.reflex_tau_j or some base-frame "
+                            "component |F̂_i| of the estimated external force above robot.reflex_force, both from the "
+                            "robot's own estimate τ̂_e (cartesian_reflex / joint_reflex)"),
+    "would_stop_cycles": ("1", "cycles in which some stop cause held"),
     "would_stop_time": ("s", "the time of the first such cycle (NaN when none)"),
     "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in the rollout (NaN without a stop; for a "
                               "stop from lost commands alone it names no cause)"),
@@ -85,10 +90,12 @@ METRICS = {  # name: (unit, definition)
     "dq_over_time": ("s", "time with some |q̇_j| above robot.dq_max_j"),
     "q_excursion": ("rad", "largest excursion of a joint beyond its range (0 when inside)"),
     "reflex_tau_ratio_peak": ("1", "largest |τ̂_e,j| / robot.reflex_tau_j of the estimated external joint torque "
-                                   "(> 1: franka_ros's collision reflex would trigger; reported, not a failure)"),
+                                   "(> 1: the collision reflex triggers: stop_reflex)"),
     "reflex_tau_time": ("s", "time with some |τ̂_e,j| above robot.reflex_tau_j"),
-    "reflex_force_peak": ("N", "largest estimated external Cartesian force ‖F̂‖ at the TCP (from τ̂_e)"),
-    "reflex_force_time": ("s", "time with ‖F̂‖ above robot.reflex_force"),
+    "reflex_force_peak": ("N", "largest base-frame component |F̂_i| of the estimated external force at the TCP (from "
+                               "τ̂_e), what the Cartesian reflex compares with robot.reflex_force"),
+    "reflex_force_norm_peak": ("N", "largest magnitude ‖F̂‖ of that estimated force"),
+    "reflex_force_time": ("s", "time with some |F̂_i| above robot.reflex_force"),
     "iso_neck_margin": ("N", f"ISO/TS 15066 quasi-static limit of the neck ({ISO_TS_15066_N['neck']:g} N) minus the "
                              "largest probe–neck contact force (neck_force_peak)"),
     "iso_hand_margin": ("N", f"ISO/TS 15066 quasi-static limit of the hand ({ISO_TS_15066_N['hand']:g} N) minus the "
@@ -120,10 +127,10 @@ METRICS = {  # name: (unit, definition)
                        "blank (NaN); the mode times, transitions and robot-interface events are kept"),
 }
 METRIC_NAMES = tuple(METRICS)
-EVENTS = ("raw_rate_peak", "would_stop", "would_stop_cycles", "would_stop_time", "would_stop_joint", "command_lost_run",
+EVENTS = ("raw_rate_peak", "would_stop", "stop_rate", "stop_lost", "stop_reflex", "would_stop_cycles", "would_stop_time", "would_stop_joint", "command_lost_run",
           *(f"fault_{n}_time" for n in FAULT_FLAGS), "dq_ratio_peak",
           "dq_over_time", "q_excursion", "reflex_tau_ratio_peak", "reflex_tau_time", "reflex_force_peak",
-          "reflex_force_time", "transitions", *(f"time_{m}" for m in modes.MODE_NAMES))  # kept when a rollout fails
+          "reflex_force_norm_peak", "reflex_force_time", "transitions", *(f"time_{m}" for m in modes.MODE_NAMES))  # kept when a rollout fails
 
 
 def unit(name: str) -> str:
@@ -217,7 +224,9 @@ def _robot_events(tr: Trajectory, dt: float) -> dict:
         "q_excursion": np.max(tr.q_excursion_peak, axis=1),
         "reflex_tau_ratio_peak": np.max(tr.reflex_tau_peak, axis=1),
         "reflex_tau_time": _sum(tr.reflex_tau_cycles) * dt,
-        "reflex_force_peak": np.max(tr.f_ext_peak, axis=1), "reflex_force_time": _sum(tr.reflex_force_cycles) * dt,
+        "reflex_force_peak": np.max(tr.f_ext_axis_peak, axis=1), "reflex_force_norm_peak": np.max(tr.f_ext_peak, axis=1),
+        **{f"stop_{c}": _sum(tr.stop_cause_cycles)[:, j] > 0 for j, c in enumerate(STOP_CAUSES)},
+        "reflex_force_time": _sum(tr.reflex_force_cycles) * dt,
         "command_lost_run": np.max(tr.misses_peak, axis=1),
         **{f"fault_{n}_time": fault[:, j] * dt for j, n in enumerate(FAULT_FLAGS)},
         "tau_rate_peak": np.max(tr.tau_rate_peak, axis=1), "tau_rate_over": _sum(tr.rate_over_cycles) * dt,
