@@ -191,3 +191,35 @@ def test_metrics_reference_and_tables_carry_units():
     for label in ("force_peak [N]", "scan_tracking_err [m]", "tau_rate_peak [N m/s]", "passivity [J]"):
         assert label in text
     assert metrics.unit("scan_force_rms_err_hi") == "N" and metrics.unit("transitions") == "1"
+
+
+def test_neck_populations_draw_the_published_stiffness_bands():
+    """scenario.neck_population on 4,000 draws: healthy necks about the nominal with the sd of the published
+    moduli (12.8 ± 3.9 kPa) inside their truncation, fibrotic ones inside 46–108 kPa / 12.8 kPa, the mixed
+    population fibrotic in its fraction (binomial 99.9 % band); bad settings refused naming the key."""
+    import jax
+
+    from hicjax.core import config
+    from hicjax.core.config import ConfigError
+    from hicjax.sim import scenario
+
+    keys = jax.random.split(jax.random.PRNGKey(3), 4000)
+    draw = lambda **over: np.asarray(jax.vmap(lambda k: scenario.neck_stiffness(k, config.load(overrides={
+        f"scenario.{k}": v for k, v in over.items()}).scenario))(keys))
+    h = draw(neck_population="healthy")
+    from scipy.stats import truncnorm
+
+    a = 0.6 / 0.305  # the truncation at ±0.6 in sd
+    assert 0.4 <= h.min() and h.max() <= 1.6 and abs(h.mean() - 1.0) < 0.02
+    assert abs(h.std() - truncnorm(-a, a, loc=1.0, scale=0.305).std()) < 0.01
+    f = draw(neck_population="stiff_neck")
+    assert 3.6 <= f.min() and f.max() <= 8.4 and abs(f.mean() - 6.0) < 0.1
+    m = draw()
+    share = float(np.mean(m > 2.0))
+    assert abs(share - 0.1) < 3.3 * np.sqrt(0.1 * 0.9 / 4000), share
+    for over, key in (({"scenario.neck_population": "fibrotic"}, "scenario.neck_population"),
+                      ({"scenario.neck_fibrotic_range": [-1.0, 8.0]}, "scenario.neck_fibrotic_range"),
+                      ({"scenario.neck_fibrotic_range": [8.0, 4.0]}, "scenario.neck_fibrotic_range"),
+                      ({"scenario.neck_healthy_range": [1.2, 1.6]}, "scenario.neck_healthy_range")):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            config.load(overrides=over)

@@ -292,6 +292,10 @@ def test_the_neck_tissue_yields_sideways_and_the_axial_scene_keeps_the_flank_rig
     var = scenario.nominal_variation()._replace(neck_stiffness=jnp.float32(1.3))
     k = np.asarray(physics.simulated_model(scene, var).jnt_stiffness)[list(scene.ids.tissue_joints)]
     np.testing.assert_allclose(k, [1300.0, 1300.0], rtol=1e-6)
+    dofs = list(scene.mj.jnt_dofadr[list(scene.ids.tissue_joints)])
+    c = np.asarray(physics.simulated_model(scene, var).dof_damping)[dofs]
+    np.testing.assert_allclose(c, np.sqrt(1.3) * scene.mj.dof_damping[dofs], rtol=1e-6,
+                               err_msg="the tissue's damping ratio is kept: c ∝ √k")
     with pytest.raises(ValueError, match="neck_tissue must be one of"):
         hicjax.load_scene(neck_tissue="soft")
     from hicjax.sim.scene import scene_for_qpos

@@ -157,6 +157,13 @@ def validate(cfg: Config) -> None:
             raise ConfigError(f"scenario.{name}.duration must be > 0, got {ev.duration}")
     if sc.known_at[0] > sc.known_at[1]:
         raise ConfigError(f"scenario.known_at: low {sc.known_at[0]} is above high {sc.known_at[1]}")
+    for name in ("neck_healthy_range", "neck_fibrotic_range"):
+        lo, hi = getattr(sc, name)
+        if lo > hi:
+            raise ConfigError(f"scenario.{name}: low {lo} is above high {hi}")
+    if not sc.neck_healthy_range[0] <= 1.0 <= sc.neck_healthy_range[1]:
+        raise ConfigError(f"scenario.neck_healthy_range {sc.neck_healthy_range} must hold the nominal 1.0 (the healthy "
+                          "necks are drawn about it)")
     if problem := seed_problem(cfg.run.seed, "run.seed"):
         raise ConfigError(problem)
 

@@ -208,6 +208,9 @@ class FaultsCfg:
                              doc="std of their per-joint bias, drawn per rollout [N m]; 0: none")
 
 
+NECK_POPULATIONS = ("mixed", "healthy", "stiff_neck")  # scenario.neck_population
+
+
 @dataclasses.dataclass
 class EventCfg:
     """One interaction type: it occurs with probability ``prob``; onset, duration and magnitude are drawn
@@ -251,6 +254,15 @@ class ScenarioCfg:
     approach: EventCfg = _event(0.3, [1.0, 4.0], [0.8, 1.5], [0.02, 0.05])  # hand-link gap [m]
     contact: EventCfg = _event(0.3, [1.0, 4.5], [0.5, 1.0], [10.0, 40.0])  # the doctor's push on the elbow [N]
     randomize_model: bool = _field(True, doc="neck stiffness, probe mass, joint damping")
+    neck_population: str = _field("mixed", choices=NECK_POPULATIONS,
+                                  doc="whose necks the tissue's stiffness is drawn from (randomize_model): 'healthy', "
+                                      "'stiff_neck' (fibrotic, after radiotherapy) or 'mixed' (healthy, and fibrotic "
+                                      "in neck_fibrotic_fraction of rollouts); sim/scenario.py gives the sources")
+    neck_healthy_sd: float = _field(0.305, positive=True, doc="healthy necks: the stiffness's standard deviation "
+                                                              "× nominal (a normal about the nominal 1)")
+    neck_healthy_range: list = _field([0.4, 1.6], positive=True, doc="healthy necks: that normal's truncation × nominal")
+    neck_fibrotic_range: list = _field([3.6, 8.4], positive=True, doc="fibrotic necks: uniform × nominal")
+    neck_fibrotic_fraction: float = _field(0.1, unit_interval=True, doc="mixed: the share of fibrotic necks")
 
 
 @dataclasses.dataclass

@@ -28,14 +28,16 @@ def simulated_model(scene: Scene, var: ModelVariation):
     dof_invweight0, and a heavier probe changes both."""
     ids = scene.ids
     tissue = np.array(ids.tissue_joints)
+    tissue_dofs = np.array(scene.mj.jnt_dofadr[tissue])
     arm = np.array(ids.arm_dof)
 
-    def varied(mx):
+    def varied(mx):  # the tissue's damping scales with √k: its damping ratio stays the nominal tissue's
         return mx.replace(
             jnt_stiffness=mx.jnt_stiffness.at[tissue].multiply(var.neck_stiffness),
+            dof_damping=mx.dof_damping.at[tissue_dofs].multiply(jnp.sqrt(var.neck_stiffness)).at[arm].multiply(
+                var.joint_damping),
             body_mass=mx.body_mass.at[ids.probe_body].multiply(var.probe_mass),
             body_inertia=mx.body_inertia.at[ids.probe_body].multiply(var.probe_mass),
-            dof_damping=mx.dof_damping.at[arm].multiply(var.joint_damping),
         )
 
     mx = varied(scene.mx)

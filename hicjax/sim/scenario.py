@@ -94,11 +94,32 @@ def nominal_variation() -> ModelVariation:
                           joint_damping=jnp.ones(7, float))
 
 
-def randomize(key: jax.Array) -> ModelVariation:
-    """neck stiffness: U(0.7, 1.3)× nominal; probe mass and inertia: U(0.9, 1.1)×; joint damping: U(0.8, 1.2)×.
-    The controller keeps the nominal model (scene.mx): the mismatch is part of the study."""
+def neck_stiffness(key: jax.Array, sc) -> jax.Array:
+    """() the neck tissue's stiffness × nominal, drawn from ``sc.neck_population`` (a ScenarioCfg).
+
+    The nominal tissue (1000 N/m: 10 mm at 10 N) stands for the mean healthy neck, whose Young's modulus by in-vivo
+    ultrasound indentation is 12.8 ± 3.9 kPa (Zheng, Leung & Mak 2000, normal neck tissue); after radiotherapy the
+    same study measured 46–108 kPa.  With the stiffness proportional to E at a fixed probe and depth: healthy, a
+    normal of mean 1 and sd 3.9 / 12.8 = 0.305 truncated to neck_healthy_range (±2 sd by default); fibrotic,
+    U(46 / 12.8, 108 / 12.8) = U(3.6, 8.4) (neck_fibrotic_range); mixed, fibrotic with probability
+    neck_fibrotic_fraction.  Both tissue springs (axial and lateral) take the same scale: the study gives one modulus
+    per neck, not one per direction.  The muscle's stiffening as it contracts in a head turn (the
+    sternocleidomastoid ≈ 23 kPa at rest) is not modelled."""
+    k_h, k_f, k_mix = jax.random.split(key, 3)
+    lo, hi = sc.neck_healthy_range
+    sd = sc.neck_healthy_sd
+    healthy = 1.0 + sd * jax.random.truncated_normal(k_h, (lo - 1.0) / sd, (hi - 1.0) / sd, ())
+    fibrotic = jax.random.uniform(k_f, (), minval=sc.neck_fibrotic_range[0], maxval=sc.neck_fibrotic_range[1])
+    share = {"healthy": 0.0, "stiff_neck": 1.0, "mixed": sc.neck_fibrotic_fraction}[sc.neck_population]
+    return jnp.where(jax.random.uniform(k_mix, ()) < share, fibrotic, healthy)
+
+
+def randomize(key: jax.Array, sc) -> ModelVariation:
+    """neck stiffness: from the scenario's population (``neck_stiffness``); probe mass and inertia: U(0.9, 1.1)×;
+    joint damping: U(0.8, 1.2)×.  The controller keeps the nominal model (scene.mx): the mismatch is part of the
+    study."""
     k1, k2, k3 = jax.random.split(key, 3)
-    return ModelVariation(neck_stiffness=jax.random.uniform(k1, (), minval=0.7, maxval=1.3),
+    return ModelVariation(neck_stiffness=neck_stiffness(k1, sc),
                           probe_mass=jax.random.uniform(k2, (), minval=0.9, maxval=1.1),
                           joint_damping=jax.random.uniform(k3, (7,), minval=0.8, maxval=1.2))
 
@@ -119,7 +140,7 @@ def sample_batch(cfg: Config, geo: Geometry, n: int, seed: int, first: int = 0) 
     k_sc, k_model, k_noise = (jax.vmap(lambda k, j=j: jax.random.fold_in(k, j))(keys) for j in range(3))
     scenarios = jax.vmap(lambda k: sample_scenario(k, cfg, geo))(k_sc)
     if cfg.scenario.randomize_model:
-        variations = jax.vmap(randomize)(k_model)
+        variations = jax.vmap(lambda k: randomize(k, cfg.scenario))(k_model)
     else:
         variations = jax.vmap(lambda _: nominal_variation())(k_model)
     return Batch(scenarios=scenarios, variations=variations, keys=k_noise)
