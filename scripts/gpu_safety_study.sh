@@ -33,16 +33,16 @@ case "$part" in
   acceptance)
     printf 'base: configs/default.yaml\nvariants:\n  default: {}\n  previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}\nseed: %s\n' \
       "$seed" > "$work/acceptance.yaml"
-    sweep acceptance "$work/acceptance.yaml" --rollouts 10240 --chunk 5120
+    sweep acceptance "$work/acceptance.yaml" --rollouts 10240
     if [ "${LANDING:-1}" != 0 ]; then sweep landing sweeps/landing.yaml; fi ;;
   tissue)
     printf 'base: configs/default.yaml\nvariants:\n  lateral: {}\n  axial: {scenario.neck_tissue: axial}\nseed: %s\n' \
       "$seed" > "$work/tissue.yaml"
-    sweep tissue "$work/tissue.yaml" --rollouts 10240 --chunk 5120 ;;
+    sweep tissue "$work/tissue.yaml" --rollouts 10240 ;;
   default)
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
-    sweep default "$work/default.yaml" --rollouts 10240 --chunk 5120 ;;
+    sweep default "$work/default.yaml" --rollouts 10240 ;;
   study)
-    sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" --chunk 4096 ;;
+    sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" ;;
   *) echo "unknown part $part" >&2; exit 2 ;;
 esac

@@ -10,6 +10,7 @@
 #   bash scripts/gpu_contest.sh                            # tune_gpu at 3 replicates, tune_quality, tune_comfort
 #   bash scripts/gpu_perf.sh                               # the bench, the sweep kind included
 #   bash scripts/gpu_warp.sh                               # MuJoCo Warp against the JAX physics (its wheel in parts)
+#   bash scripts/gpu_speed.sh e2e | graphs | folded        # a sweep's end-to-end speed, command buffers, the fold
 # and the older parts of this script:
 #   bash scripts/gpu_session.sh safety   # the default mix ×10,240, then every study variant ×1,024
 #   bash scripts/gpu_session.sh tune     # sweeps/tune.yaml end to end (scripts/gpu_tune.sh tune)

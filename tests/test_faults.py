@@ -87,7 +87,9 @@ def test_the_ft_driver_freezes_or_zeroes_a_dropout_saturates_and_adds_drift_and_
 def test_a_lost_command_holds_the_last_torque_and_twenty_in_a_row_stop_the_robot():
     """Franka's interface holds the last torque it received; the next command that arrives is rate-checked
     against the last that did; the 20th lost command in a row is a stop (communication_constraints_violation)."""
-    from hicjax.cycle.rollout import _stops
+    from hicjax.cycle.rollout import _stop_causes
+
+    _stops = lambda rate, sent: bool(_stop_causes(rate, sent, jnp.zeros(7), jnp.zeros(()))[1])  # lost commands
 
     rp = robot.RobotParams(rate_limit=jnp.asarray(1.0), tau_rate_max=jnp.asarray(999.999),
                            dq_max=jnp.full(7, 2.0), reflex_tau=jnp.full(7, 20.0), reflex_force=jnp.asarray(20.0))
@@ -105,7 +107,7 @@ def test_a_lost_command_holds_the_last_torque_and_twenty_in_a_row_stop_the_robot
     for n in range(1, 21):
         new, sent = step(state, raw + 0.01 * n, jnp.asarray(True))
         np.testing.assert_array_equal(sent.tau, state.tau)
-        assert int(sent.misses) == n and bool(_stops(sent.raw_rate, sent)) == (n >= 20)
+        assert int(sent.misses) == n and _stops(sent.raw_rate, sent) == (n >= 20)
         np.testing.assert_array_equal(new.tau_d_raw, state.tau_d_raw)
         state = new
     new, sent = step(state, raw, jnp.asarray(False))

@@ -169,6 +169,7 @@ class Trajectory(NamedTuple):
     ft_step_peak: Peak  # (T,) max one-cycle change of the true ᴱf_z [N]
     neck_over_cycles: Count  # (T, 4) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
     reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
+    floor_over_cycles: Count  # (T,) cycles an ideal force-controlled arm would be over the limit: target + f_patient
     fault_cycles: Count  # (T, 6) cycles with each fault on (FAULT_FLAGS order)
     misses_peak: Peak  # (T,) int32 the longest run of lost torque commands so far in the window
 
@@ -292,6 +293,7 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         contact_cycles=count(y.f_neck > sensing.CONTACT_N), dropout_cycles=count(y.dropout),
         neck_step_peak=y.f_neck_step, ft_step_peak=y.f_z_step,
         reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)),
+        floor_over_cycles=count((sp.per_mode.f_scan + hum.f_patient > ctx.rs.force_limit) & scan),
         fault_cycles=count(jnp.stack([getattr(sig.fault, n) for n in FAULT_FLAGS])), misses_peak=sig.sent.misses)
 
 

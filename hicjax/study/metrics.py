@@ -46,6 +46,10 @@ METRICS = {  # name: (unit, definition)
                                "explains it)") for c in FORCE_CAUSES},
     "time_reading_only_over": ("s", "time with the F/T reading above the limit while the neck's contact force is not "
                                     "(a push on the probe the sensor reads, not a force on the patient)"),
+    "time_floor_over": ("s", "time an ideal force-controlled arm would have had the neck over the limit while scanning: "
+                              "the target force pressed as a constant source plus the patient's share "
+                              "(rollout.neck_force_causes' compliant counterfactual), what no controller that keeps "
+                              "pressing the target could prevent"),
     "scan_progress": ("1", "task progress t_p / T at the end of the rollout"),
     "scan_complete": ("bool", "the scan reached its end, t_p = T"),
     "time_to_complete": ("s", "time of the first cycle at which t_p reached T; NaN when the scan did not complete"),
@@ -268,7 +272,7 @@ def batch_metrics(traj: Trajectory, cfg: Config, dt: float) -> list[dict]:
         "contact_time": _sum(tr.contact_cycles) * dt, "contact_dropouts": _sum(tr.dropout_cycles),
         "neck_force_step_peak": np.max(tr.neck_step_peak, axis=1), "ft_step_peak": np.max(tr.ft_step_peak, axis=1),
         **{f"neck_over_{c}": neck_over[:, j] for j, c in enumerate(FORCE_CAUSES)},
-        "time_reading_only_over": _sum(tr.reading_over_cycles) * dt,
+        "time_reading_only_over": _sum(tr.reading_over_cycles) * dt, "time_floor_over": _sum(tr.floor_over_cycles) * dt,
         "scan_progress": tr.t_p[:, -1] / cfg.scenario.scan_T, "scan_complete": np.isfinite(complete_t),
         "time_to_complete": complete_t, "transitions": _sum(tr.transitions),
         "link_force_peak": np.max(tr.link_force_peak, axis=1),
