@@ -10,7 +10,8 @@
   controller's own: {{count docs/runs/2026-12-24-cpu/patients/rollouts.csv variant=default neck_over_controller>0}},
   {{count docs/runs/2026-12-24-cpu/patients/rollouts.csv variant=healthy neck_over_controller>0}} and
   {{count docs/runs/2026-12-24-cpu/patients/rollouts.csv variant=stiff_neck neck_over_controller>0}}; the
-  ideal-force floor (the target pressed as a constant source plus the patient's share over the limit):
+  ideal-force floor (the target pressed along the probe axis plus the patient's share along the contact's normal,
+  the magnitude of their sum over the limit while scanning):
   {{count docs/runs/2026-12-24-cpu/patients/rollouts.csv variant=default time_floor_over>0}},
   {{count docs/runs/2026-12-24-cpu/patients/rollouts.csv variant=healthy time_floor_over>0}} and
   {{count docs/runs/2026-12-24-cpu/patients/rollouts.csv variant=stiff_neck time_floor_over>0}}.

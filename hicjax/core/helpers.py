@@ -126,7 +126,8 @@ def parse_cell(v: str):
     """A CSV cell back to its value: JSON (numbers, lists, true/false), Python's True/False and nan."""
     if v in ("True", "False"):
         return v == "True"
-    if v[1:].isdigit() if v[:1] == "-" else v.isdigit():  # the common cells first: json.loads is 5× slower
+    digits = v[1:] if v[:1] == "-" else v
+    if digits.isascii() and digits.isdigit() and (digits == "0" or digits[0] != "0"):  # json.loads is 5× slower
         return int(v)
     if v[:1] in "-.0123456789nN" and v[:1]:
         try:

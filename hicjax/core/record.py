@@ -8,7 +8,7 @@ and returns the final carry and one record per window, shapes (T, ...) with T = 
 The buffers of the whole record live in the scan's carry and each cycle writes its window's row: nested
 scans (an inner one per window) ran ~30× slower per cycle on the CPU backend (docs/performance.md), and unrolling the
 inner one compiled for minutes.  ``fold=True`` keeps no buffers: the whole rollout is one window (T = 1), the
-accumulators alone ride in the carry (a few hundred bytes per rollout, what sweeps and tuning need), and float
+accumulators alone ride in the carry (a few hundred bytes per rollout, what a sweep needs), and float
 sums are compensated (Kahan) so that 10⁴–10⁵ cycles of float32 sum as accurately as the windowed record's sums.
 """
 

@@ -258,8 +258,8 @@ class ScenarioCfg:
                                   doc="whose necks the tissue's stiffness is drawn from (randomize_model): 'healthy', "
                                       "'stiff_neck' (fibrotic, after radiotherapy) or 'mixed' (healthy, and fibrotic "
                                       "in neck_fibrotic_fraction of rollouts); sim/scenario.py gives the sources")
-    neck_healthy_sd: float = _field(0.305, positive=True, doc="healthy necks: the stiffness's standard deviation "
-                                                              "× nominal (a normal about the nominal 1)")
+    neck_healthy_sd: float = _field(0.305, positive=True, doc="healthy necks: the standard deviation × nominal of the "
+                                                              "normal about the nominal 1, before its truncation")
     neck_healthy_range: list = _field([0.4, 1.6], positive=True, doc="healthy necks: that normal's truncation × nominal")
     neck_fibrotic_range: list = _field([3.6, 8.4], positive=True, doc="fibrotic necks: uniform × nominal")
     neck_fibrotic_fraction: float = _field(0.1, unit_interval=True, doc="mixed: the share of fibrotic necks")

@@ -169,7 +169,8 @@ class Trajectory(NamedTuple):
     ft_step_peak: Peak  # (T,) max one-cycle change of the true ᴱf_z [N]
     neck_over_cycles: Count  # (T, 4) cycles with it above the force limit, by cause (metrics.FORCE_CAUSES)
     reading_over_cycles: Count  # (T,) cycles with the F/T reading above the limit while the neck's force is not
-    floor_over_cycles: Count  # (T,) cycles an ideal force-controlled arm would be over the limit: target + f_patient
+    floor_over_cycles: Count  # (T,) scanning cycles an ideal force-controlled arm would be over the limit:
+    #                             ‖target z_E + f_patient n_neck‖, the target along the probe, the patient's share along the normal
     fault_cycles: Count  # (T, 6) cycles with each fault on (FAULT_FLAGS order)
     misses_peak: Peak  # (T,) int32 the longest run of lost torque commands so far in the window
 
@@ -293,7 +294,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         contact_cycles=count(y.f_neck > sensing.CONTACT_N), dropout_cycles=count(y.dropout),
         neck_step_peak=y.f_neck_step, ft_step_peak=y.f_z_step,
         reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)),
-        floor_over_cycles=count((sp.per_mode.f_scan + hum.f_patient > ctx.rs.force_limit) & scan),
+        floor_over_cycles=count((linalg.safe_norm(sp.per_mode.f_scan * kin.R[:, 2] + hum.f_patient * hum.n_neck)
+                                 > ctx.rs.force_limit) & scan),
         fault_cycles=count(jnp.stack([getattr(sig.fault, n) for n in FAULT_FLAGS])), misses_peak=sig.sent.misses)
 
 

@@ -100,7 +100,8 @@ def neck_stiffness(key: jax.Array, sc) -> jax.Array:
     The nominal tissue (1000 N/m: 10 mm at 10 N) stands for the mean healthy neck, whose Young's modulus by in-vivo
     ultrasound indentation is 12.8 ± 3.9 kPa (Zheng, Leung & Mak 2000, normal neck tissue); after radiotherapy the
     same study measured 46–108 kPa.  With the stiffness proportional to E at a fixed probe and depth: healthy, a
-    normal of mean 1 and sd 3.9 / 12.8 = 0.305 truncated to neck_healthy_range (±2 sd by default); fibrotic,
+    normal of mean 1 and sd 3.9 / 12.8 = 0.305 truncated to neck_healthy_range (±2 sd by default, which leaves an
+    sd of 0.266); fibrotic,
     U(46 / 12.8, 108 / 12.8) = U(3.6, 8.4) (neck_fibrotic_range); mixed, fibrotic with probability
     neck_fibrotic_fraction.  Both tissue springs (axial and lateral) take the same scale: the study gives one modulus
     per neck, not one per direction.  The muscle's stiffening as it contracts in a head turn (the

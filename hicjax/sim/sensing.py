@@ -249,7 +249,8 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     f_neck, f_neck_axial = neck_force(scene, d.qfrc_constraint, ctx.patient_R, kin.R[:, 2])
     gap, dropout = contact_gap(state.neck_gap, f_neck)
     y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=f_neck, f_neck_axial=f_neck_axial, dropout=dropout,
-               f_neck_step=jnp.abs(f_neck - state.f_neck), f_z_step=jnp.abs(w_E[2] - state.f_z_true), tau_e=tau_e,
+               f_neck_step=jnp.where(sig.k > 0, jnp.abs(f_neck - state.f_neck), 0.0),
+               f_z_step=jnp.where(sig.k > 0, jnp.abs(w_E[2] - state.f_z_true), 0.0), tau_e=tau_e,
                tau_e_true=tau_e_true, d_h=d_h, d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
     return state._replace(ft_held=w_meas, f_neck=f_neck, f_z_true=w_E[2], neck_gap=gap, ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
 

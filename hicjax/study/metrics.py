@@ -47,9 +47,10 @@ METRICS = {  # name: (unit, definition)
     "time_reading_only_over": ("s", "time with the F/T reading above the limit while the neck's contact force is not "
                                     "(a push on the probe the sensor reads, not a force on the patient)"),
     "time_floor_over": ("s", "time an ideal force-controlled arm would have had the neck over the limit while scanning: "
-                              "the target force pressed as a constant source plus the patient's share "
-                              "(rollout.neck_force_causes' compliant counterfactual), what no controller that keeps "
-                              "pressing the target could prevent"),
+                              "the target force pressed along the probe axis as a constant source plus the patient's "
+                              "share along the contact's normal (rollout.neck_force_causes' compliant "
+                              "counterfactual), the magnitude of their sum; what no controller that keeps pressing "
+                              "the target could prevent"),
     "scan_progress": ("1", "task progress t_p / T at the end of the rollout"),
     "scan_complete": ("bool", "the scan reached its end, t_p = T"),
     "time_to_complete": ("s", "time of the first cycle at which t_p reached T; NaN when the scan did not complete"),
@@ -86,8 +87,9 @@ METRICS = {  # name: (unit, definition)
                             "robot's own estimate τ̂_e (cartesian_reflex / joint_reflex)"),
     "would_stop_cycles": ("1", "cycles in which some stop cause held"),
     "would_stop_time": ("s", "the time of the first such cycle (NaN when none)"),
-    "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in the rollout (NaN without a stop; for a "
-                              "stop from lost commands alone it names no cause)"),
+    "would_stop_joint": ("1", "the joint (1–7) with the largest raw rate in the rollout when the raw command's rate "
+                              "stopped it (stop_rate); NaN otherwise (no stop, or one from lost commands or the "
+                              "reflex alone)"),
     "command_lost_run": ("1", "the longest run of consecutive lost torque commands (faults.cmd_*; 0 without)"),
     **{f"fault_{n}_time": ("s", f"time with the fault {n} on (sim/faults.py; 0 without faults)") for n in FAULT_FLAGS},
     "dq_ratio_peak": ("1", "largest |q̇_j| / robot.dq_max_j (> 1: a joint-velocity limit excursion)"),
@@ -223,7 +225,7 @@ def _robot_events(tr: Trajectory, dt: float) -> dict:
     return {
         "raw_rate_peak": np.max(raw, axis=1), "would_stop": stopped,
         "would_stop_cycles": _sum(tr.would_stop_cycles), "would_stop_time": stop_t,
-        "would_stop_joint": np.where(stopped, np.argmax(raw, axis=1) + 1.0, np.nan),
+        "would_stop_joint": np.where(_sum(tr.stop_cause_cycles)[:, 0] > 0, np.argmax(raw, axis=1) + 1.0, np.nan),
         "dq_ratio_peak": np.max(tr.dq_ratio_peak, axis=1), "dq_over_time": _sum(tr.dq_over_cycles) * dt,
         "q_excursion": np.max(tr.q_excursion_peak, axis=1),
         "reflex_tau_ratio_peak": np.max(tr.reflex_tau_peak, axis=1),

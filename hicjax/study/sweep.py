@@ -134,7 +134,7 @@ class _Simulated(NamedTuple):
     part: list
     batch: scenario.Batch  # the items' inputs (host arrays)
     traj: Trajectory  # (len(part), 1, ...) host arrays
-    device_s: float  # dispatch to ready, its compile excluded
+    device_s: float  # dispatch to ready (the inputs' padding and transfer included), its compile excluded
     copy_s: float  # device to host
     compile_s: float  # the batched program's compile, when this chunk paid it
 
@@ -219,8 +219,9 @@ class _Chunks:
 def _run_group(sw: Sweep, plan, items: list, inputs: _Inputs, strategy: str, chunks: _Chunks, progress, log
                ) -> None:
     """The items of one static group, chunk by chunk.  Vmapped, chunk k + 1 runs on the device thread while the
-    main thread computes chunk k's metrics and writes its file; files keep their order.  An interrupt keeps
-    every chunk that finished simulating (the one in flight is lost)."""
+    main thread computes chunk k's metrics and writes its file; files keep their order.  An interrupt keeps every
+    chunk whose results the main thread had received (the one in flight on the device is lost and recomputed on
+    resuming; in a process that goes on, its thread runs to its end)."""
     chunk = _group_chunk(plan, sw.chunk, len(items), strategy)
     parts = [items[c0:c0 + chunk] for c0 in range(0, len(items), chunk)]
     base = chunks.computed
@@ -239,8 +240,8 @@ def _run_group(sw: Sweep, plan, items: list, inputs: _Inputs, strategy: str, chu
                 log(f"compiled the batched rollout in {done.compile_s:.1f} s (not in the rates below)")
             if stacked is not None:
                 pending = _DeviceThread(_simulate, plan, parts[k + 1], stacked, strategy, chunk, None)
-            chunks.finish(done, plan)
-            done = None
+            current, done = done, None  # written below once (atomically), never again by the finally
+            chunks.finish(current, plan)
             if progress:
                 progress(base + sum(len(p) for p in parts[:k + 1]))
     finally:

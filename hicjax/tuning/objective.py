@@ -41,7 +41,8 @@ TERMS = tuple(TERM_DOCS)
 DEFAULT_WEIGHTS = {"force_err": 1.0, "over_force": 10.0, "would_stop": 10.0, "joint_limit": 10.0, "rate_margin": 0.1,
                    "link_force": 1.0, "guiding_effort": 1.0, "null_leakage": 1.0, "incomplete": 1.0,
                    "reading_over": 0.0}
-EVENTS = ("ev_force", "ev_stop", "ev_joint", "ev_nonfinite")  # per rollout: a hard limit crossed (0/1)
+EVENTS = ("ev_force", "ev_stop", "ev_joint", "ev_nonfinite")  # per rollout: a hard limit crossed (0/1); ev_stop:
+#                                                               any stop cause, the collision reflex included (since 2026-12-24)
 
 
 def _soft_max(x, beta):
