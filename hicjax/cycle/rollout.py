@@ -116,7 +116,6 @@ class Trajectory(NamedTuple):
     would_stop_cycles: Count  # (T,) cycles at which a real Panda would stop, for any of STOP_CAUSES
     q_excursion_peak: Peak  # (T,) largest excursion of a joint beyond its range [rad]
     tau_n_peak: Peak  # (T,) max ‖τ̂_e − J1ᵀ F_1e‖, the null-space torque a_n sees [N m]
-    f_ext_peak: Peak  # (T,) max ‖F̂‖ of the external force estimated at the TCP from τ̂_e [N]
     nonfinite: Peak  # (T,) bool: NaN/inf in the state
     limit: Peak  # (T,) bool: a joint beyond its range by > 0.01 rad
     qpos: Last  # (T, nq) simulator positions (arm, neck tissue) before the window's last step
@@ -149,6 +148,7 @@ class Trajectory(NamedTuple):
     reflex_tau_peak: Peak  # (T,) max_j |τ̂_e,j| / robot.reflex_tau_j
     reflex_tau_cycles: Count  # (T,) cycles with that ratio above 1
     reflex_force_cycles: Count  # (T,) cycles with some |F̂_i| above robot.reflex_force
+    f_ext_peak: Peak  # (T,) max ‖F̂‖ of the external force estimated at the TCP from τ̂_e [N]
     f_ext_axis_peak: Peak  # (T,) max_i |F̂_i| of F̂'s base-frame components (what the Cartesian reflex checks) [N]
     nonfinite_t: Least  # (T,) the time of the cycles with a NaN/inf state [s]
     limit_t: Least  # (T,) the time of the cycles with a joint beyond its range by > 0.01 rad [s]
@@ -241,7 +241,6 @@ def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory
         raw_rate_peak=raw_rate,
         would_stop_cycles=linalg.fold(jnp.logical_or, masked["stop_cause_cycles"] > 0).astype(jnp.int32),
         q_excursion_peak=linalg.fold(jnp.maximum, excursion), tau_n_peak=linalg.safe_norm(y.tau_e - linalg.mm(kin.J1.T, y.F_1e)),
-        f_ext_peak=linalg.safe_norm(_external_force(kin.J1, y.tau_e)),
         nonfinite=~linalg.fold(jnp.logical_and, jnp.isfinite(jnp.concatenate([c.d.qpos, c.d.qvel]))),
         limit=linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01)), qpos=sig.d.qpos,
         mocap_pos=sig.mocap_pos, **masked)
@@ -261,7 +260,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
     dq_ratio = linalg.fold(jnp.maximum, jnp.abs(sig.qd) / rp.dq_max)
     reflex_tau = jnp.abs(y.tau_e) / rp.reflex_tau  # (7,)
     reflex = linalg.fold(jnp.maximum, reflex_tau)
-    F_axis = linalg.fold(jnp.maximum, jnp.abs(_external_force(kin.J1, y.tau_e)))
+    F_ext = _external_force(kin.J1, y.tau_e)  # (3,) once per cycle: its magnitude and its largest component
+    F_axis = linalg.fold(jnp.maximum, jnp.abs(F_ext))
     causes = _stop_causes(raw_rate, sig.sent, reflex_tau, F_axis / rp.reflex_force)
     stop = linalg.fold(jnp.logical_or, causes)
     bad_q = linalg.fold(jnp.logical_or, (q < ctx.q_lo - 0.01) | (q > ctx.q_hi + 0.01))
@@ -281,7 +281,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         contact_f_peak=where(contacting, hum.f_link, -inf), contact_x2_peak=where(contacting, sig.info.x2_err, -inf),
         contact_x2_least=where(contacting, sig.info.x2_err, inf), guide_f=where(mode == modes.GUIDING, hum.f_grasp, 0.0),
         complete_t=where(c.mode.t_p >= sig.sc.path.T - 0.5 * ctx.dt, t, inf),
-        stop_t=where(stop, t, inf), stop_cause_cycles=count(causes), f_ext_axis_peak=F_axis,
+        stop_t=where(stop, t, inf), stop_cause_cycles=count(causes), f_ext_peak=linalg.safe_norm(F_ext),
+        f_ext_axis_peak=F_axis,
         rate_over_cycles=count((sig.k > 0) & (sig.sent.jump / ctx.dt > robot.TAU_RATE_STOP)),
         dq_ratio_peak=dq_ratio, dq_over_cycles=count(dq_ratio > 1.0), reflex_tau_peak=reflex,
         reflex_tau_cycles=count(reflex > 1.0), reflex_force_cycles=count(F_axis > rp.reflex_force),

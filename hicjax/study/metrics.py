@@ -221,17 +221,18 @@ def _robot_events(tr: Trajectory, dt: float) -> dict:
     raw = np.max(np.asarray(tr.raw_rate_peak), axis=1)  # (B, 7)
     stop_t = _least(tr.stop_t)
     stopped = np.isfinite(stop_t)
+    causes = _sum(tr.stop_cause_cycles) > 0  # (B, 3) in STOP_CAUSES order
     fault = _sum(tr.fault_cycles)  # (B, 6)
     return {
         "raw_rate_peak": np.max(raw, axis=1), "would_stop": stopped,
         "would_stop_cycles": _sum(tr.would_stop_cycles), "would_stop_time": stop_t,
-        "would_stop_joint": np.where(_sum(tr.stop_cause_cycles)[:, 0] > 0, np.argmax(raw, axis=1) + 1.0, np.nan),
+        "would_stop_joint": np.where(causes[:, 0], np.argmax(raw, axis=1) + 1.0, np.nan),
         "dq_ratio_peak": np.max(tr.dq_ratio_peak, axis=1), "dq_over_time": _sum(tr.dq_over_cycles) * dt,
         "q_excursion": np.max(tr.q_excursion_peak, axis=1),
         "reflex_tau_ratio_peak": np.max(tr.reflex_tau_peak, axis=1),
         "reflex_tau_time": _sum(tr.reflex_tau_cycles) * dt,
         "reflex_force_peak": np.max(tr.f_ext_axis_peak, axis=1), "reflex_force_norm_peak": np.max(tr.f_ext_peak, axis=1),
-        **{f"stop_{c}": _sum(tr.stop_cause_cycles)[:, j] > 0 for j, c in enumerate(STOP_CAUSES)},
+        **{f"stop_{c}": causes[:, j] for j, c in enumerate(STOP_CAUSES)},
         "reflex_force_time": _sum(tr.reflex_force_cycles) * dt,
         "command_lost_run": np.max(tr.misses_peak, axis=1),
         **{f"fault_{n}_time": fault[:, j] * dt for j, n in enumerate(FAULT_FLAGS)},
