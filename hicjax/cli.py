@@ -10,7 +10,7 @@ import json
 import os
 import sys
 
-from hicjax.core.helpers import check_output_path, nonnegative_int, positive_float, positive_int
+from hicjax.core.helpers import atomic_write, check_output_path, nonnegative_int, positive_float, positive_int
 
 
 def _cmd_scene(args: argparse.Namespace) -> int:
@@ -142,6 +142,33 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     print(f"tuning directory: {out} ({'best.yaml: a config for hicjax run / sweep; ' if shipped(best) else ''}"
           f"evaluation.md)")
     return 0 if res["status"] == "done" else 1
+
+
+def _cmd_contest(args: argparse.Namespace) -> int:
+    from hicjax.core import config
+    from hicjax.tuning import contest
+
+    overrides = config.parse_overrides(args.overrides)
+    problems = [contest.Contest(path, overrides) for path in args.specs]  # every spec checked before any compile
+    if args.out:
+        check_output_path(args.out, "--out")
+    root = args.out or os.path.join("runs", "contest")
+    results = []
+    try:
+        for c in problems:
+            print(f"contest {c.name}: {c.n_seeds} seeds × {c.methods}, B = {c.budget:,.0f} env-steps "
+                  f"(gradient steps {c.grad_steps}, candidates {c.candidates})")
+            results.append(contest.run(c, os.path.join(root, c.name), strategy=args.strategy, gate_only=args.gate_only,
+                                       force=args.force))
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: rerun the same command to resume from the last round saved under {root}",
+              file=sys.stderr)
+        return 130
+    rows, text = contest.summarize(results)
+    atomic_write(os.path.join(root, "contests.md"), text)
+    atomic_write(os.path.join(root, "contests.json"), json.dumps(rows, indent=1))
+    print(text + f"contest directory: {root} (per problem: gate.md, contest.md, curves.png; contests.md)")
+    return 0
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
@@ -315,6 +342,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--replicate", type=nonnegative_int, default=0, metavar="K", help="replicate K of the contest: "
                    "other training and validation streams, the same held-out scenarios (runs/tune-NAME-rK)")
     p.set_defaults(func=_cmd_tune)
+    p = sub.add_parser("contest", help="gradient tuning against black-box search over seeds at fair budgets, from "
+                                       "gated starts (tuning specs with a contest section); resumes")
+    p.add_argument("specs", nargs="+", metavar="SPEC", help="tuning specs with a contest section, e.g. "
+                   "sweeps/tune_mistuned.yaml sweeps/tune_stiff_neck.yaml")
+    p.add_argument("--overrides", nargs="*", default=[], metavar="KEY=VALUE", help="overrides of every spec's base "
+                   "config")
+    p.add_argument("--out", default=None, help="contest directory (default: runs/contest; one folder per problem)")
+    p.add_argument("--force", action="store_true", help="replace another contest's results in a problem's folder")
+    p.add_argument("--gate-only", action="store_true", help="run the gates alone (the null control)")
+    p.add_argument("--strategy", choices=("auto", "vmap", "loop"), default=None,
+                   help="batch execution (default: the base config's run.strategy)")
+    p.set_defaults(func=_cmd_contest)
     p = sub.add_parser("gradcheck", help="pathwise gradient of a tuning spec against finite differences, per batch size")
     p.add_argument("spec", help="a tuning spec, e.g. sweeps/tune.yaml")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="overrides of the spec's base config")

@@ -4,7 +4,8 @@
 #                                     #   memory) from an empty compilation cache, then again warm; then the bench's
 #                                     #   closed, sweep (folded record) and record (windowed) kinds at that batch
 #   bash scripts/gpu_speed.sh graphs  # XLA's command buffers with WHILE and CONDITIONAL against the default flags:
-#                                     #   the closed loop at $BATCHES (default 1,024 and 30,720), 1,000 steps
+#                                     #   $KINDS (default closed) at $BATCHES (default 1,024), $STEPS steps (1,000);
+#                                     #   the gradient rows at the same batches (each program compiles in 60-100 s)
 #   bash scripts/gpu_speed.sh folded  # the bench's sweep kind (folded record) against record (windowed), 30,720
 # Writes to $OUT: e2e-{cold,warm}.{json,log,wall}, e2e-bench.json; graphs-{cmdbuf,default}.json and .log;
 # folded-bench.json.
@@ -29,8 +30,9 @@ case "$part" in
     buffers="--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL"
     for name in cmdbuf default; do
       flags=""; [ "$name" = cmdbuf ] && flags="$buffers"
-      XLA_FLAGS="$flags" timeout 200 python3 -m hicjax.bench --batch ${BATCHES:-1024 30720} --steps 1000 --repeat 1 \
-        --kind closed --json "$OUT/graphs-$name.json" > "$OUT/graphs-$name.log" 2>&1
+      XLA_FLAGS="$flags" timeout ${GRAPH_S:-270} python3 -m hicjax.bench --batch ${BATCHES:-1024} \
+        --grad-batch ${BATCHES:-1024} --steps ${STEPS:-1000} --repeat 1 --kind ${KINDS:-closed} \
+        --json "$OUT/graphs-$name.json" > "$OUT/graphs-$name.log" 2>&1
       echo "$name (XLA_FLAGS=$flags):"; grep -v "^Module" "$OUT/graphs-$name.log" | tail -4
     done ;;
   folded)

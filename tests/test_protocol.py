@@ -3,7 +3,8 @@ rollouts: every search method including CMA-ES with the gradient steps injected,
 budget, then the held-out paired evaluation of every method's shipped candidate.  The gradient is the
 zeroth-order estimate here (one compiled program: a forward-mode one would double the module's compile time); the
 α-blend's own code path runs on a constructed objective in tests/test_tune.py and the pathwise engines against
-finite differences in tests/test_gradients.py."""
+finite differences in tests/test_gradients.py.  Then the contest (hicjax contest) on the same problem from a
+mistuned start, end to end: its value program is this module's, its forward-mode one the only other compile."""
 
 import csv
 import json
@@ -13,7 +14,9 @@ import numpy as np
 import pytest
 
 from hicjax.core.config import EVENTS
-from hicjax.tuning import search, tune, tunespec
+import yaml
+
+from hicjax.tuning import contest, search, tune, tunespec
 
 # 1 s rollouts that scan from ≈ 0.3 s: recovery as one min-jerk of 0.3 s (its landing descent alone takes ≥ 0.9 s)
 TINY = {"overrides": {"scenario.duration": 1.0, "scenario.known_at": [0.02, 0.02], "scenario.randomize_model": False,
@@ -68,3 +71,35 @@ def test_the_protocol_end_to_end_with_the_remedies(protocol):
                                                                  abs=1e-9)
     assert f"− {rows[1]['candidate']}, paired" in open(os.path.join(out, "evaluation.md")).read()
     assert os.path.getsize(os.path.join(out, "evaluation.png")) > 0
+
+
+# the same problem from a stiffness 2.2 × the default (far too stiff for 11 N), 2 seeds, 1 scenario per evaluation;
+# B = 12 rollouts: random 12 candidates, CMA-ES 2 generations of λ = 6 (d = 2), the gradient 2 steps of 3 rollouts
+CONTEST = {**TINY, "params": {**TINY["params"], "controller.K1g[2]": {"bounds": [0.4, 2.5], "init": 2.2}},
+           "eval": {"rollouts": 2, "seed": 1000},
+           "contest": {"budget": 12 * 1000, "seeds": 2, "methods": ["pathwise", "random", "cmaes"],
+                       "gate": {"draws": 3, "rollouts": 2, "ratio": 1.0}, "curve": {"rollouts": 1},
+                       "target": {"rollouts": 1}}}
+
+
+def test_the_contest_end_to_end_on_the_simulator(tmp_path, protocol):
+    """Gate, every method × 2 seeds batched, budgets, the three sets, the tables and the figure, with real
+    rollouts; the compiled value program is the protocol's (same objective: tunespec.loss_digest)."""
+    path = tmp_path / "contest.yaml"
+    path.write_text(yaml.safe_dump(CONTEST))
+    c = contest.Contest(str(path))
+    assert c.tu.loss_digest() == protocol[0].loss_digest()
+    assert c.grad_steps == {"pathwise": 2} and c.candidates == {"random": 12, "cmaes": 12}
+    r = contest.run(c, str(tmp_path / "c"), strategy="loop", log=lambda *_: None)
+    gate, res = r["gate"], r["result"]
+    assert gate["passed"] and len(gate["rows"]) == 3, "from 2.2 × the stiffness some draw must gain"
+    assert res is not None
+    for m, spent in res["env_steps"].items():
+        assert 0 < max(spent) <= res["budgets"][m], m
+    assert [len(s) for s in res["curves"]["pathwise"]] == [2, 2], "B/4 and B/2"
+    assert [len(s) for s in res["curves"]["cmaes"]] == [4, 4], "B/4 … B"
+    assert all(np.isfinite(p["objective"]) for s in res["curves"].values() for seed in s for p in seed)
+    assert len(res["comparisons"]) == 1 and res["comparisons"][0]["n"] == 2
+    for name in ("gate.md", "contest.md", "curves.png", "contest.json", "state.json"):
+        assert os.path.getsize(tmp_path / "c" / name) > 0
+    assert "pathwise − " in (tmp_path / "c" / "contest.md").read_text()

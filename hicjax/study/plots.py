@@ -173,6 +173,28 @@ def tuning_figure(curves: dict, evaluation: list[dict], path: str) -> None:
     plt.close(fig)
 
 
+def contest_figure(result: dict, path: str) -> None:
+    """The contest's learning curves (contest.answer's result): each method-seed's incumbent on the curve set
+    against its training env-steps, the start point at 0, one colour per method, and T (the target, measured on
+    the target set) dashed."""
+    fig, a = plt.subplots(figsize=(6, 3.4))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (m, seeds) in enumerate(result["curves"].items()):
+        for k, c in enumerate(seeds):
+            a.plot([0] + [r["env_steps"] for r in c], [result["start_curve"]] + [r["objective"] for r in c],
+                   marker=".", lw=1, color=colours[i % len(colours)], alpha=0.8, label=m if k == 0 else None)
+    a.axhline(result["target_T"], color="k", ls="--", lw=0.7, label="T (target set)")
+    a.axvline(result["budget"] * result["gradient_share"], color="0.6", lw=0.5)
+    a.set_xlabel("training env-steps per seed", fontsize=8)
+    a.set_ylabel("objective on the curve set", fontsize=8)
+    a.set_title(f"{result['problem']}: every seed of every method", fontsize=8)
+    a.legend(fontsize=6)
+    a.tick_params(labelsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def diagnosis_figure(table: list[dict], tangents: dict, keys: list[str], path: str) -> None:
     """Left: cos(pathwise, FD) per interaction type and objective term (``diagnose.summary``); right: the TCP
     tangent's norm ‖∂p_t/∂θ‖ over the horizon per interaction (the largest over the parameters), log scale."""

@@ -223,10 +223,53 @@ def zeroth_keys(tu: Tune) -> list[str]:
                                                                                 and p.switch_only)]
 
 
+def concat_batches(bs: list) -> Batch:
+    """One batch of the rollouts of every batch of ``bs``, in order (axis 0 concatenated)."""
+    return bs[0] if len(bs) == 1 else jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *bs)
+
+
+def _group_rows(zs: list, ns: list):
+    """The parameter sets zs, set g repeated ns[g] times, as one (Σ ns,) row per rollout (``over_batch``)."""
+    return jax.tree_util.tree_map(lambda *v: jnp.concatenate(v), *[_rows(z, n) for z, n in zip(zs, ns)])
+
+
+def over_pairs(fn, zs: list, bs: list, strategy: str, rows: int = 0) -> list:
+    """fn over every rollout of batch bs[i] at parameters zs[i], for every i, in as few calls as possible: the
+    pairs' rollouts, each with its own parameters, concatenated and cut into calls of ``rows`` rollouts on vmap
+    (the last padded by repeating its last rollout, so one shape compiles; 0: all in one call).  Returns one
+    entry per pair, as over_batch gives it.  Seeds and methods of a contest, each on its own training batch,
+    score together this way."""
+    ns = [int(b.keys.shape[0]) for b in bs]
+    z, b = _group_rows(zs, ns), concat_batches(bs)
+    total = sum(ns)
+    if strategy != "vmap" or not rows or rows >= total:
+        res = over_batch(fn, z, b, strategy)
+    else:
+        parts = []
+        for i in range(0, total, rows):
+            idx = np.minimum(np.arange(i, i + rows), total - 1)  # padded by the last rollout
+            take_ = lambda x: x[idx]
+            out = over_batch(fn, jax.tree_util.tree_map(take_, z), jax.tree_util.tree_map(take_, b), strategy)
+            parts.append(jax.tree_util.tree_map(lambda x: x[:min(rows, total - i)], out))
+        res = jax.tree_util.tree_map(lambda *x: np.concatenate(x), *parts)
+    edges = np.cumsum([0] + ns)
+    return [jax.tree_util.tree_map(lambda x, a=a, e=e: x[a:e], res) for a, e in zip(edges[:-1], edges[1:])]
+
+
 def batch_estimator(tu: Tune, strategy: str, *, grad_one: Callable | None = None,
                     value_one: Callable | None = None) -> Callable:
     """(z, batch, step) -> (mean objective, {term: mean}, gradient {key: mean} or None, rollouts without a
-    finite result, rollouts simulated, {extra history column: value}) by ``tu.estimator``:
+    finite result, rollouts simulated, {extra history column: value}) by ``tu.estimator``
+    (``grouped_estimator`` with one group)."""
+    grouped = grouped_estimator(tu, strategy, grad_one=grad_one, value_one=value_one)
+    return lambda z, b, step: grouped([z], [b], step)[0]
+
+
+def grouped_estimator(tu: Tune, strategy: str, *, grad_one: Callable | None = None,
+                      value_one: Callable | None = None) -> Callable:
+    """(zs, batches, step) -> one estimate per group g (parameters zs[g] on its own batch batches[g]), each as
+    ``batch_estimator`` returns it, all groups' rollouts simulated together (one row of parameters per rollout:
+    the seeds of a contest in one call).  The estimate, by ``tu.estimator``:
 
     "pathwise": the derivative of the batch-mean objective through the rollouts (``gradient_fn``);
     "zeroth": antithetic Gaussian smoothing in z on the same scenarios (common random numbers),
@@ -250,8 +293,10 @@ def batch_estimator(tu: Tune, strategy: str, *, grad_one: Callable | None = None
         grad_one = gradient_fn(tu, strategy=strategy)[0]
     value_one = value_one or value_fn(tu)
 
-    def estimate(z, b, step):
-        n = int(b.keys.shape[0])
+    def estimate(zs, bs, step):
+        ns = [int(b.keys.shape[0]) for b in bs]
+        n = sum(ns)
+        z, b = (zs[0], bs[0]) if len(zs) == 1 else (_group_rows(zs, ns), concat_batches(bs))
         if pathwise:
             if strategy == "loop" and tu.engine == "forward" and len(pathwise) < len(names):
                 one = lambda z_, sc, var, k: grad_one(z_, sc, var, k, names=pathwise)
@@ -262,11 +307,18 @@ def batch_estimator(tu: Tune, strategy: str, *, grad_one: Callable | None = None
         else:
             (v, aux), g = over_batch(value_one, z, b, strategy), {}
         ok = _finite_rows(v, g)
-        simulated, g_zero = n, None
+        g_zero = None
         if zeroth:
             g_zero = _zeroth_samples(tu, value_one, z, b, zeroth, step, strategy)
-            simulated += 2 * tu.directions * n
             ok &= np.all(np.isfinite(g_zero), axis=1)
+        edges = np.cumsum([0] + ns)
+        return [_group_estimate(v[a:e], {k: np.asarray(x)[a:e] for k, x in aux.items()},
+                                {k: x[a:e] for k, x in g.items()}, None if g_zero is None else g_zero[a:e], ok[a:e])
+                for a, e in zip(edges[:-1], edges[1:])]
+
+    def _group_estimate(v, aux, g, g_zero, ok):
+        n = len(v)
+        simulated = n * (1 + (2 * tu.directions if zeroth else 0))
         n_bad = int(np.sum(~ok))
         if not np.any(ok):
             return float("nan"), {k: float("nan") for k in aux}, None, n_bad, simulated, {}

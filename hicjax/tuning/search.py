@@ -108,8 +108,12 @@ class _Proposals:
             import cma  # pycma, whose inject() is Hansen's (2011) injection of external solutions
 
             self.block = population(tu)
+            # its own generator (pycma's default draws from numpy's global one, which searches run side by side,
+            # as a contest's seeds are, would share in the order they ask)
+            rng = np.random.default_rng([tu.seed + 1, 23])
             self.es = cma.CMAEvolutionStrategy(_u0(tu), 0.2, {"bounds": [_U_EPS, 1 - _U_EPS], "popsize": self.block,
-                                                              "seed": tu.seed + 1, "verbose": -9})
+                                                              "seed": np.nan, "verbose": -9,
+                                                              "randn": lambda *shape: rng.standard_normal(shape)})
             self.gradient, self.generation = (gradient if method == HYBRID else None), 0
         self.points = _grid(tu, n) if method == "grid" else None
         rng = np.random.default_rng([tu.seed, METHODS.index("random"), 11])

@@ -38,9 +38,10 @@ from hicjax.tuning.tunespec import Tune
 MAX_BAD_STEPS = 3  # consecutive steps without a finite gradient before the run is declared diverged
 
 
-def _optimizer(tu: Tune):
+def optimizer(tu: Tune, steps: int | None = None):
+    """Adam at tu.lr, cosine-decayed to a tenth over ``steps`` (default tu.steps), after global-norm clipping."""
     return optax.chain(optax.clip_by_global_norm(tu.clip),
-                       optax.adam(optax.cosine_decay_schedule(tu.lr, tu.steps, alpha=0.1)))
+                       optax.adam(optax.cosine_decay_schedule(tu.lr, steps or tu.steps, alpha=0.1)))
 
 
 class _State:
@@ -98,7 +99,7 @@ def run(tu: Tune, out: str, *, log=print, strategy: str | None = None, gradient=
     ``values`` the validation's per-rollout evaluation (tests)."""
     strategy = resolve_strategy(strategy or tu.base_cfg.run.strategy)
     resumed = claim_dir(out, force=force, digest_=tu.digest(), outputs=OUTPUTS)
-    opt = _optimizer(tu)
+    opt = optimizer(tu)
     st = _State(tu, opt, os.path.join(out, "checkpoint.json"))
     if resumed and os.path.exists(st.path):
         st.resume(log)

@@ -53,7 +53,8 @@ from hicjax.cycle import plan
 from hicjax.tuning.objective import DEFAULT_WEIGHTS, TERMS
 
 SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle", "engine", "estimator", "smoothing",
-             "window", "steps", "batch", "lr", "clip", "checkpoint_every", "seed", "validation", "eval", "search")
+             "window", "steps", "batch", "lr", "clip", "checkpoint_every", "seed", "validation", "eval", "search",
+             "contest")  # contest: read by hicjax contest (hicjax.tuning.contest), not by hicjax tune
 ESTIMATORS = ("pathwise", "zeroth", "mixed", "alpha")
 GROUP_ROLLOUTS = 4096  # rollouts per compiled call when candidates are scored together on a GPU
 
@@ -321,9 +322,11 @@ class Tune:
         return digest(self.resolved)
 
     def loss_digest(self) -> str:
-        """What the objective depends on (not the optimizer's settings): tunes that differ only in steps,
-        batch, lr, ... share their compiled engines."""
-        return digest({k: self.resolved[k] for k in ("base_config", "params", "weights", "target_force", "settle")})
+        """What the objective depends on (not the optimizer's settings nor the start point): tunes that differ
+        only in steps, batch, lr, params' init ... share their compiled engines."""
+        params = [{k: v for k, v in p.items() if k != "init"} for p in self.resolved["params"]]
+        return digest({"params": params, **{k: self.resolved[k] for k in ("base_config", "weights", "target_force",
+                                                                            "settle")}})
 
     def z0(self) -> dict:
         return {p.key: plan.as_float(p.z_of(p.init)) for p in self.params}
@@ -367,12 +370,14 @@ class Tune:
 REPLICATE_STRIDE = 10_000  # replicate k draws its training and validation scenarios from seeds + k × this
 
 
-def load(path: str, overrides: dict | None = None, replicate: int = 0) -> Tune:
+def load(path: str, overrides: dict | None = None, replicate: int = 0, **changes) -> Tune:
     """The spec at ``path``; ``overrides`` (dotted config keys, e.g. from the command line) apply to the base
-    config after the spec's own.  ``replicate`` k > 0: the same problem on other training and validation streams
+    config after the spec's own; ``changes`` replace top-level spec keys (the contest's estimator per method).  ``replicate`` k > 0: the same problem on other training and validation streams
     (seed and validation.seed + k × REPLICATE_STRIDE; the search's draws follow the seed) and the same held-out
     scenarios (eval.seed as replicate 0 has it), so that replicates of one method compare on one table."""
     spec = read_yaml(path, "tuning spec", TuneError)
+    if changes and isinstance(spec, dict):
+        spec = {**spec, **changes}
     if overrides and isinstance(spec, dict):
         spec = {**spec, "overrides": {**config_mod.dotted(spec.get("overrides") or {}), **overrides}}
     if replicate and isinstance(spec, dict):
