@@ -1,24 +1,26 @@
 #!/usr/bin/env bash
-# The tuning contest on one GPU, resumable across calls and sessions: sweeps/tune_gpu.yaml at replicates 0, 1, 2
-# (other training and validation streams, the same held-out scenarios), then sweeps/tune_quality.yaml and
-# sweeps/tune_comfort.yaml at replicate 0.  Each call advances the first unfinished one (its tarball
-# runs/gpu-NAME.tgz carried back in, as scripts/gpu_tune.sh resumes it) within CALL_S seconds, and writes
-#   $OUT/NAME.tgz (the tuning directory), $OUT/NAME.log, $OUT/jax-cache.tgz, $OUT/contest.txt (what is done).
-# Carry .whl and every runs/gpu-*.tgz from earlier calls.  Afterwards, on any machine:
-#   hicjax report runs/tune_gpu runs/tune_gpu-r1 runs/tune_gpu-r2   # the replicates' table, orders they agree on
-#   python scripts/tuned_variant.py sweeps/tune_gpu.yaml runs/tune_gpu   # the pick on validation, the held-out rule
+# The tuning contest on one GPU (hicjax contest; docs/results.md, "The tuning contest"); carry .whl
+# (scripts/gpu_wheels.sh) and, to resume, runs/gpu-contest.tgz and runs/gpu-jax-cache.tgz from the last call:
+#   bash scripts/gpu_contest.sh gates     # every problem's gate at its spec's size (64 draws × 256 scenarios), the
+#                                         #   null control (sweeps/tune.yaml, from the defaults) last; one call
+#   bash scripts/gpu_contest.sh contest   # the problems' contests in turn, resumed where the last call stopped
+#                                         #   (every round is checkpointed); as many calls as it takes
+# Writes $OUT/contest.tgz (the contest directory: per problem gate.*, state.json, contest.*, curves.png;
+# contests.md), $OUT/contest.log, $OUT/jax-cache.tgz and $OUT/gpu.txt.  Then, on any machine:
+#   mkdir -p docs/runs/DATE-CARD && tar -xzf contest.tgz -C docs/runs/DATE-CARD
 set -uo pipefail
-export OUT=${OUT:-runs/gpu}
-mkdir -p "$OUT"
-for job in tune_gpu:0 tune_gpu:1 tune_gpu:2 tune_quality:0 tune_comfort:0; do
-  spec=${job%:*} rep=${job#*:}
-  name=$spec$([ "$rep" != 0 ] && echo "-r$rep")
-  if [ -f "runs/gpu-$name.tgz" ] && tar -tzf "runs/gpu-$name.tgz" | grep -q 'evaluation.json'; then
-    echo "$name: done" | tee -a "$OUT/contest.txt"; cp "runs/gpu-$name.tgz" "$OUT/$name.tgz"; continue
-  fi
-  TUNE_SPEC=sweeps/$spec.yaml TUNE_REPLICATE=$rep TUNE_LIMIT=$(( ${CALL_S:-580} - SECONDS - 40 )) \
-    bash scripts/gpu_tune.sh tune
-  echo "$name: $(tar -tzf "$OUT/$name.tgz" | grep -q evaluation.json && echo done || echo 'to resume')" \
-    | tee -a "$OUT/contest.txt"
-  break
-done
+part=${1:?usage: gpu_contest.sh gates|contest}
+source scripts/gpu_env.sh
+w=$(mktemp -d)
+[ -f runs/gpu-contest.tgz ] && tar -xzf runs/gpu-contest.tgz -C "$w"
+[ -f runs/gpu-jax-cache.tgz ] && mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar -xzf runs/gpu-jax-cache.tgz -C "$JAX_COMPILATION_CACHE_DIR"
+problems="sweeps/tune_mistuned.yaml sweeps/tune_stiff_neck.yaml sweeps/tune_press15.yaml"
+case "$part" in
+  gates) args="$problems sweeps/tune.yaml --gate-only" ;;
+  contest) args="$problems" ;;
+esac
+timeout $(( ${CALL_S:-585} - SECONDS - 25 )) python3 -m hicjax.cli contest $args --out "$w/contest" 2>&1 \
+  | grep -v "^Module\|Warning" | tee "$OUT/contest.log"
+tar -czf "$OUT/contest.tgz" -C "$w" contest
+tar -czf "$OUT/jax-cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" .
+ls -l "$OUT"

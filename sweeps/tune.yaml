@@ -34,3 +34,9 @@ seed: 0
 validation: {rollouts: 256, seed: 500, every: 2}
 eval: {rollouts: 1024, seed: 1000}
 search: {grid: ["controller.K1g[2]", controller.K2g], population: 0}
+# The contest's null control (hicjax contest sweeps/tune.yaml --gate-only): this problem starts at the hand-tuned
+# defaults, where the 2026-12-21 contest found nothing to win; its gate must fail.
+contest:
+  budget: 25600000
+  seeds: 4
+  gate: {draws: 64, rollouts: 256, seed: 3000, ratio: 5.0}

@@ -36,6 +36,7 @@ import numpy as np
 import optax
 import yaml
 
+from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, claim_dir, digest, read_yaml, suggest
 from hicjax.cycle import plan
 from hicjax.cycle.batch import resolve_strategy
@@ -49,7 +50,7 @@ GRADIENT = {"pathwise": "mixed", "alpha": "alpha"}  # gradient method → its es
 BLACK_BOX = ("random", "cmaes", search.HYBRID)
 METHODS = (*GRADIENT, *BLACK_BOX)
 CHECKPOINTS = (0.25, 0.5, 0.75, 1.0)  # the curve's budgets, as shares of B
-CONTEST_KEYS = ("budget", "gradient_share", "seeds", "methods", "gate", "curve", "target")
+CONTEST_KEYS = ("budget", "gradient_share", "seeds", "methods", "black_box_batch", "gate", "curve", "target")
 OUTPUTS = ("state.json", "gate.json", "gate.md", "contest.json", "contest.md", "curves.png")
 
 
@@ -57,7 +58,8 @@ def _num(d: dict, key: str, default, where: str, *, kind=float, low=None, low_op
     v = d.get(key, default)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or (kind is int and not isinstance(v, int)) \
             or not np.isfinite(v):
-        raise TuneError(f"{where}.{key}: expected {'an integer' if kind is int else 'a number'}, got {v!r}")
+        raise TuneError(f"{where}.{key}: expected {'an integer' if kind is int else 'a number'}, got {v!r}"
+                        + config_mod.yaml_number_hint(v))
     if low is not None and (v <= low if low_open else v < low):
         raise TuneError(f"{where}.{key}: must be {'>' if low_open else '>='} {low}, got {v!r}")
     if high is not None and v > high:
@@ -82,6 +84,7 @@ class Contest:
           gradient_share: 0.5    # the gradient methods stop at B × this (0 < share <= 1)
           seeds: 4               # per method (>= 2)
           methods: [pathwise, alpha, random, cmaes, cmaes_grad]
+          black_box_batch: 16    # scenarios per black-box evaluation (default: the spec's batch, the gradient's)
           gate: {draws: 64, rollouts: 256, seed: 3000, ratio: 5.0}
           curve: {rollouts: 256, seed: 4000}
           target: {rollouts: 256, seed: 5000}
@@ -124,10 +127,12 @@ class Contest:
                      "ratio": _num(g, "ratio", 5.0, "contest.gate", low=0, low_open=True)}
         self.curve = _set(c, "curve", 256, 4000)
         self.target = _set(c, "target", 256, 5000)
-        # the problem at each seed: replicate k's training stream, every method's estimator
+        # the problem at each seed: replicate k's training stream, every method's estimator and batch
         self.tu = tunespec.load(path, overrides)
+        self.bb_batch = _num(c, "black_box_batch", self.tu.batch, "contest", kind=int, low=1)
         self.tus = {(m, k): tunespec.load(path, overrides, replicate=k, **(
-            {"estimator": GRADIENT[m]} if m in GRADIENT else {"estimator": GRADIENT["pathwise"]}))
+            {"estimator": GRADIENT[m]} if m in GRADIENT else {"estimator": GRADIENT["pathwise"],
+                                                              "batch": self.bb_batch}))
             for m in self.methods for k in range(self.n_seeds)}
         self.held = {"rollouts": self.tu.eval_rollouts, "seed": self.tu.eval_seed}
         self._check_seeds()
@@ -162,7 +167,7 @@ class Contest:
                                 f"{self.steps_per_rollout} steps); raise the budget or lower batch")
         lam = search.population(self.tu)
         for m in self.black_box:
-            need = self.tu.batch * (lam if m != "random" else 1)
+            need = self.bb_batch * (lam if m != "random" else 1)
             if rollouts < need:
                 raise TuneError(f"contest.budget: {self.budget:,.0f} env-steps ({rollouts} rollouts) pays for less "
                                 f"than one {'generation' if m != 'random' else 'candidate'} of {m} ({need} rollouts)")
@@ -175,7 +180,7 @@ class Contest:
 
     def resolved(self) -> dict:
         return {"spec": self.tu.resolved, "budget": self.budget, "gradient_share": self.share, "seeds": self.n_seeds,
-                "methods": self.methods, "gate": self.gate, "curve": self.curve, "target": self.target,
+                "methods": self.methods, "black_box_batch": self.bb_batch, "gate": self.gate, "curve": self.curve, "target": self.target,
                 "held_out": self.held, "gradient_steps": self.grad_steps, "candidates": self.candidates}
 
 
@@ -187,7 +192,9 @@ def run_gate(c: Contest, strategy: str, values: Callable | None = None, log=prin
     again on the confirmation scenarios.  ``values`` (zs, batch) -> [(n,) objectives] replaces the simulation."""
     tu, g = c.tu, c.gate
     pl = tu.plan()
-    score = values or (lambda zs, b: [r[0] for r in engines.batch_values_many(tu, zs, b, strategy)])
+    group = tu.group_for(g["draws"] + 1, g["rollouts"])  # the confirmation's pair in the same compiled shape
+    score = values or (lambda zs, b: [r[0] for r in engines.over_candidates(engines.value_fn(tu), zs, b, strategy,
+                                                                            group)])
     rng = np.random.default_rng([g["seed"], 17])
     us = rng.uniform(size=(g["draws"], len(tu.params)))
     z0 = {k: float(v) for k, v in tu.z0().items()}
@@ -253,8 +260,9 @@ class _Runner:
     def save(self) -> None:
         atomic_write(self.path, json.dumps(self.state))
 
-    def batch(self, k: int, first: int):
-        tu = self.c.tus[(self.c.methods[0], k)]
+    def batch(self, m: str, k: int, first: int):
+        """Method m's training scenarios first.. of seed k (its batch size: the gradient's or the black box's)."""
+        tu = self.c.tus[(m, k)] if (m, k) in self.c.tus else self.c.tus[(search.HYBRID, k)]
         return self.pl.batch(tu.batch, tu.seed, first=first)
 
     # -------------------------------------------------------------------------------------- gradient
@@ -281,7 +289,7 @@ class _Runner:
                     continue
                 seeds = [st[f"{m}/{k}"] for k in range(c.n_seeds)]
                 zs = [{n: plan.as_float(v) for n, v in s["z"].items()} for s in seeds]
-                res = self.estimators[m](zs, [self.batch(k, step * c.tus[(m, k)].batch) for k in range(c.n_seeds)],
+                res = self.estimators[m](zs, [self.batch(m, k, step * c.tus[(m, k)].batch) for k in range(c.n_seeds)],
                                          step)
                 for k, (s, (v, _, g, n_bad, simulated, info)) in enumerate(zip(seeds, res)):
                     s["env_steps"] += simulated * c.steps_per_rollout
@@ -342,7 +350,8 @@ class _Runner:
                       for k in need]
                 gens = [len(grads[k]) for k in need]
                 res = self.estimators["pathwise"]([search._z_of_u(c.tu, u) for u in us],
-                                                  [self.batch(k, gen * c.tu.batch) for k, gen in zip(need, gens)],
+                                                  [self.batch(search.HYBRID, k, gen * c.bb_batch)
+                                                   for k, gen in zip(need, gens)],
                                                   gens[0])
                 for k, u, (_, _, g, _, simulated, _) in zip(need, us, res):
                     g_u = np.zeros(len(u)) if g is None else np.array([float(g[p.key]) for p in c.tu.params]) \
@@ -353,8 +362,8 @@ class _Runner:
             for m, k in todo:
                 key, done = f"{m}/{k}", len(st[f"{m}/{k}"]["scores"])
                 js = list(range(done, min(done + c.lam, c.candidates[m])))
-                first = 0 if m == "random" else (done // c.lam) * c.tu.batch  # random: every draw on batch 0
-                blocks.append((key, js, [props[key].candidate(j) for j in js], self.batch(k, first)))
+                first = 0 if m == "random" else (done // c.lam) * c.bb_batch  # random: every draw on batch 0
+                blocks.append((key, js, [props[key].candidate(j) for j in js], self.batch(m, k, first)))
             zs, bs = [], []
             for _, js, us, b in blocks:
                 zs += [search._z_of_u(c.tu, u) for u in us]
@@ -382,7 +391,7 @@ class _Runner:
                 f"{m} {len(st[f'{m}/0']['scores'])}/{c.candidates[m]}" for m in c.black_box))
 
     def _bb_env_steps(self, m: str, done: int, grads: list) -> int:
-        return (done * self.c.tu.batch + sum(g["rollouts"] for g in grads)) * self.c.steps_per_rollout
+        return (done * self.c.bb_batch + sum(g["rollouts"] for g in grads)) * self.c.steps_per_rollout
 
     # ----------------------------------------------------------------------------------- incumbents
 
