@@ -179,11 +179,28 @@ def rows(path: str, *columns: str) -> str:
     return "\n".join(out) + "\n"
 
 
-GENERATORS = {"contest": contest, "contest_budget": contest_budget, "acceptance": acceptance, "variants": variants, "study": study,
+def gates(*paths: str) -> str:
+    """The contest's gates (hicjax contest's gate.json, one per problem): the start's objective, the best draw's
+    paired gain with its 95 % half-width, the gain in half-widths against the gate's ratio, and the best draw's
+    gain again on fresh scenarios (its pick was on the gate's own)."""
+    out = ["| problem | draws × scenarios | start objective | best draw's gain ± 95 % half-width | half-widths | gate "
+           "| the best draw on fresh scenarios |", "|---|---|---|---|---|---|---|"]
+    for path in paths:
+        with open(path) as fh:
+            g = json.load(fh)
+        b, c = g["best"], g["confirm"]
+        fresh = "—" if c.get("half_width") is None else f"{_num(c['gain'], 3)} ± {_num(c['half_width'], 2)}"
+        out.append(f"| {g['problem']} | {g['draws']} × {g['rollouts']} | {_num(g['start_objective'], 4)} | "
+                   f"{_num(b['gain'], 3)} ± {_num(b['half_width'], 2)} | {_num(b['half_widths'], 3)} | "
+                   f"{'passes' if g['passed'] else 'fails'} (≥ {g['ratio']:g}) | {fresh} |")
+    return "\n".join(out) + "\n"
+
+
+GENERATORS = {"gates": gates, "contest": contest, "contest_budget": contest_budget, "acceptance": acceptance, "variants": variants, "study": study,
               "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates, "rows": rows,
               "findings": findings}
 ROOTED = {"findings"}  # generators whose file names the tables they read, relative to the repository
-PATH_ARGS = {"contest": 1, "contest_budget": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
+PATH_ARGS = {"gates": None, "contest": 1, "contest_budget": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
              "sweep_rates": None, "rows": 1, "findings": 1}  # how many leading arguments are files (None: all)
 
 

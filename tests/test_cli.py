@@ -81,6 +81,20 @@ def test_impossible_sizes_and_bad_files_are_refused_with_what_to_do(tmp_path, ca
                      "--out", str(tmp_path / "gc")]) == 2
     assert "--params: ['factors.nope'] are not parameters" in capsys.readouterr().err
     assert not (tmp_path / "gc").exists()
+    # a contest with one seed, a budget ratio of 0, a start outside its box: one line, before any compile
+    spec = yaml.safe_load(open("sweeps/tune_mistuned.yaml"))
+    for change, message in ((lambda s: s["contest"].update(seeds=1), "contest.seeds: a contest compares methods"),
+                            (lambda s: s["contest"].update(gradient_share=0), "contest.gradient_share: must be > 0"),
+                            (lambda s: s["params"]["factors.f_0"].update(init=40.0),
+                             "params.factors.f_0: the initial value 40.0 must lie strictly inside the bounds")):
+        bad_spec = yaml.safe_load(yaml.safe_dump(spec))
+        change(bad_spec)
+        path = tmp_path / "contest.yaml"
+        path.write_text(yaml.safe_dump(bad_spec).replace("base: configs/default.yaml", f"base: {os.path.abspath('configs/default.yaml')}"))
+        assert cli.main(["contest", str(path), "--out", str(tmp_path / "ct")]) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "ct").exists()
 
 
 def test_unusable_inputs_are_refused_in_one_line_before_anything_runs(tmp_path, capsys):
