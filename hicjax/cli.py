@@ -149,7 +149,7 @@ def _cmd_contest(args: argparse.Namespace) -> int:
     from hicjax.tuning import contest
 
     overrides = config.parse_overrides(args.overrides)
-    problems = [contest.Contest(path, overrides) for path in args.specs]  # every spec checked before any compile
+    problems = [contest.Contest(path, overrides, args.gate) for path in args.specs]  # every spec checked before any compile
     if args.out:
         check_output_path(args.out, "--out")
     root = args.out or os.path.join("runs", "contest")
@@ -351,6 +351,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="contest directory (default: runs/contest; one folder per problem)")
     p.add_argument("--force", action="store_true", help="replace another contest's results in a problem's folder")
     p.add_argument("--gate-only", action="store_true", help="run the gates alone (the null control)")
+    p.add_argument("--gate", nargs=2, type=positive_int, default=None, metavar=("DRAWS", "SCENARIOS"),
+                   help="the gate's size in place of each spec's (contest.gate: 64 draws on 256 scenarios), e.g. "
+                        "a gate sized for a CPU")
     p.add_argument("--strategy", choices=("auto", "vmap", "loop"), default=None,
                    help="batch execution (default: the base config's run.strategy)")
     p.set_defaults(func=_cmd_contest)

@@ -22,7 +22,7 @@ import re
 
 from hicjax.core.helpers import atomic_write
 from hicjax.findings import render as findings
-from hicjax.study.rowtables import _display, _interval, _num, acceptance, paired_metrics, study, variants
+from hicjax.study.rowtables import _display, _interval, _num, acceptance, paired_metrics, paired_runs, study, variants
 from hicjax.tuning.objective import FORCE_TOL
 from hicjax.tuning.tune import correct_for_methods
 
@@ -197,10 +197,10 @@ def gates(*paths: str) -> str:
 
 
 GENERATORS = {"gates": gates, "contest": contest, "contest_budget": contest_budget, "acceptance": acceptance, "variants": variants, "study": study,
-              "paired": paired_metrics, "bench": bench, "sweep_rates": sweep_rates, "rows": rows,
+              "paired": paired_metrics, "paired_runs": paired_runs, "bench": bench, "sweep_rates": sweep_rates, "rows": rows,
               "findings": findings}
 ROOTED = {"findings"}  # generators whose file names the tables they read, relative to the repository
-PATH_ARGS = {"gates": None, "contest": 1, "contest_budget": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "bench": None,
+PATH_ARGS = {"gates": None, "contest": 1, "contest_budget": 1, "acceptance": 1, "variants": 1, "study": 1, "paired": 1, "paired_runs": 2, "bench": None,
              "sweep_rates": None, "rows": 1, "findings": 1}  # how many leading arguments are files (None: all)
 
 

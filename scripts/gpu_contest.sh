@@ -14,7 +14,7 @@ source scripts/gpu_env.sh
 w=$(mktemp -d)
 [ -f runs/gpu-contest.tgz ] && tar -xzf runs/gpu-contest.tgz -C "$w"
 [ -f runs/gpu-jax-cache.tgz ] && mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar -xzf runs/gpu-jax-cache.tgz -C "$JAX_COMPILATION_CACHE_DIR"
-problems="sweeps/tune_mistuned.yaml sweeps/tune_stiff_neck.yaml sweeps/tune_press15.yaml"
+problems="sweeps/tune_quiet.yaml sweeps/tune_mistuned.yaml sweeps/tune_stiff_neck.yaml sweeps/tune_press15.yaml"
 case "$part" in
   gates) args="$problems sweeps/tune.yaml --gate-only" ;;
   contest) args="$problems" ;;

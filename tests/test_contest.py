@@ -69,6 +69,13 @@ def test_a_contest_spec_is_refused_before_any_compile_with_the_key_named(tmp_pat
         contest.Contest(write(tmp_path, out_of_box, "init"))
     with pytest.raises(TuneError, match="needs a 'contest' section"):
         contest.Contest(write(tmp_path, {k: v for k, v in base.items() if k != "contest"}, "none"))
+    with pytest.raises(TuneError, match=r"the gate's size: expected DRAWS SCENARIOS, each at least 2, got \[16, 1\]"):
+        contest.Contest(write(tmp_path, base, "gate"), gate_size=(16, 1))
+    sized = contest.Contest(write(tmp_path, base, "gate"), gate_size=(16, 32))  # a gate sized for a CPU
+    assert (sized.gate["draws"], sized.gate["rollouts"]) == (16, 32) and sized.resolved()["gate"]["rollouts"] == 32
+    here = os.path.dirname(os.path.abspath(__file__))
+    for name in ("tune.yaml", "tune_mistuned.yaml", "tune_stiff_neck.yaml", "tune_press15.yaml", "tune_quiet.yaml"):
+        contest.Contest(os.path.join(here, "..", "sweeps", name))  # the shipped problems load
 
 
 @pytest.mark.parametrize("estimator", ["mixed", "alpha"])

@@ -168,6 +168,17 @@ def test_the_paired_metrics_table_shows_means_and_differences_in_display_units(t
                         "66.7 → 33.3; −33.3 [−177, +110] (3) |")
     with pytest.raises(ValueError, match="no metric 'leakage'"):
         regenerate.paired_metrics(str(path), "default", "leakage")
+    # the same scenarios in two runs (another model): the variant in the first against itself in the second
+    after = tmp_path / "after.csv"
+    write_csv(str(after), [dict(r, variant="default") for r in rows[4:]] + [dict(r, variant="other") for r in rows[:4]],
+              ["variant", "rollout", "failed", "null_leakage", "scan_complete"])
+    runs = regenerate.paired_runs(str(path), str(after), "null_leakage", "scan_complete").splitlines()
+    assert runs[0].startswith("| variant (paired, 95 % CI) | null_leakage [mm]: before → after; difference (n)")
+    assert runs[2:] == ["| `default` | 3 → 1.5; −1.5 [−7.85, +4.85] (2) | 66.7 → 33.3; −33.3 [−177, +110] (3) |"]
+    with pytest.raises(ValueError, match="no variant in common"):
+        write_csv(str(after), [dict(r, variant="x") for r in rows[:4]], ["variant", "rollout", "failed",
+                                                                       "null_leakage", "scan_complete"])
+        regenerate.paired_runs(str(path), str(after), "null_leakage")
 
 
 def test_the_contest_budget_table_reads_curves_and_budgets(tmp_path):

@@ -1,5 +1,7 @@
 """The scene against native MuJoCo, its published parameters, the neck calibration and type stability."""
 
+import copy
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -85,6 +87,16 @@ def _press_neck(scene, force_n, steps=3000):
     Returns (indentation [m], contact normal force [N]).  The indentation is the neck surface's
     displacement (its spring) plus the contact penetration.
     """
+    m, d = scene.mj, _pressed(scene, force_n, steps)
+    mujoco.mj_forward(m, d)
+    assert d.ncon == 1
+    f = np.zeros(6)
+    mujoco.mj_contactForce(m, d, 0, f)
+    return -d.qpos[scene.ids.neck_qpos] + max(-d.contact[0].dist, 0.0), f[0]
+
+
+def _pressed(scene, force_n, steps):
+    """The native MjData after ``steps`` of ``_press_neck``'s push (its last torque in ctrl)."""
     m = scene.mj
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
@@ -108,11 +120,54 @@ def _press_neck(scene, force_n, steps=3000):
         d.ctrl[:] = tau
         d.qpos[list(scene.ids.patient_qpos)], d.qvel[list(scene.ids.patient_dof)] = 0.0, 0.0  # the patient at rest
         mujoco.mj_step(m, d)
-    mujoco.mj_forward(m, d)
-    assert d.ncon == 1
-    f = np.zeros(6)
-    mujoco.mj_contactForce(m, d, 0, f)
-    return -d.qpos[scene.ids.neck_qpos] + max(-d.contact[0].dist, 0.0), f[0]
+    return d
+
+
+def test_the_elliptic_contact_in_one_newton_iteration_matches_native_mujoco_at_convergence():
+    """scenario.friction_cone: elliptic.  The probe pressed on the neck at 12 N, then the neck moving under it as in
+    a head turn (sideways at 0.1 and 0.3 m/s), a sneeze (into the probe at 0.15 m/s) and both: one step of MJX with
+    the scene's single Newton iteration gives native MuJoCo's contact force at convergence (200 iterations) to
+    2 mN and the arm's accelerations to 0.01 rad/s².  At the onset of sliding along the neck's axis (0.1 m/s, the
+    friction at the cone's edge) one iteration is not converged: 7 rad/s² off on the wrist for that cycle, in
+    native MuJoCo as in MJX; two iterations converge (scenario.solver_iterations).  At the scene's solref the
+    cone's contact is 22 times softer along its normal than the pyramid's: 4 mm of penetration at 10 N, not
+    0.18 mm; at a 3 ms time constant 0.19 mm."""
+    scene = hicjax.load_scene(friction_cone="elliptic")
+    m, ids = scene.mj, scene.ids
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.iterations == 1
+    penetration = lambda s: _press_neck(s, 10.0)[0] - 10.0 / 1000.0  # the tissue's spring: 1,000 N/m
+    assert 3.5e-3 < penetration(scene) < 4.5e-3
+    assert 0.15e-3 < penetration(hicjax.load_scene()) < 0.22e-3  # the pyramid's
+    assert 0.15e-3 < penetration(hicjax.load_scene(friction_cone="elliptic", contact_timeconst=0.003)) < 0.22e-3
+    d = _pressed(scene, 12.0, 3000)
+    converged = copy.deepcopy(m)
+    converged.opt.iterations, converged.opt.tolerance, converged.opt.ls_iterations = 200, 1e-12, 50
+    two = copy.deepcopy(m)
+    two.opt.iterations = 2
+    step = jax.jit(lambda dx: mjx.step(scene.mx, dx))
+    neck = [*ids.patient_dof[:2], ids.neck_dof]  # the contact's force on the neck (sensing.neck_contact)
+
+    def after(model, v):
+        dn = copy.deepcopy(d)
+        dn.qvel[list(ids.patient_dof)] = v
+        start = copy.deepcopy(dn)
+        mujoco.mj_step(model, dn)
+        return start, dn
+
+    for v in ([0.0, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.15], [0.0, 0.2, 0.15]):
+        start, ref = after(converged, v)
+        assert np.linalg.norm(ref.qfrc_constraint[neck]) > 11.5, v  # in contact, pressed
+        ours = step(mjx.put_data(m, start))
+        np.testing.assert_allclose(np.asarray(ours.qfrc_constraint)[neck], ref.qfrc_constraint[neck], atol=2e-3,
+                                   err_msg=str(v))
+        np.testing.assert_allclose(np.asarray(ours.qacc)[:7], ref.qacc[:7], atol=1e-2, err_msg=str(v))
+    slide = [0.1, 0.0, 0.0]
+    start, ref = after(converged, slide)
+    assert abs(ref.qfrc_constraint[ids.patient_dof[0]]) == pytest.approx(0.2 * abs(ref.qfrc_constraint[ids.neck_dof]),
+                                                                         rel=1e-3)  # sliding: on the cone (μ = 0.2)
+    ours = step(mjx.put_data(m, start))
+    assert np.abs(np.asarray(ours.qacc)[:7] - ref.qacc[:7]).max() > 1.0  # one iteration: not converged
+    np.testing.assert_allclose(after(two, slide)[1].qacc[:7], ref.qacc[:7], atol=1e-3)
 
 
 def test_neck_calibration(scene):
@@ -318,8 +373,9 @@ FLICKER_QPOS = (
 
 
 def test_a_one_cycle_contact_drop_out_is_a_separation_native_mujoco_computes_too(scene, forward):
-    """The lateral scene's one-cycle drop-outs of the probe–neck force: at the recorded positions the probe and the
-    neck are in contact (a few µm deep), then 0.1 mm apart, in MJX's collision as in native MuJoCo's — the scene's
+    """The lateral scene's one-cycle drop-outs of the probe–neck force (recorded with the pyramidal friction cone,
+    before 2026-12-24): at the recorded positions the probe and the neck are in contact (a few µm deep), then 0.1 mm
+    apart, in MJX's collision as in native MuJoCo's — the scene's
     dynamics part them, not a missed collision."""
     m = scene.mj
     pair = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("probe_tip", "neck")}

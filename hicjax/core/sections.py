@@ -241,6 +241,14 @@ class ScenarioCfg:
                               doc="the neck's soft tissue: 'lateral' springs along the neck frame's z and y, so a "
                                   "contact on the neck's flank (a turning neck meets the probe's side) meets tissue; "
                                   "'axial' along z only, the flank rigid (the scene before 2026-12-22)")
+    friction_cone: str = _field("pyramidal", choices=("pyramidal", "elliptic"), static="it changes the simulated model",
+                                doc="MuJoCo's friction cone of the probe–neck contact: 'pyramidal' (the scene's); "
+                                    "'elliptic' is 22× softer along the normal at the same contact_timeconst "
+                                    "(docs/design.md §7)")
+    contact_timeconst: float = _field(0.02, positive=True, static="it changes the simulated model",
+                                      doc="the probe–neck contact's solref time constant [s] (the scene's 0.02: "
+                                          "0.18 mm of penetration at 10 N with the pyramidal cone, 4 mm with the "
+                                          "elliptic; 0.003 gives the elliptic cone the pyramid's 0.19 mm)")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
     path_depth: float = _field(0.0, nonnegative=True, doc="depth of the scan path below the neck surface [m]; 0: "

@@ -100,10 +100,13 @@ _PACKAGED: dict = {}  # the packaged scene, loaded once per process, float width
 
 
 NECK_TISSUES = ("lateral", "axial")  # scenario.neck_tissue: the lateral spring neck_y kept or removed
+FRICTION_CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
+CONTACT_TIMECONST = 0.02  # [s] the packaged scene's probe–neck solref time constant (scenario.contact_timeconst)
 
 
 def load_scene(path: str | None = None, *, solver_iterations: int | None = None, physics: str = "jax",
-               warp_graph: str = "auto", neck_tissue: str = "lateral") -> Scene:
+               warp_graph: str = "auto", neck_tissue: str = "lateral", friction_cone: str | None = None,
+               contact_timeconst: float | None = None) -> Scene:
     """Loads the MJCF scene and builds its ``mjx.Model``.  The packaged scene is loaded once per process and
     solver setting and shared (so rollouts made from it share their compiles).
 
@@ -116,15 +119,24 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None,
         "warp_staged", "warp_staged_ex").
       neck_tissue: "lateral", the scene as written (the neck's tissue springs along z and y); "axial", its
         lateral spring ``neck_y`` removed (the neck's flank rigid, as the scene was before 2026-12-22).
+      friction_cone: "elliptic" or "pyramidal" in place of the file's ``opt.cone`` (None: the file's; the
+        packaged scene's is pyramidal).
+      contact_timeconst: the probe–neck pair's solref time constant [s] in place of the file's (None: the file's,
+        0.02 in the packaged scene).
     """
     if neck_tissue not in NECK_TISSUES:
         raise ValueError(f"neck_tissue must be one of {list(NECK_TISSUES)}, got {neck_tissue!r}")
+    if friction_cone is not None and friction_cone not in FRICTION_CONES:
+        raise ValueError(f"friction_cone must be one of {list(FRICTION_CONES)}, got {friction_cone!r}")
+    if contact_timeconst is not None and not contact_timeconst > 0:
+        raise ValueError(f"contact_timeconst must be > 0 s, got {contact_timeconst!r}")
+    args = (solver_iterations, physics, warp_graph, neck_tissue, friction_cone, contact_timeconst)
     if path is None:
-        key = (bool(jax.config.jax_enable_x64), solver_iterations, physics, warp_graph, neck_tissue)
+        key = (bool(jax.config.jax_enable_x64), *args)
         if key not in _PACKAGED:
-            _PACKAGED[key] = _load(scene_path(), solver_iterations, physics, warp_graph, neck_tissue)
+            _PACKAGED[key] = _load(scene_path(), *args)
         return _PACKAGED[key]
-    return _load(path, solver_iterations, physics, warp_graph, neck_tissue)
+    return _load(path, *args)
 
 
 def scene_for_qpos(nq: int) -> Scene:
@@ -180,7 +192,8 @@ def _put_model(mj: mujoco.MjModel, physics: str, warp_graph: str) -> mjx.Model:
 
 
 def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_graph: str = "auto",
-          neck_tissue: str = "lateral") -> Scene:
+          neck_tissue: str = "lateral", friction_cone: str | None = None, contact_timeconst: float | None = None
+          ) -> Scene:
     patch_mjx_line_search()
     try:
         spec = mujoco.MjSpec.from_file(path)
@@ -204,6 +217,10 @@ def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_g
         if solver_iterations < 1:
             raise ValueError(f"solver_iterations must be >= 1, got {solver_iterations}")
         mj.opt.iterations = int(solver_iterations)
+    if friction_cone is not None:
+        mj.opt.cone = FRICTION_CONES[friction_cone]
+    if contact_timeconst is not None:
+        mj.pair_solref[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_PAIR, "probe_neck"), 0] = contact_timeconst
     ids = _ids(mj)
     key = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_KEY, "home")
     q_home = tuple(float(x) for x in mj.key_qpos[key][list(ids.arm_qpos)])
@@ -222,8 +239,8 @@ CONTACTS_PER_PAIR = 2  # the most contacts MuJoCo makes for one pair of the scen
 def warp_sizes(mj: mujoco.MjModel, worlds: int) -> dict:
     """MuJoCo Warp's buffers for ``worlds`` rollouts vmapped together: naconmax, the contact pool all worlds share
     (the scene's explicit pairs, CONTACTS_PER_PAIR each, per world × worlds), and njmax, the constraint rows per
-    world (each contact's pyramid of 2 (condim − 1) rows, every limited joint's row, the equality rows), rounded up
-    to 8.  MJX's default pool, 48 contacts for the whole batch, dropped the contacts of every world past the 24th
+    world (each contact's 2 (condim − 1) rows of a pyramidal cone, at least the condim rows of an elliptic one;
+    every limited joint's row; the equality rows), rounded up to 8.  MJX's default pool, 48 contacts for the whole batch, dropped the contacts of every world past the 24th
     in contact (and said so only in a printed warning)."""
     contacts = CONTACTS_PER_PAIR * int(mj.npair)
     rows = contacts * 2 * (int(max(mj.pair_dim.max(initial=1), 1)) - 1) + int(mj.jnt_limited.sum()) + 6 * int(mj.neq)

@@ -277,16 +277,40 @@ def paired_metrics(path: str, base: str, *metrics: str) -> str:
                                                                for m, (_, u) in shown.items()) + " |",
              "|---" * (len(metrics) + 1) + "|"]
     for v in (v for v in order if v != base):
-        common = sorted(set(by[base]) & set(by[v]))
-        cells = []
-        for m, (scale, _) in shown.items():
-            a, b = scale * _ran(by[base], common, m), scale * _ran(by[v], common, m)
-            ok = np.isfinite(a) & np.isfinite(b)
-            d = paired(a, b)
-            if "mean" not in d:
-                cells.append(f"— ({d['n']})")
-                continue
-            text = f"{_num(float(a[ok].mean()))} → {_num(float(b[ok].mean()))}; {_interval(d['mean'], *d['ci95'])}"
-            cells.append((f"**{text}**" if d["excludes_zero"] else text) + f" ({d['n']})")
-        lines.append(f"| `{v}` | " + " | ".join(cells) + " |")
+        lines.append(f"| `{v}` | " + " | ".join(_paired_cells(by[base], by[v], shown)) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _paired_cells(before: dict, after: dict, shown: dict) -> list[str]:
+    """One table row's cells: per metric of ``shown`` ({metric: (scale, unit)}) the means of ``before`` and
+    ``after`` ({rollout: row}) over their common rollouts and the paired difference after − before."""
+    common = sorted(set(before) & set(after))
+    cells = []
+    for m, (scale, _) in shown.items():
+        a, b = scale * _ran(before, common, m), scale * _ran(after, common, m)
+        ok = np.isfinite(a) & np.isfinite(b)
+        d = paired(a, b)
+        if "mean" not in d:
+            cells.append(f"— ({d['n']})")
+            continue
+        text = f"{_num(float(a[ok].mean()))} → {_num(float(b[ok].mean()))}; {_interval(d['mean'], *d['ci95'])}"
+        cells.append((f"**{text}**" if d["excludes_zero"] else text) + f" ({d['n']})")
+    return cells
+
+
+def paired_runs(before: str, after: str, *metrics: str) -> str:
+    """Two sweeps of the same scenarios (rollout r of a variant is the same scenario in both: the same spec and
+    seed, another code or model): for each variant in both files and each of ``metrics``, the mean in ``before``
+    and in ``after`` and the paired difference after − before (as ``paired_metrics``)."""
+    if not metrics:
+        raise ValueError("paired_runs BEFORE AFTER METRIC…: name the metrics")
+    shown = {m: _display(m) for m in metrics}
+    (by_a, order), (by_b, _) = _by_variant(before, ("failed", *metrics)), _by_variant(after, ("failed", *metrics))
+    both = [v for v in order if v in by_b]
+    if not both:
+        raise ValueError(f"{before} and {after} have no variant in common")
+    lines = ["| variant (paired, 95 % CI) | " + " | ".join(f"{m} [{u}]: before → after; difference (n)"
+                                                        for m, (_, u) in shown.items()) + " |",
+             "|---" * (len(metrics) + 1) + "|"]
+    lines += [f"| `{v}` | " + " | ".join(_paired_cells(by_a[v], by_b[v], shown)) + " |" for v in both]
     return "\n".join(lines) + "\n"

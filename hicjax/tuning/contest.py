@@ -90,7 +90,8 @@ class Contest:
           target: {rollouts: 256, seed: 5000}
     """
 
-    def __init__(self, path: str, overrides: dict | None = None):
+    def __init__(self, path: str, overrides: dict | None = None, gate_size: tuple[int, int] | None = None):
+        """``gate_size`` (draws, scenarios) replaces the spec's gate size (a gate sized for a CPU)."""
         spec = read_yaml(path, "tuning spec", TuneError)
         c = spec.get("contest") if isinstance(spec, dict) else None
         if not isinstance(c, dict):
@@ -125,6 +126,10 @@ class Contest:
         self.gate = {"draws": _num(g, "draws", 64, "contest.gate", kind=int, low=1),
                      **_set({"gate": {k: g[k] for k in g if k in ("rollouts", "seed")}}, "gate", 256, 3000),
                      "ratio": _num(g, "ratio", 5.0, "contest.gate", low=0, low_open=True)}
+        if gate_size is not None:
+            if len(gate_size) != 2 or min(gate_size) < 2:
+                raise TuneError(f"the gate's size: expected DRAWS SCENARIOS, each at least 2, got {list(gate_size)}")
+            self.gate.update(draws=int(gate_size[0]), rollouts=int(gate_size[1]))
         self.curve = _set(c, "curve", 256, 4000)
         self.target = _set(c, "target", 256, 5000)
         # the problem at each seed: replicate k's training stream, every method's estimator and batch
