@@ -1,6 +1,19 @@
 """Estimators of the tuning objective's gradient through a rollout, and its values over batches and candidates:
 the pathwise engines (forward or reverse mode), the zeroth-order smoothing, their mix, and the dispatch of a
-batch (vmap on a GPU, a loop of one compiled rollout on a CPU)."""
+batch (vmap on a GPU, a loop of one compiled rollout on a CPU).
+
+The estimators (``tu.estimator``):
+
+"pathwise": the derivative of the batch-mean objective through the rollouts (``gradient_fn``);
+"zeroth": antithetic Gaussian smoothing in z on the same scenarios (common random numbers),
+  g_i = mean_j (F_i(z + σu_ij) − F_i(z − σu_ij)) / (2σ) u_ij over ``directions`` draws u_ij ~ N(0, I) per
+  rollout i, the gradient of F smoothed by N(0, σ²I) (2 × directions × batch rollouts);
+"mixed": pathwise for every parameter except the switch-only ones (Algorithm 1's thresholds, which move
+  only the instant of a discrete mode change: their pathwise derivative is exactly 0), zeroth-order for those;
+"alpha": both on the same scenarios for every other parameter, blended per parameter by ``alpha_blend``
+  (the α of each step returned in the sixth element, which the history records); the switch-only ones
+  zeroth-order alone, as under "mixed".
+"""
 
 from __future__ import annotations
 
@@ -269,17 +282,7 @@ def grouped_estimator(tu: Tune, strategy: str, *, grad_one: Callable | None = No
                       value_one: Callable | None = None) -> Callable:
     """(zs, batches, step) -> one estimate per group g (parameters zs[g] on its own batch batches[g]), each as
     ``batch_estimator`` returns it, all groups' rollouts simulated together (one row of parameters per rollout:
-    the seeds of a contest in one call).  The estimate, by ``tu.estimator``:
-
-    "pathwise": the derivative of the batch-mean objective through the rollouts (``gradient_fn``);
-    "zeroth": antithetic Gaussian smoothing in z on the same scenarios (common random numbers),
-      g_i = mean_j (F_i(z + σu_ij) − F_i(z − σu_ij)) / (2σ) u_ij over ``directions`` draws u_ij ~ N(0, I) per
-      rollout i, the gradient of F smoothed by N(0, σ²I) (2 × directions × batch rollouts);
-    "mixed": pathwise for every parameter except the switch-only ones (Algorithm 1's thresholds, which move
-      only the instant of a discrete mode change: their pathwise derivative is exactly 0), zeroth-order for those;
-    "alpha": both on the same scenarios for every other parameter, blended per parameter by ``alpha_blend``
-      (the α of each step returned in the sixth element, which the history records); the switch-only ones
-      zeroth-order alone, as under "mixed".
+    the seeds of a contest in one call).  The estimate, by ``tu.estimator``: the module's docstring.
 
     ``grad_one`` (z, sc, var, key[, names]) -> (objective, terms, {key: derivative}) and ``value_one``
     (z, sc, var, key) -> (objective, terms) replace the rollout's (tests: a constructed objective, this code).
