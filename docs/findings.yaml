@@ -52,8 +52,9 @@
 - >-
   **Does the gradient beat black-box search?** Not answered yet.  A contest now runs only on a problem whose
   gate shows headroom beyond the noise; the first gates (one H100, 2026-12-24, 64 draws × 256 scenarios) fail:
-  from a mistuned start the best draw gains 13.4 ± 6.5 (2.1 half-widths of the 5 the gate asks), because the
-  mix's rare long crossings of the force limit make the objective heavy-tailed; on fibrotic necks 0.6.  The
+  from a mistuned start the best draw gains 13.4 ± 6.5 (2.1 half-widths of the 5 the gate asks): the objective is
+  heavy-tailed (the mix's rare long crossings of the force limit) and varies across the mix's scenarios as much
+  as the gain; on fibrotic necks 0.6.  The
   quiet-patient problem (`sweeps/tune_quiet.yaml`) reached 2.1 half-widths on 32 scenarios on a CPU, about 6 at
   256 if its spread holds; its GPU gate and the contests are `scripts/gpu_contest.sh` (docs/results.md, "The
   contest's gates")

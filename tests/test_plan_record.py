@@ -74,6 +74,8 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     for key, value in (("scenario.friction_cone", "elliptic"), ("scenario.contact_timeconst", 0.003)):
         with pytest.raises(config.ConfigError, match=key.split(".")[1]):
             plan.make_plan(config.load(overrides={key: value}), scene)
+    with pytest.raises(config.ConfigError, match=r"at least 2 timesteps \(0.002 s\), got 0.001"):  # MuJoCo's clamp
+        plan.make_plan(config.load(overrides={"scenario.contact_timeconst": 0.001}))
     # so does the physics' implementation (tests/test_physics_backend.py)
     with pytest.raises(config.ConfigError, match="run.physics is warp"):
         plan.make_plan(config.load(overrides={"run.physics": "warp"}), scene)

@@ -23,9 +23,10 @@
        Newton step on MuJoCo's convex problem is nearly exact (tests/test_scene.py compares against native
        MuJoCo).  iterations=1 also keeps the step free of while_loops, which reverse-mode autodiff through
        mjx.step needs (docs/design.md §8).  Pyramidal cones keep the friction rows linear.  The elliptic cone
-       (scenario.friction_cone) removes the one-cycle contact drop-outs only by a contact 22 times softer along
-       its normal at this solref (4 mm at 10 N against 0.18 mm), which lowers the press and the fibrotic necks'
-       stiffness; matched in stiffness it drops out more (docs/design.md §7, "The friction cone"). -->
+       (scenario.friction_cone) removes the one-cycle contact drop-outs mostly by a contact 22 times softer
+       along its normal at this solref (4 mm at 10 N against 0.18 mm), which lowers the press and the fibrotic
+       necks' stiffness; matched in stiffness it drops out more with a head turn and less on fibrotic necks
+       (docs/design.md §7, "The friction cone"). -->
   <option timestep="0.001" integrator="implicitfast" solver="Newton" iterations="1" ls_iterations="4"
           cone="pyramidal" gravity="0 0 -9.81">
     <flag warmstart="disable" eulerdamp="disable"/>

@@ -248,7 +248,7 @@ class ScenarioCfg:
     contact_timeconst: float = _field(0.02, positive=True, static="it changes the simulated model",
                                       doc="the probe–neck contact's solref time constant [s] (the scene's 0.02: "
                                           "0.18 mm of penetration at 10 N with the pyramidal cone, 4 mm with the "
-                                          "elliptic; 0.003 gives the elliptic cone the pyramid's 0.19 mm)")
+                                          "elliptic; 0.003 gives the elliptic cone 0.19 mm, about the pyramid's)")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
     path_depth: float = _field(0.0, nonnegative=True, doc="depth of the scan path below the neck surface [m]; 0: "

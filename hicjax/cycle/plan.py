@@ -20,7 +20,7 @@ from hicjax.core import config as config_mod
 from hicjax.core.config import Config, ConfigError
 from hicjax.core.world import Geometry, RolloutSpec, Scene
 from hicjax.sim.scenario import Batch, geometry, sample_batch
-from hicjax.sim.scene import CONTACT_TIMECONST, FRICTION_CONES, is_warp, load_scene
+from hicjax.sim.scene import FRICTION_CONES, is_warp, load_scene
 from hicjax.sim.faults import FaultParams
 from hicjax.sim.sensing import SensingParams
 from hicjax.control.controller import ControllerParams
@@ -146,9 +146,8 @@ def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
         try:
             scene = load_scene(solver_iterations=None if iterations == 1 else iterations, physics=cfg.run.physics,
                                warp_graph=cfg.run.warp_graph, neck_tissue=cfg.scenario.neck_tissue,
-                               friction_cone=None if cfg.scenario.friction_cone == "pyramidal" else "elliptic",
-                               contact_timeconst=None if cfg.scenario.contact_timeconst == CONTACT_TIMECONST
-                               else cfg.scenario.contact_timeconst)
+                               friction_cone=cfg.scenario.friction_cone,
+                               contact_timeconst=cfg.scenario.contact_timeconst)
         except ValueError as e:
             raise ConfigError(str(e)) from None
     if int(scene.mj.opt.iterations) != iterations:
@@ -163,7 +162,9 @@ def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
                           f"{'elliptic' if scene.mj.opt.cone == FRICTION_CONES['elliptic'] else 'pyramidal'} cone: "
                           f"load it with load_scene(friction_cone={cfg.scenario.friction_cone!r})")
     pair = mujoco.mj_name2id(scene.mj, mujoco.mjtObj.mjOBJ_PAIR, "probe_neck")
-    if pair >= 0 and float(scene.mj.pair_solref[pair, 0]) != cfg.scenario.contact_timeconst:
+    if pair < 0:
+        raise ConfigError("the scene given has no contact pair 'probe_neck' (the probe–neck contact)")
+    if float(scene.mj.pair_solref[pair, 0]) != cfg.scenario.contact_timeconst:
         raise ConfigError(f"scenario.contact_timeconst is {cfg.scenario.contact_timeconst:g} s but the scene given "
                           f"has {float(scene.mj.pair_solref[pair, 0]):g} s: load it with "
                           f"load_scene(contact_timeconst={cfg.scenario.contact_timeconst!r})")

@@ -128,8 +128,9 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None,
         raise ValueError(f"neck_tissue must be one of {list(NECK_TISSUES)}, got {neck_tissue!r}")
     if friction_cone is not None and friction_cone not in FRICTION_CONES:
         raise ValueError(f"friction_cone must be one of {list(FRICTION_CONES)}, got {friction_cone!r}")
-    if contact_timeconst is not None and not contact_timeconst > 0:
-        raise ValueError(f"contact_timeconst must be > 0 s, got {contact_timeconst!r}")
+    if path is None:  # the packaged file's own cone and time constant: one cache entry, one compile
+        friction_cone = None if friction_cone == "pyramidal" else friction_cone
+        contact_timeconst = None if contact_timeconst == CONTACT_TIMECONST else contact_timeconst
     args = (solver_iterations, physics, warp_graph, neck_tissue, friction_cone, contact_timeconst)
     if path is None:
         key = (bool(jax.config.jax_enable_x64), *args)
@@ -220,7 +221,13 @@ def _load(path: str, solver_iterations: int | None, physics: str = "jax", warp_g
     if friction_cone is not None:
         mj.opt.cone = FRICTION_CONES[friction_cone]
     if contact_timeconst is not None:
-        mj.pair_solref[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_PAIR, "probe_neck"), 0] = contact_timeconst
+        pair = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_PAIR, "probe_neck")
+        if pair < 0:
+            raise ValueError(f"the scene {path!r} has no contact pair 'probe_neck' whose time constant to set")
+        if not contact_timeconst >= 2 * mj.opt.timestep:  # MuJoCo would clamp it to 2 timesteps and not say
+            raise ValueError(f"contact_timeconst must be at least 2 timesteps ({2 * mj.opt.timestep:g} s), got "
+                             f"{contact_timeconst!r}")
+        mj.pair_solref[pair, 0] = contact_timeconst
     ids = _ids(mj)
     key = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_KEY, "home")
     q_home = tuple(float(x) for x in mj.key_qpos[key][list(ids.arm_qpos)])
