@@ -159,7 +159,7 @@ def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
                           f"it with load_scene(neck_tissue={cfg.scenario.neck_tissue!r})")
     if int(scene.mj.opt.cone) != int(FRICTION_CONES[cfg.scenario.friction_cone]):
         raise ConfigError(f"scenario.friction_cone is {cfg.scenario.friction_cone} but the scene given has the "
-                          f"{'elliptic' if scene.mj.opt.cone == FRICTION_CONES['elliptic'] else 'pyramidal'} cone: "
+                          f"{next(k for k, v in FRICTION_CONES.items() if v == scene.mj.opt.cone)} cone: "
                           f"load it with load_scene(friction_cone={cfg.scenario.friction_cone!r})")
     pair = mujoco.mj_name2id(scene.mj, mujoco.mjtObj.mjOBJ_PAIR, "probe_neck")
     if pair < 0:

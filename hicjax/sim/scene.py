@@ -131,13 +131,12 @@ def load_scene(path: str | None = None, *, solver_iterations: int | None = None,
     if path is None:  # the packaged file's own cone and time constant: one cache entry, one compile
         friction_cone = None if friction_cone == "pyramidal" else friction_cone
         contact_timeconst = None if contact_timeconst == CONTACT_TIMECONST else contact_timeconst
-    args = (solver_iterations, physics, warp_graph, neck_tissue, friction_cone, contact_timeconst)
-    if path is None:
+        args = (solver_iterations, physics, warp_graph, neck_tissue, friction_cone, contact_timeconst)
         key = (bool(jax.config.jax_enable_x64), *args)
         if key not in _PACKAGED:
             _PACKAGED[key] = _load(scene_path(), *args)
         return _PACKAGED[key]
-    return _load(path, *args)
+    return _load(path, solver_iterations, physics, warp_graph, neck_tissue, friction_cone, contact_timeconst)
 
 
 def scene_for_qpos(nq: int) -> Scene:

@@ -33,30 +33,16 @@ from typing import Callable
 import numpy as np
 import yaml
 
-from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, claim_dir, digest, read_yaml, suggest
 from hicjax.cycle.batch import resolve_strategy
 from hicjax.study.statistics import holm, paired, paired_events
 from hicjax.tuning import engines, search, tunespec
 from hicjax.tuning.rounds import BLACK_BOX, GRADIENT, METHODS, Runner
 from hicjax.tuning.objective import EVENTS
-from hicjax.tuning.tunespec import TuneError
+from hicjax.tuning.tunespec import TuneError, _num
 
 CONTEST_KEYS = ("budget", "gradient_share", "seeds", "methods", "black_box_batch", "gate", "curve", "target")
 OUTPUTS = ("state.json", "gate.json", "gate.md", "contest.json", "contest.md", "curves.png")
-
-
-def _num(d: dict, key: str, default, where: str, *, kind=float, low=None, low_open=False, high=None):
-    v = d.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (kind is int and not isinstance(v, int)) \
-            or not np.isfinite(v):
-        raise TuneError(f"{where}.{key}: expected {'an integer' if kind is int else 'a number'}, got {v!r}"
-                        + config_mod.yaml_number_hint(v))
-    if low is not None and (v <= low if low_open else v < low):
-        raise TuneError(f"{where}.{key}: must be {'>' if low_open else '>='} {low}, got {v!r}")
-    if high is not None and v > high:
-        raise TuneError(f"{where}.{key}: must be <= {high}, got {v!r}")
-    return kind(v)
 
 
 def _set(c: dict, key: str, default_rollouts: int, default_seed: int, extra=()) -> dict:
@@ -64,8 +50,8 @@ def _set(c: dict, key: str, default_rollouts: int, default_seed: int, extra=()) 
     allowed = ("rollouts", "seed", *extra)
     if not isinstance(s, dict) or set(s) - set(allowed):
         raise TuneError(f"contest.{key}: expected a mapping with keys {list(allowed)}, got {s!r}")
-    return {"rollouts": _num(s, "rollouts", default_rollouts, f"contest.{key}", kind=int, low=1),
-            "seed": _num(s, "seed", default_seed, f"contest.{key}", kind=int, low=0), **{k: s[k] for k in extra if k in s}}
+    return {"rollouts": _num(s, "rollouts", default_rollouts, kind=int, minimum=1, where=f"contest.{key}"),
+            "seed": _num(s, "seed", default_seed, kind=int, minimum=0, where=f"contest.{key}"), **{k: s[k] for k in extra if k in s}}
 
 
 class Contest:
@@ -93,9 +79,9 @@ class Contest:
             if k not in CONTEST_KEYS:
                 raise TuneError(f"contest: unknown key {k!r}; {suggest(k, CONTEST_KEYS, 2)}")
         self.path, self.name = path, os.path.splitext(os.path.basename(path))[0]
-        self.budget = _num(c, "budget", None, "contest", low=0, low_open=True)  # [env-steps]
-        self.share = _num(c, "gradient_share", 0.5, "contest", low=0, low_open=True, high=1.0)
-        self.n_seeds = _num(c, "seeds", 4, "contest", kind=int)
+        self.budget = _num(c, "budget", None, positive=True, where="contest")  # [env-steps]
+        self.share = _num(c, "gradient_share", 0.5, positive=True, maximum=1.0, where="contest")
+        self.n_seeds = _num(c, "seeds", 4, kind=int, where="contest")
         if self.n_seeds < 2:
             raise TuneError(f"contest.seeds: a contest compares methods over seeds and needs at least 2, got "
                             f"{self.n_seeds}")
@@ -115,9 +101,9 @@ class Contest:
         if not isinstance(g, dict) or set(g) - {"draws", "rollouts", "seed", "ratio"}:
             raise TuneError(f"contest.gate: expected a mapping with keys ['draws', 'rollouts', 'seed', 'ratio'], got "
                             f"{g!r}")
-        self.gate = {"draws": _num(g, "draws", 64, "contest.gate", kind=int, low=1),
+        self.gate = {"draws": _num(g, "draws", 64, kind=int, minimum=1, where="contest.gate"),
                      **_set({"gate": {k: g[k] for k in g if k in ("rollouts", "seed")}}, "gate", 256, 3000),
-                     "ratio": _num(g, "ratio", 5.0, "contest.gate", low=0, low_open=True)}
+                     "ratio": _num(g, "ratio", 5.0, positive=True, where="contest.gate")}
         if gate_size is not None:
             if len(gate_size) != 2 or min(gate_size) < 2:
                 raise TuneError(f"the gate's size: expected DRAWS SCENARIOS, each at least 2, got {list(gate_size)}")
@@ -126,7 +112,7 @@ class Contest:
         self.target = _set(c, "target", 256, 5000)
         # the problem at each seed: replicate k's training stream, every method's estimator and batch
         self.tu = tunespec.load(path, overrides)
-        self.bb_batch = _num(c, "black_box_batch", self.tu.batch, "contest", kind=int, low=1)
+        self.bb_batch = _num(c, "black_box_batch", self.tu.batch, kind=int, minimum=1, where="contest")
         self.tus = {(m, k): tunespec.load(path, overrides, replicate=k, **(
             {"estimator": GRADIENT[m]} if m in GRADIENT else {"estimator": GRADIENT["pathwise"],
                                                               "batch": self.bb_batch}))

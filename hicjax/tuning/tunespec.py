@@ -191,16 +191,19 @@ def field_values(params: list[Param], values: dict) -> dict:
 
 # ---------------------------------------------------------------------------------------------- the spec
 
-def _num(spec, key, default, *, kind=float, minimum=None, positive=False):
-    v = spec.get(key, default)
+def _num(spec, key, default, *, kind=float, minimum=None, positive=False, maximum=None, where=""):
+    """``spec[key]`` (or ``default``) checked as a finite number of ``kind``; errors name it as WHERE.KEY."""
+    v, name = spec.get(key, default), f"{where}.{key}" if where else key
     ok = isinstance(v, (int, float)) and not isinstance(v, bool) and (kind is float or isinstance(v, int))
     if not ok or (kind is float and not np.isfinite(v)):
-        raise TuneError(f"{key}: expected {'an integer' if kind is int else 'a number'}, got {v!r}"
+        raise TuneError(f"{name}: expected {'an integer' if kind is int else 'a number'}, got {v!r}"
                         + config_mod.yaml_number_hint(v))
     if positive and not v > 0:
-        raise TuneError(f"{key}: must be > 0, got {v!r}")
+        raise TuneError(f"{name}: must be > 0, got {v!r}")
     if minimum is not None and v < minimum:
-        raise TuneError(f"{key}: must be >= {minimum}, got {v!r}")
+        raise TuneError(f"{name}: must be >= {minimum}, got {v!r}")
+    if maximum is not None and v > maximum:
+        raise TuneError(f"{name}: must be <= {maximum}, got {v!r}")
     return kind(v)
 
 
