@@ -7,6 +7,7 @@
 #                                     #   $KINDS (default closed) at $BATCHES (default 1,024), $STEPS steps (1,000);
 #                                     #   the gradient rows at the same batches (each program compiles in 60-100 s)
 #   bash scripts/gpu_speed.sh folded  # the bench's sweep kind (folded record) against record (windowed), 30,720
+# E2E_S (200) and BENCH_S (220) limit each sweep and the bench, E2E_KINDS (closed sweep record) the bench's kinds.
 # Writes to $OUT: e2e-{cold,warm}.{json,log,wall}, e2e-bench.json; graphs-{cmdbuf,default}.json and .log;
 # folded-bench.json.
 set -uo pipefail
@@ -18,12 +19,12 @@ case "$part" in
     export JAX_COMPILATION_CACHE_DIR="$w/cache"
     for run in cold warm; do
       t0=$(date +%s.%N)
-      timeout 200 python3 -m hicjax.cli sweep sweeps/speed.yaml --out "$w/$run" --json > "$OUT/e2e-$run.json" \
+      timeout ${E2E_S:-200} python3 -m hicjax.cli sweep sweeps/speed.yaml --out "$w/$run" --json > "$OUT/e2e-$run.json" \
         2> "$OUT/e2e-$run.log"
       python3 -c "print(round($(date +%s.%N) - $t0, 1))" > "$OUT/e2e-$run.wall"
       echo "$run: $(cat "$OUT/e2e-$run.wall") s wall"; grep -v "^Module\|Warning" "$OUT/e2e-$run.log" | tail -4
     done
-    timeout 220 python3 -m hicjax.bench --batch 30720 --steps 3000 --repeat 1 --kind closed sweep record \
+    timeout ${BENCH_S:-220} python3 -m hicjax.bench --batch 30720 --steps 3000 --repeat 1 --kind ${E2E_KINDS:-closed sweep record} \
       --json "$OUT/e2e-bench.json" 2>&1 | grep -v "^Module" | tail -5 ;;
   graphs)
     # command buffers first (the new flags), then the default, each in its own process (XLA reads its flags once)

@@ -145,3 +145,15 @@ def test_the_gate_fails_where_the_start_is_already_the_optimum(tmp_path):
     assert r["result"] is None and not r["gate"]["passed"] and r["gate"]["best"]["half_widths"] < 5.0
     assert not os.path.exists(tmp_path / "null" / "contest.json")
     assert "fails" in (tmp_path / "null" / "gate.md").read_text()
+
+
+def test_the_summary_tells_a_gate_passed_without_its_contest_from_a_failed_one(tmp_path):
+    """``hicjax contest --gate-only``: a problem whose gate passes but whose contest was not run is not called failed."""
+    gated = contest.run(contest.Contest(write(tmp_path, constructed_spec())), str(tmp_path / "g"), strategy="loop",
+                        value_one=value_one, gate_only=True, log=lambda *_: None)
+    assert gated["gate"]["passed"] and gated["result"] is None
+    failed = {"problem": "null", "result": None, "gate": {**gated["gate"], "passed": False}}
+    rows, text = contest.summarize([gated, failed])
+    assert not rows
+    lines = text.splitlines()
+    assert "| p | passes, contest not run (" in lines[2] and "| null | fails (" in lines[3]

@@ -362,9 +362,9 @@ def summarize(results: list[dict]) -> tuple[list[dict], str]:
     lines = ["| problem | gate | gradient − black box (held out, 95 % CI) | p, Holm over problems |", "|---|---|---|---|"]
     for r in results:
         g = r["gate"]
-        if not r.get("result"):
-            lines.append(f"| {r['problem']} | fails ({g['best']['half_widths']:.2f} half-widths) "
-                         f"| — | — |")
+        if not r.get("result"):  # gated only, or its gate failed
+            verdict = "passes, contest not run" if g["passed"] else "fails"
+            lines.append(f"| {r['problem']} | {verdict} ({g['best']['half_widths']:.2f} half-widths) | — | — |")
     for x in rows:
         p = x["p_holm_problems"]
         lines.append(f"| {x['problem']} | passes | {x['gradient']} − {x['black_box']}: {x['diff_mean']:+.3g} "

@@ -56,7 +56,8 @@ SPEC_KEYS = ("base", "overrides", "params", "weights", "target_force", "settle",
              "window", "steps", "batch", "lr", "clip", "checkpoint_every", "seed", "validation", "eval", "search",
              "contest")  # contest: read by hicjax contest (hicjax.tuning.contest), not by hicjax tune
 ESTIMATORS = ("pathwise", "zeroth", "mixed", "alpha")
-GROUP_ROLLOUTS = 4096  # rollouts per compiled call when candidates are scored together on a GPU
+GROUP_ROLLOUTS = 16384  # rollouts per compiled call when candidates are scored together on a GPU (at 4,096 an
+# H100 runs the gate at 0.85 M env-steps/s, the fixed per-cycle cost dominating: docs/performance.md)
 
 
 class TuneError(ConfigError):
@@ -351,7 +352,9 @@ class Tune:
     def group_for(self, k: int, n: int | None = None) -> int:
         """Candidates per compiled call when ``k`` are scored on one batch of ``n`` rollouts (default: the spec's
         batch) (``over_candidates``)."""
-        return max(1, min(k, self.group or GROUP_ROLLOUTS // (n or self.batch)))
+        most = max(1, min(k, self.group or GROUP_ROLLOUTS // (n or self.batch)))
+        calls = -(-k // most)
+        return -(-k // calls)  # the calls balanced: 65 at most 64 a call go as 2 × 33, not 64 + 1 padded to 64
 
     def rollout_steps(self) -> int:
         """Simulated env-steps (control cycles) of one rollout."""
