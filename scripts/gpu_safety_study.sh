@@ -8,6 +8,9 @@
 #     the axial one (scenario.neck_tissue: axial, the scene before) on the 12 s default mix at 10,240 rollouts of
 #     seed SEED (default 20261229, used by no earlier measurement)
 #   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
+#   bash scripts/gpu_safety_study.sh yield [SEED]        # sweeps/yield.yaml (the stiffness filter's fall at 30 ms
+#     against 5 ms, on the default mix and on fibrotic necks) at 10,240 rollouts per variant (YIELD_ROLLOUTS=N for
+#     another size) of seed SEED (default 20261231, used by no earlier measurement); YIELD_SPEC=FILE for another spec
 #   bash scripts/gpu_safety_study.sh study               # every variant of sweeps/study.yaml at 1,024 rollouts
 #     (STUDY_SPEC=FILE for another spec, e.g. one whose tuned variant scripts/tuned_variant.py wrote; STUDY_ROLLOUTS=N
 #     for another size)
@@ -15,8 +18,8 @@
 # but without MuJoCo, and writes each sweep's tables (rollouts.csv with the scenario of every rollout, points.csv,
 # paired.csv, summary.json, the spec and the log) as $OUT/NAME.tgz (default OUT: runs/gpu).
 set -euo pipefail
-part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | tissue [SEED] | default [SEED] | study}
-seed=${2:-$([ "$part" = tissue ] && echo 20261229 || echo 20261226)}
+part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | tissue [SEED] | default [SEED] | yield [SEED] | study}
+seed=${2:-$(case "$part" in tissue) echo 20261229 ;; yield) echo 20261231 ;; *) echo 20261226 ;; esac)}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
 sweep() {  # NAME SPEC ARGS...: one sweep into $work/NAME, its log beside its tables, packed into $OUT/NAME.tgz
@@ -42,6 +45,9 @@ case "$part" in
   default)
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
     sweep default "$work/default.yaml" --rollouts 10240 ;;
+  yield)
+    sed "s/^seed: .*/seed: $seed/" "${YIELD_SPEC:-sweeps/yield.yaml}" > "$work/yield.yaml"
+    sweep yield "$work/yield.yaml" --rollouts "${YIELD_ROLLOUTS:-10240}" ;;
   study)
     sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}" ;;
   *) echo "unknown part $part" >&2; exit 2 ;;

@@ -39,9 +39,9 @@ class ControllerCfg:
     tau_d: bool = _field(True, traced=True, doc="apply the decoupling compensation tau_d")
     cancel_external: bool = _field(False, traced=True, doc="subtract the measured tau_e (printed law)")
     friction_comp: bool = _field(True, traced=True, doc="cancel the joint viscous damping")
-    stiffness_filter: float = _field(0.03, nonnegative=True, traced=True,
+    stiffness_filter: float = _field(0.015, nonnegative=True, traced=True,
                                      doc="time constant of the filter from the stiffness schedules to the applied "
-                                         "stiffness [s]; 0: none")
+                                         "stiffness while it falls [s]; 0: none")
     stiffness_rise: float = _field(0.1, positive=True, traced=True, doc="that filter's time constant while the "
                                                                         "stiffness rises [s]")
     velocity_filter: float = _field(0.01, nonnegative=True, traced=True,

@@ -98,7 +98,7 @@ class _Inputs:
     batch (common random numbers), kept on the host (indexing device arrays item by item costs a transfer each)."""
 
     def __init__(self, sw: Sweep, plans: list):
-        self.sw, self.plans, self.batches, self.points = sw, plans, {}, {}
+        self.sw, self.plans, self.batches, self.points, self.draw_s = sw, plans, {}, {}, 0.0
 
     def point(self, i: int) -> tuple:
         """(params, Batch of every rollout) of point i."""
@@ -106,7 +106,9 @@ class _Inputs:
             plan = self.plans[i]
             key = yaml.safe_dump({"scenario": config_mod.to_dict(plan.cfg)["scenario"]})
             if key not in self.batches:
+                t0 = time.perf_counter()
                 self.batches[key] = jax.device_get(plan.batch(self.sw.rollouts, self.sw.seed))
+                self.draw_s += time.perf_counter() - t0
             self.points[i] = (plan.params, self.batches[key])
         return self.points[i]
 
@@ -189,7 +191,7 @@ class _Chunks:
         self.sw, self.out, self.log, self.computed = sw, out, log, 0
         self.fields = ["point", "rollout", "seed", *sw.axes, *metrics.METRIC_NAMES, "failure", *scenario.DESCRIPTORS]
         self.n = len(glob.glob(os.path.join(out, "chunks", "*.csv")))
-        self.seconds = {"device": 0.0, "host": 0.0, "compile": 0.0}
+        self.seconds = {"device": 0.0, "host": 0.0, "compile": 0.0, "sizing": 0.0}
 
     def finish(self, done: _Simulated, plan) -> None:
         """The rows of a simulated chunk (metrics on the host), written; its times logged."""
@@ -222,7 +224,9 @@ def _run_group(sw: Sweep, plan, items: list, inputs: _Inputs, strategy: str, chu
     main thread computes chunk k's metrics and writes its file; files keep their order.  An interrupt keeps every
     chunk whose results the main thread had received (the one in flight on the device is lost and recomputed on
     resuming; in a process that goes on, its thread runs to its end)."""
+    t0 = time.perf_counter()
     chunk = _group_chunk(plan, sw.chunk, len(items), strategy)
+    chunks.seconds["sizing"] += time.perf_counter() - t0
     parts = [items[c0:c0 + chunk] for c0 in range(0, len(items), chunk)]
     base = chunks.computed
     shown = lambda c0: (lambda k, _n, b=base + c0: progress(b + k)) if progress else None
@@ -271,11 +275,12 @@ def run(sw: Sweep, out: str, *, progress=None, strategy: str | None = None, log=
         if items:
             _run_group(sw, plans[members[0]], items, inputs, strategy, chunks, shown, log)
     wall = time.perf_counter() - t_start
-    timing = _rates(chunks, wall, plans[0].spec.steps)
+    timing = {**_rates(chunks, wall, plans[0].spec.steps), "draw_s": inputs.draw_s}
     if chunks.computed:
         log(f"sweep: {chunks.computed} rollouts in {wall:.1f} s, {timing['compile_s']:.1f} s of it compiling: "
             f"{timing['env_steps_per_s_wall']:,.0f} env-steps/s over wall − compile, "
-            f"{timing['env_steps_per_s_device']:,.0f} over device time")
+            f"{timing['env_steps_per_s_device']:,.0f} over device time; outside the chunks: the scenarios' draws "
+            f"{inputs.draw_s:.1f} s, the chunk's sizing {timing['sizing_s']:.1f} s")
     if not is_writer():  # under jax.distributed, process 0 writes the tables
         return {"computed_now": chunks.computed, "wall_time_s": wall, **timing}
     return finish(sw, out, computed=chunks.computed, wall=wall, strategy=strategy, timing=timing)
@@ -285,5 +290,6 @@ def _rates(chunks: _Chunks, wall: float, steps: int) -> dict:
     """The run's seconds (device, host, compile) and env-steps/s over wall − compile and over device time."""
     s, env_steps = chunks.seconds, chunks.computed * steps
     rate = lambda t: env_steps / t if env_steps and t > 0 else None
-    return {"device_s": s["device"], "host_s": s["host"], "compile_s": s["compile"], "env_steps": env_steps,
+    return {"device_s": s["device"], "host_s": s["host"], "compile_s": s["compile"], "sizing_s": s["sizing"],
+            "env_steps": env_steps,
             "env_steps_per_s_wall": rate(wall - s["compile"]), "env_steps_per_s_device": rate(s["device"])}
