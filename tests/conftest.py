@@ -57,15 +57,11 @@ def random_arm_states(scene, n, seed=0, spread=0.5):
 # once every other test is done.  Nothing starts under --collect-only or when the module's tests are
 # deselected, and a child still running at the end of the session is killed.
 CHILDREN: dict = {}
-XDIST = "PYTEST_XDIST_WORKER" in os.environ  # a worker of pytest-xdist
 
 
 def pytest_collection_modifyitems(config, items):
-    # stable: the order within each part stays.  Under pytest-xdist (README runs the suite on two workers, a module
-    # to a worker) the children's modules go first instead and each starts its child when its first test runs, in
-    # the worker that runs it: the waiting worker's core computes the child while the other runs the rest.
-    items.sort(key=lambda item: hasattr(item.module, "start_child") != XDIST)
-    if config.option.collectonly or XDIST:
+    items.sort(key=lambda item: hasattr(item.module, "start_child"))  # stable: the order within each part stays
+    if config.option.collectonly:
         return
     for mod in {item.module for item in items}:
         if hasattr(mod, "start_child") and mod.__name__ not in CHILDREN:

@@ -221,7 +221,8 @@ def test_a_vmapped_sweep_overlaps_chunks_and_keeps_them_in_order(tmp_path):
     """The vmapped path (a GPU's): chunk k + 1 runs on the device thread while the host writes chunk k.  On 30-cycle
     rollouts on the CPU: interrupted after its first chunk, it keeps that chunk and resumes; its files hold the
     items in order; its rows equal the same items run as one plain batch of the same compiled program; the log
-    gives each chunk's device and host seconds apart."""
+    gives each chunk's device and host seconds apart; the batched program is traced once, by the chunk's sizing,
+    and its compile reuses that trace."""
     spec = {"overrides": {"scenario.duration": 0.03, "scenario.known_at": [0.0, 0.01]},
             "variants": {"default": {}, "stiff": {"controller.K2g": 80.0}}, "rollouts": 3, "seed": 4, "chunk": 2}
     out, lines = str(tmp_path / "vm"), []
@@ -242,6 +243,10 @@ def test_a_vmapped_sweep_overlaps_chunks_and_keeps_them_in_order(tmp_path):
     assert order == [(i, r) for i in range(2) for r in range(3)]
     from hicjax.cycle import batch
 
+    ahead = [k for k in batch.TRACE_AHEAD_S if k[1] == "vmap"]
+    assert ahead and not batch._TRACED, "every trace made for the sizing was taken by its compile"
+    assert all(batch.COMPILE_S[k] >= batch.TRACE_AHEAD_S[k] > 0 for k in ahead), "the trace counts as compiling"
+    assert 0 <= summary["sizing_s"] and summary["device_s"] > 0
     sw = sweepspec.Sweep(spec)
     rows = {(r["point"], r["rollout"]): r for r in read_csv(os.path.join(out, "rollouts.csv"))}
     for i in range(2):

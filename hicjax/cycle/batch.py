@@ -76,27 +76,58 @@ def to_host(x: jax.Array) -> np.ndarray:
 
 COMPILE_S: dict = {}  # (id(rollout), strategy, shapes) -> seconds its program took to compile (or load from cache)
 _COMPILED: dict = {}  # the same key -> (rollout, compiled program); the rollout is kept so its id stays unique
+_TRACED: dict = {}  # the same key -> (rollout, its trace): traced ahead of its compile (``vmapped_out_info``)
+TRACE_AHEAD_S: dict = {}  # the same key -> seconds that trace took (a part of COMPILE_S spent before the compile)
+
+
+def _key(rollout, strategy: str, args) -> tuple:
+    leaves = jax.tree_util.tree_leaves(args)
+    return (id(rollout), strategy, jax.tree_util.tree_structure(args), tuple((x.shape, str(x.dtype)) for x in leaves))
 
 
 def compiled(rollout, strategy: str, args):
     """The jitted form of ``rollout`` (``jitted``) compiled ahead of time for these arguments (padded and sharded,
-    vmapped; one item, looped) once, so its compile time is measured apart from its runs (COMPILE_S)."""
-    leaves = jax.tree_util.tree_leaves(args)
-    key = (id(rollout), strategy, jax.tree_util.tree_structure(args),
-           tuple((x.shape, str(x.dtype)) for x in leaves))
+    vmapped; one item, looped) once, so its compile time is measured apart from its runs (COMPILE_S, with the
+    trace that ``vmapped_out_info`` made of it, if any)."""
+    key = _key(rollout, strategy, args)
     if key not in _COMPILED:
         t0 = time.perf_counter()
-        _COMPILED[key] = (rollout, jitted(rollout, strategy).lower(*args).compile())
-        COMPILE_S[key] = time.perf_counter() - t0
+        _, traced = _TRACED.pop(key, (None, None))
+        lowered = traced.lower() if traced is not None else jitted(rollout, strategy).lower(*args)
+        _COMPILED[key] = (rollout, lowered.compile())
+        COMPILE_S[key] = TRACE_AHEAD_S.get(key, 0.0) + time.perf_counter() - t0
     return _COMPILED[key][1]
+
+
+def padded_size(n: int, pad_to: int | None, devices) -> int:
+    """The item axis of a vmapped call of n items: at least pad_to, a multiple of the devices' number."""
+    size = max(n, pad_to or 0)
+    return size + (-size) % len(devices)
+
+
+def vmapped_out_info(rollout, item: tuple, size: int, devices) -> object:
+    """The Trajectory's shapes (ShapeDtypeStructs, leading axis ``size``) of the vmapped program for ``size`` items
+    shaped as ``item`` (params, scenario, variation, key of one rollout), sharded over ``devices`` as
+    ``dispatch_vmap`` places them: traced once, and that trace kept for the program's compile (``compiled``), so
+    sizing a chunk by its record costs no trace of its own."""
+    sharding = batch_sharding(devices)
+    args = jax.tree_util.tree_map(lambda x: jax.ShapeDtypeStruct((size, *np.shape(x)), np.asarray(x).dtype,
+                                                                 sharding=sharding), item)
+    key = _key(rollout, "vmap", args)
+    if key in _COMPILED:
+        return _COMPILED[key][1].out_info
+    if key not in _TRACED:
+        t0 = time.perf_counter()
+        _TRACED[key] = (rollout, jitted(rollout, "vmap").trace(*args))
+        TRACE_AHEAD_S[key] = time.perf_counter() - t0
+    return _TRACED[key][1].out_info
 
 
 def dispatch_vmap(rollout, args, n, devices, pad_to):
     """Starts the batched program on the devices: the Trajectory as (padded, sharded) device arrays, its first
     n items the batch's.  On a GPU the call returns only once XLA's while loop has ended (it reads the loop's
     condition on the host), so a caller that overlaps host work runs it from a thread (``sweep``)."""
-    size = max(n, pad_to or 0)
-    size += (-size) % len(devices)  # the sharded axis divides evenly
+    size = padded_size(n, pad_to, devices)  # the sharded axis divides evenly
     args = jax.tree_util.tree_map(
         lambda x: np.concatenate([np.asarray(x), np.repeat(np.asarray(x)[-1:], size - n, 0)]), args)
     args = jax.device_put(args, batch_sharding(devices))

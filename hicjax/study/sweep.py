@@ -29,7 +29,8 @@ from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, claim_dir, is_writer, write_csv
 from hicjax.sim import scenario
 from hicjax.sim.scene import init_data
-from hicjax.cycle.batch import COMPILE_S, dispatch_vmap, jitted, resolve_strategy, start_items, take, to_host
+from hicjax.cycle.batch import (COMPILE_S, TRACE_AHEAD_S, dispatch_vmap, jitted, padded_size, resolve_strategy,
+                                start_items, take, to_host, vmapped_out_info)
 from hicjax.cycle.plan import make_plan
 from hicjax.cycle.rollout import Trajectory
 from hicjax.study import metrics
@@ -77,19 +78,27 @@ def prepare(sw: Sweep, out: str, force: bool = False) -> dict:
 def _group_chunk(plan, chunk: int | None, items: int, strategy: str) -> int:
     """The chunk of one group: the given one, checked by check_memory, or (None) the largest that uses half
     the available memory vmapped (DEFAULT_CHUNK in a CPU loop, where it only sets how often a file is
-    written).  The per-item sizes are one item's record with its inputs (this trace is cached and reused by
-    the loop form's first call) and the simulator state, which dominates the carry.  A sweep's record is
-    folded (a few hundred bytes), so on a GPU the carry alone sets the chunk."""
-    item = take(plan.batch(1, 0), 0)
-    traj = jax.eval_shape(jitted(plan.rollout, "loop"), plan.params, *item)
+    written).  The per-item sizes are one item's record with its inputs and the simulator state, which
+    dominates the carry.  The record's size comes from a trace that the compile then reuses: the loop form's
+    (its first call's), or vmapped, the batched program's at the chunk (``batch.vmapped_out_info``), first
+    sized without the record — a sweep's is folded, a few hundred bytes, so on a GPU the carry sets the chunk."""
+    item = (plan.params, *take(plan.batch(1, 0), 0))
     nbytes = lambda tree: sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tree))
-    traj_b = nbytes(traj) + nbytes(plan.params) + nbytes(item)  # its record and its inputs, on the host
     carry_b = nbytes(jax.eval_shape(lambda: init_data(plan.scene)))
-    if chunk is None:
-        per_item = traj_b + (8 * carry_b if strategy == "vmap" else 0)
-        chunk = max(1, int(0.5 * _available_bytes(strategy) // per_item)) if strategy == "vmap" else DEFAULT_CHUNK
-    chunk = min(chunk, items)
-    check_memory(traj_b, carry_b, chunk, strategy)
+    if strategy != "vmap":
+        traj_b = nbytes(jax.eval_shape(jitted(plan.rollout, "loop"), *item)) + nbytes(item)
+        chunk = min(chunk or DEFAULT_CHUNK, items)
+        check_memory(traj_b, carry_b, chunk, strategy)
+        return chunk
+    devices = jax.devices()
+    fit = lambda per_item: max(1, int(0.5 * _available_bytes(strategy) // per_item))
+    size = lambda c: padded_size(min(c, items), min(c, items), devices)
+    traj_b = lambda c: nbytes(vmapped_out_info(plan.rollout, item, size(c), devices)) / size(c) + nbytes(item)
+    given, chunk = chunk, min(chunk or fit(nbytes(item) + 8 * carry_b), items)
+    check_memory(nbytes(item), carry_b, chunk, strategy)  # a chunk too large even without its record: no trace
+    if given is None and traj_b(chunk) + 8 * carry_b > 0.5 * _available_bytes(strategy) / chunk:
+        chunk = min(fit(traj_b(chunk) + 8 * carry_b), items)  # a record too large for the first guess: traced anew
+    check_memory(traj_b(chunk), carry_b, chunk, strategy)
     return chunk
 
 
@@ -155,8 +164,10 @@ def _simulate(plan, part: list, stacked: tuple, strategy: str, chunk: int, progr
     else:
         traj = start_items(plan.rollout, sps, batch, strategy=strategy, progress=progress, pad_to=chunk)()
         t1 = time.perf_counter()
-    compile_s = sum(v for k, v in COMPILE_S.items() if k not in before)
-    return _Simulated(part, batch, traj, t1 - t0 - compile_s, time.perf_counter() - t1, compile_s)
+    new = [k for k in COMPILE_S if k not in before]
+    compile_s = sum(COMPILE_S[k] for k in new)
+    ahead = sum(TRACE_AHEAD_S.get(k, 0.0) for k in new)  # its trace, made while the chunk was sized
+    return _Simulated(part, batch, traj, t1 - t0 - (compile_s - ahead), time.perf_counter() - t1, compile_s)
 
 
 class _DeviceThread:
@@ -224,9 +235,10 @@ def _run_group(sw: Sweep, plan, items: list, inputs: _Inputs, strategy: str, chu
     main thread computes chunk k's metrics and writes its file; files keep their order.  An interrupt keeps every
     chunk whose results the main thread had received (the one in flight on the device is lost and recomputed on
     resuming; in a process that goes on, its thread runs to its end)."""
-    t0 = time.perf_counter()
+    t0, traced = time.perf_counter(), sum(TRACE_AHEAD_S.values())
     chunk = _group_chunk(plan, sw.chunk, len(items), strategy)
-    chunks.seconds["sizing"] += time.perf_counter() - t0
+    chunks.seconds["sizing"] += time.perf_counter() - t0 - (sum(TRACE_AHEAD_S.values()) - traced)  # less the
+    #                                                                   batched program's trace, counted as compile
     parts = [items[c0:c0 + chunk] for c0 in range(0, len(items), chunk)]
     base = chunks.computed
     shown = lambda c0: (lambda k, _n, b=base + c0: progress(b + k)) if progress else None
