@@ -47,8 +47,8 @@ class ControllerParams(NamedTuple):
       kinematic_null: () 0 → the dynamically consistent law, 1 → kinematic null-space projection with
         C q̇ compensation instead of τ_d (ablation; see the module docstring).
       stiffness_filter: () time constant [s] of the first-order filter between the stiffness schedules and the
-        applied stiffness (``stiffness.filtered``); 0: none.  stiffness_rise: () [s] its time constant while
-        the stiffness rises.
+        applied stiffness while it falls (``stiffness.filtered``); 0: none.  stiffness_rise: () [s] its time
+        constant while the stiffness rises.
       velocity_filter: () time constant [s] of the first-order filter of the joint velocity the damping acts on
         (``sensing``); 0: none.
       limit_margin [rad], limit_stiffness [N m/rad], limit_damping [N m s/rad]: the joint-limit zone and its

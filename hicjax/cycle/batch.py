@@ -123,6 +123,14 @@ def vmapped_out_info(rollout, item: tuple, size: int, devices) -> object:
     return _TRACED[key][1].out_info
 
 
+def drop_trace(rollout, item: tuple, size: int, devices) -> None:
+    """Forgets a trace ``vmapped_out_info`` made that no compile will use (a chunk sized again)."""
+    args = jax.tree_util.tree_map(lambda x: jax.ShapeDtypeStruct((size, *np.shape(x)), np.asarray(x).dtype), item)
+    key = _key(rollout, "vmap", args)
+    _TRACED.pop(key, None)
+    TRACE_AHEAD_S.pop(key, None)
+
+
 def dispatch_vmap(rollout, args, n, devices, pad_to):
     """Starts the batched program on the devices: the Trajectory as (padded, sharded) device arrays, its first
     n items the batch's.  On a GPU the call returns only once XLA's while loop has ended (it reads the loop's

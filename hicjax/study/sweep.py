@@ -29,8 +29,8 @@ from hicjax.core import config as config_mod
 from hicjax.core.helpers import atomic_write, claim_dir, is_writer, write_csv
 from hicjax.sim import scenario
 from hicjax.sim.scene import init_data
-from hicjax.cycle.batch import (COMPILE_S, TRACE_AHEAD_S, dispatch_vmap, jitted, padded_size, resolve_strategy,
-                                start_items, take, to_host, vmapped_out_info)
+from hicjax.cycle.batch import (COMPILE_S, TRACE_AHEAD_S, dispatch_vmap, drop_trace, jitted, padded_size,
+                                resolve_strategy, start_items, take, to_host, vmapped_out_info)
 from hicjax.cycle.plan import make_plan
 from hicjax.cycle.rollout import Trajectory
 from hicjax.study import metrics
@@ -96,8 +96,10 @@ def _group_chunk(plan, chunk: int | None, items: int, strategy: str) -> int:
     traj_b = lambda c: nbytes(vmapped_out_info(plan.rollout, item, size(c), devices)) / size(c) + nbytes(item)
     given, chunk = chunk, min(chunk or fit(nbytes(item) + 8 * carry_b), items)
     check_memory(nbytes(item), carry_b, chunk, strategy)  # a chunk too large even without its record: no trace
-    if given is None and traj_b(chunk) + 8 * carry_b > 0.5 * _available_bytes(strategy) / chunk:
-        chunk = min(fit(traj_b(chunk) + 8 * carry_b), items)  # a record too large for the first guess: traced anew
+    per_item = traj_b(chunk) + 8 * carry_b
+    if given is None and chunk * per_item > 0.8 * _available_bytes(strategy):
+        drop_trace(plan.rollout, item, size(chunk), devices)  # a record too large for the first guess: traced anew
+        chunk = min(fit(per_item), items)
     check_memory(traj_b(chunk), carry_b, chunk, strategy)
     return chunk
 
