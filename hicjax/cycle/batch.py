@@ -105,14 +105,18 @@ def padded_size(n: int, pad_to: int | None, devices) -> int:
     return size + (-size) % len(devices)
 
 
+def _abstract(item: tuple, size: int, sharding=None):
+    """``size`` items shaped as ``item``, as ShapeDtypeStructs (placed by ``sharding``)."""
+    return jax.tree_util.tree_map(lambda x: jax.ShapeDtypeStruct((size, *np.shape(x)), np.asarray(x).dtype,
+                                                                 sharding=sharding), item)
+
+
 def vmapped_out_info(rollout, item: tuple, size: int, devices) -> object:
     """The Trajectory's shapes (ShapeDtypeStructs, leading axis ``size``) of the vmapped program for ``size`` items
     shaped as ``item`` (params, scenario, variation, key of one rollout), sharded over ``devices`` as
     ``dispatch_vmap`` places them: traced once, and that trace kept for the program's compile (``compiled``), so
     sizing a chunk by its record costs no trace of its own."""
-    sharding = batch_sharding(devices)
-    args = jax.tree_util.tree_map(lambda x: jax.ShapeDtypeStruct((size, *np.shape(x)), np.asarray(x).dtype,
-                                                                 sharding=sharding), item)
+    args = _abstract(item, size, batch_sharding(devices))
     key = _key(rollout, "vmap", args)
     if key in _COMPILED:
         return _COMPILED[key][1].out_info
@@ -123,10 +127,9 @@ def vmapped_out_info(rollout, item: tuple, size: int, devices) -> object:
     return _TRACED[key][1].out_info
 
 
-def drop_trace(rollout, item: tuple, size: int, devices) -> None:
+def drop_trace(rollout, item: tuple, size: int) -> None:
     """Forgets a trace ``vmapped_out_info`` made that no compile will use (a chunk sized again)."""
-    args = jax.tree_util.tree_map(lambda x: jax.ShapeDtypeStruct((size, *np.shape(x)), np.asarray(x).dtype), item)
-    key = _key(rollout, "vmap", args)
+    key = _key(rollout, "vmap", _abstract(item, size))
     _TRACED.pop(key, None)
     TRACE_AHEAD_S.pop(key, None)
 

@@ -98,7 +98,7 @@ def _group_chunk(plan, chunk: int | None, items: int, strategy: str) -> int:
     check_memory(nbytes(item), carry_b, chunk, strategy)  # a chunk too large even without its record: no trace
     per_item = traj_b(chunk) + 8 * carry_b
     if given is None and chunk * per_item > 0.8 * _available_bytes(strategy):
-        drop_trace(plan.rollout, item, size(chunk), devices)  # a record too large for the first guess: traced anew
+        drop_trace(plan.rollout, item, size(chunk))  # a record too large for the first guess: traced anew
         chunk = min(fit(per_item), items)
     check_memory(traj_b(chunk), carry_b, chunk, strategy)
     return chunk
