@@ -17,22 +17,20 @@ from hicjax.core.helpers import atomic_write, check_output_path, nonnegative_int
 def _cmd_scene(args: argparse.Namespace) -> int:
     from hicjax.sim.scene import load_scene, summary
 
-    try:
-        scene = load_scene(args.scene)
-    except ValueError as e:  # a scene of its own without the lateral tissue joint: describe it as it is
-        if "neck_y" not in str(e) or args.scene is None:
-            raise
-        scene = load_scene(args.scene, neck_tissue="axial")
+    scene = load_scene(args.scene)
     info = summary(scene)
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
-    print(f"hicjax scene: {info['arm_dofs']} arm DOFs ({info['total_dofs']} in all, the neck's tissue springs included)")
+    print(f"hicjax scene: {info['arm_dofs']} arm DOFs ({info['total_dofs']} in all)")
     print("link masses [kg]: " + ", ".join(f"{k} {v:.3f}" for k, v in info["link_masses_kg"].items()))
     print(f"moving mass [kg]: arm {info['arm_moving_mass_kg']:.3f} + probe {info['probe_mass_kg']:.3f}")
     print("torque limits [N m]: " + ", ".join(f"{x:g}" for x in info["torque_limits_Nm"]))
     print("joint limits [rad]: " + ", ".join(f"[{a:g}, {b:g}]" for a, b in info["joint_limits_rad"]))
-    print("contact pairs: " + ", ".join(info["contact_pairs"]))
+    nt = info["neck_tissue"]
+    print(f"neck tissue (the probe–neck contact): {nt['stiffness_N_per_m']:g} N/m, {nt['damping_Ns_per_m']:g} N s/m, "
+          f"friction {nt['friction']:g} (regularized below {nt['slip_velocity_m_per_s'] * 1e3:g} mm/s), × the "
+          f"rollout's neck stiffness")
     print(f"timestep: {info['timestep_s'] * 1e3:g} ms ({1 / info['timestep_s']:g} Hz); solver {info['solver']}")
     print("versions: " + ", ".join(f"{k} {v}" for k, v in info["versions"].items()))
     print("JAX devices: " + ", ".join(info["devices"]))

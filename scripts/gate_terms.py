@@ -2,7 +2,7 @@
 parameter values) on N of the gate's scenarios, per objective term (weighted), paired.  Writes OUT/terms.json
 (per-scenario terms of every point) and prints the Markdown table of docs/results.md ("The contest's gates").
   python scripts/gate_terms.py SPEC GATE_JSON N OUT [NAME=KEY:VALUE,KEY:VALUE ...] [--set KEY=VALUE ...]
-(--set: overrides of the spec's base config, e.g. scenario.friction_cone=pyramidal for a gate run before 2026-12-24)
+(--set: overrides of the spec's base config, e.g. controller.stiffness_filter=0.03 for a gate run before 2026-12-25)
 e.g. python scripts/gate_terms.py sweeps/tune_mistuned.yaml \\
        docs/runs/2026-12-24-h100-gates/contest/tune_mistuned/gate.json 64 docs/runs/2026-12-24-cpu/gate-terms \\
        defaults=controller.K1g[2]:1,controller.K2g:50,factors.f_0:12,factors.p_scale[2]:1"""

@@ -4,9 +4,11 @@
 #     the default controller paired with "previous" (the one before the landing changes) on the same scenarios of
 #     seed SEED (default 20261226, used by no earlier measurement), then sweeps/landing.yaml (each change alone) at
 #     2,048 per variant (LANDING=0 leaves it out)
-#   bash scripts/gpu_safety_study.sh tissue [SEED]       # the neck's lateral tissue (the default scene) paired with
-#     the axial one (scenario.neck_tissue: axial, the scene before) on the 12 s default mix at 10,240 rollouts of
-#     seed SEED (default 20261229, used by no earlier measurement)
+#   bash scripts/gpu_safety_study.sh contact [SEED]      # the neck's tissue as the probe–neck contact (the scene
+#     since 2026-12-25) against the MuJoCo contact before it, paired: sweeps/contact.yaml (the default mix and
+#     fibrotic necks, CONTACT_ROLLOUTS per variant, default 10,240) of seed SEED (default 20270101, used by no
+#     earlier measurement) with this tree's code, then with the code of BEFORE (a tarball of the tree before the
+#     change, made by `git archive -o before.tar.gz COMMIT`, carried beside the tree) on the same scenarios
 #   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
 #   bash scripts/gpu_safety_study.sh yield [SEED]        # sweeps/yield.yaml (the stiffness filter's fall at 30 ms
 #     against 5 ms, on the default mix and on fibrotic necks) at 10,240 rollouts per variant (YIELD_ROLLOUTS=N for
@@ -18,8 +20,8 @@
 # but without MuJoCo, and writes each sweep's tables (rollouts.csv with the scenario of every rollout, points.csv,
 # paired.csv, summary.json, the spec and the log) as $OUT/NAME.tgz (default OUT: runs/gpu).
 set -euo pipefail
-part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | tissue [SEED] | default [SEED] | yield [SEED] | study}
-seed=${2:-$(case "$part" in tissue) echo 20261229 ;; yield) echo 20261231 ;; *) echo 20261226 ;; esac)}
+part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | contact [SEED] | default [SEED] | yield [SEED] | study}
+seed=${2:-$(case "$part" in contact) echo 20270101 ;; yield) echo 20261231 ;; *) echo 20261226 ;; esac)}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
 sweep() {  # NAME SPEC ARGS...: one sweep into $work/NAME, its log beside its tables, packed into $OUT/NAME.tgz
@@ -38,10 +40,11 @@ case "$part" in
       "$seed" > "$work/acceptance.yaml"
     sweep acceptance "$work/acceptance.yaml" --rollouts 10240
     if [ "${LANDING:-1}" != 0 ]; then sweep landing sweeps/landing.yaml; fi ;;
-  tissue)
-    printf 'base: configs/default.yaml\nvariants:\n  lateral: {}\n  axial: {scenario.neck_tissue: axial}\nseed: %s\n' \
-      "$seed" > "$work/tissue.yaml"
-    sweep tissue "$work/tissue.yaml" --rollouts 10240 ;;
+  contact)
+    sed "s/^seed: .*/seed: $seed/" sweeps/contact.yaml > "$work/contact.yaml"
+    sweep contact "$work/contact.yaml" --rollouts "${CONTACT_ROLLOUTS:-10240}"
+    mkdir -p "$work/before" && tar -xzf "${BEFORE:?BEFORE=before.tar.gz: the tree before the change}" -C "$work/before"
+    (cd "$work/before" && sweep contact_before "$work/contact.yaml" --rollouts "${CONTACT_ROLLOUTS:-10240}") ;;
   default)
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"
     sweep default "$work/default.yaml" --rollouts 10240 ;;

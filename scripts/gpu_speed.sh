@@ -7,12 +7,14 @@
 #                                     #   $KINDS (default closed) at $BATCHES (default 1,024), $STEPS steps (1,000);
 #                                     #   the gradient rows at the same batches (each program compiles in 60-100 s)
 #   bash scripts/gpu_speed.sh folded  # the bench's sweep kind (folded record) against record (windowed), 30,720
+#   BEFORE=before.tar.gz bash scripts/gpu_speed.sh before  # the bench's closed and sweep kinds at 32,768 in this
+#                                     #   tree and in BEFORE's (a tarball of an earlier tree: git archive), one machine
 # E2E_S (200) and BENCH_S (220) limit each sweep and the bench, E2E_KINDS (closed sweep record) the bench's kinds.
 # Writes to $OUT: e2e-{cold,warm}.{json,log,wall}, e2e-bench.json; graphs-{cmdbuf,default}.json and .log;
-# folded-bench.json.
+# folded-bench.json; before-{now,then}.json.
 set -uo pipefail
 source scripts/gpu_env.sh
-part=${1:?usage: gpu_speed.sh e2e|graphs}
+part=${1:?usage: gpu_speed.sh e2e|graphs|folded|before}
 w=$(mktemp -d)
 case "$part" in
   e2e)
@@ -40,4 +42,11 @@ case "$part" in
     # the sweep's folded record against the windowed one (before/after in one process)
     timeout 230 python3 -m hicjax.bench --batch 30720 --steps 1000 --repeat 1 --kind sweep record \
       --json "$OUT/folded-bench.json" 2>&1 | grep -v "^Module" | tail -4 ;;
+  before)
+    mkdir -p "$w/before" && tar -xzf "${BEFORE:?BEFORE=FILE.tar.gz: the earlier tree}" -C "$w/before"
+    b="--batch 32768 --steps 2000 --repeat 1 --kind closed sweep"
+    timeout 280 python3 -m hicjax.bench $b --json "$OUT/before-now.json" 2>&1 | grep -v "^Module" | tail -4
+    out=$(realpath "$OUT")
+    (cd "$w/before" && timeout 280 python3 -m hicjax.bench $b --json "$out/before-then.json" 2>&1 | grep -v "^Module" \
+      | tail -4) ;;
 esac

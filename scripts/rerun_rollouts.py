@@ -2,7 +2,7 @@
 for asking, of the rollouts a GPU table picked out (a crossing, a stop), what a change does to them.
 
     python scripts/rerun_rollouts.py --seed 20261226 --rollouts 8734,794,305 --out runs/rerun.csv \
-        --variant lateral --variant axial scenario.neck_tissue=axial
+        --variant default --variant fast_fall controller.stiffness_filter=0.005
 
 ``--rollouts`` takes indices, or ``FILE[@VARIANT]:COLUMN>VALUE``: the rollouts of a per-rollout table (a sweep's
 rollouts.csv, .xz or not; only VARIANT's rows) whose COLUMN exceeds VALUE; ``--limit N`` keeps the first N in

@@ -60,33 +60,27 @@ def test_warp_closed_loop_agrees_with_jax():
 
 
 @pytest.mark.skipif(not WARP, reason="needs warp-lang (pip install 'hicjax[warp]')")
-def test_warp_contacts_of_a_batch_are_all_kept():
-    """64 worlds, each with the neck pressed 1 cm into the probe at home (the patient raised), stepped
-    together under MuJoCo Warp: the contact pool is sized for the 64 (scene.warp_sizes: MJX's default was 48
-    contacts for the whole batch), no world's step overflows a buffer (the solver's iteration cap, always reached
-    at one iteration, is not an overflow), and every world's contact force equals the single world's."""
+def test_warp_worlds_of_a_batch_step_as_one_world():
+    """64 worlds, each with joint 4 pushed 2 cm past its upper limit (the limit's constraint row active) and a
+    12 N push of the neck's tissue on the probe, stepped together under MuJoCo Warp: no world's step overflows a
+    buffer (scene.warp_sizes: the scene has no MuJoCo contact, its rows are the joint limits'; the solver's
+    iteration cap, always reached at one iteration, is not an overflow), and every world's step equals the single
+    world's."""
     from hicjax.sim.scene import init_data, load_scene, mjx, overflow
 
-    import mujoco
-
     scene = load_scene(physics="warp")
-    ids, m = scene.ids, scene.mj
+    ids = scene.ids
     jnp = jax.numpy
-    native = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, native, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home"))
-    mujoco.mj_forward(m, native)
-    gap = native.site_xpos[ids.tcp_site][2] - (native.geom_xpos[ids.neck_geom][2] + m.geom_size[ids.neck_geom][0])
 
     def pressed(_):
         d = init_data(scene)
-        return d.replace(qpos=d.qpos.at[ids.patient_qpos[2]].set(jnp.float32(gap + 0.01)))
+        push = jnp.zeros(6, jnp.float32).at[2].set(12.0)
+        return d.replace(qpos=d.qpos.at[3].set(jnp.float32(scene.mj.jnt_range[3, 1] + 0.02)),
+                         xfrc_applied=d.xfrc_applied.at[ids.probe_body].set(push))
 
     one = jax.jit(lambda d: mjx.step(scene.mx, d))(pressed(0))
     batch = jax.jit(jax.vmap(lambda i: mjx.step(scene.mx, pressed(i)), axis_name="rollouts"))(jnp.arange(64))
-    f_one = float(one.qfrc_constraint[ids.neck_dof])
-    assert f_one < -1.0, "the probe presses the neck down"
-    np.testing.assert_allclose(np.asarray(batch.qfrc_constraint[:, ids.neck_dof]), f_one, rtol=1e-4)
+    assert float(one.qfrc_constraint[3]) < -1.0, "the limit pushes joint 4 back"
+    np.testing.assert_allclose(np.asarray(batch.qacc), np.broadcast_to(np.asarray(one.qacc), batch.qacc.shape),
+                               rtol=1e-4, atol=1e-3)
     assert int(jnp.max(jax.vmap(lambda d: overflow(scene, d))(batch))) == 0
-    # the pool holds every world's contacts (on a CPU MuJoCo Warp steps the worlds one by one and shares nothing;
-    # on a GPU one kernel steps them all from this pool, and a pool of 48 overflowed at batch size: measured)
-    assert int(batch._impl.naconmax) >= 64 * 2 * scene.mj.npair

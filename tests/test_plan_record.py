@@ -44,8 +44,7 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     static = config.static_keys()
     assert set(static) == {"scenario.duration", "run.stride", "sensing.camera_rate", "sensing.camera_latency",
                            "sensing.tau_e", "scenario.force_limit", "controller.damping", "scenario.solver_iterations",
-                           "scenario.neck_tissue", "scenario.friction_cone", "scenario.contact_timeconst", "run.physics",
-                           "run.warp_graph"}
+                           "run.physics", "run.warp_graph"}
     base = plan.rollout_spec(config.Config(), scene)
     changes = {"scenario.duration": 2.0, "run.stride": 20, "sensing.camera_rate": 15.0, "sensing.camera_latency": 0.01,
                "sensing.tau_e": "ideal", "scenario.force_limit": 15.0, "controller.damping": "lambda"}
@@ -60,22 +59,11 @@ def test_static_fields_are_declared_once_and_fix_the_spec(scene):
     assert int(more.scene.mj.opt.iterations) == 4 and more.rollout is not plan.make_plan(config.Config()).rollout
     with pytest.raises(config.ConfigError, match="solver_iterations"):
         plan.make_plan(config.load(overrides={"scenario.solver_iterations": 4}), scene)
-    # so does the neck's tissue: the axial scene's plan, and a scene that does not match the config refused
-    axial = plan.make_plan(config.load(overrides={"scenario.neck_tissue": "axial"}))
-    assert axial.scene.mj.nq == scene.mj.nq - 1
-    with pytest.raises(config.ConfigError, match="neck_tissue"):
-        plan.make_plan(config.load(overrides={"scenario.neck_tissue": "axial"}), scene)
-    # so does the contact's model: the elliptic cone's scene and a stiffer contact, a mismatched scene refused
-    elliptic = plan.make_plan(config.load(overrides={"scenario.friction_cone": "elliptic",
-                                                     "scenario.contact_timeconst": 0.003}))
-    pair = mujoco.mj_name2id(elliptic.scene.mj, mujoco.mjtObj.mjOBJ_PAIR, "probe_neck")
-    assert elliptic.scene.mj.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC != scene.mj.opt.cone
-    assert float(elliptic.scene.mj.pair_solref[pair, 0]) == 0.003 and float(scene.mj.pair_solref[pair, 0]) == 0.02
-    for key, value in (("scenario.friction_cone", "elliptic"), ("scenario.contact_timeconst", 0.003)):
-        with pytest.raises(config.ConfigError, match=key.split(".")[1]):
-            plan.make_plan(config.load(overrides={key: value}), scene)
-    with pytest.raises(config.ConfigError, match=r"at least 2 timesteps \(0.002 s\), got 0.001"):  # MuJoCo's clamp
-        plan.make_plan(config.load(overrides={"scenario.contact_timeconst": 0.001}))
+    # the keys of the MuJoCo contact the neck's tissue replaced: what to do, by name
+    for key, value in (("scenario.neck_tissue", "axial"), ("scenario.friction_cone", "elliptic"),
+                       ("scenario.contact_timeconst", 0.003)):
+        with pytest.raises(config.ConfigError, match=rf"{key} is retired: .*remove the key"):
+            config.load(overrides={key: value})
     # so does the physics' implementation (tests/test_physics_backend.py)
     with pytest.raises(config.ConfigError, match="run.physics is warp"):
         plan.make_plan(config.load(overrides={"run.physics": "warp"}), scene)

@@ -81,30 +81,53 @@ def test_gravity_compensation_holds_the_arm(scene, roll):
     assert float(jnp.linalg.norm(pN - p0)) < 1e-3
 
 
-def _press_neck(scene, force_n, steps=3000):
-    """Native MuJoCo: hold the probe vertical over the neck and push down with force_n [N] at the TCP.
+def _native_tissue(scene, d, neck_v, scale=1.0):
+    """Native MuJoCo's own reading of the probe–neck contact (hicjax/sim/tissue.py's law on MuJoCo's geometry):
+    mj_geomDistance's signed distance and closest points of the two capsules, the probe's velocity at the contact
+    point from mj_jac, the neck moving at neck_v (3,) [m/s] (world).  Returns (depth [m], normal (3,), point (3,),
+    the probe's force on the neck (3,) [N])."""
+    from hicjax.sim import tissue
 
-    Returns (indentation [m], contact normal force [N]).  The indentation is the neck surface's
-    displacement (its spring) plus the contact penetration.
-    """
-    m, d = scene.mj, _pressed(scene, force_n, steps)
-    mujoco.mj_forward(m, d)
-    assert d.ncon == 1
-    f = np.zeros(6)
-    mujoco.mj_contactForce(m, d, 0, f)
-    return -d.qpos[scene.ids.neck_qpos] + max(-d.contact[0].dist, 0.0), f[0]
+    m, ids = scene.mj, scene.ids
+    fromto = np.zeros(6)
+    dist = mujoco.mj_geomDistance(m, d, ids.probe_tip_geom, ids.neck_geom, 0.5, fromto)
+    a, b = fromto[:3], fromto[3:]
+    n = np.sign(dist) * (b - a) / np.linalg.norm(b - a)  # probe → neck (b − a points back into the probe when deep)
+    point = 0.5 * (a + b)
+    jacp = np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jacp, None, point, ids.probe_body)
+    v = jacp @ d.qvel - np.asarray(neck_v)
+    k, c = tissue.NECK_K * scale, tissue.NECK_C * np.sqrt(scale)
+    rate = v @ n
+    f_n = max(k * -dist + c * rate, 0.0) if dist < 0 else 0.0
+    v_t = v - rate * n
+    return -dist, n, point, f_n * n + tissue.NECK_MU * f_n * v_t / np.sqrt(v_t @ v_t + tissue.SLIP_V ** 2)
 
 
-def _pressed(scene, force_n, steps):
-    """The native MjData after ``steps`` of ``_press_neck``'s push (its last torque in ctrl)."""
-    m = scene.mj
+def _apply(scene, d, f, point):
+    """The probe's force on the neck f (3,) [N] at ``point`` applied to native MuJoCo's data as physics.advance
+    applies it: its reaction on the probe at its centre of mass, the force itself on the (mocap) neck."""
+    ids = scene.ids
+    d.xfrc_applied[ids.probe_body] = np.r_[-f, np.cross(point - d.xipos[ids.probe_body], -f)]
+    d.xfrc_applied[ids.neck_body] = np.r_[f, 0.0, 0.0, 0.0]
+
+
+def _pressed(scene, force_n, steps, scale=1.0, neck_v=(0.0, 0.0, 0.0), move_from=0):
+    """Native MuJoCo with the tissue's force (``_native_tissue``): hold the probe vertical over the neck and push
+    down with force_n [N] at the TCP for ``steps``, the neck moving at neck_v (world) [m/s] from step move_from.
+    Returns (the MjData, the force on the neck at each step (steps, 3))."""
+    m, ids = scene.mj, scene.ids
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
     tcp = scene.ids.tcp_site
+    neck0 = d.mocap_pos[ids.neck_mocap].copy()
     xy_target = np.array([0.5, 0.0])  # above the neck axis
     jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
     d_static = mujoco.MjData(m)  # same q, zero velocity: qfrc_bias = g(q)
-    for _ in range(steps):
+    forces = []
+    for i in range(steps):
+        moving = i >= move_from
+        d.mocap_pos[ids.neck_mocap] = neck0 + max(i - move_from, 0) * m.opt.timestep * np.asarray(neck_v)
         mujoco.mj_forward(m, d)
         d_static.qpos[:] = d.qpos
         mujoco.mj_forward(m, d_static)
@@ -116,83 +139,103 @@ def _pressed(scene, force_n, steps):
         v = Jp @ d.qvel[:7]
         w_err = 0.5 * (np.cross(R[:, 0], [1, 0, 0]) + np.cross(R[:, 1], [0, -1, 0]) + np.cross(R[:, 2], [0, 0, -1]))
         F = np.array([0.0, 0.0, -force_n]) - 2000 * e_xy - 80 * v * np.array([1, 1, 0]) - np.array([0, 0, 20 * v[2]])
-        tau = g + Jp.T @ F + Jr.T @ (100 * w_err - 5 * Jr @ d.qvel[:7]) - 5 * d.qvel[:7]
-        d.ctrl[:] = tau
-        d.qpos[list(scene.ids.patient_qpos)], d.qvel[list(scene.ids.patient_dof)] = 0.0, 0.0  # the patient at rest
+        d.ctrl[:] = g + Jp.T @ F + Jr.T @ (100 * w_err - 5 * Jr @ d.qvel[:7]) - 5 * d.qvel[:7]
+        _, _, point, f = _native_tissue(scene, d, np.asarray(neck_v) * moving, scale)
+        _apply(scene, d, f, point)
+        forces.append(f)
         mujoco.mj_step(m, d)
-    return d
-
-
-def test_the_elliptic_contact_in_one_newton_iteration_matches_native_mujoco_at_convergence():
-    """scenario.friction_cone: elliptic.  The probe pressed on the neck at 12 N, then the neck moving under it as in
-    a head turn (sideways at 0.1 and 0.3 m/s), a sneeze (into the probe at 0.15 m/s) and both: one step of MJX with
-    the scene's single Newton iteration gives native MuJoCo's contact force at convergence (200 iterations) to
-    2 mN and the arm's accelerations to 0.01 rad/s².  At the onset of sliding along the neck's axis (0.1 m/s, the
-    friction at the cone's edge) one iteration is not converged: 7 rad/s² off on the wrist for that cycle, in
-    native MuJoCo as in MJX; two iterations converge (scenario.solver_iterations).  At the scene's solref the
-    cone's contact is 22 times softer along its normal than the pyramid's: 4 mm of penetration at 10 N, not
-    0.18 mm; at a 3 ms time constant 0.19 mm."""
-    scene = hicjax.load_scene(friction_cone="elliptic")
-    m, ids = scene.mj, scene.ids
-    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.iterations == 1
-    penetration = lambda s: _press_neck(s, 10.0)[0] - 10.0 / 1000.0  # the tissue's spring: 1,000 N/m
-    assert 3.5e-3 < penetration(scene) < 4.5e-3
-    assert 0.15e-3 < penetration(hicjax.load_scene()) < 0.22e-3  # the pyramid's
-    assert 0.15e-3 < penetration(hicjax.load_scene(friction_cone="elliptic", contact_timeconst=0.003)) < 0.22e-3
-    d = _pressed(scene, 12.0, 3000)
-    converged = copy.deepcopy(m)
-    converged.opt.iterations, converged.opt.tolerance, converged.opt.ls_iterations = 200, 1e-12, 50
-    two = copy.deepcopy(m)
-    two.opt.iterations = 2
-    step = jax.jit(lambda dx: mjx.step(scene.mx, dx))
-    neck = [*ids.patient_dof[:2], ids.neck_dof]  # the contact's force on the neck (sensing.neck_contact)
-
-    def after(model, v):
-        dn = copy.deepcopy(d)
-        dn.qvel[list(ids.patient_dof)] = v
-        start = copy.deepcopy(dn)
-        mujoco.mj_step(model, dn)
-        return start, dn
-
-    for v in ([0.0, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.15], [0.0, 0.2, 0.15]):
-        start, ref = after(converged, v)
-        assert np.linalg.norm(ref.qfrc_constraint[neck]) > 11.5, v  # in contact, pressed
-        ours = step(mjx.put_data(m, start))
-        np.testing.assert_allclose(np.asarray(ours.qfrc_constraint)[neck], ref.qfrc_constraint[neck], atol=2e-3,
-                                   err_msg=str(v))
-        np.testing.assert_allclose(np.asarray(ours.qacc)[:7], ref.qacc[:7], atol=1e-2, err_msg=str(v))
-    slide = [0.1, 0.0, 0.0]
-    start, ref = after(converged, slide)
-    assert abs(ref.qfrc_constraint[ids.patient_dof[0]]) == pytest.approx(0.2 * abs(ref.qfrc_constraint[ids.neck_dof]),
-                                                                         rel=1e-3)  # sliding: on the cone (μ = 0.2)
-    ours = step(mjx.put_data(m, start))
-    assert np.abs(np.asarray(ours.qacc)[:7] - ref.qacc[:7]).max() > 1.0  # one iteration: not converged
-    np.testing.assert_allclose(after(two, slide)[1].qacc[:7], ref.qacc[:7], atol=1e-3)
+    return d, np.array(forces)
 
 
 def test_neck_calibration(scene):
-    """A quasi-static 10 N push of the probe into the neck indents it 5-15 mm."""
-    indent, fn = _press_neck(scene, 10.0)
-    assert abs(fn - 10.0) < 0.2
-    assert 0.005 <= indent <= 0.015, f"indentation {indent * 1e3:.1f} mm at 10 N"
+    """A quasi-static 10 N push of the probe into the neck indents it 5-15 mm (10 mm: the tissue is the contact)."""
+    d, f = _pressed(scene, 10.0, 3000)
+    mujoco.mj_forward(scene.mj, d)
+    depth = _native_tissue(scene, d, np.zeros(3))[0]
+    assert abs(np.linalg.norm(f[-1]) - 10.0) < 0.1
+    assert 0.005 <= depth <= 0.015 and depth == pytest.approx(0.010, abs=2e-4), f"{depth * 1e3:.2f} mm at 10 N"
+
+
+def test_the_tissue_contact_and_its_step_match_native_mujoco(scene):
+    """The probe pressed on the neck at 12 N, then the neck moving under it as in a head turn (sideways at 0.1 and
+    0.3 m/s), a sneeze (into the probe at 0.15 m/s), both, and along its axis (0.1 m/s, sliding): hicjax's contact
+    (physics.probe_neck: the capsules' depth, normal and point from its own closest-point solution, the probe's
+    velocity from its own Jacobian) gives the force native MuJoCo's geometry gives (mj_geomDistance, mj_jac) to
+    1 mN, the friction on its cone (μ f_n) when sliding; and MJX's step with that force applied the accelerations
+    of native MuJoCo's to 0.01 rad/s².  The neck turned 4 cm sideways meets the probe's flank: the same."""
+    from types import SimpleNamespace
+
+    from hicjax.sim import humans, physics, scenario, tissue
+
+    m, ids = scene.mj, scene.ids
+    geo = scenario.geometry(scene)
+    d, _ = _pressed(scene, 12.0, 3000)
+    step = jax.jit(lambda dx, kin, qd, hum: physics.advance(scene, geo, physics.SimModel(scene.mx, tissue.tissue(
+        jnp.float32(1.0))), dx, dx.ctrl, hum, kin, qd)[0])
+    R_n = np.asarray(geo.patient_R)
+    cases = [([0.0, 0.0, 0.0], False), ([0.0, 0.1, 0.0], False), ([0.0, 0.3, 0.0], False), ([0.0, 0.0, 0.15], False),
+             ([0.0, 0.2, 0.15], False), ([0.1, 0.0, 0.0], False), ([0.0, -0.1, 0.0], True)]
+    for v_n, flank in cases:  # v_n: the neck's velocity in the neck frame [m/s]; flank: the turned neck
+        dn = copy.deepcopy(d)
+        if flank:  # the neck's side against the middle of the probe's tip, 6 mm deep: axes r + r_tip − 6 mm apart
+            mujoco.mj_forward(m, dn)
+            dn.mocap_pos[ids.neck_mocap] = dn.geom_xpos[ids.probe_tip_geom] + (
+                geo.neck_radius + geo.tip_radius - 0.006) * R_n[:, 1]
+        mujoco.mj_forward(m, dn)
+        depth, n, point, f_ref = _native_tissue(scene, dn, R_n @ v_n)
+        assert depth > 0.003 and np.linalg.norm(f_ref) > 5.0, (v_n, flank)
+        if flank:
+            assert abs(n @ R_n[:, 1]) > 0.9, "the flank: the normal across the neck's axis"
+        kin = dynamics.kinematics(scene, jnp.asarray(dn.qpos[:7], jnp.float32))
+        qd = jnp.asarray(dn.qvel[:7], jnp.float32)
+        hum = SimpleNamespace(neck_origin=jnp.asarray(dn.mocap_pos[ids.neck_mocap], jnp.float32),
+                              neck_v=jnp.asarray(v_n, jnp.float32))
+        ct, f = physics.probe_neck(geo, kin, qd, hum, tissue.tissue(jnp.float32(1.0)))
+        assert float(ct.depth) == pytest.approx(depth, abs=2e-6)
+        np.testing.assert_allclose(np.asarray(ct.point), point, atol=2e-6)
+        np.testing.assert_allclose(np.asarray(f), f_ref, atol=1e-3, err_msg=str((v_n, flank)))
+        if v_n[0]:  # sliding along the axis at 0.1 m/s ≫ SLIP_V: the friction on the cone
+            f_n = f_ref @ n
+            assert np.linalg.norm(f_ref - f_n * n) == pytest.approx(tissue.NECK_MU * f_n, rel=0.01)
+        # one step: MJX through physics.advance against native MuJoCo with the same force applied at the same point
+        full = humans.parked(geo, kin)._replace(neck_origin=hum.neck_origin, neck_v=hum.neck_v)
+        ref = copy.deepcopy(dn)
+        _apply(scene, ref, f_ref, point)
+        ref.mocap_pos[ids.patient_mocap] = geo.patient_p
+        mujoco.mj_step(m, ref)
+        start = mjx.put_data(m, dn)
+        ours = step(jax.tree_util.tree_map(lambda x, t: jnp.asarray(x, t.dtype), start, hicjax.init_data(scene)),
+                    kin, qd, full)
+        np.testing.assert_allclose(np.asarray(ours.qacc)[:7], ref.qacc[:7], atol=1e-2, err_msg=str((v_n, flank)))
+        np.testing.assert_allclose(np.asarray(ours.xfrc_applied[ids.neck_body, :3]), f_ref, atol=1e-3)
+
+
+def test_the_stiffest_neck_presses_and_slides_without_chatter(scene):
+    """The explicit tissue force is stable at 1 ms on the stiffest fibrotic neck (8.4 × nominal) while the neck
+    slides 2 cm under the pressed probe at 5 cm/s (a head turn's pace) and rises 8 mm into it at 2 cm/s: never off
+    the neck, no one-cycle step of the force above 0.5 N (the pyramidal contact's drop-outs were 12 N steps)."""
+    _, f = _pressed(scene, 10.0, 2400, scale=8.4, neck_v=(-0.05, 0.0, 0.02), move_from=2000)
+    for forces in (f[1000:2000], f[2000:]):
+        mag = np.linalg.norm(forces, axis=1)
+        assert mag.min() > 5.0
+        assert np.abs(np.diff(mag)).max() < 0.5
 
 
 def test_the_neck_moves_with_the_patient_in_mjx_as_in_native_mujoco(scene, forward):
-    """MJX moves a mocap body but not the bodies below it (native MuJoCo does); so the neck rides on driven joints.
-    A lean of 15 mm and a sideways shift of 10 mm in the neck frame move the neck's geometry the same in MJX and
-    native MuJoCo; the patient's mocap body itself moves in MJX."""
+    """The neck is a mocap body of its own (MJX moves a mocap body but not the bodies below it, native MuJoCo does):
+    moved 15 mm up and 10 mm sideways in the neck frame, its geometry moves the same in MJX and native MuJoCo."""
 
     m, ids = scene.mj, scene.ids
     offset = np.array([0.0, 0.010, 0.015])  # neck frame
     d = mujoco.MjData(m)
-    d.qpos[list(ids.patient_qpos)] = offset
-    mujoco.mj_forward(m, d)
-    d0 = hicjax.init_data(scene)  # the arm at home: it does not move the neck
-    dx = forward(d0.replace(qpos=d0.qpos.at[np.array(ids.patient_qpos)].set(offset)))
     rest = mujoco.MjData(m)
     mujoco.mj_forward(m, rest)
-    moved = d.geom_xpos[ids.neck_geom] - rest.geom_xpos[ids.neck_geom]
     R = rest.xmat[ids.patient_body].reshape(3, 3)
+    d.mocap_pos[ids.neck_mocap] += R @ offset
+    mujoco.mj_forward(m, d)
+    d0 = hicjax.init_data(scene)  # the arm at home: it does not move the neck
+    dx = forward(d0.replace(mocap_pos=d0.mocap_pos.at[ids.neck_mocap].add(jnp.asarray(R @ offset, jnp.float32))))
+    moved = d.geom_xpos[ids.neck_geom] - rest.geom_xpos[ids.neck_geom]
     np.testing.assert_allclose(moved, R @ offset, atol=1e-9)
     np.testing.assert_allclose(np.asarray(dx.geom_xpos[ids.neck_geom]), d.geom_xpos[ids.neck_geom], atol=1e-6)
     # MJX and a mocap body's children: the body moves, a child would not (the head geom is the mocap's own)
@@ -232,27 +275,26 @@ def test_scene_cli(capsys):
 
     assert main(["scene"]) == 0
     out = capsys.readouterr().out
-    assert "87, 87, 87, 87, 12, 12, 12" in out and "contact pairs: probe_tip-neck" in out
+    assert "87, 87, 87, 87, 12, 12, 12" in out and "neck tissue (the probe–neck contact): 1000 N/m" in out
     assert main(["scene", "--scene", "/does/not/exist.xml"]) == 2
     assert "could not load the scene" in capsys.readouterr().err
 
 
-def test_a_scene_file_without_the_lateral_tissue_loads_as_axial_and_a_mismatched_one_is_refused(tmp_path, capsys):
-    from hicjax.cli import main
+def test_a_scene_with_a_mujoco_contact_or_a_jointed_neck_is_refused(tmp_path):
+    """hicjax's scene has no MuJoCo contact (the tissue and the hands are forces it computes): a scene file with one,
+    or with the neck on joints as before 2026-12-25, is refused with what to do."""
     from hicjax.sim.scene import scene_path
 
     xml = open(scene_path()).read()
-    line = next(ln for ln in xml.splitlines(keepends=True) if 'name="neck_y"' in ln)
-    old = tmp_path / "old.xml"
-    old.write_text(xml.replace(line, ""))
-    with pytest.raises(ValueError, match="neck_tissue='axial'"):
-        hicjax.load_scene(str(old))
-    assert main(["scene", "--scene", str(old)]) == 0, "hicjax scene describes it as it is"
-    assert "(11 in all" in capsys.readouterr().out
-    odd = tmp_path / "odd.xml"
-    odd.write_text(xml.replace(line, line.replace('stiffness="1000"', 'stiffness="3000"')))
-    with pytest.raises(ValueError, match="must have neck_z's stiffness"):
-        hicjax.load_scene(str(odd))
+    paired = tmp_path / "paired.xml"
+    paired.write_text(xml.replace("<actuator>", '<contact><pair geom1="probe_tip" geom2="neck"/></contact>\n  <actuator>'))
+    with pytest.raises(ValueError, match="has MuJoCo contacts"):
+        hicjax.load_scene(str(paired))
+    jointed = tmp_path / "jointed.xml"
+    jointed.write_text(xml.replace('<body name="neck" mocap="true"', '<body name="neck"').replace(
+        '<geom name="neck" ', '<joint name="neck_z" type="slide" axis="0 0 1"/><geom name="neck" '))
+    with pytest.raises(ValueError, match="must be a mocap body"):
+        hicjax.load_scene(str(jointed))
 
 
 def test_import_is_quiet():
@@ -292,7 +334,7 @@ def test_simulated_model_rederives_the_inverse_weights_of_a_varied_probe(scene):
     from hicjax.sim import physics, scenario
 
     var = scenario.nominal_variation()._replace(probe_mass=jnp.float32(1.1))
-    mx_sim = jax.jit(lambda v: physics.simulated_model(scene, v))(var)
+    mx_sim = jax.jit(lambda v: physics.simulated_model(scene, v))(var).mx
     mj = copy.deepcopy(scene.mj)
     pb = scene.ids.probe_body
     mj.body_mass[pb] *= 1.1
@@ -306,90 +348,16 @@ def test_simulated_model_rederives_the_inverse_weights_of_a_varied_probe(scene):
     np.testing.assert_allclose(w_nominal[0], scene.mj.body_invweight0[bodies], rtol=1e-4, atol=1e-7)
 
 
-def _push_flank(scene, force_n, steps=2000):
-    """Native MuJoCo: the patient at rest (its driven slides held), a force_n [N] push on the neck body along the
-    neck frame's y (sideways, as a turning neck meets the probe's flank), the arm away.  Returns the neck
-    body's sideways displacement [m]."""
-    m = scene.mj
-    d = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, d, 0)
-    neck = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "neck")
-    mujoco.mj_forward(m, d)
-    y = d.site_xmat[scene.ids.neck_site].reshape(3, 3)[:, 1]  # the neck frame's y in the world
-    p0 = d.xpos[neck].copy()
-    for _ in range(steps):
-        d.qpos[list(scene.ids.patient_qpos)], d.qvel[list(scene.ids.patient_dof)] = 0.0, 0.0
-        d.xfrc_applied[neck, :3] = force_n * y
-        mujoco.mj_step(m, d)
-    return float((d.xpos[neck] - p0) @ y)
-
-
-def test_the_neck_tissue_yields_sideways_and_the_axial_scene_keeps_the_flank_rigid(scene):
-    """The lateral tissue spring: a 10 N sideways push moves the neck 10 mm (k = 1000 N/m, as along z); with
-    scenario.neck_tissue: axial the flank is rigid (the driven slides only) and the model is the one without
-    neck_y; the randomized neck stiffness scales both springs."""
+def test_the_tissue_scales_with_the_neck_and_a_replay_needs_its_scene(scene):
+    """The randomized neck stiffness scales the tissue's spring and its damping with √k (the damping ratio kept);
+    a recording of another width (the scenes before 2026-12-25: 11 or 12 positions) is refused by name."""
     from hicjax.sim import physics, scenario
-
-    assert abs(_push_flank(scene, 10.0) - 0.010) < 2e-4
-    axial = hicjax.load_scene(neck_tissue="axial")
-    assert axial.mj.nq == scene.mj.nq - 1 and len(axial.ids.tissue_joints) == 1
-    # bit for bit the scene written without the neck_y element (the file as it was before that joint)
-    from hicjax.sim.scene import scene_path
-
-    xml = open(scene_path()).read()
-    line = next(ln for ln in xml.splitlines(keepends=True) if 'name="neck_y"' in ln)
-    before = mujoco.MjModel.from_xml_string(xml.replace(line, ""))
-    arrays = [k for k in dir(before) if not k.startswith("_") and isinstance(getattr(before, k), np.ndarray)]
-    assert len(arrays) > 100
-    for k in arrays:
-        np.testing.assert_array_equal(getattr(axial.mj, k), getattr(before, k), err_msg=k)
-    assert abs(_push_flank(axial, 10.0)) < 2e-4
-    var = scenario.nominal_variation()._replace(neck_stiffness=jnp.float32(1.3))
-    k = np.asarray(physics.simulated_model(scene, var).jnt_stiffness)[list(scene.ids.tissue_joints)]
-    np.testing.assert_allclose(k, [1300.0, 1300.0], rtol=1e-6)
-    dofs = list(scene.mj.jnt_dofadr[list(scene.ids.tissue_joints)])
-    c = np.asarray(physics.simulated_model(scene, var).dof_damping)[dofs]
-    np.testing.assert_allclose(c, np.sqrt(1.3) * scene.mj.dof_damping[dofs], rtol=1e-6,
-                               err_msg="the tissue's damping ratio is kept: c ∝ √k")
-    with pytest.raises(ValueError, match="neck_tissue must be one of"):
-        hicjax.load_scene(neck_tissue="soft")
     from hicjax.sim.scene import scene_for_qpos
 
-    assert scene_for_qpos(scene.mj.nq) is scene and scene_for_qpos(axial.mj.nq) is axial, "a replay's model"
+    var = scenario.nominal_variation()._replace(neck_stiffness=jnp.float32(1.3))
+    ts = physics.simulated_model(scene, var).tissue
+    assert float(ts.k) == pytest.approx(1300.0, rel=1e-6)
+    assert float(ts.c) == pytest.approx(10.0 * np.sqrt(1.3), rel=1e-6), "the tissue's damping ratio is kept: c ∝ √k"
+    assert scene_for_qpos(scene.mj.nq) is scene
     with pytest.raises(ValueError, match="recorded with another scene"):
-        scene_for_qpos(5)
-
-
-# two successive recorded positions (qpos: arm, patient x/y/z, neck_z, neck_y) of rollout 794 of seed 20261226 on
-# the lateral scene while scanning at 12 N, the second the cycle whose probe–neck force is 0
-# (docs/runs/2026-12-22-cpu-tissue/flank-cycles.csv.xz)
-FLICKER_QPOS = (
-    [-9.339732059743255e-05, -0.016507381573319435, -0.03247477114200592, -2.3505165576934814, -0.000753236236050725,
-     2.332507371902466, -0.032051488757133484, 1.1185180559536434e-10, -0.01025362592190504, -1.2315360287118438e-08,
-     -0.01423910167068243, -0.010037454776465893],
-    [-9.214952297043055e-05, -0.01664072647690773, -0.0324741005897522, -2.3505301475524902, -0.0007575099007226527,
-     2.332385301589966, -0.032047782093286514, 1.1365262897466977e-10, -0.009833177551627159, -1.243053660004989e-08,
-     -0.014452438801527023, -0.009999589994549751])
-
-
-def test_a_one_cycle_contact_drop_out_is_a_separation_native_mujoco_computes_too(scene, forward):
-    """The lateral scene's one-cycle drop-outs of the probe–neck force (recorded with the pyramidal friction cone,
-    before 2026-12-24): at the recorded positions the probe and the neck are in contact (a few µm deep), then 0.1 mm
-    apart, in MJX's collision as in native MuJoCo's — the scene's
-    dynamics part them, not a missed collision."""
-    m = scene.mj
-    pair = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("probe_tip", "neck")}
-    d0 = hicjax.init_data(scene)
-    dists = []
-    for q in FLICKER_QPOS:
-        d = mujoco.MjData(m)
-        d.qpos[:] = q
-        mujoco.mj_forward(m, d)
-        nat = [d.contact[i].dist for i in range(d.ncon) if {d.contact[i].geom1, d.contact[i].geom2} == pair]
-        c = forward(d0.replace(qpos=jnp.asarray(q, d0.qpos.dtype)))._impl.contact
-        ours = [float(x) for x, g in zip(np.asarray(c.dist), np.asarray(c.geom)) if set(g.tolist()) == pair]
-        assert len(ours) == 1
-        dists.append((nat, ours[0]))
-    (nat0, ours0), (nat1, ours1) = dists
-    assert len(nat0) == 1 and -1e-5 < nat0[0] < 0 and ours0 == pytest.approx(nat0[0], abs=1e-6)
-    assert nat1 == [] and 0.9e-4 < ours1 < 1.3e-4, "apart by 0.1 mm: no contact in native MuJoCo (margin 0)"
+        scene_for_qpos(12)

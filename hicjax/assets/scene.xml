@@ -19,21 +19,17 @@
 <mujoco model="hicjax_ultrasound">
   <compiler angle="radian" autolimits="true"/>
 
-  <!-- [K] 1 kHz.  [H] Newton solver: the arm has 7 DOFs and at most a few active contacts, for which one
-       Newton step on MuJoCo's convex problem is nearly exact (tests/test_scene.py compares against native
-       MuJoCo).  iterations=1 also keeps the step free of while_loops, which reverse-mode autodiff through
-       mjx.step needs (docs/design.md §8).  Pyramidal cones keep the friction rows linear.  The elliptic cone
-       (scenario.friction_cone) removes the one-cycle contact drop-outs mostly by a contact 22 times softer
-       along its normal at this solref (4 mm at 10 N against 0.18 mm), which lowers the press and the fibrotic
-       necks' stiffness; matched in stiffness it drops out more with a head turn and less on fibrotic necks
-       (docs/design.md §7, "The friction cone"). -->
+  <!-- [K] 1 kHz.  [H] Newton solver: the scene has no MuJoCo contact (the probe-neck contact and the hands'
+       touches are forces hicjax computes and applies), so its constraints are the arm's joint limits, for which
+       one Newton step is nearly exact (tests/test_scene.py compares it with native MuJoCo).  iterations=1 also keeps the step free of while_loops, which reverse-mode
+       autodiff through mjx.step needs (docs/design.md §8). -->
   <option timestep="0.001" integrator="implicitfast" solver="Newton" iterations="1" ls_iterations="4"
-          cone="pyramidal" gravity="0 0 -9.81">
+          gravity="0 0 -9.81">
     <flag warmstart="disable" eulerdamp="disable"/>
   </option>
 
   <default>
-    <!-- [H] every geom is contact-free unless named in <contact> below (explicit pairs only). -->
+    <!-- [H] every geom is contact-free: the scene's contacts are forces hicjax computes (the neck's tissue, the hands). -->
     <geom contype="0" conaffinity="0" rgba="0.9 0.9 0.92 1"/>
     <!-- [H] modest viscous damping [N m s/rad] and reflected rotor inertia (armature) [kg m^2]: not identified
          values, they keep the light wrist well-conditioned at 1 kHz and are part of M(q) the controller uses. -->
@@ -122,29 +118,18 @@
       <geom name="head" type="sphere" pos="0.16 0 0.02" size="0.10" rgba="0.95 0.75 0.65 1"/>
       <geom name="torso" type="box" pos="-0.30 0 -0.02" size="0.22 0.17 0.09" rgba="0.4 0.6 0.5 1"/>
     </body>
-    <!-- [H] the neck, at the patient's pose.  MJX moves a mocap body but not the bodies below it (native MuJoCo
-         does: tests/test_scene.py), so the neck is not a child of the patient: it rides on three slide joints
-         along the neck frame's axes that hicjax drives with the patient's motion each step (position and
-         velocity set before the step; their large armature keeps a step's contact impulse from moving them),
-         and on them the soft tissue: a slide joint along z with stiffness 1000 N/m, so a quasi-static 10 N push
-         indents it by about 10 mm (soft-tissue indentation of the neck under an ultrasound probe is of this
-         order; the design asks 5-15 mm at 10 N, tests/test_scene.py measures it).  The moving tissue mass is
-         0.05 kg (damping 10 N s/m, ζ ≈ 0.7; its weight is compensated, gravcomp, so it rests at its
-         reference): with the earlier 0.5 kg behind a stiff contact the probe hammered the tissue mass — 60-80 N
-         impact peaks at first contact and chatter between 0.6 and 14 N while scanning at 10 N (measured; the
-         chatter also made the rollout's objective non-differentiable in practice).  The tissue yields sideways
-         too (neck_y, the same spring): a head turn moves the neck 8-12 cm sideways, and on a neck rigid across
-         its axis the probe's flank met it through the stiff contact alone - one-cycle spikes of 20-23 N between
-         cycles of no force, booked to the controller because the compliant counterfactual (humans.compliant_probe)
-         assumes this tissue along the contact's normal (measured on five such rollouts: 16 N at most with it).
-         scenario.neck_tissue: axial removes neck_y (load_scene), the scene as it was before 2026-12-22. -->
-    <body name="neck" pos="0.5 0 0.20" quat="0.70710678 0 0 0.70710678" gravcomp="1">
-      <joint name="patient_x" type="slide" axis="1 0 0" armature="1000"/>
-      <joint name="patient_y" type="slide" axis="0 1 0" armature="1000"/>
-      <joint name="patient_z" type="slide" axis="0 0 1" armature="1000"/>
-      <joint name="neck_z" type="slide" axis="0 0 1" stiffness="1000" damping="10" armature="0"/>
-      <joint name="neck_y" type="slide" axis="0 1 0" stiffness="1000" damping="10" armature="0"/>
-      <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
+    <!-- [H] the neck: a capsule of radius 5.5 cm along the neck frame's x axis, a mocap body of its own that hicjax
+         moves with the patient's motion each step (MJX moves a mocap body but not the bodies below it, native
+         MuJoCo does: tests/test_scene.py, so the neck is not a child of the patient).  It has no MuJoCo contact:
+         the neck's soft tissue is the probe-neck contact itself (hicjax/sim/tissue.py), a spring-damper of
+         1000 N/m and 10 N s/m along the contact's normal with the gel's friction (0.2), so a quasi-static 10 N
+         push indents it by 10 mm (soft-tissue indentation of the neck under an ultrasound probe is of this
+         order; the design asks 5-15 mm at 10 N, tests/test_scene.py measures it).  hicjax computes the force from
+         the two capsules and applies it to the probe; the neck's xfrc_applied holds its reaction, the force on
+         the neck (a mocap body: it moves nothing).  Until 2026-12-25 the tissue was a 0.05 kg mass on slide-joint
+         springs behind MuJoCo's stiff contact, which parted for single cycles while the neck moved under the
+         pressed probe (docs/design.md §7). -->
+    <body name="neck" mocap="true" pos="0.5 0 0.20" quat="0.70710678 0 0 0.70710678">
       <geom name="neck" type="capsule" fromto="-0.06 0 0 0.06 0 0" size="0.055" rgba="0.95 0.75 0.65 1"/>
     </body>
 
@@ -162,14 +147,6 @@
     </body>
   </worldbody>
 
-  <contact>
-    <!-- [H] probe-neck: the compliance is the neck's spring above; the contact itself is stiffer (time
-         constant 20 ms, 20 control periods, so the single Newton iteration of the solver resolves it
-         without chatter; 0.2 mm of penetration at 10 N: the calibration test measures 10.18 mm in all).
-         Ultrasound gel makes it slippery (friction 0.2). -->
-    <pair name="probe_neck" geom1="probe_tip" geom2="neck" condim="3" friction="0.2 0.2 0.005 0.0001 0.0001"
-          solref="0.02 1"/>
-  </contact>
 
   <actuator>
     <motor name="tau1" joint="joint1"/>
@@ -189,6 +166,6 @@
 
   <keyframe>
     <!-- [H] TCP 4.5 cm above the top of the neck at (0.5, 0, 0.30) m, probe z axis pointing down, q1 = 0. -->
-    <key name="home" qpos="0 -0.1061 0 -2.2775 0 2.1714 0 0"/>
+    <key name="home" qpos="0 -0.1061 0 -2.2775 0 2.1714 0"/>
   </keyframe>
 </mujoco>

@@ -84,8 +84,16 @@ def _coerce(key, value, f, current):
     return value
 
 
+# keys of earlier versions and why they went: a config that still sets one is told what to do
+RETIRED = {k: "the probe–neck contact is the neck's tissue since 2026-12-25 (hicjax/sim/tissue.py), with no MuJoCo "
+              "contact to set; remove the key" for k in
+           ("scenario.neck_tissue", "scenario.friction_cone", "scenario.contact_timeconst")}
+
+
 def _set(cfg: Config, key: str, value: Any) -> None:
     flat = fields(cfg)
+    if key in RETIRED:
+        raise ConfigError(f"{key} is retired: {RETIRED[key]}")
     if key not in flat:
         raise ConfigError(f"unknown config key {key!r}; {suggest(key, sorted(flat))}")
     current, f = flat[key]

@@ -236,19 +236,7 @@ class ScenarioCfg:
     target_force: float = _field(10.0, positive=True, doc="pre-load force the path is designed for [N]")
     solver_iterations: int = _field(1, positive=True, static="it changes the simulated model",
                                     doc="MuJoCo's constraint-solver iterations (1: reverse-mode gradients work; "
-                                        "more: a converged contact solve for forward runs, docs/design.md §7)")
-    neck_tissue: str = _field("lateral", choices=("lateral", "axial"), static="it changes the simulated model",
-                              doc="the neck's soft tissue: 'lateral' springs along the neck frame's z and y, so a "
-                                  "contact on the neck's flank (a turning neck meets the probe's side) meets tissue; "
-                                  "'axial' along z only, the flank rigid (the scene before 2026-12-22)")
-    friction_cone: str = _field("pyramidal", choices=("pyramidal", "elliptic"), static="it changes the simulated model",
-                                doc="MuJoCo's friction cone of the probe–neck contact: 'pyramidal' (the scene's); "
-                                    "'elliptic' is 22× softer along the normal at the same contact_timeconst "
-                                    "(docs/design.md §7)")
-    contact_timeconst: float = _field(0.02, positive=True, static="it changes the simulated model",
-                                      doc="the probe–neck contact's solref time constant [s] (the scene's 0.02: "
-                                          "0.18 mm of penetration at 10 N with the pyramidal cone, 4 mm with the "
-                                          "elliptic; 0.003 gives the elliptic cone 0.19 mm, about the pyramid's)")
+                                        "more: a converged solve of the joint limits for forward runs)")
     force_limit: float = _field(20.0, positive=True, doc="safety limit of the contact force [N]",
                                 static="it is compiled into the over-limit counter")
     path_depth: float = _field(0.0, nonnegative=True, doc="depth of the scan path below the neck surface [m]; 0: "

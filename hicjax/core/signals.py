@@ -92,8 +92,8 @@ class Humans(NamedTuple):
 
     Attributes:
       patient_p: (3,) the patient frame's origin [m] (to which the scan path is attached).  neck_q: (3,) the
-        neck's displacement and neck_v: (3,) its rate, in the patient frame [m, m/s], which ``physics.advance``
-        drives the neck's joints with.  neck_origin: (3,) where the neck is, world [m] (the patient frame's origin
+        neck's displacement and neck_v: (3,) its rate, in the patient frame [m, m/s], with which ``physics.advance``
+        moves the neck (a mocap body) and its tissue.  neck_origin: (3,) where the neck is, world [m] (the patient frame's origin
         moved by the neck's displacement: what the camera sees the probe on).
       hands: ((3,), (3,)) left and right hand centres [m].
       hand_links: (HandLink, HandLink) of the two hands.

@@ -36,17 +36,14 @@ class SceneIds:
 
     arm_qpos: tuple[int, ...]  # qpos addresses of joint1..joint7
     arm_dof: tuple[int, ...]  # dof addresses of joint1..joint7
-    neck_qpos: int  # qpos address of the neck's slide joint
-    neck_dof: int
-    tissue_joints: tuple[int, ...]  # the neck's tissue springs: neck_z, and neck_y where the tissue is lateral
-    patient_qpos: tuple[int, int, int]  # qpos addresses of the neck's driven joints (patient motion, neck frame)
-    patient_dof: tuple[int, int, int]
     tcp_site: int  # probe tip (TCP), the main-task frame {E}
     ft_site: int  # wrist F/T sensor frame, at the flange
     neck_site: int  # neck frame (patient body frame)
     probe_body: int
     patient_body: int
     patient_mocap: int  # index into mocap_pos / mocap_quat
+    neck_body: int  # the neck, a mocap body of its own; its xfrc_applied holds the probe's force on it (physics)
+    neck_mocap: int
     hand_bodies: tuple[int, int]  # left, right
     hand_mocap: tuple[int, int]
     hand_geoms: tuple[int, int]
@@ -91,7 +88,10 @@ class Geometry(NamedTuple):
     hand_radius: float  # [m], the hands' spheres
     probe_com: np.ndarray  # (3,) the probe's centre of mass in its body frame [m]
     neck_radius: float
-    neck_k: float  # nominal tissue spring [N/m]
+    neck_ends: np.ndarray  # (2, 3) the neck capsule's axis end points in the neck frame [m]
+    tip_ends: np.ndarray  # (2, 3) the probe tip capsule's axis end points in the probe's body frame [m]
+    tip_radius: float  # [m]
+    neck_k: float  # nominal tissue spring [N/m] (tissue.NECK_K)
     R_scan_n: np.ndarray  # (3, 3) TCP orientation in the neck frame at home
     link_geoms: tuple  # per link capsule: (chain index, local centre (3,), local axis (3,), half-length, radius)
 

@@ -14,13 +14,12 @@ import dataclasses
 from typing import Callable
 
 import jax.numpy as jnp
-import mujoco
 
 from hicjax.core import config as config_mod
 from hicjax.core.config import Config, ConfigError
 from hicjax.core.world import Geometry, RolloutSpec, Scene
 from hicjax.sim.scenario import Batch, geometry, sample_batch
-from hicjax.sim.scene import FRICTION_CONES, is_warp, load_scene
+from hicjax.sim.scene import is_warp, load_scene
 from hicjax.sim.faults import FaultParams
 from hicjax.sim.sensing import SensingParams
 from hicjax.control.controller import ControllerParams
@@ -145,29 +144,12 @@ def make_plan(cfg: Config, scene: Scene | None = None, **spec_changes) -> Plan:
     if scene is None:
         try:
             scene = load_scene(solver_iterations=None if iterations == 1 else iterations, physics=cfg.run.physics,
-                               warp_graph=cfg.run.warp_graph, neck_tissue=cfg.scenario.neck_tissue,
-                               friction_cone=cfg.scenario.friction_cone,
-                               contact_timeconst=cfg.scenario.contact_timeconst)
+                               warp_graph=cfg.run.warp_graph)
         except ValueError as e:
             raise ConfigError(str(e)) from None
     if int(scene.mj.opt.iterations) != iterations:
         raise ConfigError(f"scenario.solver_iterations is {iterations} but the scene given solves with "
                           f"{int(scene.mj.opt.iterations)}: load it with load_scene(solver_iterations={iterations})")
-    if (len(scene.ids.tissue_joints) > 1) != (cfg.scenario.neck_tissue == "lateral"):
-        raise ConfigError(f"scenario.neck_tissue is {cfg.scenario.neck_tissue} but the scene given has "
-                          f"{'a lateral' if len(scene.ids.tissue_joints) > 1 else 'no lateral'} tissue spring: load "
-                          f"it with load_scene(neck_tissue={cfg.scenario.neck_tissue!r})")
-    if int(scene.mj.opt.cone) != int(FRICTION_CONES[cfg.scenario.friction_cone]):
-        raise ConfigError(f"scenario.friction_cone is {cfg.scenario.friction_cone} but the scene given has the "
-                          f"{next(k for k, v in FRICTION_CONES.items() if v == scene.mj.opt.cone)} cone: "
-                          f"load it with load_scene(friction_cone={cfg.scenario.friction_cone!r})")
-    pair = mujoco.mj_name2id(scene.mj, mujoco.mjtObj.mjOBJ_PAIR, "probe_neck")
-    if pair < 0:
-        raise ConfigError("the scene given has no contact pair 'probe_neck' (the probe–neck contact)")
-    if float(scene.mj.pair_solref[pair, 0]) != cfg.scenario.contact_timeconst:
-        raise ConfigError(f"scenario.contact_timeconst is {cfg.scenario.contact_timeconst:g} s but the scene given "
-                          f"has {float(scene.mj.pair_solref[pair, 0]):g} s: load it with "
-                          f"load_scene(contact_timeconst={cfg.scenario.contact_timeconst!r})")
     if is_warp(scene) != (cfg.run.physics == "warp"):
         raise ConfigError(f"run.physics is {cfg.run.physics} but the scene given simulates with "
                           f"{'warp' if is_warp(scene) else 'jax'}: load it with "

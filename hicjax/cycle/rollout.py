@@ -10,7 +10,7 @@ order, and the cycle's ``Trajectory`` record is made from the new states and the
 the cycles and folds the records into windows of ``stride`` cycles.
 
 Timing of one cycle k (t = k dt): the arm state (q, q̇) is read from the simulator; the F/T reading and the
-simulator's constraint forces are those of the step just taken (one cycle old, as on a real 1 kHz loop);
+neck's force are those of the step just taken (one cycle old, as on a real 1 kHz loop);
 the torque computed now is applied during the next step.
 """
 
@@ -118,8 +118,8 @@ class Trajectory(NamedTuple):
     tau_n_peak: Peak  # (T,) max ‖τ̂_e − J1ᵀ F_1e‖, the null-space torque a_n sees [N m]
     nonfinite: Peak  # (T,) bool: NaN/inf in the state
     limit: Peak  # (T,) bool: a joint beyond its range by > 0.01 rad
-    qpos: Last  # (T, nq) simulator positions (arm, neck tissue) before the window's last step
-    mocap_pos: Last  # (T, nmocap, 3) patient base and the two hands, as applied (for hicjax render)
+    qpos: Last  # (T, nq) simulator positions (the arm's) before the window's last step
+    mocap_pos: Last  # (T, nmocap, 3) the patient, the neck and the two hands, as applied (for hicjax render)
     mode_cycles: Count  # (T, 6) cycles in each mode (modes.MODE_NAMES order)
     scan_f: Sum  # (T,) Σ measured ᴱf_z over the scanning cycles [N]
     scan_f_sq: Sum  # (T,) Σ (measured ᴱf_z)² over them [N²]

@@ -50,8 +50,8 @@ TISSUE_K, TISSUE_C = 2000.0, 10.0  # the hand's soft tissue against a link [N/m]
 ARM_K = 300.0  # [N/m] the doctor's arm holding the hand in place (human hand endpoint stiffness is a few hundred N/m)
 CONTACT_K = 1.0 / (1.0 / TISSUE_K + 1.0 / ARM_K)  # [N/m] tissue and arm in series: an unintended touch yields
 SWAY_HZ = 0.4
-OFF_CYCLES = 20  # the real probe is off the neck after this many cycles without a contact force (a contact's
-#                  force flickers to 0 for a cycle or two as the probe bounces; the counterfactual rides through)
+OFF_CYCLES = 20  # the real probe is off the neck after this many cycles without a contact force (MuJoCo's contact
+#                  of the scenes before 2026-12-25 flickered to 0 for a cycle or two; the counterfactual rode through)
 
 
 class HumansState(NamedTuple):
@@ -208,18 +208,17 @@ def step(ctx: Context, state: HumansState, sp, sig: Signals) -> tuple[HumansStat
     """The humans of the cycle's scenario and time (``move``), and the compliant counterfactual of the patient's
     motion (``compliant_probe``) with the simulated tissue."""
     state, hum = move(state, sig.sc, ctx.geo, sig.t, sig.dec.kin, sig.qd)
-    neck_j = int(ctx.scene.mj.dof_jntid[ctx.scene.ids.neck_dof])
     z_E = sig.dec.kin.R[:, 2]
     # the contact's normal: the direction of the real probe's contact force on the neck in the last step (the probe
     # axis while it scans; sideways when a turning neck meets the probe's flank), kept between contacts
-    f_c = neck_contact(ctx.scene, sig.d.qfrc_constraint, ctx.patient_R)
+    f_c = neck_contact(ctx.scene, sig.d)
     touching = linalg.mm(f_c, f_c) > 0
     n = jnp.where(touching, f_c / jnp.sqrt(jnp.where(touching, linalg.mm(f_c, f_c), 1.0)), state.cf_n)
     off = jnp.where(touching, 0, jnp.minimum(state.cf_off + 1, OFF_CYCLES))
     state = state._replace(cf_n=n, cf_off=off)
     v_in = -linalg.mm(linalg.mm(ctx.patient_R, hum.neck_v), n)  # the neck's velocity into the probe [m/s]
-    state, f_n = compliant_probe(state, v_in, axis_mass(sig.dec, n), sig.model.jnt_stiffness[neck_j],
-                                 sig.model.dof_damping[ctx.scene.ids.neck_dof], ctx.dt, off < OFF_CYCLES)
+    state, f_n = compliant_probe(state, v_in, axis_mass(sig.dec, n), sig.model.tissue.k, sig.model.tissue.c, ctx.dt,
+                                 off < OFF_CYCLES)
     # along the contact's normal, the direction the neck's force is split along (rollout.neck_force_causes)
     return state, sig._replace(hum=hum._replace(f_patient=f_n, n_neck=n))
 

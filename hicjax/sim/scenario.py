@@ -19,7 +19,7 @@ import numpy as np
 
 from hicjax.core.config import EVENTS, Config
 from hicjax.core.world import Event, Geometry, ModelVariation, ScanPath, Scenario, Scene
-from hicjax.sim import dynamics
+from hicjax.sim import dynamics, tissue
 
 ELBOW = 3  # chain index of link4, the link the doctor's right hand approaches
 
@@ -44,13 +44,22 @@ def geometry(scene: Scene) -> Geometry:
         Rg = np.asarray(dynamics.quat_to_mat(jnp.asarray(m.geom_quat[g])))
         links.append((k, m.geom_pos[g].copy(), Rg[:, 2].copy(), float(m.geom_size[g][1]), float(m.geom_size[g][0])))
     k_e = links[ELBOW]
+
+    def ends(g):  # a capsule's axis end points in its body's frame (2, 3)
+        axis = np.asarray(dynamics.quat_to_mat(jnp.asarray(m.geom_quat[g])))[:, 2] * m.geom_size[g][1]
+        return np.stack([m.geom_pos[g] - axis, m.geom_pos[g] + axis])
+
+    if not np.allclose(m.body_quat[ids.neck_body], quat):
+        raise ValueError("the scene's neck body must have the patient's orientation (its mocap pose is the patient's "
+                         "moved by the neck's displacement)")
     elbow = np.asarray(kin.frames_p[ELBOW]) + np.asarray(kin.frames_R[ELBOW]) @ k_e[1]
     return Geometry(
         patient_p=m.body_pos[pat].copy(), patient_quat=quat.copy(), patient_R=R,
         park=np.array([m.body_pos[b] for b in ids.hand_bodies]), elbow_p=elbow, elbow_radius=k_e[4],
         lateral=lateral(elbow), hand_radius=float(m.geom_size[ids.hand_geoms[0]][0]),
         probe_com=m.body_ipos[ids.probe_body].copy(), neck_radius=float(m.geom_size[ids.neck_geom][0]),
-        neck_k=float(m.jnt_stiffness[m.dof_jntid[ids.neck_dof]]),
+        neck_ends=ends(ids.neck_geom), tip_ends=ends(ids.probe_tip_geom),
+        tip_radius=float(m.geom_size[ids.probe_tip_geom][0]), neck_k=tissue.NECK_K,
         R_scan_n=R.T @ np.asarray(kin.R), link_geoms=tuple(links))
 
 

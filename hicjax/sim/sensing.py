@@ -179,19 +179,17 @@ def contact_gap(gap: jax.Array, f_neck: jax.Array) -> tuple[jax.Array, jax.Array
     return jnp.where(on, 0, jnp.where(off, jnp.minimum(gap + 1, never), never)).astype(jnp.int32), back
 
 
-def neck_contact(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array) -> jax.Array:
-    """(3,) [N] the probe's contact force on the neck, world frame.  The probe–neck pair is the neck's only
-    contact, so the constraint force on the neck's slide joints (along the patient frame's x, y and, for the
-    tissue, z) is that contact's force on the neck, in the patient frame."""
-    ids = scene.ids
-    return mm(patient_R, qfrc_constraint[jnp.array([ids.patient_dof[0], ids.patient_dof[1], ids.neck_dof])])
+def neck_contact(scene: Scene, d) -> jax.Array:
+    """(3,) [N] the probe's force on the neck in the step just taken, world frame: the neck's xfrc_applied, where
+    ``physics.advance`` stores it (the tissue's force, ``tissue.force``; the neck is a mocap body, so it moves
+    nothing)."""
+    return d.xfrc_applied[scene.ids.neck_body, :3]
 
 
-def neck_force(scene: Scene, qfrc_constraint: jax.Array, patient_R: jax.Array, z_E: jax.Array
-               ) -> tuple[jax.Array, jax.Array]:
-    """The probe's contact force on the neck (``neck_contact``): () its magnitude, normal and friction together,
-    what the patient feels [N]; () its component along the probe axis z_E (3,) (world), > 0 pressing [N]."""
-    f_c = neck_contact(scene, qfrc_constraint, patient_R)
+def neck_force(scene: Scene, d, z_E: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """The probe's force on the neck (``neck_contact``): () its magnitude, normal and friction together, what the
+    patient feels [N]; () its component along the probe axis z_E (3,) (world), > 0 pressing [N]."""
+    f_c = neck_contact(scene, d)
     return safe_norm(f_c), mm(f_c, z_E)
 
 
@@ -234,9 +232,12 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     # r_k = r_k−1 + K_O dt (τ_e − r_k−1): the wrench goes through the same lag (none for the ideal τ_e)
     alpha_n = 1.0 if rs.ideal_tau_e else jnp.minimum(se.observer_gain * dt, 1.0)
     F_n = state.F_n + alpha_n * (tcp_wrench(scene, kin.R, w_meas) - state.F_n)
-    # external torque of the last step: contacts, link pushes, and the probe force (J1 of now, 1 ms later)
+    # external torque of the last step: the joint limits, link pushes, and the wrench on the probe (the humans' and
+    # the neck's, applied at its centre of mass: taken to the TCP; J1 of now, 1 ms later)
+    w = d.xfrc_applied[scene.ids.probe_body]
+    com = kin.frames_p[-1] + mm(kin.frames_R[-1], jnp.asarray(ctx.geo.probe_com, float))
     tau_e_true = (d.qfrc_constraint[:7] + d.qfrc_applied[:7]
-                  + mm(kin.J1[:3].T, d.xfrc_applied[scene.ids.probe_body, :3]))
+                  + mm(kin.J1.T, jnp.concatenate([w[:3], w[3:] + jnp.cross(com - kin.p, w[:3])])))
     qd = sig.qd
     obs = observer_estimate(state.obs, kin, qd, se.observer_gain)
     tau_e = tau_e_true if rs.ideal_tau_e else obs.r
@@ -246,7 +247,7 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     d_h = jnp.where(sig.fault.cam_ghost, jnp.minimum(cam.held[0], sp.faults.cam_ghost_distance), cam.held[0])
     T_qd = sp.controller.velocity_filter
     qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
-    f_neck, f_neck_axial = neck_force(scene, d.qfrc_constraint, ctx.patient_R, kin.R[:, 2])
+    f_neck, f_neck_axial = neck_force(scene, d, kin.R[:, 2])
     gap, dropout = contact_gap(state.neck_gap, f_neck)
     y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=f_neck, f_neck_axial=f_neck_axial, dropout=dropout,
                f_neck_step=jnp.where(sig.k > 0, jnp.abs(f_neck - state.f_neck), 0.0),

@@ -31,7 +31,7 @@ METRICS = {  # name: (unit, definition)
                         "the patient's push and the doctor's on the probe), in any mode"),
     "time_over_force_limit": ("s", "time with the true ᴱf_z above scenario.force_limit, all modes"),
     "neck_force_peak": ("N", "largest magnitude of the probe–neck contact force, normal and friction together (the "
-                             "simulator's contact: what the patient's neck feels, from any side)"),
+                             "neck's tissue, hicjax/sim/tissue.py: what the patient's neck feels, from any side)"),
     "neck_force_axial_peak": ("N", "largest component of that force along the probe axis (the neck's force as "
                                    "counted before 2026-12-24; a turned neck's flank and friction are not in it)"),
     "contact_time": ("s", "time with the probe on the neck (its contact force above 5 N)"),
@@ -152,7 +152,7 @@ def reference_markdown() -> str:
 
 Written by `python -m hicjax.study.metrics` from `hicjax/study/metrics.py`; one value per rollout, read from every control
 cycle (the same for any `run.stride`).  "True ᴱf_z" is the simulator's F/T reading without sensor noise or
-filtering; "measured" is what the controller sees; the probe–neck contact force is the simulator's contact.
+filtering; "measured" is what the controller sees; the probe–neck contact force is the neck's tissue's (hicjax/sim/tissue.py).
 
 | metric | unit | definition |
 |---|---|---|
