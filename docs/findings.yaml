@@ -1,13 +1,26 @@
 # README's findings: each bullet's text by hand, each number a placeholder computed from the raw tables under
 # docs/runs/ (hicjax/findings.py lists the ops) when `hicjax report --update README.md` rewrites the region.
 - >-
+  **Today's default mix as the patient feels it** (one NVIDIA H100, 2026-12-25, the 12 s default mix with fibrotic
+  necks in 10 % of rollouts, the neck's force as its magnitude, the reflex a stop, the tissue as the contact;
+  {{count docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz variant=default}} rollouts of a fresh seed): the neck over 20 N in
+  {{wilson docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz time_neck_over_limit>0 / variant=default}} of rollouts, below the
+  {{wilson docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz time_floor_over>0 / variant=default}} an ideal force-controlled arm pressing the target would have
+  reached; the controller's own crossings {{wilson docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz neck_over_controller>0 / variant=default}}, of them
+  {{count docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz variant=default neck_over_controller>0 neck_stiffness>6}} on the necks stiffer than 6 × nominal
+  (where the press's limit cycle grows past 20 N); would stop a Panda in
+  {{wilson docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz would_stop=True / variant=default}} (the collision reflex); passive with the books closed in
+  {{count docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz variant=default passive=True books_closed=True}}; no contact drop-out
+  ({{sum docs/runs/2026-12-25-h100-contact/contact_before-rollouts.csv.xz contact_dropouts variant=default}} with MuJoCo's contact on the same scenarios,
+  {{sum docs/runs/2026-12-25-h100-contact/contact-rollouts.csv.xz contact_dropouts variant=default}} now)
+- >-
   **The patient's 20 N limit** (one NVIDIA H100, 2026-12-22, the 12 s default mix,
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral}} rollouts of a fresh seed, paired): the
   controller's own crossings of 20 N fall from
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=axial neck_over_controller>0}} rollouts to
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral neck_over_controller>0}}
   ({{wilson docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz neck_over_controller>0 / variant=lateral}}) with the
-  neck's tissue yielding sideways as well as along its axis (now the default, `scenario.neck_tissue`): they were
+  neck's tissue yielding sideways as well as along its axis (the default then; `scenario.neck_tissue` is retired): they were
   one-cycle impacts on a neck the scene made rigid across its axis.  On the lateral scene it would stop a Panda in
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral would_stop=True}} of
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral}} rollouts and is passive with the

@@ -28,9 +28,9 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     print("torque limits [N m]: " + ", ".join(f"{x:g}" for x in info["torque_limits_Nm"]))
     print("joint limits [rad]: " + ", ".join(f"[{a:g}, {b:g}]" for a, b in info["joint_limits_rad"]))
     nt = info["neck_tissue"]
-    print(f"neck tissue (the probe–neck contact): {nt['stiffness_N_per_m']:g} N/m, {nt['damping_Ns_per_m']:g} N s/m, "
-          f"friction {nt['friction']:g} (regularized below {nt['slip_velocity_m_per_s'] * 1e3:g} mm/s), × the "
-          f"rollout's neck stiffness")
+    print(f"neck tissue (the probe–neck contact): {nt['stiffness_N_per_m']:g} N/m × the rollout's neck stiffness, "
+          f"damping scenario.neck_damping, friction {nt['friction']:g} (regularized below "
+          f"{nt['slip_velocity_m_per_s'] * 1e3:g} mm/s)")
     print(f"timestep: {info['timestep_s'] * 1e3:g} ms ({1 / info['timestep_s']:g} Hz); solver {info['solver']}")
     print("versions: " + ", ".join(f"{k} {v}" for k, v in info["versions"].items()))
     print("JAX devices: " + ", ".join(info["devices"]))

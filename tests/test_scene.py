@@ -97,7 +97,7 @@ def _native_tissue(scene, d, neck_v, scale=1.0):
     jacp = np.zeros((3, m.nv))
     mujoco.mj_jac(m, d, jacp, None, point, ids.probe_body)
     v = jacp @ d.qvel - np.asarray(neck_v)
-    k, c = tissue.NECK_K * scale, tissue.NECK_C * np.sqrt(scale)
+    k, c = tissue.NECK_K * scale, 10.0 * np.sqrt(scale)  # scenario.neck_damping's default × √k
     rate = v @ n
     f_n = max(k * -dist + c * rate, 0.0) if dist < 0 else 0.0
     v_t = v - rate * n
@@ -171,7 +171,7 @@ def test_the_tissue_contact_and_its_step_match_native_mujoco(scene):
     geo = scenario.geometry(scene)
     d, _ = _pressed(scene, 12.0, 3000)
     step = jax.jit(lambda dx, kin, qd, hum: physics.advance(scene, geo, physics.SimModel(scene.mx, tissue.tissue(
-        jnp.float32(1.0))), dx, dx.ctrl, hum, kin, qd)[0])
+        jnp.float32(1.0), jnp.float32(10.0))), dx, dx.ctrl, hum, kin, qd)[0])
     R_n = np.asarray(geo.patient_R)
     cases = [([0.0, 0.0, 0.0], False), ([0.0, 0.1, 0.0], False), ([0.0, 0.3, 0.0], False), ([0.0, 0.0, 0.15], False),
              ([0.0, 0.2, 0.15], False), ([0.1, 0.0, 0.0], False), ([0.0, -0.1, 0.0], True)]
@@ -190,7 +190,7 @@ def test_the_tissue_contact_and_its_step_match_native_mujoco(scene):
         qd = jnp.asarray(dn.qvel[:7], jnp.float32)
         hum = SimpleNamespace(neck_origin=jnp.asarray(dn.mocap_pos[ids.neck_mocap], jnp.float32),
                               neck_v=jnp.asarray(v_n, jnp.float32))
-        ct, f = physics.probe_neck(geo, kin, qd, hum, tissue.tissue(jnp.float32(1.0)))
+        ct, f = physics.probe_neck(geo, kin, qd, hum, tissue.tissue(jnp.float32(1.0), jnp.float32(10.0)))
         assert float(ct.depth) == pytest.approx(depth, abs=2e-6)
         np.testing.assert_allclose(np.asarray(ct.point), point, atol=2e-6)
         np.testing.assert_allclose(np.asarray(f), f_ref, atol=1e-3, err_msg=str((v_n, flank)))
@@ -354,10 +354,15 @@ def test_the_tissue_scales_with_the_neck_and_a_replay_needs_its_scene(scene):
     from hicjax.sim import physics, scenario
     from hicjax.sim.scene import scene_for_qpos
 
-    var = scenario.nominal_variation()._replace(neck_stiffness=jnp.float32(1.3))
+    from hicjax.core import config
+
+    cfg = config.load(overrides={"scenario.neck_population": "stiff_neck", "scenario.neck_damping": 20.0})
+    var = scenario.randomize(jax.random.PRNGKey(0), cfg.scenario)
     ts = physics.simulated_model(scene, var).tissue
-    assert float(ts.k) == pytest.approx(1300.0, rel=1e-6)
-    assert float(ts.c) == pytest.approx(10.0 * np.sqrt(1.3), rel=1e-6), "the tissue's damping ratio is kept: c ∝ √k"
+    s = float(var.neck_stiffness)
+    assert 3.6 <= s <= 8.4 and float(ts.k) == pytest.approx(1000.0 * s, rel=1e-6)
+    assert float(ts.c) == pytest.approx(20.0 * np.sqrt(s), rel=1e-6), "the tissue's damping ratio is kept: c ∝ √k"
+    assert float(scenario.nominal_variation().neck_damping) == config.Config().scenario.neck_damping == 10.0
     assert scene_for_qpos(scene.mj.nq) is scene
     with pytest.raises(ValueError, match="recorded with another scene"):
         scene_for_qpos(12)

@@ -122,7 +122,7 @@
          moves with the patient's motion each step (MJX moves a mocap body but not the bodies below it, native
          MuJoCo does: tests/test_scene.py, so the neck is not a child of the patient).  It has no MuJoCo contact:
          the neck's soft tissue is the probe-neck contact itself (hicjax/sim/tissue.py), a spring-damper of
-         1000 N/m and 10 N s/m along the contact's normal with the gel's friction (0.2), so a quasi-static 10 N
+         1000 N/m and 10 N s/m (scenario.neck_damping) along the contact's normal with the gel's friction (0.2), so a quasi-static 10 N
          push indents it by 10 mm (soft-tissue indentation of the neck under an ultrasound probe is of this
          order; the design asks 5-15 mm at 10 N, tests/test_scene.py measures it).  hicjax computes the force from
          the two capsules and applies it to the probe; the neck's xfrc_applied holds its reaction, the force on

@@ -259,6 +259,9 @@ class ScenarioCfg:
     neck_healthy_range: list = _field([0.4, 1.6], positive=True, doc="healthy necks: that normal's truncation × nominal")
     neck_fibrotic_range: list = _field([3.6, 8.4], positive=True, doc="fibrotic necks: uniform × nominal")
     neck_fibrotic_fraction: float = _field(0.1, unit_interval=True, doc="mixed: the share of fibrotic necks")
+    neck_damping: float = _field(10.0, positive=True, doc="the nominal neck tissue's damping along the contact's "
+                                                          "normal [N s/m] (sim/tissue.py), × √ of the rollout's "
+                                                          "stiffness scale")
 
 
 @dataclasses.dataclass

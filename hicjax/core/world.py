@@ -138,6 +138,7 @@ class ModelVariation(NamedTuple):
     neck_stiffness: jax.Array  # () × nominal
     probe_mass: jax.Array  # () × nominal (mass and inertia)
     joint_damping: jax.Array  # (7,) × nominal
+    neck_damping: jax.Array  # () [N s/m] the neck tissue's damping: scenario.neck_damping × √neck_stiffness
 
 @dataclasses.dataclass(frozen=True)
 class RolloutSpec:

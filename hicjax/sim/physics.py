@@ -52,7 +52,7 @@ def simulated_model(scene: Scene, var: ModelVariation) -> SimModel:
     body_w, dof_w = arm_invweights(varied(jax_model(scene)) if is_warp(scene) else mx, bodies, arm)
     return SimModel(mx=mx.replace(body_invweight0=mx.body_invweight0.at[bodies].set(body_w),
                                   dof_invweight0=mx.dof_invweight0.at[arm].set(dof_w)),
-                    tissue=tissue.tissue(var.neck_stiffness))
+                    tissue=tissue.tissue(var.neck_stiffness, var.neck_damping))
 
 
 def arm_bodies(scene: Scene) -> tuple[int, ...]:

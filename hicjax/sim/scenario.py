@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hicjax.core.config import EVENTS, Config
+from hicjax.core.sections import ScenarioCfg
 from hicjax.core.world import Event, Geometry, ModelVariation, ScanPath, Scenario, Scene
 from hicjax.sim import dynamics, tissue
 
@@ -98,9 +99,11 @@ def sample_scenario(key: jax.Array, cfg: Config, geo: Geometry) -> Scenario:
     return Scenario(events=events, path=path, lead_dir=jnp.array([jnp.cos(ang), jnp.sin(ang), 0.0]))
 
 
-def nominal_variation() -> ModelVariation:
+def nominal_variation(neck_damping: float | None = None) -> ModelVariation:
+    """The nominal model; the tissue's damping ``neck_damping`` [N s/m] (default: scenario.neck_damping's)."""
+    c = ScenarioCfg().neck_damping if neck_damping is None else neck_damping
     return ModelVariation(neck_stiffness=jnp.asarray(1.0, float), probe_mass=jnp.asarray(1.0, float),
-                          joint_damping=jnp.ones(7, float))
+                          joint_damping=jnp.ones(7, float), neck_damping=jnp.asarray(c, float))
 
 
 def neck_stiffness(key: jax.Array, sc) -> jax.Array:
@@ -125,13 +128,16 @@ def neck_stiffness(key: jax.Array, sc) -> jax.Array:
 
 
 def randomize(key: jax.Array, sc) -> ModelVariation:
-    """neck stiffness: from the scenario's population (``neck_stiffness``); probe mass and inertia: U(0.9, 1.1)×;
-    joint damping: U(0.8, 1.2)×.  The controller keeps the nominal model (scene.mx): the mismatch is part of the
-    study."""
+    """neck stiffness: from the scenario's population (``neck_stiffness``), the tissue's damping
+    scenario.neck_damping × its square root (the damping ratio of the nominal tissue kept: a stiffer spring on the
+    same damper would ring); probe mass and inertia: U(0.9, 1.1)×; joint damping: U(0.8, 1.2)×.  The controller
+    keeps the nominal model (scene.mx): the mismatch is part of the study."""
     k1, k2, k3 = jax.random.split(key, 3)
-    return ModelVariation(neck_stiffness=neck_stiffness(k1, sc),
+    s = neck_stiffness(k1, sc)
+    return ModelVariation(neck_stiffness=s,
                           probe_mass=jax.random.uniform(k2, (), minval=0.9, maxval=1.1),
-                          joint_damping=jax.random.uniform(k3, (7,), minval=0.8, maxval=1.2))
+                          joint_damping=jax.random.uniform(k3, (7,), minval=0.8, maxval=1.2),
+                          neck_damping=sc.neck_damping * jnp.sqrt(s))
 
 
 class Batch(NamedTuple):
@@ -152,12 +158,12 @@ def sample_batch(cfg: Config, geo: Geometry, n: int, seed: int, first: int = 0) 
     if cfg.scenario.randomize_model:
         variations = jax.vmap(lambda k: randomize(k, cfg.scenario))(k_model)
     else:
-        variations = jax.vmap(lambda _: nominal_variation())(k_model)
+        variations = jax.vmap(lambda _: nominal_variation(cfg.scenario.neck_damping))(k_model)
     return Batch(scenarios=scenarios, variations=variations, keys=k_noise)
 
 
 DESCRIPTORS = (*(f"{e}{part}" for e in EVENTS for part in ("", "_t0", "_dur", "_mag", "_side")), "path_known_at",
-               "neck_stiffness", "probe_mass", "joint_damping")  # the columns of ``describe``, in order
+               "neck_stiffness", "neck_damping", "probe_mass", "joint_damping")  # the columns of ``describe``, in order
 
 
 def describe(sc: Scenario, var: ModelVariation) -> dict:
@@ -165,7 +171,7 @@ def describe(sc: Scenario, var: ModelVariation) -> dict:
     interaction type whether it occurs (``push``: true/false) and, when it does, its onset, duration, magnitude
     and side (``push_t0`` [s], ``push_dur`` [s], ``push_mag`` in the event's unit, ``push_side`` ±1; blank
     otherwise); when the scan path became known [s]; the simulated model's variation (scales of the nominal
-    neck stiffness, probe mass, and each joint's damping as a list)."""
+    neck stiffness, the tissue's damping [N s/m], probe mass, and each joint's damping as a list)."""
     return describe_batch(jax.tree_util.tree_map(lambda x: np.asarray(x)[None], sc),
                           jax.tree_util.tree_map(lambda x: np.asarray(x)[None], var))[0]
 
@@ -182,6 +188,7 @@ def describe_batch(sc: Scenario, var: ModelVariation) -> list[dict]:
             cols[e + part] = [v if o else "" for v, o in zip(r(x), on)]
     cols["path_known_at"] = r(sc.path.known_at)
     cols["neck_stiffness"] = r(var.neck_stiffness)
+    cols["neck_damping"] = r(var.neck_damping)
     cols["probe_mass"] = r(var.probe_mass)
     cols["joint_damping"] = r(var.joint_damping)
     n = len(cols["path_known_at"])

@@ -8,8 +8,8 @@ along n and the ultrasound gel's regularized Coulomb friction across it:
     f_t = μ f_n v_t / √(‖v_t‖² + v_s²)                          [N]  (v_t: the probe's sliding velocity on the neck)
     f   = f_n n + f_t                                               the probe's force on the neck (its reaction on the probe)
 
-k = NECK_K and c = NECK_C scaled by the rollout's neck stiffness (c with its square root, so the tissue's
-damping ratio stays the nominal one's), μ = NECK_MU, v_s = SLIP_V.  The force is a function of the state alone
+k = NECK_K scaled by the rollout's neck stiffness, c = scenario.neck_damping (10 N s/m) scaled by its square root
+(so the tissue's damping ratio stays the nominal one's), μ = NECK_MU, v_s = SLIP_V.  The force is a function of the state alone
 (the arm's pose and velocity, the neck's pose and velocity), so it has no solver, no iterations and no
 one-cycle drop-outs: a contact of 10 N is 10 mm of indentation, which no 1 ms step undoes.  Until 2026-12-25 the
 tissue was a 0.05 kg mass on slide-joint springs behind MuJoCo's stiff contact (0.18 mm at 10 N), which parted
@@ -31,7 +31,6 @@ import jax.numpy as jnp
 from hicjax.core import linalg
 
 NECK_K = 1000.0  # [N/m] the nominal tissue's stiffness along the contact's normal: 10 N indents it 10 mm
-NECK_C = 10.0  # [N s/m] its damping
 NECK_MU = 0.2  # the gel's friction coefficient (slippery)
 SLIP_V = 0.01  # [m/s] the friction's regularization: full Coulomb friction above ≈ 2 SLIP_V of sliding, viscous below
 
@@ -43,9 +42,10 @@ class Tissue(NamedTuple):
     c: jax.Array
 
 
-def tissue(neck_stiffness: jax.Array) -> Tissue:
-    """The tissue of a neck ``neck_stiffness`` () × the nominal one: k scales with it, c with its square root."""
-    return Tissue(k=NECK_K * neck_stiffness, c=NECK_C * jnp.sqrt(neck_stiffness))
+def tissue(neck_stiffness: jax.Array, neck_damping: jax.Array) -> Tissue:
+    """The tissue of a neck ``neck_stiffness`` () × the nominal one (k = NECK_K × it) with the damping
+    ``neck_damping`` () [N s/m] (the rollout's: scenario.neck_damping × √neck_stiffness, ``scenario.randomize``)."""
+    return Tissue(k=NECK_K * neck_stiffness, c=jnp.asarray(neck_damping, float))
 
 
 class Contact(NamedTuple):
