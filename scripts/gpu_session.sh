@@ -1,12 +1,11 @@
 #!/usr/bin/env bash
 # The GPU work still to do, in the order that matters (one 10-minute call each line; carry .whl and the
 # runs/gpu-*.tgz the earlier calls of the same script returned):
-#   bash scripts/gpu_safety_study.sh tissue                # the neck's lateral tissue (the default scene) paired
-#                                                          #   with the axial one, ×10,240 of seed 20261229
+#   BEFORE=before.tar.gz bash scripts/gpu_safety_study.sh contact  # the tissue as the contact paired with the
+#                                                          #   code before it, ×10,240 of seed 20270101
 #   bash scripts/gpu_safety_study.sh study                 # every variant of sweeps/study.yaml ×1,024 (its
 #                                                          #   tables: docs/runs/DATE-CARD/study-*, as the acceptance's)
-#   bash scripts/gpu_faults.sh                             # sweeps/faults.yaml ×10,240 per variant (resumes), on
-#                                                          #   the lateral tissue
+#   bash scripts/gpu_faults.sh                             # sweeps/faults.yaml ×10,240 per variant (resumes)
 #   bash scripts/gpu_contest.sh                            # tune_gpu at 3 replicates, tune_quality, tune_comfort
 #   bash scripts/gpu_perf.sh                               # the bench, the sweep kind included
 #   bash scripts/gpu_warp.sh                               # MuJoCo Warp against the JAX physics (its wheel in parts)

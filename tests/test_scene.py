@@ -148,7 +148,9 @@ def _pressed(scene, force_n, steps, scale=1.0, neck_v=(0.0, 0.0, 0.0), move_from
 
 
 def test_neck_calibration(scene):
-    """A quasi-static 10 N push of the probe into the neck indents it 5-15 mm (10 mm: the tissue is the contact)."""
+    """A quasi-static 10 N push of the probe into the neck indents it 5-15 mm (10 mm: the tissue is the contact).
+    The tissue's law on native MuJoCo's geometry and step (``_native_tissue``, float64): that hicjax's pipeline
+    computes the same force is the next test's."""
     d, f = _pressed(scene, 10.0, 3000)
     mujoco.mj_forward(scene.mj, d)
     depth = _native_tissue(scene, d, np.zeros(3))[0]
@@ -165,7 +167,7 @@ def test_the_tissue_contact_and_its_step_match_native_mujoco(scene):
     of native MuJoCo's to 0.01 rad/s².  The neck turned 4 cm sideways meets the probe's flank: the same."""
     from types import SimpleNamespace
 
-    from hicjax.sim import humans, physics, scenario, tissue
+    from hicjax.sim import humans, physics, scenario, sensing, tissue
 
     m, ids = scene.mj, scene.ids
     geo = scenario.geometry(scene)
@@ -207,11 +209,22 @@ def test_the_tissue_contact_and_its_step_match_native_mujoco(scene):
         ours = step(jax.tree_util.tree_map(lambda x, t: jnp.asarray(x, t.dtype), start, hicjax.init_data(scene)),
                     kin, qd, full)
         np.testing.assert_allclose(np.asarray(ours.qacc)[:7], ref.qacc[:7], atol=1e-2, err_msg=str((v_n, flank)))
-        np.testing.assert_allclose(np.asarray(ours.xfrc_applied[ids.neck_body, :3]), f_ref, atol=1e-3)
+        # what the next cycle reads: the force on the neck, and the joint torque of the probe's wrench (tau_e_true)
+        np.testing.assert_allclose(np.asarray(sensing.neck_contact(scene, ours)), f_ref, atol=1e-3)
+        w = np.asarray(ours.xfrc_applied[ids.probe_body], np.float64)
+        qfrc = np.zeros(m.nv)
+        mujoco.mj_applyFT(m, dn, w[:3].copy(), w[3:].copy(), dn.xipos[ids.probe_body].copy(), ids.probe_body, qfrc)
+        np.testing.assert_allclose(np.asarray(sensing.probe_torque(kin, geo, jnp.asarray(w, jnp.float32))), qfrc[:7],
+                                   atol=2e-3)
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jac(m, dn, jacp, None, point, ids.probe_body)
+        np.testing.assert_allclose(qfrc[:7], -jacp[:, :7].T @ f_ref, atol=2e-3, err_msg="the reaction at the point")
 
 
 def test_the_stiffest_neck_presses_and_slides_without_chatter(scene):
-    """The explicit tissue force is stable at 1 ms on the stiffest fibrotic neck (8.4 × nominal) while the neck
+    """The tissue's law, explicit in time (the force of a step's start state), is stable at 1 ms on the stiffest
+    fibrotic neck (8.4 × nominal), on native MuJoCo (``_native_tissue``; hicjax applies the same force: the test
+    before) while the neck
     slides 2 cm under the pressed probe at 5 cm/s (a head turn's pace) and rises 8 mm into it at 2 cm/s: never off
     the neck, no one-cycle step of the force above 0.5 N (the pyramidal contact's drop-outs were 12 N steps)."""
     _, f = _pressed(scene, 10.0, 2400, scale=8.4, neck_v=(-0.05, 0.0, 0.02), move_from=2000)
@@ -326,8 +339,8 @@ def test_mjx_line_search_patch_is_still_needed(scene):
 
 
 def test_simulated_model_rederives_the_inverse_weights_of_a_varied_probe(scene):
-    """A probe 10 % heavier: the simulated model's body_invweight0 (the contact rows' regularization) and
-    dof_invweight0 (the joint limits') equal native MuJoCo's mj_setConst of the same varied model; the nominal
+    """A probe 10 % heavier: the simulated model's body_invweight0 (a contact row's regularization, kept
+    right for a scene with one) and dof_invweight0 (the joint limits') equal native MuJoCo's mj_setConst of the same varied model; the nominal
     variation leaves them at the compiled values."""
     import copy
 

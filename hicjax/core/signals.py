@@ -294,7 +294,8 @@ class Signals(NamedTuple):
 
     Attributes:
       k: () int32 the cycle.  t: () [s] its time.  key: the rollout's sensor-noise key.
-      sc: the rollout's scenario (the scan path at its depth).  model: the simulated mjx.Model.
+      sc: the rollout's scenario (the scan path at its depth).  model: the simulated world (``physics.SimModel``: the mjx.Model
+        with the rollout's variation and its neck's tissue).
       d: the simulator's data at the cycle's start (``physics.read``).  q, qd: (7,) the arm's joint state
         [rad, rad/s].  dec: the decoupled dynamics at (q, q̇).  fault: the cycle's faults (``faults``).
       hum: the humans (``humans``).  y: the measurements (``sensing``).  fa: the five factors (``factors``).

@@ -2,8 +2,8 @@
 
 Paper §III.  Main task x1 = 6-D TCP pose (J1 = 6×7 geometric Jacobian, world frame, linear over angular),
 secondary task x2 = q1 (J2 = e1ᵀ).  Everything is a pure function of (scene, q[, q̇]) built on MJX's own
-kinematics, so the model used by the controller is exactly the simulated one; the neck's slide joint is a
-separate kinematic tree and is left out (all matrices here are the arm's 7×7 / 6×7 blocks).
+kinematics, so the model used by the controller is exactly the simulated one (all matrices here are the arm's
+7×7 / 6×7 blocks; the scene's other bodies are mocap bodies without joints).
 
 C is the Christoffel Coriolis matrix, C_ij = ½ Σ_k (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) q̇_k, so that Ṁ − 2C is
 skew-symmetric; it and J̇1 come in closed form from the rates of the bodies' Jacobians along q̇ (the (7, 7, 7)

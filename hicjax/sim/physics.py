@@ -34,8 +34,8 @@ class SimModel(NamedTuple):
 def simulated_model(scene: Scene, var: ModelVariation) -> SimModel:
     """The simulated world: the nominal model with the variation's fields scaled, and the constants MuJoCo
     derives from the masses at qpos0 (``mj_setConst``) that the constraint solver reads made anew for the arm
-    (``arm_invweights``): the joint limits' regularization uses dof_invweight0 (and a contact's body_invweight0),
-    and a heavier probe changes both; the neck's tissue at the rollout's stiffness (``tissue.tissue``)."""
+    (``arm_invweights``): the joint limits' regularization uses dof_invweight0 (body_invweight0 a contact's, which
+    the scene has none of), and a heavier probe changes both; the neck's tissue at the rollout's stiffness (``tissue.tissue``)."""
     ids = scene.ids
     arm = np.array(ids.arm_dof)
 

@@ -115,7 +115,7 @@ def neck_stiffness(key: jax.Array, sc) -> jax.Array:
     normal of mean 1 and sd 3.9 / 12.8 = 0.305 truncated to neck_healthy_range (±2 sd by default, which leaves an
     sd of 0.266); fibrotic,
     U(46 / 12.8, 108 / 12.8) = U(3.6, 8.4) (neck_fibrotic_range); mixed, fibrotic with probability
-    neck_fibrotic_fraction.  Both tissue springs (axial and lateral) take the same scale: the study gives one modulus
+    neck_fibrotic_fraction.  One scale along any contact normal (axial or on the flank): the study gives one modulus
     per neck, not one per direction.  The muscle's stiffening as it contracts in a head turn (the
     sternocleidomastoid ≈ 23 kPa at rest) is not modelled."""
     k_h, k_f, k_mix = jax.random.split(key, 3)

@@ -186,6 +186,13 @@ def neck_contact(scene: Scene, d) -> jax.Array:
     return d.xfrc_applied[scene.ids.neck_body, :3]
 
 
+def probe_torque(kin: Kinematics, geo, w: jax.Array) -> jax.Array:
+    """(7,) [N m] the joint torque of a wrench w (6,) [N, N m] on the probe at its centre of mass (MuJoCo's
+    xfrc_applied), J1ᵀ of it taken to the TCP: the moment about the TCP is m + (c − p) × f."""
+    com = kin.frames_p[-1] + mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
+    return mm(kin.J1.T, jnp.concatenate([w[:3], w[3:] + jnp.cross(com - kin.p, w[:3])]))
+
+
 def neck_force(scene: Scene, d, z_E: jax.Array) -> tuple[jax.Array, jax.Array]:
     """The probe's force on the neck (``neck_contact``): () its magnitude, normal and friction together, what the
     patient feels [N]; () its component along the probe axis z_E (3,) (world), > 0 pressing [N]."""
@@ -233,11 +240,8 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     alpha_n = 1.0 if rs.ideal_tau_e else jnp.minimum(se.observer_gain * dt, 1.0)
     F_n = state.F_n + alpha_n * (tcp_wrench(scene, kin.R, w_meas) - state.F_n)
     # external torque of the last step: the joint limits, link pushes, and the wrench on the probe (the humans' and
-    # the neck's, applied at its centre of mass: taken to the TCP; J1 of now, 1 ms later)
-    w = d.xfrc_applied[scene.ids.probe_body]
-    com = kin.frames_p[-1] + mm(kin.frames_R[-1], jnp.asarray(ctx.geo.probe_com, float))
-    tau_e_true = (d.qfrc_constraint[:7] + d.qfrc_applied[:7]
-                  + mm(kin.J1.T, jnp.concatenate([w[:3], w[3:] + jnp.cross(com - kin.p, w[:3])])))
+    # the neck's; J1 of now, 1 ms later)
+    tau_e_true = d.qfrc_constraint[:7] + d.qfrc_applied[:7] + probe_torque(kin, ctx.geo, d.xfrc_applied[scene.ids.probe_body])
     qd = sig.qd
     obs = observer_estimate(state.obs, kin, qd, se.observer_gain)
     tau_e = tau_e_true if rs.ideal_tau_e else obs.r
