@@ -295,7 +295,8 @@ def test_scene_cli(capsys):
 
 def test_a_scene_with_a_mujoco_contact_or_a_jointed_neck_is_refused(tmp_path):
     """hicjax's scene has no MuJoCo contact (the tissue and the hands are forces it computes): a scene file with one,
-    or with the neck on joints as before 2026-12-25, is refused with what to do."""
+    with the neck on joints as before 2026-12-25, or with the neck away from the patient, is refused with what to
+    do."""
     from hicjax.sim.scene import scene_path
 
     xml = open(scene_path()).read()
@@ -308,6 +309,12 @@ def test_a_scene_with_a_mujoco_contact_or_a_jointed_neck_is_refused(tmp_path):
         '<geom name="neck" ', '<joint name="neck_z" type="slide" axis="0 0 1"/><geom name="neck" '))
     with pytest.raises(ValueError, match="must be a mocap body"):
         hicjax.load_scene(str(jointed))
+    from hicjax.sim import scenario
+
+    offset = tmp_path / "offset.xml"
+    offset.write_text(xml.replace('<body name="neck" mocap="true" pos="0.5 0 0.20"', '<body name="neck" mocap="true" pos="0.5 0 0.25"'))
+    with pytest.raises(ValueError, match="the patient's pose"):
+        scenario.geometry(hicjax.load_scene(str(offset)))
 
 
 def test_import_is_quiet():

@@ -50,9 +50,9 @@ def geometry(scene: Scene) -> Geometry:
         axis = np.asarray(dynamics.quat_to_mat(jnp.asarray(m.geom_quat[g])))[:, 2] * m.geom_size[g][1]
         return np.stack([m.geom_pos[g] - axis, m.geom_pos[g] + axis])
 
-    if not np.allclose(m.body_quat[ids.neck_body], quat):
-        raise ValueError("the scene's neck body must have the patient's orientation (its mocap pose is the patient's "
-                         "moved by the neck's displacement)")
+    if not (np.allclose(m.body_quat[ids.neck_body], quat) and np.allclose(m.body_pos[ids.neck_body], m.body_pos[pat])):
+        raise ValueError("the scene's neck body must have the patient's pose (its mocap pose is the patient's moved by "
+                         "the neck's displacement)")
     elbow = np.asarray(kin.frames_p[ELBOW]) + np.asarray(kin.frames_R[ELBOW]) @ k_e[1]
     return Geometry(
         patient_p=m.body_pos[pat].copy(), patient_quat=quat.copy(), patient_R=R,
