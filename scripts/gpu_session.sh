@@ -1,10 +1,9 @@
 #!/usr/bin/env bash
 # The GPU work still to do, in the order that matters (one 10-minute call each line; carry .whl and the
 # runs/gpu-*.tgz the earlier calls of the same script returned):
-#   BEFORE=before.tar.gz bash scripts/gpu_safety_study.sh contact  # the tissue as the contact paired with the
-#                                                          #   code before it, ×10,240 of seed 20270101
-#   bash scripts/gpu_safety_study.sh study                 # every variant of sweeps/study.yaml ×1,024 (its
-#                                                          #   tables: docs/runs/DATE-CARD/study-*, as the acceptance's)
+#   BEFORE=before.tar.gz bash scripts/gpu_safety_study.sh contact  # after a change of the tissue (a sourced
+#                                                          #   scenario.neck_damping): paired with the code before it
+#                                                          #   (done at 4ae07f6: docs/runs/2026-12-25-h100-contact/)
 #   bash scripts/gpu_faults.sh                             # sweeps/faults.yaml ×10,240 per variant (resumes)
 #   bash scripts/gpu_contest.sh                            # tune_gpu at 3 replicates, tune_quality, tune_comfort
 #   bash scripts/gpu_perf.sh                               # the bench, the sweep kind included
