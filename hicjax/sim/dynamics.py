@@ -130,6 +130,11 @@ def _kinematics(scene: Scene, ch: _Chain):
     return kin, Jv, Jw, mask
 
 
+def probe_point(kin: Kinematics, x) -> jax.Array:
+    """(3,) world position of a point x (3,) given in the probe's body frame (its centre of mass, its tip's ends)."""
+    return kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(x, kin.frames_p.dtype))
+
+
 def point_jacobian(kin: Kinematics, x: jax.Array, k) -> jax.Array:
     """(3, 7) linear Jacobian of a world point x (3,) moving with chain body k (0 = link1, ..., 7 = probe;
     may be traced)."""

@@ -265,7 +265,7 @@ def move(state: HumansState, sc: Scenario, geo: Geometry, t, kin: dynamics.Kinem
     f_push = push.mag * window(push, t, 0.15) * (-kin.R[:, 2])  # back along the probe axis
     f_grasp = w_g * (GRASP_K * (grasp_target - kin.p) - GRASP_C * linalg.mm(kin.J1[:3], qd))
     f_probe = f_push + f_grasp
-    com = kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
+    com = dynamics.probe_point(kin, geo.probe_com)
     xfrc = jnp.concatenate([f_probe, jnp.cross(kin.p - com, f_probe)])  # at the TCP, as MuJoCo wants it at the COM
     neck_origin = jnp.asarray(geo.patient_p, float) + linalg.mm(patient_R, neck_q)
     return state, Humans(patient_p=patient_p, neck_q=neck_q, neck_v=neck_v, neck_origin=neck_origin,

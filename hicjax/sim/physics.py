@@ -102,7 +102,7 @@ def probe_neck(geo: Geometry, kin: Kinematics, qd: jax.Array, hum: Humans, ts: t
     put it (``hum.neck_origin``, moving at ``hum.neck_v`` in the patient frame): (the contact, (3,) [N] the probe's
     force on the neck, world, ``tissue.force``)."""
     R_n = jnp.asarray(geo.patient_R, float)  # the neck's orientation, the patient's
-    tip = tuple(kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(e, float)) for e in geo.tip_ends)
+    tip = tuple(dynamics.probe_point(kin, e) for e in geo.tip_ends)
     neck = tuple(hum.neck_origin + linalg.mm(R_n, jnp.asarray(e, float)) for e in geo.neck_ends)
     ct = tissue.capsules(tip, geo.tip_radius, neck, geo.neck_radius)
     v_rel = linalg.mm(dynamics.point_jacobian(kin, ct.point, N_ARM), qd) - linalg.mm(R_n, hum.neck_v)
@@ -119,7 +119,7 @@ def advance(scene: Scene, geo: Geometry, sim: SimModel, d: mjx.Data, tau: jax.Ar
     (``sensing.neck_contact``).  Returns (next data, the mocap positions applied (nmocap, 3))."""
     ids = scene.ids
     ct, f_neck = probe_neck(geo, kin, qd, hum, sim.tissue)
-    com = kin.frames_p[-1] + linalg.mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
+    com = dynamics.probe_point(kin, geo.probe_com)
     xfrc_probe = hum.xfrc + jnp.concatenate([-f_neck, jnp.cross(ct.point - com, -f_neck)])
     quat = jnp.asarray(geo.patient_quat, float)
     mocap_pos = d.mocap_pos.at[ids.patient_mocap].set(hum.patient_p).at[ids.neck_mocap].set(hum.neck_origin)

@@ -40,7 +40,7 @@ from hicjax.core.linalg import fold, mm, safe_norm
 from hicjax.core.sections import CAM_LATE_MAX
 from hicjax.core.signals import Context, Decoupled, Humans, Kinematics, Sensed, Signals
 from hicjax.core.world import Scene
-from hicjax.sim import faults
+from hicjax.sim import dynamics, faults
 
 
 class SensingParams(NamedTuple):
@@ -189,7 +189,7 @@ def neck_contact(scene: Scene, d) -> jax.Array:
 def probe_torque(kin: Kinematics, geo, w: jax.Array) -> jax.Array:
     """(7,) [N m] the joint torque of a wrench w (6,) [N, N m] on the probe at its centre of mass (MuJoCo's
     xfrc_applied), J1ᵀ of it taken to the TCP: the moment about the TCP is m + (c − p) × f."""
-    com = kin.frames_p[-1] + mm(kin.frames_R[-1], jnp.asarray(geo.probe_com, float))
+    com = dynamics.probe_point(kin, geo.probe_com)
     return mm(kin.J1.T, jnp.concatenate([w[:3], w[3:] + jnp.cross(com - kin.p, w[:3])]))
 
 
