@@ -2,9 +2,9 @@
 # mix (every interaction type at random, randomized models), one point per variant, on common random numbers
 # (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 8192.
 # The default runs as a real Panda allows (libfranka's torque-rate limiter on), with the set-point handover,
-# the stiffness filter and the damping-velocity filter, a recovery that lands on the neck at a bounded speed and
+# the stiffness filter and the damping-velocity filter, a_f led by the force's rate, a recovery that lands on the neck at a bounded speed and
 # restarts from the probe's pose when pushed off, and a rate-bounded damping; "previous" is the controller
-# before those three; "literal" is the paper's law switching set-points and stiffness at once, unfiltered, on
+# before those three; "literal" is the paper's law switching set-points and stiffness at once, unfiltered and unled, on
 # a robot without the limiter (its raw command is what would stop the robot).  The variants whose stiffness steps
 # (literal, hard_switching, prior_work) run without the rate-bounded damping, which cannot follow a step: with it,
 # hard switching left a joint's range in 13 of 32 rollouts, 4 without it (sweeps/hard_switching.yaml).
@@ -13,7 +13,7 @@ variants:
   default: {}
   previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
   literal: {modes.handover_time: 0.0, controller.stiffness_filter: 0.0, controller.velocity_filter: 0.0,
-            robot.rate_limit: false, modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
+            factors.f_lead: 0.0, robot.rate_limit: false, modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
   hard_switching: {modes.switching: hard, modes.handover_time: 0.0, controller.stiffness_filter: 0.0,
                    controller.damping_rate: 0.0}  # thresholded factors, stiffness switched in one cycle
   no_tau_d: {controller.tau_d: false}                # no dynamic decoupling compensation
@@ -21,6 +21,7 @@ variants:
   paper_stiffness: {modes.stiffness_law: paper}      # the printed K1 = (1-a_h)(1-a_f)(1-a_p) K1g
   cancel_external: {controller.cancel_external: true} # the printed law's -tau_e
   no_tank: {tank.enabled: false}
+  no_force_lead: {factors.f_lead: 0.0}               # a_f reads the force alone, as the paper's (no rate lead)
   prior_work: {modes.stiffness_law: per_mode, modes.handover_time: 0.0, controller.stiffness_filter: 0.0,
                controller.damping_rate: 0.0}  # one fixed impedance per mode, switched with it
   no_avoiding: {modes.delta: 0.0}                     # x2d does not move away from an approaching hand

@@ -13,7 +13,7 @@ pytestmark = pytest.mark.quick
 
 FP = fa.FactorParams(p=jnp.float32(6.0), p_scale=jnp.ones(5, jnp.float32), r_h=jnp.float32(0.1), r_b=jnp.float32(0.15), r_p=jnp.float32(0.09),
                      x_top=jnp.float32(0.06), x_bottom=jnp.float32(-0.06), f_0=jnp.float32(12.0),
-                     tau_0=jnp.float32(4.0))
+                     tau_0=jnp.float32(4.0), f_lead=jnp.float32(0.0))
 TH = fa.Thresholds(a_ht=0.5, a_pt=0.5, a_ft=0.5, a_nt=0.5, a_bt=0.5, eps=0.05)
 
 # recovery as one min-jerk to the path point, never restarted (modes.approach_speed = replan_error = 0)
@@ -82,15 +82,18 @@ def test_factors_on_constructed_geometry():
 def test_factor_gradients_in_thresholds_and_p():
     def total(fp):
         f = fa.factors(jnp.float32(0.08), jnp.float32(0.2), jnp.array([0.01, 0.0, 0.06]), jnp.float32(10.0),
-                       jnp.ones(7), jnp.eye(6, 7), jnp.zeros(6), fp)
+                       jnp.float32(-40.0), jnp.ones(7), jnp.eye(6, 7), jnp.zeros(6), fp)
         return sum(f)
 
-    g = jax.grad(total)(FP)
-    for name in ("f_0", "r_h", "tau_0", "p"):  # against central differences in float32 (h = 1e-3 relative)
-        x = float(getattr(FP, name))
+    fp = FP._replace(f_lead=jnp.float32(0.02))  # a_f reads 10 − 0.02 · 40 = 9.2 N
+    assert float(fa.factors(jnp.float32(0.08), jnp.float32(0.2), jnp.zeros(3), jnp.float32(10.0), jnp.float32(-40.0),
+                            jnp.ones(7), jnp.eye(6, 7), jnp.zeros(6), fp).a_f) == pytest.approx(float(fa.a_f(9.2, FP)))
+    g = jax.grad(total)(fp)
+    for name in ("f_0", "r_h", "tau_0", "p", "f_lead"):  # against central differences in float32 (h = 1e-3 relative)
+        x = float(getattr(fp, name))
         h = 1e-3 * x
-        fd = (float(total(FP._replace(**{name: jnp.float32(x + h)})))
-              - float(total(FP._replace(**{name: jnp.float32(x - h)})))) / (2 * h)
+        fd = (float(total(fp._replace(**{name: jnp.float32(x + h)})))
+              - float(total(fp._replace(**{name: jnp.float32(x - h)})))) / (2 * h)
         assert float(getattr(g, name)) == pytest.approx(fd, rel=2e-2, abs=1e-3), name
     assert abs(float(g.f_0)) > 1e-3 and abs(float(g.p)) > 1e-3, "the parameters do enter"
 

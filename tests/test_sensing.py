@@ -86,3 +86,23 @@ def test_the_drop_out_counter_counts_contact_lost_for_one_or_two_cycles():
         gap, back = contact_gap(gap, jnp.float32(x))
         backs.append(bool(back))
     assert [i for i, b in enumerate(backs) if b] == [5, 9], "after one cycle off and after two; not after three"
+
+
+def test_the_force_rate_settles_at_a_ramps_slope_and_lags_a_sine_as_its_filter_does():
+    """ᴱḟ_z's filtered derivative (factors.f_lead's input): on a 40 N/s ramp it settles at 40 N/s; on a 5 Hz
+    sine of amplitude A its steady amplitude and phase are those of s/(T s + 1): ωA/√(1 + (ωT)²), lead
+    90° − atan(ωT) (within the backward Euler's error at 1 ms)."""
+    dt, T = 1e-3, 0.01
+    t = np.arange(4000) * dt
+
+    def run(f):
+        def body(fs, x):
+            fs, rate = sensing.force_rate(fs, x, jnp.float32(T), dt)
+            return fs, rate
+        return np.asarray(jax.lax.scan(body, jnp.float32(f[0]), jnp.asarray(f, jnp.float32))[1])
+
+    assert run(3.0 + 40.0 * t)[-1] == pytest.approx(40.0, rel=1e-3)
+    w, A = 2 * np.pi * 5.0, 2.0
+    rate = run(A * np.sin(w * t))[2000:]
+    ref = A * w / np.sqrt(1 + (w * T) ** 2) * np.cos(w * t[2000:] - np.arctan(w * T))
+    assert np.max(np.abs(rate - ref)) < 0.03 * A * w

@@ -40,6 +40,7 @@ class FactorParams(NamedTuple):
       r_h: () hand–probe distance scale [m].  r_b: () hand–body distance scale [m].
       r_p: () radius of the neck region [m].  x_top, x_bottom: () its ends along the neck axis [m].
       f_0: () contact-force threshold [N].  tau_0: () null-space torque threshold [N m].
+      f_lead: () [s] the force-rate lead: a_f reads ᴱf_z + f_lead ᴱḟ_z (``factors``); 0: ᴱf_z alone.
     """
 
     p: jax.Array
@@ -51,6 +52,7 @@ class FactorParams(NamedTuple):
     x_bottom: jax.Array
     f_0: jax.Array
     tau_0: jax.Array
+    f_lead: jax.Array
 
 
 def a_h(d_h: jax.Array, fp: FactorParams) -> jax.Array:
@@ -88,16 +90,20 @@ def a_n(tau_e: jax.Array, J1: jax.Array, F_1e: jax.Array, fp: FactorParams) -> j
     return 1.0 - basic(safe_norm(tau_e - mm(J1.T, F_1e)) / fp.tau_0, fp.p * fp.p_scale[3])
 
 
-def factors(d_h, d_b, d_p, f_z, tau_e, J1, F_1e, fp: FactorParams) -> Factors:
-    """All five factors from the sensed quantities."""
-    return Factors(a_h=a_h(d_h, fp), a_p=a_p(d_p, fp), a_f=a_f(f_z, fp), a_n=a_n(tau_e, J1, F_1e, fp),
-                   a_b=a_b(d_b, fp))
+def factors(d_h, d_b, d_p, f_z, f_rate, tau_e, J1, F_1e, fp: FactorParams) -> Factors:
+    """All five factors from the sensed quantities; f_rate: () ᴱḟ_z [N/s], which a_f leads by f_lead.
+
+    The lead is a phase advance in the loop a_f closes through the stiffness and the tissue: on a stiff neck
+    the force follows K1z almost one to one, and without it the press oscillates (docs/results.md); it also
+    softens on a sneeze's rise before the force itself arrives (``sensing`` filters the derivative)."""
+    return Factors(a_h=a_h(d_h, fp), a_p=a_p(d_p, fp), a_f=a_f(f_z + fp.f_lead * f_rate, fp),
+                   a_n=a_n(tau_e, J1, F_1e, fp), a_b=a_b(d_b, fp))
 
 
 def step(ctx: Context, state: None, sp, sig: Signals) -> tuple[None, Signals]:
     """The factors of the cycle's measurements."""
     y = sig.y
-    return state, sig._replace(fa=factors(y.d_h, y.d_b, y.d_p, y.f_E[2], y.tau_e, sig.dec.kin.J1, y.F_1e, sp.factors))
+    return state, sig._replace(fa=factors(y.d_h, y.d_b, y.d_p, y.f_E[2], y.f_rate, y.tau_e, sig.dec.kin.J1, y.F_1e, sp.factors))
 
 
 def init(ctx: Context, sp, sig: Signals) -> tuple[None, Signals]:

@@ -69,6 +69,8 @@ class FactorsCfg:
     x_bottom: float = _field(-0.08, traced=True, doc="neck region bottom [m]")
     f_0: float = _field(12.0, positive=True, traced=True, doc="contact force threshold [N]")
     tau_0: float = _field(3.0, positive=True, traced=True, doc="null-space torque threshold [N m]")
+    f_lead: float = _field(0.04, nonnegative=True, traced=True,
+                           doc="force-rate lead of a_f: it reads f_z + f_lead * df_z/dt [s]; 0: f_z alone (the paper)")
 
 
 @dataclasses.dataclass
@@ -166,6 +168,8 @@ class SensingCfg:
     ft_noise: float = _field(0.2, traced=True, doc="F/T force noise std [N]")
     ft_torque_noise: float = _field(0.005, traced=True, doc="F/T moment noise std [N m]")
     ft_cutoff: float = _field(30.0, positive=True, traced=True, doc="F/T first-order low-pass cut-off [Hz]")
+    f_rate_filter: float = _field(0.01, positive=True, traced=True,
+                                  doc="time constant of the filtered derivative of the F/T's f_z (factors.f_lead) [s]")
 
 
 @dataclasses.dataclass

@@ -130,7 +130,7 @@ class Sensed(NamedTuple):
     """One cycle's measurements.
 
     Attributes:
-      f_E: (3,) filtered probe force in {E} [N].  F_1e: (6,) the external wrench at the TCP, world frame
+      f_E: (3,) filtered probe force in {E} [N].  f_rate: () ᴱḟ_z, the filtered derivative of f_E[2] [N/s].  F_1e: (6,) the external wrench at the TCP, world frame
         (``tcp_wrench``), through the same first-order lag as the observer's τ̂_e (a_n compares the two).
       f_z_true: () the unfiltered, noise-free ᴱf_z [N] (the sensor's: the patient's and the doctor's forces on the
         probe and its inertia are in it).  f_neck: () the magnitude of the probe–neck contact force, normal and
@@ -143,6 +143,7 @@ class Sensed(NamedTuple):
     """
 
     f_E: jax.Array
+    f_rate: jax.Array
     F_1e: jax.Array
     f_z_true: jax.Array
     f_neck: jax.Array

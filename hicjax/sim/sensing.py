@@ -45,13 +45,15 @@ from hicjax.sim import dynamics, faults
 
 class SensingParams(NamedTuple):
     """Traced sensing parameters: observer_gain () [1/s], camera_noise () std [m], ft_noise () force noise std
-    [N], ft_torque_noise () moment noise std [N m], ft_cutoff () first-order low-pass cut-off [Hz]."""
+    [N], ft_torque_noise () moment noise std [N m], ft_cutoff () first-order low-pass cut-off [Hz], f_rate_filter ()
+    [s] the time constant of ᴱf_z's filtered derivative."""
 
     observer_gain: jax.Array
     camera_noise: jax.Array
     ft_noise: jax.Array
     ft_torque_noise: jax.Array
     ft_cutoff: jax.Array
+    f_rate_filter: jax.Array
 
 
 def ft_reading(scene: Scene, sensordata: jax.Array, R_E: jax.Array, probe_mass: float, gravity: jax.Array
@@ -160,6 +162,7 @@ class SensingState(NamedTuple):
     f_z_true: jax.Array  # () the true ᴱf_z of the cycle before [N]
     neck_gap: jax.Array  # () int32 cycles since the neck's force was last above CONTACT_N, all below LOST_N (3: none)
     ft: jax.Array
+    f_slow: jax.Array  # () the F/T's ᴱf_z through a further low-pass of time constant f_rate_filter [N]
     F_n: jax.Array
     qd: jax.Array
     obs: ObserverState
@@ -177,6 +180,14 @@ def contact_gap(gap: jax.Array, f_neck: jax.Array) -> tuple[jax.Array, jax.Array
     on, off, never = f_neck > CONTACT_N, f_neck < LOST_N, DROPOUT_CYCLES + 1
     back = on & (gap >= 1) & (gap <= DROPOUT_CYCLES)
     return jnp.where(on, 0, jnp.where(off, jnp.minimum(gap + 1, never), never)).astype(jnp.int32), back
+
+
+def force_rate(f_slow: jax.Array, f: jax.Array, T: jax.Array, dt: float) -> tuple[jax.Array, jax.Array]:
+    """One cycle of the filtered derivative of a force f () [N]: f through a first-order low-pass of time
+    constant T [s] (its state f_slow () [N], returned updated) and (f − f_slow)/T [N/s], the derivative through
+    the filter 1/(T s + 1); on a ramp it settles at the slope exactly."""
+    f_slow = f_slow + dt / (T + dt) * (f - f_slow)
+    return f_slow, (f - f_slow) / T
 
 
 def neck_contact(scene: Scene, d) -> jax.Array:
@@ -215,9 +226,9 @@ def init(ctx: Context, sp, sig: Signals) -> tuple[SensingState, Signals]:
     truth = camera_truth(dec.kin, sig.hum, ctx.patient_R)
     z = jnp.zeros((), qd.dtype)
     state = SensingState(ft_held=jnp.zeros(6), f_neck=z, f_z_true=z, neck_gap=jnp.int32(DROPOUT_CYCLES + 1),
-                         ft=jnp.zeros(6), F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
+                         ft=jnp.zeros(6), f_slow=z, F_n=jnp.zeros(6), qd=qd, obs=observer_init(dec, qd),
                          cam=camera_init(truth, camera_slots(ctx.rs.camera_period, ctx.rs.camera_latency, ctx.dt)))
-    y = Sensed(f_E=jnp.zeros(3), F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, f_neck_axial=z, dropout=jnp.bool_(False),
+    y = Sensed(f_E=jnp.zeros(3), f_rate=z, F_1e=jnp.zeros(6), f_z_true=z, f_neck=z, f_neck_axial=z, dropout=jnp.bool_(False),
                f_neck_step=z, f_z_step=z, tau_e=jnp.zeros(7), tau_e_true=jnp.zeros(7), d_h=truth[0], d_b=truth[1], d_p=truth[2:], qd_f=qd)
     return state, sig._replace(y=y)
 
@@ -235,6 +246,7 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     w_meas = faults.ft_faulty(w_E + noise, state.ft_held, sig.fault, sp.faults.ft_range)
     alpha = dt / (dt + 1.0 / (2 * np.pi * se.ft_cutoff))  # first-order low-pass, as F/T drivers do
     ft = state.ft + alpha * (w_meas - state.ft)
+    f_slow, f_rate = force_rate(state.f_slow, ft[2], se.f_rate_filter, dt)
     # a_n compares J1ᵀ F_1e with τ̂_e, which the observer delivers through the first-order lag
     # r_k = r_k−1 + K_O dt (τ_e − r_k−1): the wrench goes through the same lag (none for the ideal τ_e)
     alpha_n = 1.0 if rs.ideal_tau_e else jnp.minimum(se.observer_gain * dt, 1.0)
@@ -253,11 +265,11 @@ def step(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingSt
     qd_f = jnp.where(T_qd > 0, state.qd + dt / (jnp.maximum(T_qd, 0.0) + dt) * (qd - state.qd), qd)
     f_neck, f_neck_axial = neck_force(scene, d, kin.R[:, 2])
     gap, dropout = contact_gap(state.neck_gap, f_neck)
-    y = Sensed(f_E=ft[:3], F_1e=F_n, f_z_true=w_E[2], f_neck=f_neck, f_neck_axial=f_neck_axial, dropout=dropout,
+    y = Sensed(f_E=ft[:3], f_rate=f_rate, F_1e=F_n, f_z_true=w_E[2], f_neck=f_neck, f_neck_axial=f_neck_axial, dropout=dropout,
                f_neck_step=jnp.where(sig.k > 0, jnp.abs(f_neck - state.f_neck), 0.0),
                f_z_step=jnp.where(sig.k > 0, jnp.abs(w_E[2] - state.f_z_true), 0.0), tau_e=tau_e,
                tau_e_true=tau_e_true, d_h=d_h, d_b=cam.held[1], d_p=cam.held[2:], qd_f=qd_f)
-    return state._replace(ft_held=w_meas, f_neck=f_neck, f_z_true=w_E[2], neck_gap=gap, ft=ft, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
+    return state._replace(ft_held=w_meas, f_neck=f_neck, f_z_true=w_E[2], neck_gap=gap, ft=ft, f_slow=f_slow, F_n=F_n, qd=qd_f, obs=obs, cam=cam), sig._replace(y=y)
 
 
 def observe(ctx: Context, state: SensingState, sp, sig: Signals) -> tuple[SensingState, Signals]:
