@@ -168,6 +168,11 @@ def test_the_paired_metrics_table_shows_means_and_differences_in_display_units(t
                         "66.7 → 33.3; −33.3 [−177, +110] (3) |")
     with pytest.raises(ValueError, match="no metric 'leakage'"):
         regenerate.paired_metrics(str(path), "default", "leakage")
+    # BASE:VARIANTS pairs the base with those only (here the one there is; an unknown one is named)
+    assert regenerate.paired_metrics(str(path), "default:no_avoiding", "null_leakage", "scan_complete").splitlines() == lines
+    assert len(regenerate.paired_metrics(str(path), "no_avoiding:no_avoiding", "scan_complete").splitlines()) == 2
+    with pytest.raises(ValueError, match="no variant \\['hard'\\]"):
+        regenerate.paired_metrics(str(path), "default:hard", "scan_complete")
     # the same scenarios in two runs (another model): the variant in the first against itself in the second
     after = tmp_path / "after.csv"
     write_csv(str(after), [dict(r, variant="default") for r in rows[4:]] + [dict(r, variant="other") for r in rows[:4]],

@@ -38,11 +38,17 @@ def scripted(**events):
 def sim(scene):
     rs = plan.make_plan(scripted(), scene).spec
 
-    def run(cfg):
+    def run(cfg, neck_stiffness=None):
+        """The config's first rollout; ``neck_stiffness``: that neck's scale × nominal instead (its damping × √)."""
         pl = plan.make_plan(cfg, scene)
         assert pl.spec == rs
+        b = pl.batch(1)
+        if neck_stiffness is not None:
+            v = b.variations
+            b = b._replace(variations=v._replace(neck_stiffness=jnp.full_like(v.neck_stiffness, neck_stiffness),
+                                                 neck_damping=v.neck_damping * np.sqrt(neck_stiffness)))
         # the path experiment.run takes (its arguments placed on the device the same way): one compile with it
-        tr = batch.run_batch(pl.rollout, pl.params, pl.batch(1), strategy="loop")
+        tr = batch.run_batch(pl.rollout, pl.params, b, strategy="loop")
         return rollout.Trajectory(*(x[0] for x in tr))
 
     return run
@@ -70,10 +76,23 @@ def test_undisturbed_scan_waits_recovers_and_scans(quiet):
     assert abs(f.mean() - 10.0) < 0.2 and np.ptp(f) < 0.5
     yield_ = np.linalg.norm(quiet.x1_err[late, :3], axis=1)
     np.testing.assert_allclose(yield_, f / quiet.K1[late, 2], atol=5e-4)
-    fp = factors.factor_params(config.load())
-    a_f = np.array([float(factors.a_f(jnp.float32(x), fp)) for x in quiet.f_z[late][::50]])
-    np.testing.assert_allclose(quiet.a[late, 2][::50], a_f, atol=1e-5)  # a_f of the measured force
     assert np.all(np.diff(quiet.t_p[late]) > 0), "t_p advances while scanning"
+
+
+def test_a_f_reads_the_measured_force_and_its_lead_steadies_the_press_on_a_fibrotic_neck(sim):
+    """Without the lead (factors.f_lead = 0) a_f is a_f of the measured force, and on a 7.5 × stiff neck the
+    quiet scan's press limit-cycles, lifting off (docs/results.md: 0–22 N on such a neck); with the default
+    lead it stays on the neck near its target."""
+    no_lead = sim(config.apply_overrides(scripted(), {"factors.f_lead": 0.0}), neck_stiffness=7.5)
+    late = no_lead.t > 2.5
+    fp = factors.factor_params(config.load())
+    a_f = np.array([float(factors.a_f(jnp.float32(x), fp)) for x in no_lead.f_z[late][::50]])
+    np.testing.assert_allclose(no_lead.a[late, 2][::50], a_f, atol=1e-5)  # a_f of the measured force
+    f0 = no_lead.f_contact[late]
+    assert f0.min() < 1.0 and f0.max() > 17.0, "without the lead the press lifts off and overshoots"
+    led = sim(scripted(), neck_stiffness=7.5)
+    f1 = led.f_contact[late]
+    assert f1.min() > 4.0 and f1.max() < 16.0 and abs(f1.mean() - 10.0) < 1.5
 
 
 def test_grasp_drives_guiding(sim):
@@ -162,8 +181,9 @@ def test_patient_push_raises_a_f_and_lowers_k1(sim, quiet):
     """The patient pushes the probe back with 12 N: the F/T sensor, between flange and probe, reads the push on top
     of the contact, which the probe–neck contact force does not carry (steady scanning: the two agree)."""
     tr = sim(scripted(push=(3.0, 0.5, 12.0)))
-    sel = (tr.t > 3.1) & (tr.t < 3.5)
-    assert tr.f_z[sel].max() > 15.0, "the F/T sensor feels the push"
+    sel = (tr.t > 3.0) & (tr.t < 3.5)
+    # (above the 10 N press by less than the push: a_f, led by the rise, yields before the push is all on)
+    assert tr.f_z[sel].max() > 14.0, "the F/T sensor feels the push"
     assert tr.a[sel, 2].max() > 0.8 and tr.K1[sel, 0].min() < 0.3 * 1500, "a_f attenuates k_d1"
     hold = (tr.t > 3.2) & (tr.t < 3.3)
     np.testing.assert_allclose(tr.f_z_peak[hold] - tr.neck_f_peak[hold], 12.0, atol=1.0)

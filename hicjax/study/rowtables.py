@@ -266,11 +266,18 @@ def paired_metrics(path: str, base: str, *metrics: str) -> str:
     base's over the same scenarios, and the paired difference variant − base (paired-t 95 % interval, n pairs:
     event metrics count only the scenarios where both have the event; bold where the interval excludes zero); the
     robot interface's events (metrics.EVENTS) and ``failed`` over every rollout, the rest over those that did not
-    fail."""
+    fail.  ``base`` written BASE:V1,V2 pairs it with those variants only (a sweep of several populations, each
+    with its own base)."""
     if not metrics:
         raise ValueError("paired FILE BASE METRIC…: name the metrics")
     shown = {m: _display(m) for m in metrics}
     by, order = _by_variant(path, ("failed", *metrics))
+    base, _, only = base.partition(":")
+    if only:
+        missing = [v for v in only.split(",") if v not in by]
+        if missing:
+            raise ValueError(f"{path} has no variant {missing} (it has {order})")
+        order = [v for v in order if v in only.split(",") or v == base]
     if base not in by:
         raise ValueError(f"{path} has no variant {base!r} (it has {order})")
     lines = [f"| variant − `{base}` (paired, 95 % CI) | " + " | ".join(f"{m} [{u}]: `{base}` → variant; difference (n)"
