@@ -12,6 +12,9 @@
 #   bash scripts/gpu_safety_study.sh lead [SEED]         # a_f's force-rate lead: sweeps/lead.yaml (the default mix and
 #     fibrotic necks, with and without the lead, LEAD_ROLLOUTS per variant, default 10,240) of seed SEED (default
 #     20270102, used by no earlier measurement), then the study (as `study` below) unless STUDY=0
+#   bash scripts/gpu_safety_study.sh gate [SEED]         # recovery's descent gate: sweeps/gate.yaml (as lead, with and
+#     without modes.descent_gate; GATE_ROLLOUTS per variant, default 10,240) of seed SEED (default 20270103, used by no
+#     earlier measurement), then the study unless STUDY=0
 #   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
 #   bash scripts/gpu_safety_study.sh yield [SEED]        # sweeps/yield.yaml (the stiffness filter's fall at 30 ms
 #     against 5 ms, on the default mix and on fibrotic necks) at 10,240 rollouts per variant (YIELD_ROLLOUTS=N for
@@ -23,8 +26,8 @@
 # but without MuJoCo, and writes each sweep's tables (rollouts.csv with the scenario of every rollout, points.csv,
 # paired.csv, summary.json, the spec and the log) as $OUT/NAME.tgz (default OUT: runs/gpu).
 set -euo pipefail
-part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | contact [SEED] | lead [SEED] | default [SEED] | yield [SEED] | study}
-seed=${2:-$(case "$part" in contact) echo 20270101 ;; lead) echo 20270102 ;; yield) echo 20261231 ;; *) echo 20261226 ;; esac)}
+part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | contact [SEED] | lead [SEED] | gate [SEED] | default [SEED] | yield [SEED] | study}
+seed=${2:-$(case "$part" in contact) echo 20270101 ;; lead) echo 20270102 ;; gate) echo 20270103 ;; yield) echo 20261231 ;; *) echo 20261226 ;; esac)}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
 sweep() {  # NAME SPEC ARGS...: one sweep into $work/NAME, its log beside its tables, packed into $OUT/NAME.tgz
@@ -51,6 +54,10 @@ case "$part" in
   lead)
     sed "s/^seed: .*/seed: $seed/" sweeps/lead.yaml > "$work/lead.yaml"
     sweep lead "$work/lead.yaml" --rollouts "${LEAD_ROLLOUTS:-10240}"
+    if [ "${STUDY:-1}" != 0 ]; then sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}"; fi ;;
+  gate)
+    sed "s/^seed: .*/seed: $seed/" sweeps/gate.yaml > "$work/gate.yaml"
+    sweep gate "$work/gate.yaml" --rollouts "${GATE_ROLLOUTS:-10240}"
     if [ "${STUDY:-1}" != 0 ]; then sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}"; fi ;;
   default)
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"

@@ -11,9 +11,9 @@
 base: configs/default.yaml
 variants:
   default: {}
-  previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
+  previous: {modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0, modes.descent_gate: false}
   literal: {modes.handover_time: 0.0, controller.stiffness_filter: 0.0, controller.velocity_filter: 0.0,
-            factors.f_lead: 0.0, robot.rate_limit: false, modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
+            factors.f_lead: 0.0, modes.descent_gate: false, robot.rate_limit: false, modes.approach_speed: 0.0, modes.replan_error: 0.0, controller.damping_rate: 0.0}
   hard_switching: {modes.switching: hard, modes.handover_time: 0.0, controller.stiffness_filter: 0.0,
                    controller.damping_rate: 0.0}  # thresholded factors, stiffness switched in one cycle
   no_tau_d: {controller.tau_d: false}                # no dynamic decoupling compensation
@@ -22,6 +22,7 @@ variants:
   cancel_external: {controller.cancel_external: true} # the printed law's -tau_e
   no_tank: {tank.enabled: false}
   no_force_lead: {factors.f_lead: 0.0}               # a_f reads the force alone, as the paper's (no rate lead)
+  no_descent_gate: {modes.descent_gate: false}       # a recovery off the neck keeps a low start and does not wait
   prior_work: {modes.stiffness_law: per_mode, modes.handover_time: 0.0, controller.stiffness_filter: 0.0,
                controller.damping_rate: 0.0}  # one fixed impedance per mode, switched with it
   no_avoiding: {modes.delta: 0.0}                     # x2d does not move away from an approaching hand

@@ -18,7 +18,7 @@ TH = fa.Thresholds(a_ht=0.5, a_pt=0.5, a_ft=0.5, a_nt=0.5, a_bt=0.5, eps=0.05)
 
 # recovery as one min-jerk to the path point, never restarted (modes.approach_speed = replan_error = 0)
 OLD_RECOVERY = dict(approach_speed=jnp.float32(0.0), approach_clearance=jnp.float32(0.0), recovery_speed=jnp.float32(0.1),
-                    replan_error=jnp.float32(0.0))
+                    replan_error=jnp.float32(0.0), descent_gate=jnp.float32(0.0))
 
 
 def test_basic_function_values():
@@ -232,7 +232,8 @@ def test_recovery_lands_on_the_neck_at_the_approach_speed():
     T_A = 1.875 * reach / 0.1  # its min-jerk at the peak speed recovery_speed = 0.1 m/s
     assert T == pytest.approx(T_A + 1.875 * (depth + clear) / v_app, rel=1e-5)
     ts = np.arange(0.0, T + 0.2, 1e-3, dtype=np.float32)
-    p, R, v, a, _ = jax.vmap(at, in_axes=(0, None))(ts, p0)
+    p, R, v, a, _, T_hover = jax.vmap(at, in_axes=(0, None))(ts, p0)
+    assert float(T_hover[0]) == pytest.approx(T_A, rel=1e-5), "the descent begins after the first stretch"
     np.testing.assert_allclose(p[0], p0, atol=1e-6)
     np.testing.assert_allclose(p[-1], p1, atol=1e-6)
     np.testing.assert_allclose(v[-1], 0.0, atol=1e-6)
@@ -246,11 +247,11 @@ def test_recovery_lands_on_the_neck_at_the_approach_speed():
     np.testing.assert_allclose(np.gradient(np.asarray(v[:, :3]), 1e-3, axis=0), a[:, :3], atol=2e-3)
     assert float(np.max(np.abs(np.diff(a[:, :3], axis=0)))) < 0.01, "no step in the acceleration fed forward"
     low = p1 + jnp.array([0.02, 0.0, 0.009])  # in contact, 9 mm above the path point, 2 cm aside: not lifted
-    pl_, _, vl, _, Tl = at(0.3, low)
+    pl_, _, vl, _, Tl, _ = at(0.3, low)
     assert float(pl_[2]) == pytest.approx(float(low[2]), abs=1e-6)
     T_low = 1.875 * max(0.02, 0.1 * float(np.linalg.norm(so3.log(R0.T @ R1)))) / 0.1
     assert float(Tl) == pytest.approx(T_low + 1.875 * 0.009 / v_app, rel=1e-4), "a short way takes a short time"
-    _, _, _, _, Tshort = at(0.0, p1 + jnp.array([0.0, 0.0, 0.001]))  # only the turn to R1, then 1 mm down
+    _, _, _, _, Tshort, _ = at(0.0, p1 + jnp.array([0.0, 0.0, 0.001]))  # only the turn to R1, then 1 mm down
     T_turn = 1.875 * 0.1 * float(np.linalg.norm(so3.log(R0.T @ R1))) / 0.1
     assert float(Tshort) == pytest.approx(T_turn + modes.DESCENT_MIN_S, rel=1e-4), "a 1 mm descent takes DESCENT_MIN_S"
 
@@ -265,7 +266,7 @@ def test_a_recovery_pushed_off_its_path_restarts_from_the_probe():
                           q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
                           x2d_return=jnp.float32(0.8), approach_speed=jnp.float32(0.04),
                           approach_clearance=jnp.float32(0.005), recovery_speed=jnp.float32(0.1),
-                          replan_error=jnp.float32(0.02))
+                          replan_error=jnp.float32(0.02), descent_gate=jnp.float32(0.0))
     start = path.p[0] + jnp.array([0.0, 0.0, 0.06])
     kw = dict(R=path.R, q1=jnp.float32(0.0), patient_p=jnp.zeros(3), patient_R=jnp.eye(3), side=jnp.float32(1.0))
     step = jax.jit(lambda st, p, mp: modes.advance(st, _f(a_p=0.2), TH, mp, path, p=p, t=jnp.float32(1.0), dt=1e-3, **kw))
@@ -286,6 +287,43 @@ def test_a_recovery_pushed_off_its_path_restarts_from_the_probe():
     np.testing.assert_allclose(des_re.p, pushed, atol=2e-3)
     st_old, _ = step(st, pushed, mp._replace(replan_error=jnp.float32(0.0)))
     assert float(st_old.rec_t) > 0.29, "the previous controller keeps the displaced recovery"
+
+
+def test_a_recovery_begun_off_the_neck_rises_and_waits_until_the_probe_is_over_it():
+    """modes.descent_gate: a recovery that begins with the probe off the neck (a_p = 0.2 < a_pt, as the camera sees
+    a turned head's) 5 mm above the path point — below the hover height depth + clearance = 24 mm, where a probe
+    that kept scanning after the neck left sinks — rises to the hover height, holds there while the camera sees
+    the probe off the neck, and lands once it sees it over the neck (a_p = 0.9).  Without the gate it keeps the
+    start's height and lands without waiting; with the gate, a recovery begun over the neck (a probe pushed
+    sideways in contact) keeps its height too."""
+    path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
+                          T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0), depth=jnp.float32(0.019))
+    mp = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
+                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
+                          x2d_return=jnp.float32(0.8), approach_speed=jnp.float32(0.04),
+                          approach_clearance=jnp.float32(0.005), recovery_speed=jnp.float32(0.1),
+                          replan_error=jnp.float32(0.02), descent_gate=jnp.float32(1.0))
+    kw = dict(R=path.R, q1=jnp.float32(0.0), patient_p=jnp.zeros(3), patient_R=jnp.eye(3), side=jnp.float32(1.0))
+    step = jax.jit(lambda st, f, mp: modes.advance(st, f, TH, mp, path, p=st.last_p, t=jnp.float32(1.0), dt=1e-3, **kw))
+    hover = float(path.p[0, 2]) + 0.019 + 0.005
+
+    def run(mp, cycles_off=1500, cycles_on=1500):
+        st = modes.init_state(path.p[0] + jnp.array([0.0, 0.0, 0.005]), path.R, jnp.float32(0.0))
+        z = []
+        for k in range(cycles_off + cycles_on):  # the TCP tracks the set-point exactly
+            st, des = step(st, _f(a_p=0.2 if k < cycles_off else 0.9), mp)
+            z.append(float(des.p[2]))
+        return np.array(z), st
+
+    z, st = run(mp)
+    assert z[:1500].max() == pytest.approx(hover, abs=2e-4) and z[1400] == pytest.approx(hover, abs=2e-4), \
+        "off the neck: up to the hover height, and held there while the probe is not over the neck"
+    assert z[-1] == pytest.approx(float(path.p[0, 2]), abs=2e-4), "over the neck: it lands on the path point"
+    z_no, _ = run(mp._replace(descent_gate=jnp.float32(0.0)))
+    assert z_no.max() < float(path.p[0, 2]) + 0.0051 and z_no[1400] == pytest.approx(float(path.p[0, 2]), abs=2e-4), \
+        "without the gate: the start's height kept, landed without waiting"
+    z_in, _ = run(mp, cycles_off=0, cycles_on=3000)
+    assert z_in.max() < float(path.p[0, 2]) + 0.0051, "begun over the neck: its height kept"
 
 
 def test_mode_step_desired_values():

@@ -185,7 +185,7 @@ def test_variants_are_named_points_of_a_sweep():
     with pytest.raises(ConfigError, match="not one of"):
         sweepspec.Sweep({**spec, "variants": {"hard": {"modes.switching": "abrupt"}}})
     study = sweepspec.load(os.path.join(os.path.dirname(__file__), "..", "sweeps", "study.yaml"))
-    assert study.points[0] == {"variant": "default"} and len(study.points) == 16
+    assert study.points[0] == {"variant": "default"} and len(study.points) == 17
 
 
 def test_a_study_of_variants_and_its_report(tmp_path):

@@ -51,7 +51,9 @@ class ModeParams(NamedTuple):
     along the probe axis at this peak speed, from approach_clearance [m] above the surface (``approach``; 0: one
     min-jerk straight to the path point, as before); its first stretch lasts at most T_rec at the peak speed
     recovery_speed [m/s] (``approach``).  replan_error [m]: a recovery whose TCP has left its path by more than this
-    restarts from the TCP's pose (0: never)."""
+    restarts from the TCP's pose (0: never).  descent_gate: () 1 → a recovery begun off the neck rises to its
+    hover point and its descent waits there until a_p > a_pt (the camera sees the probe over the neck), 0 → it
+    keeps a low start's height and does not wait."""
 
     delta: jax.Array
     T_rec: jax.Array
@@ -64,6 +66,7 @@ class ModeParams(NamedTuple):
     approach_clearance: jax.Array
     recovery_speed: jax.Array
     replan_error: jax.Array
+    descent_gate: jax.Array
 
 
 class ModeState(NamedTuple):
@@ -73,6 +76,8 @@ class ModeState(NamedTuple):
       mode: () int32.  t_p: () task progress [s].  cycle: () int32 cycles in the current mode.
       hold_p (3,), hold_R (3, 3), hold_q1 (): waiting pose (world).
       rec_t: () time in recovery [s].  rec_p0 (3,), rec_R0 (3, 3): recovery start pose (neck frame).
+      rec_lift: () bool, the recovery began with the camera seeing the probe off the neck (a_p ≤ a_pt) and the
+        descent gate on: it rises to its hover height even from below it (``approach``'s keep_low off).
       x2d_rec: () recovery's q1 set-point.  x2d_offset: () avoiding offset [rad].
       ho_t: () time since the last mode change [s].  ho_p (3,), ho_R (3, 3), ho_q1 (), ho_v (6,), ho_a (6,):
       the desired values handed over at that change.  last_p, last_R, last_q1, last_v, last_a: those of the last
@@ -88,6 +93,7 @@ class ModeState(NamedTuple):
     rec_t: jax.Array
     rec_p0: jax.Array
     rec_R0: jax.Array
+    rec_lift: jax.Array
     x2d_rec: jax.Array
     x2d_offset: jax.Array
     ho_t: jax.Array
@@ -107,7 +113,8 @@ def init_state(p: jax.Array, R: jax.Array, q1: jax.Array) -> ModeState:
     """Waiting at the current pose (p (3,), R (3, 3), q1 ())."""
     z, z6 = jnp.zeros((), p.dtype), jnp.zeros(6, p.dtype)
     return ModeState(mode=jnp.int32(WAITING), t_p=z, cycle=jnp.int32(0), hold_p=p, hold_R=R, hold_q1=q1,
-                     rec_t=z, rec_p0=jnp.zeros(3, p.dtype), rec_R0=jnp.eye(3, dtype=p.dtype), x2d_rec=q1,
+                     rec_t=z, rec_p0=jnp.zeros(3, p.dtype), rec_R0=jnp.eye(3, dtype=p.dtype), rec_lift=jnp.bool_(False),
+                     x2d_rec=q1,
                      x2d_offset=z, ho_t=z, ho_p=p, ho_R=R, ho_q1=q1, ho_v=z6, ho_a=z6, last_p=p, last_R=R,
                      last_q1=q1, last_v=z6, last_a=z6)
 
@@ -166,19 +173,21 @@ def descent_time(h: jax.Array, v_app: jax.Array) -> jax.Array:
     return jnp.where(v_app > 0, jnp.maximum(1.875 * jnp.abs(h) / jnp.where(v_app > 0, v_app, 1.0), DESCENT_MIN_S), 0.0)
 
 
-def approach(p0, R0, p1, R1, n, hover, v_app, t, T_max, v_free):
+def approach(p0, R0, p1, R1, n, hover, v_app, t, T_max, v_free, keep_low=True):
     """Recovery's path when it lands on the neck at a bounded speed, in the neck frame: from (p0, R0) a min-jerk to
     the point above the path point p1 at the height h_H = min(h0, hover) along the outward normal n (3,)
     (h0 = (p0 − p1)·n; a start already below the hover height keeps its height, so a probe in contact is not
-    lifted), turning to R1, over T_A = 1.875 max(d / v_free, θ / (10 v_free)) (the min-jerk's peak speed v_free
+    lifted; keep_low () False: h_H = hover, a probe off the neck rises out of the space the neck may come back
+    to), turning to R1, over T_A = 1.875 max(d / v_free, θ / (10 v_free)) (the min-jerk's peak speed v_free
     [m/s], d its distance [m], θ its rotation [rad] at 10 v_free rad/s), between DESCENT_MIN_S and T_max [s]; then
     a min-jerk descent along −n onto p1 whose peak speed is v_app [m/s] (``descent_time``).  A real ultrasound
     robot meets the skin at a few cm/s: the descent crosses the surface, which lies ``ScanPath.depth`` above p1,
-    at ≈ 0.8 v_app.  Returns (p (3,), R (3, 3), v (6,), a (6,), the recovery's duration T_A + T_B [s])."""
+    at ≈ 0.8 v_app.  Returns (p (3,), R (3, 3), v (6,), a (6,), the recovery's duration T_A + T_B [s], the first
+    stretch's T_A [s])."""
     d = p0 - p1
     h0 = mm(d, n)
     tan0 = d - h0 * n  # the offset across the normal, removed in the first stretch
-    h_H = jnp.minimum(h0, hover)
+    h_H = jnp.where(keep_low, jnp.minimum(h0, hover), hover)
     phi = so3.log(mm(R0.T, R1))
     reach = jnp.maximum(safe_norm(tan0 + (h0 - h_H) * n), 0.1 * safe_norm(phi))  # [m], rotation at 10 v_free rad/s
     T_A = jnp.clip(1.875 * reach / v_free, DESCENT_MIN_S, T_max)
@@ -189,16 +198,17 @@ def approach(p0, R0, p1, R1, n, hover, v_app, t, T_max, v_free):
     w = mm(R0, phi)
     p = p1 + tan0 * (1.0 - sA) + n * (h0 + (h_H - h0) * sA - h_H * sB)
     return (p, mm(R0, so3.exp(sA * phi)), jnp.concatenate([lin(vA, vB), w * vA]),
-            jnp.concatenate([lin(aA, aB), w * aA]), T_A + T_B)
+            jnp.concatenate([lin(aA, aB), w * aA]), T_A + T_B, T_A)
 
 
 def recovery_path(state: ModeState, mp: ModeParams, path: ScanPath, target_n: jax.Array, rec_t: jax.Array):
     """Recovery's desired (p, R, v, a) in the neck frame at time rec_t [s] since it started from state.rec_p0, rec_R0,
-    and its duration [s]: ``approach`` when approach_speed > 0, else one min-jerk over T_rec to the path point."""
+    its duration [s] and when its descent begins [s]: ``approach`` when approach_speed > 0, else one min-jerk over
+    T_rec to the path point (no descent: T_rec)."""
     n = -path.R[:, 2]  # outward: against the probe axis at the path
     new = approach(state.rec_p0, state.rec_R0, target_n, path.R, n, path.depth + mp.approach_clearance,
-                   mp.approach_speed, rec_t, mp.T_rec, mp.recovery_speed)
-    old = (*min_jerk(state.rec_p0, state.rec_R0, target_n, path.R, rec_t, mp.T_rec), mp.T_rec)
+                   mp.approach_speed, rec_t, mp.T_rec, mp.recovery_speed, ~state.rec_lift)
+    old = (*min_jerk(state.rec_p0, state.rec_R0, target_n, path.R, rec_t, mp.T_rec), mp.T_rec, mp.T_rec)
     return jax.tree_util.tree_map(lambda a, b: jnp.where(mp.approach_speed > 0, a, b), new, old)
 
 
@@ -280,7 +290,7 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     # a recovery whose TCP a push has carried off its path restarts from the TCP's pose: the spring would otherwise
     # store the displacement while a_f keeps it soft and release it when the push ends (the path's own point, not
     # the handover's blend toward it, which a restart sends back to its start)
-    on_path, _, _, _, T_total = recovery_path(state, mp, path, target_n, state.rec_t + dt)
+    on_path, _, _, _, T_total, T_hover = recovery_path(state, mp, path, target_n, state.rec_t + dt)
     replan = (state.mode == RECOVERY) & (mp.replan_error > 0) & (safe_norm(p - to_world(on_path)) > mp.replan_error)
     recovering = (state.mode == RECOVERY) & ((state.rec_t + dt < T_total) | replan)
     mode = select(f, th, err, t >= path.known_at, recovering, mp.or_grouped)
@@ -292,16 +302,22 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     cycle = jnp.where(entered, 0, state.cycle + 1)
 
     start_rec = (entered | replan) & (mode == RECOVERY)
-    rec_t = jnp.where(start_rec, 0.0, state.rec_t + dt)
+    # the descent waits at the hover point while the camera does not see the probe over the neck (a turned head):
+    # the neck coming back would otherwise strike a probe already inside the space it returns to
+    hover = ((mp.descent_gate > 0) & (mp.approach_speed > 0) & (mode == RECOVERY) & (state.rec_t + dt >= T_hover)
+             & (f.a_p <= th.a_pt))
+    rec_t = jnp.where(start_rec, 0.0, jnp.where(hover, state.rec_t, state.rec_t + dt))
     rec_p0 = jnp.where(start_rec, mm(patient_R.T, p - patient_p), state.rec_p0)
     rec_R0 = jnp.where(start_rec, mm(patient_R.T, R), state.rec_R0)
+    rec_lift = jnp.where(start_rec, (mp.descent_gate > 0) & (f.a_p <= th.a_pt), state.rec_lift)
     x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side, dt)
 
     main_task = (mode == SCANNING) | (mode == AVOIDING) | (mode == CONTACTING)
     t_p = jnp.where(main_task, jnp.minimum(state.t_p + dt, path.T), state.t_p)
 
     # desired values of each mode
-    rp, rR, rv, ra, _ = recovery_path(state._replace(rec_p0=rec_p0, rec_R0=rec_R0), mp, path, target_n, rec_t)
+    rp, rR, rv, ra, _, _ = recovery_path(state._replace(rec_p0=rec_p0, rec_R0=rec_R0, rec_lift=rec_lift), mp, path,
+                                         target_n, rec_t)
     zero6 = jnp.zeros(6, p.dtype)
     task = (to_world(target_n), mm(patient_R, target_R_n), zero6, zero6, path.q1 + x2d_offset)
     options = {
@@ -315,5 +331,6 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     }
     des = Desired(*[jax.lax.select_n(mode, *[options[m][k] for m in range(6)]) for k in range(5)])
     new = state._replace(mode=mode, t_p=t_p, cycle=cycle, hold_p=hold_p, hold_R=hold_R, hold_q1=hold_q1,
-                         rec_t=rec_t, rec_p0=rec_p0, rec_R0=rec_R0, x2d_rec=x2d_rec, x2d_offset=x2d_offset)
+                         rec_t=rec_t, rec_p0=rec_p0, rec_R0=rec_R0, rec_lift=rec_lift, x2d_rec=x2d_rec,
+                         x2d_offset=x2d_offset)
     return handover(new, entered | start_rec, des, mp.handover_time, dt)

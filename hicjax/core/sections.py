@@ -98,6 +98,10 @@ class ModesCfg:
                                        doc="height above the neck where the descent starts [m]; 0: at the surface")
     replan_error: float = _field(0.02, nonnegative=True, traced=True,
                                  doc="recovery restarts from the TCP when this far off its path [m]; 0: never")
+    descent_gate: bool = _field(True, traced=True,
+                                doc="a recovery begun with the probe off the neck (a_p <= a_pt) rises to its hover "
+                                    "point, and its descent waits there until the camera sees the probe over the "
+                                    "neck (a_p > a_pt); false: neither")
     handover_time: float = _field(0.1, nonnegative=True, traced=True,
                                   doc="blend of the desired values from the old mode's to the new mode's after a change "
                                       "[s]; 0: switch at once (the paper)")

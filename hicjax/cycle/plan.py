@@ -60,7 +60,7 @@ def study_params(cfg: Config, scene: Scene) -> StudyParams:
                          or_grouped=f(mo.condition == "or_grouped"), x2d_return=f(mo.x2d_return),
                          approach_speed=f(mo.approach_speed), approach_clearance=f(mo.approach_clearance),
                          recovery_speed=f(mo.recovery_speed),
-                         replan_error=f(mo.replan_error)),
+                         replan_error=f(mo.replan_error), descent_gate=f(mo.descent_gate)),
         tank=TankParams(**{k: f(getattr(ta, k)) for k in TankParams._fields}),
         sensing=SensingParams(**{k: f(getattr(se, k)) for k in SensingParams._fields}),
         faults=FaultParams(**{k: f(getattr(cfg.faults, k)) for k in FaultParams._fields}),
