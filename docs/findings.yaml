@@ -1,20 +1,19 @@
 # README's findings: each bullet's text by hand, each number a placeholder computed from the raw tables under
 # docs/runs/ (hicjax/findings.py lists the ops) when `hicjax report --update README.md` rewrites the region.
 - >-
-  **Today's default mix as the patient feels it** (one NVIDIA H100, 2026-12-25, the 12 s default mix with fibrotic
+  **Today's default mix as the patient feels it** (one NVIDIA H200, 2026-12-25, the 12 s default mix with fibrotic
   necks in 10 % of rollouts, the neck's force as its magnitude, the reflex a stop, the tissue as the contact, a_f led
-  by the force's rate; {{count docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz variant=default}} rollouts of a fresh seed, paired with the same controller
-  without the lead): the neck over 20 N in {{wilson docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz time_neck_over_limit>0 / variant=default}} of rollouts
-  ({{wilson docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz time_neck_over_limit>0 / variant=no_lead}} without the lead), half the
-  {{wilson docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz time_floor_over>0 / variant=default}} an ideal force-controlled arm pressing the target would have
-  reached; the controller's own crossings {{wilson docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz neck_over_controller>0 / variant=default}}
-  ({{count docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz variant=default neck_over_controller>0 turn=True}} of them with a head turn, whose return strikes the
-  probe; {{wilson docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz neck_over_controller>0 / variant=no_lead}} without the lead);
-  would stop a Panda in {{wilson docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz would_stop=True / variant=default}} (the collision reflex, {{count docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz variant=default would_stop=True neck_stiffness>3 neck_force_peak>38}} of them on fibrotic necks with the neck's
-  force at 38 N or more, struck by a turn's return or a sneeze); passive with the books closed in
-  {{count docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz variant=default passive=True books_closed=True}}; no contact drop-out
-  ({{sum docs/runs/2026-12-25-h100-contact/contact_before-rollouts.csv.xz contact_dropouts variant=default}} with MuJoCo's contact on the scenarios of
-  another seed, {{sum docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz contact_dropouts variant=default}} now)
+  by the force's rate, a recovery that waits above a turned neck; {{count docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz variant=default}} rollouts of a
+  fresh seed, paired with the same controller without the wait): the neck over 20 N in
+  {{wilson docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz time_neck_over_limit>0 / variant=default}} of rollouts; the controller's own crossings
+  {{wilson docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz neck_over_controller>0 / variant=default}} ({{wilson docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz neck_over_controller>0 / variant=no_gate}} without
+  the wait; on an H100 at another fresh seed, {{wilson docs/runs/2026-12-25-h100-lead/lead-rollouts.csv.xz neck_over_controller>0 / variant=no_lead}} without the lead
+  either); would stop a Panda in {{wilson docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz would_stop=True / variant=default}} (the collision reflex, on
+  impacts and sneezes on fibrotic necks; {{wilson docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz would_stop=True / variant=no_gate}} without the wait); completed
+  scans {{wilson docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz scan_complete=True / variant=default}} ({{wilson docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz scan_complete=True / variant=no_gate}} without the
+  wait); passive with the books closed in {{count docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz variant=default passive=True books_closed=True}}; no contact
+  drop-out ({{sum docs/runs/2026-12-25-h100-contact/contact_before-rollouts.csv.xz contact_dropouts variant=default}} with MuJoCo's contact on the scenarios
+  of another seed, {{sum docs/runs/2026-12-25-h200-gate/gate-rollouts.csv.xz contact_dropouts variant=default}} now)
 - >-
   **The patient's 20 N limit** (one NVIDIA H100, 2026-12-22, the 12 s default mix,
   {{count docs/runs/2026-12-22-h100-b/tissue-rollouts.csv.xz variant=lateral}} rollouts of a fresh seed, paired): the
