@@ -2,9 +2,9 @@
 # mix (every interaction type at random, randomized models), one point per variant, on common random numbers
 # (rollout r of every variant sees the same scenario).  On a GPU: hicjax sweep sweeps/study.yaml --chunk 8192.
 # The default runs as a real Panda allows (libfranka's torque-rate limiter on), with the set-point handover,
-# the stiffness filter and the damping-velocity filter, a_f led by the force's rate, a recovery that lands on the neck at a bounded speed and
-# restarts from the probe's pose when pushed off, and a rate-bounded damping; "previous" is the controller
-# before those three; "literal" is the paper's law switching set-points and stiffness at once, unfiltered and unled, on
+# the stiffness filter and the damping-velocity filter, a_f led by the force's rate, a recovery that lands on the
+# neck at a bounded speed, restarts from the probe's pose when pushed off and waits above a turned neck, and a
+# rate-bounded damping; "previous" is the controller before the landing, the restart, the wait and the rate bound; "literal" is the paper's law switching set-points and stiffness at once, unfiltered and unled, on
 # a robot without the limiter (its raw command is what would stop the robot).  The variants whose stiffness steps
 # (literal, hard_switching, prior_work) run without the rate-bounded damping, which cannot follow a step: with it,
 # hard switching left a joint's range in 13 of 32 rollouts, 4 without it (sweeps/hard_switching.yaml).

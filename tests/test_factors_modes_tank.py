@@ -307,23 +307,32 @@ def test_a_recovery_begun_off_the_neck_rises_and_waits_until_the_probe_is_over_i
     step = jax.jit(lambda st, f, mp: modes.advance(st, f, TH, mp, path, p=st.last_p, t=jnp.float32(1.0), dt=1e-3, **kw))
     hover = float(path.p[0, 2]) + 0.019 + 0.005
 
-    def run(mp, cycles_off=1500, cycles_on=1500):
-        st = modes.init_state(path.p[0] + jnp.array([0.0, 0.0, 0.005]), path.R, jnp.float32(0.0))
-        z = []
-        for k in range(cycles_off + cycles_on):  # the TCP tracks the set-point exactly
-            st, des = step(st, _f(a_p=0.2 if k < cycles_off else 0.9), mp)
+    def run(mp, a_p=lambda k: 0.2 if k < 1500 else 0.9, aside=0.0, cycles=3000):
+        """The set-point's height (cycles,) and whether each cycle was a recovery, a_p(k) the camera's."""
+        st = modes.init_state(path.p[0] + jnp.array([aside, 0.0, 0.005]), path.R, jnp.float32(0.0))
+        z, rec = [], []
+        for k in range(cycles):  # the TCP tracks the set-point exactly
+            st, des = step(st, _f(a_p=a_p(k)), mp)
             z.append(float(des.p[2]))
-        return np.array(z), st
+            rec.append(int(st.mode) == modes.RECOVERY)
+        return np.array(z), np.array(rec)
 
-    z, st = run(mp)
+    z, rec = run(mp)
+    assert rec[:1500].all(), "a recovery throughout the wait"
     assert z[:1500].max() == pytest.approx(hover, abs=2e-4) and z[1400] == pytest.approx(hover, abs=2e-4), \
         "off the neck: up to the hover height, and held there while the probe is not over the neck"
     assert z[-1] == pytest.approx(float(path.p[0, 2]), abs=2e-4), "over the neck: it lands on the path point"
     z_no, _ = run(mp._replace(descent_gate=jnp.float32(0.0)))
     assert z_no.max() < float(path.p[0, 2]) + 0.0051 and z_no[1400] == pytest.approx(float(path.p[0, 2]), abs=2e-4), \
         "without the gate: the start's height kept, landed without waiting"
-    z_in, _ = run(mp, cycles_off=0, cycles_on=3000)
-    assert z_in.max() < float(path.p[0, 2]) + 0.0051, "begun over the neck: its height kept"
+    # begun over the neck 6 cm off the path (a probe pushed sideways in contact): its height kept, and a_p falling
+    # later does not hold it; nor does a_p falling in the middle of a descent
+    z_in, rec_in = run(mp, a_p=lambda k: 0.9 if k < 5 else 0.2, aside=0.06)
+    assert rec_in[1] and z_in.max() < float(path.p[0, 2]) + 0.0051, "begun over the neck: its height kept"
+    assert z_in[-1] == pytest.approx(float(path.p[0, 2]), abs=2e-4), "and it lands without waiting"
+    descending = int(np.argmax(z[1500:] < hover - 0.005)) + 1500  # 5 mm into the descent
+    z_mid, _ = run(mp, a_p=lambda k: 0.2 if k < 1500 or k > descending else 0.9)
+    assert z_mid[-1] == pytest.approx(float(path.p[0, 2]), abs=2e-4), "a descent under way is not held"
 
 
 def test_mode_step_desired_values():

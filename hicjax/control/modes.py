@@ -302,14 +302,16 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     cycle = jnp.where(entered, 0, state.cycle + 1)
 
     start_rec = (entered | replan) & (mode == RECOVERY)
-    # the descent waits at the hover point while the camera does not see the probe over the neck (a turned head):
-    # the neck coming back would otherwise strike a probe already inside the space it returns to
-    hover = ((mp.descent_gate > 0) & (mp.approach_speed > 0) & (mode == RECOVERY) & (state.rec_t + dt >= T_hover)
-             & (f.a_p <= th.a_pt))
+    rec_lift = jnp.where(start_rec, (mp.descent_gate > 0) & (f.a_p <= th.a_pt), state.rec_lift)
+    # a recovery begun off the neck waits at the hover point, at the end of its first stretch (where the min-jerk's
+    # velocity and acceleration fed forward vanish) and never within the descent, while the camera does not see
+    # the probe over the neck (a turned head): the neck coming back would otherwise strike a probe already inside
+    # the space it returns to
+    hover = (rec_lift & (mp.approach_speed > 0) & (mode == RECOVERY) & (state.rec_t < T_hover)
+             & (state.rec_t + dt >= T_hover) & (f.a_p <= th.a_pt))
     rec_t = jnp.where(start_rec, 0.0, jnp.where(hover, state.rec_t, state.rec_t + dt))
     rec_p0 = jnp.where(start_rec, mm(patient_R.T, p - patient_p), state.rec_p0)
     rec_R0 = jnp.where(start_rec, mm(patient_R.T, R), state.rec_R0)
-    rec_lift = jnp.where(start_rec, (mp.descent_gate > 0) & (f.a_p <= th.a_pt), state.rec_lift)
     x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side, dt)
 
     main_task = (mode == SCANNING) | (mode == AVOIDING) | (mode == CONTACTING)
