@@ -271,6 +271,18 @@ def step(ctx: Context, state: ModeState, sp, sig: Signals) -> tuple[ModeState, S
     return new, sig._replace(mode=new.mode, mode_changed=(new.mode != state.mode) & (sig.k > 0), des=des)
 
 
+def _recovery_clock(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, mode, start_rec, T_hover, dt):
+    """(recovery's time rec_t [s], rec_lift) of the cycle.  A recovery begun off the neck (``ModeState.rec_lift``)
+    waits at the hover point, at the end of its first stretch T_hover [s] (where the min-jerk's velocity and
+    acceleration fed forward vanish) and never within the descent, while the camera does not see the probe over
+    the neck (a turned head): the neck coming back would otherwise strike a probe already inside the space it
+    returns to."""
+    rec_lift = jnp.where(start_rec, (mp.descent_gate > 0) & (f.a_p <= th.a_pt), state.rec_lift)
+    hover = (rec_lift & (mp.approach_speed > 0) & (mode == RECOVERY) & (state.rec_t < T_hover)
+             & (state.rec_t + dt >= T_hover) & (f.a_p <= th.a_pt))
+    return jnp.where(start_rec, 0.0, jnp.where(hover, state.rec_t, state.rec_t + dt)), rec_lift
+
+
 def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: ScanPath, *, p, R, q1,
             patient_p, patient_R, t, side, dt) -> tuple[ModeState, Desired]:
     """One control cycle of Algorithm 1.
@@ -302,14 +314,7 @@ def advance(state: ModeState, f: Factors, th: Thresholds, mp: ModeParams, path: 
     cycle = jnp.where(entered, 0, state.cycle + 1)
 
     start_rec = (entered | replan) & (mode == RECOVERY)
-    rec_lift = jnp.where(start_rec, (mp.descent_gate > 0) & (f.a_p <= th.a_pt), state.rec_lift)
-    # a recovery begun off the neck waits at the hover point, at the end of its first stretch (where the min-jerk's
-    # velocity and acceleration fed forward vanish) and never within the descent, while the camera does not see
-    # the probe over the neck (a turned head): the neck coming back would otherwise strike a probe already inside
-    # the space it returns to
-    hover = (rec_lift & (mp.approach_speed > 0) & (mode == RECOVERY) & (state.rec_t < T_hover)
-             & (state.rec_t + dt >= T_hover) & (f.a_p <= th.a_pt))
-    rec_t = jnp.where(start_rec, 0.0, jnp.where(hover, state.rec_t, state.rec_t + dt))
+    rec_t, rec_lift = _recovery_clock(state, f, th, mp, mode, start_rec, T_hover, dt)
     rec_p0 = jnp.where(start_rec, mm(patient_R.T, p - patient_p), state.rec_p0)
     rec_R0 = jnp.where(start_rec, mm(patient_R.T, R), state.rec_R0)
     x2d_rec, x2d_offset = _x2d(state, mode, cycle, f, mp, path, q1, side, dt)
