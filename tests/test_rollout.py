@@ -366,12 +366,8 @@ def test_the_folded_record_gives_every_metric_of_the_windowed_one():
     """The record a sweep keeps (``fold``: the accumulators only, one window of the whole rollout, float sums
     compensated) against the windowed record ``hicjax run`` keeps, on 8 rollouts of the default mix with every
     interaction likely: counts, peaks, least values, booleans and the last task progress bit-equal; float sums
-    within float32 rounding (2e-6 relative).  Without a_f's force-rate lead and the descent gate: with them the
-    two programs' trajectories differ in their last bits (the largest one-cycle step of the neck's force 1.18391
-    against 1.18396 N, the peak torque rate 98.479 against 98.475 N m/s); the cause is not isolated, an open
-    defect."""
-    over = {"scenario.duration": DURATION, "factors.f_lead": 0.0, "modes.descent_gate": False,
-            **{f"scenario.{e}.prob": 0.7 for e in config.EVENTS}}
+    within float32 rounding (2e-6 relative)."""
+    over = {"scenario.duration": DURATION, **{f"scenario.{e}.prob": 0.7 for e in config.EVENTS}}
     cfg = config.load(overrides=over)
     win, fold = plan.make_plan(cfg), plan.make_plan(cfg, fold=True)
     assert fold.spec.fold and not win.spec.fold
