@@ -256,17 +256,21 @@ def test_recovery_lands_on_the_neck_at_the_approach_speed():
     assert float(Tshort) == pytest.approx(T_turn + modes.DESCENT_MIN_S, rel=1e-4), "a 1 mm descent takes DESCENT_MIN_S"
 
 
+# a scan path 19 mm below the neck's surface and the landing recovery's parameters (no descent gate)
+LANDING_PATH = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
+                              T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0), depth=jnp.float32(0.019))
+LANDING_MP = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
+                              q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
+                              x2d_return=jnp.float32(0.8), approach_speed=jnp.float32(0.04),
+                              approach_clearance=jnp.float32(0.005), recovery_speed=jnp.float32(0.1),
+                              replan_error=jnp.float32(0.02), descent_gate=jnp.float32(0.0))
+
+
 def test_a_recovery_pushed_off_its_path_restarts_from_the_probe():
     """modes.advance with replan_error = 2 cm: a recovery whose TCP a push has carried 5 cm above its path starts
     again from the TCP's pose (its set-point blends there over the handover instead of holding the stored
     displacement); 1 cm off, it goes on; with replan_error = 0 (the previous controller) it never restarts."""
-    path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
-                          T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0), depth=jnp.float32(0.019))
-    mp = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
-                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
-                          x2d_return=jnp.float32(0.8), approach_speed=jnp.float32(0.04),
-                          approach_clearance=jnp.float32(0.005), recovery_speed=jnp.float32(0.1),
-                          replan_error=jnp.float32(0.02), descent_gate=jnp.float32(0.0))
+    path, mp = LANDING_PATH, LANDING_MP
     start = path.p[0] + jnp.array([0.0, 0.0, 0.06])
     kw = dict(R=path.R, q1=jnp.float32(0.0), patient_p=jnp.zeros(3), patient_R=jnp.eye(3), side=jnp.float32(1.0))
     step = jax.jit(lambda st, p, mp: modes.advance(st, _f(a_p=0.2), TH, mp, path, p=p, t=jnp.float32(1.0), dt=1e-3, **kw))
@@ -296,13 +300,7 @@ def test_a_recovery_begun_off_the_neck_rises_and_waits_until_the_probe_is_over_i
     the probe off the neck, and lands once it sees it over the neck (a_p = 0.9).  Without the gate it keeps the
     start's height and lands without waiting; with the gate, a recovery begun over the neck (a probe pushed
     sideways in contact) keeps its height too."""
-    path = modes.ScanPath(p=jnp.array([[-0.04, 0.0, 0.04], [0.04, 0.0, 0.04]]), R=jnp.diag(jnp.array([1.0, -1.0, -1.0])),
-                          T=jnp.float32(8.0), known_at=jnp.float32(0.0), q1=jnp.float32(0.0), depth=jnp.float32(0.019))
-    mp = modes.ModeParams(delta=jnp.float32(8e-4), T_rec=jnp.float32(1.0), q1_min=jnp.float32(-2.8),
-                          q1_max=jnp.float32(2.8), handover_time=jnp.float32(0.1), or_grouped=jnp.float32(0.0),
-                          x2d_return=jnp.float32(0.8), approach_speed=jnp.float32(0.04),
-                          approach_clearance=jnp.float32(0.005), recovery_speed=jnp.float32(0.1),
-                          replan_error=jnp.float32(0.02), descent_gate=jnp.float32(1.0))
+    path, mp = LANDING_PATH, LANDING_MP._replace(descent_gate=jnp.float32(1.0))
     kw = dict(R=path.R, q1=jnp.float32(0.0), patient_p=jnp.zeros(3), patient_R=jnp.eye(3), side=jnp.float32(1.0))
     step = jax.jit(lambda st, f, mp: modes.advance(st, f, TH, mp, path, p=st.last_p, t=jnp.float32(1.0), dt=1e-3, **kw))
     hover = float(path.p[0, 2]) + 0.019 + 0.005
