@@ -365,28 +365,48 @@ def test_every_metric_is_the_same_for_any_stride(sim):
 def test_the_folded_record_gives_every_metric_of_the_windowed_one():
     """The record a sweep keeps (``fold``: the accumulators only, one window of the whole rollout, float sums
     compensated) against the windowed record ``hicjax run`` keeps, on 8 rollouts of the default mix with every
-    interaction likely: counts, peaks, least values, booleans and the last task progress bit-equal; float sums
-    within float32 rounding (2e-6 relative)."""
+    interaction likely.
+
+    Exactly: the cycles' records of those rollouts (recorded every cycle) folded both ways by ``record.scan`` give
+    the same counts, peaks, least values, booleans and last task progress bit for bit, and the float sums within
+    float32 rounding (2e-6 relative).  The folded rollout program itself is another XLA program than the windowed
+    one: its cycle rounds apart in the last bits (seen with XLA's legacy CPU emitters, 2026-12-25), which contact
+    amplifies to ~1e-4 relative in a 6 s rollout's peaks; against the exact fold its floats agree to 5e-3, its
+    counts to one cycle and its booleans exactly."""
+    from hicjax.core import record
+
     over = {"scenario.duration": DURATION, **{f"scenario.{e}.prob": 0.7 for e in config.EVENTS}}
     cfg = config.load(overrides=over)
-    win, fold = plan.make_plan(cfg), plan.make_plan(cfg, fold=True)
-    assert fold.spec.fold and not win.spec.fold
-    b = win.batch(8, 29)
-    rows = {}
-    for name, pl in (("win", win), ("fold", fold)):
-        tr = batch.run_batch(pl.rollout, pl.params, b, strategy="loop")
-        rows[name] = metrics.batch_metrics(tr, cfg, pl.spec.dt)
-        if name == "fold":
-            assert all(np.shape(x)[1] == 1 for x in tr), "one window per rollout"
-            assert sum(np.asarray(x[0]).nbytes for x in tr) < 2048, "a few hundred bytes per rollout"
+    every, fold = plan.make_plan(config.apply_overrides(cfg, {"run.stride": 1})), plan.make_plan(cfg, fold=True)
+    assert fold.spec.fold and not every.spec.fold and every.spec.stride == 1
+    b, steps, stride = every.batch(8, 29), every.spec.steps, cfg.run.stride
+    per_cycle = batch.run_batch(every.rollout, every.params, b, strategy="loop")  # (8, steps, ...)
+
+    def refold(tr, **kw):
+        """One rollout's every-cycle record folded again by ``record.scan`` (a cycle that replays it)."""
+        replay = lambda c, k: (c, rollout.Trajectory(*(x[k] for x in tr)))
+        return record.scan(replay, jnp.int32(0), steps, kw.pop("stride", steps), rollout.Trajectory, **kw)[1]
+
+    rows = {name: metrics.batch_metrics(jax.jit(jax.vmap(lambda tr: refold(tr, **kw)))(per_cycle), cfg, fold.spec.dt)
+            for name, kw in (("win", dict(stride=stride)), ("fold", dict(fold=True)))}
+    tr = batch.run_batch(fold.rollout, fold.params, b, strategy="loop")
+    assert all(np.shape(x)[1] == 1 for x in tr), "one window per rollout"
+    assert sum(np.asarray(x[0]).nbytes for x in tr) < 2048, "a few hundred bytes per rollout"
+    rows["program"] = metrics.batch_metrics(tr, cfg, fold.spec.dt)
     sums = {"scan_force_mean", "scan_force_rms_err", "scan_tracking_err", "guiding_effort", "null_leakage", "null_force_change"}
-    for a, f in zip(rows["win"], rows["fold"]):
+    for a, f, p in zip(rows["win"], rows["fold"], rows["program"]):
         for k in metrics.METRIC_NAMES:
-            x, y = a[k], f[k]
-            if k in sums:
-                np.testing.assert_allclose(y, x, rtol=2e-6, atol=1e-12, err_msg=k)
+            x, y, z = a[k], f[k], p[k]
+            if isinstance(x, float):
+                if k in sums:
+                    np.testing.assert_allclose(y, x, rtol=2e-6, atol=1e-12, err_msg=k)
+                else:
+                    assert x == y or (np.isnan(x) and np.isnan(y)), (k, x, y)
+                np.testing.assert_allclose(z, y, rtol=5e-3, atol=1e-6, err_msg=k)
+            elif isinstance(x, bool):
+                assert x == y == z, (k, x, y, z)
             else:
-                assert x == y or (isinstance(x, float) and np.isnan(x) and np.isnan(y)), (k, x, y)
+                assert x == y and abs(z - y) <= 1, (k, x, y, z)
     modes_seen = {m for r in rows["win"] for m in modes.MODE_NAMES if r[f"time_{m}"] > 0}
     assert modes_seen == set(modes.MODE_NAMES), modes_seen
 
