@@ -601,6 +601,27 @@ def test_the_tuning_objective_counts_the_necks_force_not_the_reading(quiet):
     assert float(ev_n["ev_force"]) == 1.0 and float(t_n["over_force"]) > 1.5
 
 
+def test_leak_counts_only_the_axes_the_schedules_keep_stiff():
+    """rollout.leak: on stiff axes the TCP error beyond the static yield F/K; an axis softened far below its goal
+    (a sneeze's 35 N on K1z ≈ 1 N/m, the probe 2 cm off: it never reaches its static yield, which the old
+    ‖p̃ − F/max(K, 1)‖ read as 35 m) drops out, and one at 3/8 of its goal counts half, continuously (its
+    derivative in K is finite)."""
+    K1g = jnp.array([1500.0, 1500.0, 1500.0, 40.0, 40.0, 40.0])
+    F1 = jnp.array([3.0, -1.5, 35.0, 0.1, 0.0, 0.0])
+    delta = jnp.array([0.002, -0.001, 0.004])
+    err = lambda K: jnp.concatenate([F1[:3] / K[:3] + delta, jnp.zeros(3)])
+    assert float(rollout.leak(err(K1g), F1, K1g, K1g)) == pytest.approx(float(jnp.linalg.norm(delta)), rel=1e-5)
+    soft = K1g.at[2].set(1.0)
+    e = err(K1g).at[2].set(0.02)
+    assert float(jnp.linalg.norm(e[:3] - F1[:3] / jnp.maximum(soft[:3], 1.0))) > 34.0  # the old form
+    assert float(rollout.leak(e, F1, soft, K1g)) == pytest.approx(float(jnp.linalg.norm(delta[:2])), rel=1e-5)
+    half = K1g.at[2].set(0.375 * 1500.0)
+    expect = jnp.linalg.norm(jnp.array([delta[0], delta[1], 0.5 * delta[2]]))
+    assert float(rollout.leak(err(half), F1, half, K1g)) == pytest.approx(float(expect), rel=1e-5)
+    g = jax.grad(lambda kz: rollout.leak(err(half), F1, half.at[2].set(kz), K1g))(half[2])
+    assert np.isfinite(float(g)) and float(g) != 0.0
+
+
 def test_null_leakage_and_force_change_on_constructed_events(quiet):
     """A contacting event whose leak peaks 3 mm over a scanning mean of 1 mm scores 2 mm, and its true ᴱf_z
     range [6, 13] N about a scanning mean of 10 N a change of 4 N; without null-space event cycles both are NaN

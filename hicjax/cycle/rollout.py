@@ -30,6 +30,7 @@ from hicjax.sim.scene import mjx
 from hicjax.control import controller as ctl, factors, modes, robot, stiffness, tank
 
 CONFOUND_S = 0.5  # [s] cycles this close to the doctor's grasp (reach, hold, leave) are not null-space events
+LEAK_STIFF = (0.25, 0.5)  # an axis's weight in the leak ramps from 0 to 1 as its applied K1 rises over these shares of K1g
 
 
 class StudyParams(NamedTuple):
@@ -107,7 +108,7 @@ class Trajectory(NamedTuple):
     link_force_peak: Peak  # (T,) max doctor–link force [N]
     clearance: Least  # (T,) least true distance of the doctor's hands to the arm's links [m]
     leak: Peak  # (T,) ‖p̃ − F1,pos / K1,pos‖: the TCP error beyond the main task's compliant yield to the true
-    #             external wrench's main-task part F1 = Z1 τ_e (its static displacement) [m]
+    #             external wrench's main-task part F1 = Z1 τ_e (its static displacement), stiff axes only (leak) [m]
     grasp_force: Mean  # (T,) hand–probe coupling force [N]
     over_limit_cycles: Count  # (T,) cycles with f_contact above the force limit
     sat_cycles: Count  # (T,) cycles with a saturated joint torque
@@ -163,6 +164,7 @@ class Trajectory(NamedTuple):
     passivity_tol: Peak  # (T,) the running bound of the residual's float rounding [J]
     neck_f_peak: Peak  # (T,) max magnitude of the probe–neck contact force (normal and friction) [N]
     neck_f_axial_peak: Peak  # (T,) max of its component along the probe axis [N]
+    patient_f_peak: Peak  # (T,) max of the patient's share (the force under a perfectly compliant arm) [N]
     contact_cycles: Count  # (T,) cycles with the probe on the neck (its force above sensing.CONTACT_N)
     dropout_cycles: Count  # (T,) cycles at which contact came back after 1–2 cycles off (sensing.contact_gap)
     neck_step_peak: Peak  # (T,) max one-cycle change of the probe–neck force [N]
@@ -221,20 +223,34 @@ def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float) 
     return jnp.stack([patient, doc, ctrl, over & ~ctrl & ~patient & ~doc])
 
 
+def leak(x1_err: jax.Array, F1: jax.Array, K1: jax.Array, K1g: jax.Array) -> jax.Array:
+    """() [m]: the TCP error beyond the main task's compliant yield, ‖w ⊙ (p̃ − F1,pos / K1,pos)‖; x1_err (6,) x̃1
+    [m, rad], F1 (6,) the true external wrench's main-task part [N, N m], K1 (6,) the applied stiffness, K1g (6,)
+    its goal.  An axis's weight w rises linearly from 0 to 1 as its K1 rises from LEAK_STIFF[0] to LEAK_STIFF[1]
+    × K1g (continuous, for the tuning objective's gradient).  An axis the schedules have softened (a_f in a sneeze,
+    a_h, hard switching's zero) is compliant by design: its static yield F/K is neither reached nor meaningful
+    (35 N over K ≈ 1 N/m read as 35 m before 2026-12-25), so its error is no leakage."""
+    lo, hi = LEAK_STIFF
+    share = K1[:3] / K1g[:3]
+    w = jnp.clip((share - lo) / (hi - lo), 0.0, 1.0)
+    yield_ = F1[:3] / jnp.maximum(K1[:3], lo * K1g[:3])
+    return linalg.safe_norm(w * (x1_err[:3] - yield_))
+
+
 def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory:
     """The cycle's record (before windowing) from the new states ``c`` and the cycle's signals."""
     kin, y, info, sent, hum, q, k = sig.dec.kin, sig.y, sig.info, sig.sent, sig.hum, sig.q, sig.k
     F1 = linalg.mm(sig.dec.Z1, y.tau_e_true)  # the true external wrench's main-task part [N, N m]
-    leak = linalg.safe_norm(info.x1_err[:3] - F1[:3] / jnp.maximum(c.tank.K1[:3], 1.0))
+    lk = leak(info.x1_err, F1, c.tank.K1, sp.controller.K1g)
     raw_rate = jnp.where(k > 0, sent.raw_rate, 0.0)
     excursion = jnp.maximum(jnp.maximum(ctx.q_lo - q, q - ctx.q_hi), 0.0)
-    masked = _masked(ctx, c, sp, sig, leak, raw_rate)
+    masked = _masked(ctx, c, sp, sig, lk, raw_rate)
     return Trajectory(
         t=sig.t, mode=c.mode.mode, a=jnp.stack(list(sig.fa)), K1=c.tank.K1, K2=c.tank.K2, x1_err=info.x1_err,
         x2_err=info.x2_err, p=kin.p, p_d=sig.des.p, f_z=y.f_E[2], f_contact=y.f_z_true, t_p=c.mode.t_p,
         tank=c.tank.energy, H=sig.books.H, E_port=c.tank.E_port, V_c=sig.books.V_c, W_c=sig.books.W_c, tau=sent.tau,
         q1=q[0], f_z_peak=y.f_z_true, tau_rate_peak=jnp.where(k > 0, sent.jump / ctx.dt, 0.0),
-        tau_jump_peak=jnp.where(sig.mode_changed, sent.jump, 0.0), link_force_peak=hum.f_link, leak=leak,
+        tau_jump_peak=jnp.where(sig.mode_changed, sent.jump, 0.0), link_force_peak=hum.f_link, leak=lk,
         clearance=linalg.fold(jnp.minimum, jnp.stack([hl.dist for hl in hum.hand_links])),
         grasp_force=hum.f_grasp, over_limit_cycles=(y.f_z_true > ctx.rs.force_limit).astype(jnp.int32),
         sat_cycles=(sent.saturation > 0).astype(jnp.int32), transitions=sig.mode_changed.astype(jnp.int32),
@@ -291,7 +307,8 @@ def _masked(ctx: Context, c: Carry, sp: StudyParams, sig: Signals, leak, raw_rat
         passivity_loop=books.passivity_loop, tank_least=c.tank.energy, sampling=books.sampling,
         passivity_residual=books.residual, passivity_over=books.residual - books.tol,
         books_gap=jnp.abs(books.residual) - books.tol, passivity_tol=books.tol,
-        neck_f_peak=y.f_neck, neck_f_axial_peak=y.f_neck_axial, neck_over_cycles=count(neck_over),
+        neck_f_peak=y.f_neck, neck_f_axial_peak=y.f_neck_axial, patient_f_peak=hum.f_patient,
+        neck_over_cycles=count(neck_over),
         contact_cycles=count(y.f_neck > sensing.CONTACT_N), dropout_cycles=count(y.dropout),
         neck_step_peak=y.f_neck_step, ft_step_peak=y.f_z_step,
         reading_over_cycles=count((f_true > ctx.rs.force_limit) & (y.f_neck <= ctx.rs.force_limit)),

@@ -34,6 +34,10 @@ METRICS = {  # name: (unit, definition)
                              "neck's tissue, hicjax/sim/tissue.py: what the patient's neck feels, from any side)"),
     "neck_force_axial_peak": ("N", "largest component of that force along the probe axis (the neck's force as "
                                    "counted before 2026-12-24; a turned neck's flank and friction are not in it)"),
+    "neck_patient_peak": ("N", "largest patient's share of it: the force the patient's motion alone presses the neck "
+                               "with against a perfectly compliant arm, the arm's inertia against the tissue "
+                               "(humans.compliant_probe); above the reflex's threshold, no controller that leaves the "
+                               "arm passive keeps the robot from stopping"),
     "contact_time": ("s", "time with the probe on the neck (its contact force above 5 N)"),
     "contact_dropouts": ("1", "contact drop-outs: the probe–neck force below 1 N for 1–2 cycles between cycles above "
                               "5 N (sensing.contact_gap)"),
@@ -58,7 +62,10 @@ METRICS = {  # name: (unit, definition)
     **{f"time_{m}": ("s", f"time in {m} mode") for m in modes.MODE_NAMES},
     "transitions": ("1", "number of mode changes (chattering shows here)"),
     "null_leakage": ("m", "null-space leakage into the main task: the largest TCP error beyond the compliant yield to "
-                          "the external wrench's main-task part (trajectory field leak) in the null-space events — "
+                          "the external wrench's main-task part, over the translational axes the schedules keep stiff "
+                          "(trajectory field leak: an axis softened below half its goal stiffness fades out, none "
+                          "below a quarter; before 2026-12-25 every axis, which read a sneeze's 35 N over a softened "
+                          "K ≈ 1 N/m as 35 m) in the null-space events — "
                           f"avoiding or contacting cycles farther than {CONFOUND_S:g} s from the doctor's grasp (its "
                           "reach, hold and leave) — minus its mean while scanning; NaN without such a cycle (an event "
                           "metric)"),
@@ -271,6 +278,7 @@ def batch_metrics(traj: Trajectory, cfg: Config, dt: float) -> list[dict]:
     out = {
         "force_peak": np.max(tr.f_z_peak, axis=1), "time_over_force_limit": _sum(tr.over_limit_cycles) * dt,
         "neck_force_peak": np.max(tr.neck_f_peak, axis=1), "neck_force_axial_peak": np.max(tr.neck_f_axial_peak, axis=1),
+        "neck_patient_peak": np.max(tr.patient_f_peak, axis=1),
         "time_neck_over_limit": np.sum(neck_over, axis=1),
         "contact_time": _sum(tr.contact_cycles) * dt, "contact_dropouts": _sum(tr.dropout_cycles),
         "neck_force_step_peak": np.max(tr.neck_step_peak, axis=1), "ft_step_peak": np.max(tr.ft_step_peak, axis=1),
