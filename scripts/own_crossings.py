@@ -1,0 +1,47 @@
+"""What the controller's own crossings of 20 N are made of: chosen rollouts of the default mix rerun with every
+cycle recorded, and per rollout, over its cycles that the attribution books to the controller
+(``rollout.neck_force_causes``: its share, the neck's force less the patient's and the doctor's, alone over the
+limit), the modes they fall in, the applied K1z as a share of its goal, the main-task spring's own force along the
+probe axis |K1z x̃1z| at its largest, and the neck's force and the patient's share there.  Writes OUT (CSV, one row
+a rollout) and prints it.
+
+    python scripts/own_crossings.py SEED OUT INDEX[,INDEX…] [KEY=VALUE …]"""
+import sys
+
+import jax
+import numpy as np
+import yaml
+
+from hicjax.control.modes import MODE_NAMES
+from hicjax.core import config
+from hicjax.core.helpers import write_csv
+from hicjax.cycle import plan
+from hicjax.cycle.batch import take
+
+FIELDS = ["rollout", "neck_stiffness", "own_cycles", "modes", "K1z_share_median", "spring_z_peak", "neck_force_at",
+          "patient_at", "neck_force_peak"]
+
+
+def main(seed: str, out: str, idx: str, *sets: str) -> None:
+    overrides = {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sets)}
+    cfg = config.load("configs/default.yaml", {"run.stride": 1, **overrides})
+    pl = plan.make_plan(cfg)
+    run, K1g_z, rows = jax.jit(pl.rollout), float(pl.params.controller.K1g[2]), []
+    for i in (int(x) for x in idx.split(",")):
+        sc, var, key = take(pl.batch(1, int(seed), i), 0)
+        tr = jax.tree_util.tree_map(np.asarray, run(pl.params, sc, var, key)[1])
+        own = tr.neck_over_cycles[:, 2] > 0
+        spring = np.abs(tr.K1[:, 2] * tr.x1_err[:, 2])
+        k = np.flatnonzero(own)[np.argmax(spring[own])] if own.any() else int(np.argmax(tr.neck_f_peak))
+        rows.append({"rollout": i, "neck_stiffness": round(float(var.neck_stiffness), 3), "own_cycles": int(own.sum()),
+                     "modes": "+".join(sorted({MODE_NAMES[m] for m in tr.mode[own]})),
+                     "K1z_share_median": round(float(np.median(tr.K1[own, 2])) / K1g_z, 4) if own.any() else "",
+                     "spring_z_peak": round(float(spring[k]), 2), "neck_force_at": round(float(tr.neck_f_peak[k]), 2),
+                     "patient_at": round(float(tr.patient_f_peak[k]), 2),
+                     "neck_force_peak": round(float(tr.neck_f_peak.max()), 2)})
+        print(*(f"{f}={rows[-1][f]}" for f in FIELDS), flush=True)
+    write_csv(out, rows, FIELDS)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])
