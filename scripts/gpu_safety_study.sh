@@ -15,6 +15,10 @@
 #   bash scripts/gpu_safety_study.sh gate [SEED]         # recovery's descent gate: sweeps/gate.yaml (as lead, with and
 #     without modes.descent_gate; GATE_ROLLOUTS per variant, default 10,240) of seed SEED (default 20270103, used by no
 #     earlier measurement), then the study unless STUDY=0
+#   bash scripts/gpu_safety_study.sh damping [SEED]      # the main task's damping: sweeps/damping.yaml (the paper's
+#     d = 2√k against ζ-damping on the task inertia, on the default mix and on fibrotic necks; DAMPING_ROLLOUTS per
+#     variant, default 10,240) of seed SEED (default 20270105, used by no earlier measurement), then the study
+#     unless STUDY=0
 #   bash scripts/gpu_safety_study.sh default [SEED]      # the default controller alone at 10,240 rollouts
 #   bash scripts/gpu_safety_study.sh yield [SEED]        # sweeps/yield.yaml (the stiffness filter's fall at 30 ms
 #     against 5 ms, on the default mix and on fibrotic necks) at 10,240 rollouts per variant (YIELD_ROLLOUTS=N for
@@ -26,8 +30,8 @@
 # but without MuJoCo, and writes each sweep's tables (rollouts.csv with the scenario of every rollout, points.csv,
 # paired.csv, summary.json, the spec and the log) as $OUT/NAME.tgz (default OUT: runs/gpu).
 set -euo pipefail
-part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | contact [SEED] | lead [SEED] | gate [SEED] | default [SEED] | yield [SEED] | study}
-seed=${2:-$(case "$part" in contact) echo 20270101 ;; lead) echo 20270102 ;; gate) echo 20270103 ;; yield) echo 20261231 ;; *) echo 20261226 ;; esac)}
+part=${1:?usage: gpu_safety_study.sh acceptance [SEED] | contact [SEED] | lead [SEED] | gate [SEED] | damping [SEED] | default [SEED] | yield [SEED] | study}
+seed=${2:-$(case "$part" in contact) echo 20270101 ;; lead) echo 20270102 ;; gate) echo 20270103 ;; damping) echo 20270105 ;; yield) echo 20261231 ;; *) echo 20261226 ;; esac)}
 source scripts/gpu_env.sh
 work=$(mktemp -d)
 sweep() {  # NAME SPEC ARGS...: one sweep into $work/NAME, its log beside its tables, packed into $OUT/NAME.tgz
@@ -58,6 +62,10 @@ case "$part" in
   gate)
     sed "s/^seed: .*/seed: $seed/" sweeps/gate.yaml > "$work/gate.yaml"
     sweep gate "$work/gate.yaml" --rollouts "${GATE_ROLLOUTS:-10240}"
+    if [ "${STUDY:-1}" != 0 ]; then sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}"; fi ;;
+  damping)
+    sed "s/^seed: .*/seed: $seed/" sweeps/damping.yaml > "$work/damping.yaml"
+    sweep damping "$work/damping.yaml" --rollouts "${DAMPING_ROLLOUTS:-10240}"
     if [ "${STUDY:-1}" != 0 ]; then sweep study "${STUDY_SPEC:-sweeps/study.yaml}" --rollouts "${STUDY_ROLLOUTS:-1024}"; fi ;;
   default)
     printf 'base: configs/default.yaml\nvariants: {default: {}}\nseed: %s\n' "$seed" > "$work/default.yaml"

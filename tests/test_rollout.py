@@ -364,15 +364,16 @@ def test_every_metric_is_the_same_for_any_stride(sim):
 
 def test_the_folded_record_gives_every_metric_of_the_windowed_one():
     """The record a sweep keeps (``fold``: the accumulators only, one window of the whole rollout, float sums
-    compensated) against the windowed record ``hicjax run`` keeps, on 8 rollouts of the default mix with every
-    interaction likely.
+    compensated) against the windowed one ``hicjax run`` keeps (windows of run.stride cycles), on 8 rollouts of the
+    default mix with every interaction likely.
 
-    Exactly: the cycles' records of those rollouts (recorded every cycle) folded both ways by ``record.scan`` give
-    the same counts, peaks, least values, booleans and last task progress bit for bit, and the float sums within
-    float32 rounding (2e-6 relative).  The folded rollout program itself is another XLA program than the windowed
-    one: its cycle rounds apart in the last bits (seen with XLA's legacy CPU emitters, 2026-12-25), which contact
-    amplifies to ~1e-4 relative in a 6 s rollout's peaks; against the exact fold its floats agree to 5e-3, its
-    counts to one cycle and its booleans exactly."""
+    Exactly: the cycles' records of those rollouts (recorded every cycle; that the every-cycle and the windowed
+    programs agree is test_every_metric_is_the_same_for_any_stride's) folded both ways by ``record.scan`` give the
+    same counts, peaks, least values, booleans and last task progress bit for bit, and the float sums within
+    float32 rounding (2e-6 relative).  The folded rollout program itself is another XLA program: its cycle rounds
+    apart in the last bits (seen with XLA's legacy CPU emitters, 2026-12-25; bit-equal before), which contact
+    amplifies to ~1e-4 relative in a 6 s rollout's peaks; against the exact fold its floats agree to 5e-3 (times
+    to a cycle), its counts to one cycle and its booleans exactly."""
     from hicjax.core import record
 
     over = {"scenario.duration": DURATION, **{f"scenario.{e}.prob": 0.7 for e in config.EVENTS}}
@@ -402,13 +403,16 @@ def test_the_folded_record_gives_every_metric_of_the_windowed_one():
                     np.testing.assert_allclose(y, x, rtol=2e-6, atol=1e-12, err_msg=k)
                 else:
                     assert x == y or (np.isnan(x) and np.isnan(y)), (k, x, y)
-                np.testing.assert_allclose(z, y, rtol=5e-3, atol=1e-6, err_msg=k)
+                atol = 1.5 * fold.spec.dt if metrics.METRICS[k][0] == "s" else 1e-6  # a time: to one cycle
+                np.testing.assert_allclose(z, y, rtol=5e-3, atol=atol, err_msg=k)
             elif isinstance(x, bool):
                 assert x == y == z, (k, x, y, z)
             else:
                 assert x == y and abs(z - y) <= 1, (k, x, y, z)
     modes_seen = {m for r in rows["win"] for m in modes.MODE_NAMES if r[f"time_{m}"] > 0}
     assert modes_seen == set(modes.MODE_NAMES), modes_seen
+    for k in ("null_leakage", "null_force_change", "avoid_clearance", "contact_force", "time_to_complete"):
+        assert any(np.isfinite(r[k]) for r in rows["win"]), f"{k}: NaN in every rollout, so never compared"
 
 
 def test_stiffness_law_and_external_torque_cancellation_change_the_scan(sim, quiet):
@@ -601,25 +605,33 @@ def test_the_tuning_objective_counts_the_necks_force_not_the_reading(quiet):
     assert float(ev_n["ev_force"]) == 1.0 and float(t_n["over_force"]) > 1.5
 
 
-def test_leak_counts_only_the_axes_the_schedules_keep_stiff():
-    """rollout.leak: on stiff axes the TCP error beyond the static yield F/K; an axis softened far below its goal
+def test_leak_subtracts_the_static_yield_only_where_the_axis_is_stiff():
+    """rollout.leak: on stiff axes the TCP error beyond the static yield F/K; on an axis softened far below its goal
     (a sneeze's 35 N on K1z ≈ 1 N/m, the probe 2 cm off: it never reaches its static yield, which the old
-    ‖p̃ − F/max(K, 1)‖ read as 35 m) drops out, and one at 3/8 of its goal counts half, continuously (its
-    derivative in K is finite)."""
+    ‖p̃ − F/max(K, 1)‖ read as 35 m) the whole error counts; between a quarter and a half of the goal the yield's
+    weight ramps linearly (0.2 at 0.3, 0.5 at 0.375, 0 at 0.2), and the derivatives in K are finite, at K = 0 too
+    (hard switching's zero)."""
     K1g = jnp.array([1500.0, 1500.0, 1500.0, 40.0, 40.0, 40.0])
     F1 = jnp.array([3.0, -1.5, 35.0, 0.1, 0.0, 0.0])
     delta = jnp.array([0.002, -0.001, 0.004])
-    err = lambda K: jnp.concatenate([F1[:3] / K[:3] + delta, jnp.zeros(3)])
+    err = lambda K: jnp.concatenate([F1[:3] / K[:3] + delta, jnp.array([0.3, 0.0, 0.0])])  # rotation never counts
     assert float(rollout.leak(err(K1g), F1, K1g, K1g)) == pytest.approx(float(jnp.linalg.norm(delta)), rel=1e-5)
     soft = K1g.at[2].set(1.0)
     e = err(K1g).at[2].set(0.02)
     assert float(jnp.linalg.norm(e[:3] - F1[:3] / jnp.maximum(soft[:3], 1.0))) > 34.0  # the old form
-    assert float(rollout.leak(e, F1, soft, K1g)) == pytest.approx(float(jnp.linalg.norm(delta[:2])), rel=1e-5)
-    half = K1g.at[2].set(0.375 * 1500.0)
-    expect = jnp.linalg.norm(jnp.array([delta[0], delta[1], 0.5 * delta[2]]))
-    assert float(rollout.leak(err(half), F1, half, K1g)) == pytest.approx(float(expect), rel=1e-5)
-    g = jax.grad(lambda kz: rollout.leak(err(half), F1, half.at[2].set(kz), K1g))(half[2])
-    assert np.isfinite(float(g)) and float(g) != 0.0
+    expect = jnp.linalg.norm(jnp.array([delta[0], delta[1], 0.02]))
+    assert float(rollout.leak(e, F1, soft, K1g)) == pytest.approx(float(expect), rel=1e-5)
+    for share, w in ((0.2, 0.0), (0.3, 0.2), (0.375, 0.5), (0.6, 1.0)):
+        K = K1g.at[2].set(share * 1500.0)
+        ez = float(F1[2] / K[2] + delta[2])
+        expect = jnp.linalg.norm(jnp.array([delta[0], delta[1], ez - w * float(F1[2] / max(K[2], 375.0))]))
+        assert float(rollout.leak(err(K), F1, K, K1g)) == pytest.approx(float(expect), rel=1e-5), share
+    for kz in (0.0, 0.375 * 1500.0):
+        f = lambda k: rollout.leak(e, F1, K1g.at[2].set(k), K1g)
+        g = jax.grad(f)(jnp.float32(kz))
+        _, t = jax.jvp(f, (jnp.float32(kz),), (jnp.float32(1.0),))
+        assert np.isfinite(float(g)) and np.isfinite(float(t)), kz
+    assert float(jax.grad(lambda k: rollout.leak(e, F1, K1g.at[2].set(k), K1g))(jnp.float32(562.5))) != 0.0
 
 
 def test_null_leakage_and_force_change_on_constructed_events(quiet):

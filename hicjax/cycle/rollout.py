@@ -30,7 +30,7 @@ from hicjax.sim.scene import mjx
 from hicjax.control import controller as ctl, factors, modes, robot, stiffness, tank
 
 CONFOUND_S = 0.5  # [s] cycles this close to the doctor's grasp (reach, hold, leave) are not null-space events
-LEAK_STIFF = (0.25, 0.5)  # an axis's weight in the leak ramps from 0 to 1 as its applied K1 rises over these shares of K1g
+LEAK_STIFF = (0.25, 0.5)  # the static yield's weight in the leak ramps from 0 to 1 as an axis's K1 rises over these shares of K1g
 
 
 class StudyParams(NamedTuple):
@@ -108,7 +108,7 @@ class Trajectory(NamedTuple):
     link_force_peak: Peak  # (T,) max doctor–link force [N]
     clearance: Least  # (T,) least true distance of the doctor's hands to the arm's links [m]
     leak: Peak  # (T,) ‖p̃ − F1,pos / K1,pos‖: the TCP error beyond the main task's compliant yield to the true
-    #             external wrench's main-task part F1 = Z1 τ_e (its static displacement), stiff axes only (leak) [m]
+    #             external wrench's main-task part F1 = Z1 τ_e (its static displacement) where the axis is stiff (leak) [m]
     grasp_force: Mean  # (T,) hand–probe coupling force [N]
     over_limit_cycles: Count  # (T,) cycles with f_contact above the force limit
     sat_cycles: Count  # (T,) cycles with a saturated joint torque
@@ -224,17 +224,16 @@ def neck_force_causes(dec, hum: humans.Humans, f_neck: jax.Array, limit: float) 
 
 
 def leak(x1_err: jax.Array, F1: jax.Array, K1: jax.Array, K1g: jax.Array) -> jax.Array:
-    """() [m]: the TCP error beyond the main task's compliant yield, ‖w ⊙ (p̃ − F1,pos / K1,pos)‖; x1_err (6,) x̃1
+    """() [m]: the TCP error beyond the main task's compliant yield, ‖p̃ − w ⊙ F1,pos / K1,pos‖; x1_err (6,) x̃1
     [m, rad], F1 (6,) the true external wrench's main-task part [N, N m], K1 (6,) the applied stiffness, K1g (6,)
-    its goal.  An axis's weight w rises linearly from 0 to 1 as its K1 rises from LEAK_STIFF[0] to LEAK_STIFF[1]
-    × K1g (continuous, for the tuning objective's gradient).  An axis the schedules have softened (a_f in a sneeze,
-    a_h, hard switching's zero) is compliant by design: its static yield F/K is neither reached nor meaningful
-    (35 N over K ≈ 1 N/m read as 35 m before 2026-12-25), so its error is no leakage."""
+    its goal.  The static yield F/K is subtracted with a weight w that rises linearly from 0 to 1 as an axis's K1
+    rises from LEAK_STIFF[0] to LEAK_STIFF[1] × K1g: an axis the schedules have softened (a_f in a sneeze, a_h,
+    hard switching's zero) never reaches its static yield (35 N over K ≈ 1 N/m read as 35 m before 2026-12-25), so
+    there its whole error counts, bounded by where the TCP really is — and softening an axis cannot hide an
+    error from the tuning objective.  Continuous in K1 (its gradient finite at K1 = 0)."""
     lo, hi = LEAK_STIFF
-    share = K1[:3] / K1g[:3]
-    w = jnp.clip((share - lo) / (hi - lo), 0.0, 1.0)
-    yield_ = F1[:3] / jnp.maximum(K1[:3], lo * K1g[:3])
-    return linalg.safe_norm(w * (x1_err[:3] - yield_))
+    w = jnp.clip((K1[:3] / K1g[:3] - lo) / (hi - lo), 0.0, 1.0)
+    return linalg.safe_norm(x1_err[:3] - w * F1[:3] / jnp.maximum(K1[:3], lo * K1g[:3]))
 
 
 def _record(ctx: Context, c: Carry, sp: StudyParams, sig: Signals) -> Trajectory:

@@ -62,10 +62,10 @@ METRICS = {  # name: (unit, definition)
     **{f"time_{m}": ("s", f"time in {m} mode") for m in modes.MODE_NAMES},
     "transitions": ("1", "number of mode changes (chattering shows here)"),
     "null_leakage": ("m", "null-space leakage into the main task: the largest TCP error beyond the compliant yield to "
-                          "the external wrench's main-task part, over the translational axes the schedules keep stiff "
-                          "(trajectory field leak: an axis softened below half its goal stiffness fades out, none "
-                          "below a quarter; before 2026-12-25 every axis, which read a sneeze's 35 N over a softened "
-                          "K ≈ 1 N/m as 35 m) in the null-space events — "
+                          "the external wrench's main-task part (trajectory field leak; the yield F/K is subtracted on an "
+                          "axis at half its goal stiffness or more, fades out below, and on an axis softened below a "
+                          "quarter the whole error counts: before 2026-12-25 the yield of every axis, which read a "
+                          "sneeze's 35 N over a softened K ≈ 1 N/m as 35 m) in the null-space events — "
                           f"avoiding or contacting cycles farther than {CONFOUND_S:g} s from the doctor's grasp (its "
                           "reach, hold and leave) — minus its mean while scanning; NaN without such a cycle (an event "
                           "metric)"),

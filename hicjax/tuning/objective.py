@@ -31,7 +31,8 @@ TERM_DOCS = {
                               f"{metrics.ISO_TS_15066_N['hand']:g} N"),
     "guiding_effort": ("quality", f"mean hand–probe force while guiding / {GUIDE_TOL:g} N"),
     "null_leakage": ("quality", f"mean leak (TCP error beyond the compliant yield to the main-task part of the "
-                                f"external wrench) over every cycle of the doctor's scheduled approach and touch (a "
+                                f"external wrench, the yield of an axis the schedules soften fading out: "
+                                f"rollout.leak) over every cycle of the doctor's scheduled approach and touch (a "
                                 f"window no mode switch moves) / {LEAK_TOL * 1e3:g} mm"),
     "incomplete": ("quality", "1 − t_p(end)/T: the part of the scan path not scanned"),
     "reading_over": ("report", "time with the F/T reading above the force limit while the neck's contact force is "
