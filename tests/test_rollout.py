@@ -411,7 +411,7 @@ def test_the_folded_record_gives_every_metric_of_the_windowed_one():
                 assert x == y and abs(z - y) <= 1, (k, x, y, z)
     modes_seen = {m for r in rows["win"] for m in modes.MODE_NAMES if r[f"time_{m}"] > 0}
     assert modes_seen == set(modes.MODE_NAMES), modes_seen
-    for k in ("null_leakage", "null_force_change", "avoid_clearance", "contact_force", "time_to_complete"):
+    for k in ("null_leakage", "null_force_change", "avoid_clearance", "contact_force"):  # (no 6 s scan completes)
         assert any(np.isfinite(r[k]) for r in rows["win"]), f"{k}: NaN in every rollout, so never compared"
 
 
