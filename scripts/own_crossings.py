@@ -11,7 +11,6 @@ import sys
 
 import jax
 import numpy as np
-import yaml
 
 from hicjax.control.modes import MODE_NAMES
 from hicjax.core import config
@@ -24,26 +23,27 @@ FIELDS = ["rollout", "neck_stiffness", "own_cycles", "modes", "K1z_share_median"
 
 
 def main(seed: str, out: str, idx: str, *sets: str) -> None:
-    overrides = {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sets)}
-    cfg = config.load("configs/default.yaml", {"run.stride": 1, **overrides})
+    cfg = config.load("configs/default.yaml", {"run.stride": 1, **config.parse_overrides(list(sets))})
     pl = plan.make_plan(cfg)
     run, K1g_z, rows = jax.jit(pl.rollout), float(pl.params.controller.K1g[2]), []
     for i in (int(x) for x in idx.split(",")):
         sc, var, key = take(pl.batch(1, int(seed), i), 0)
         tr = jax.tree_util.tree_map(np.asarray, run(pl.params, sc, var, key)[1])
-        own = tr.neck_over_cycles[:, 2] > 0
+        own = np.flatnonzero(tr.neck_over_cycles[:, 2] > 0)
+        if not len(own):
+            print(f"rollout {i}: no cycle booked to the controller, skipped", flush=True)
+            continue
         spring = np.abs(tr.K1[:, 2] * tr.x1_err[:, 2])
-        k = np.flatnonzero(own)[np.argmax(spring[own])] if own.any() else int(np.argmax(tr.neck_f_peak))
+        k = own[np.argmax(spring[own])]
         top, push = int(np.argmax(tr.neck_f_peak)), sc.events["push"]
         share = tr.K1[own, 2] / K1g_z
-        rows.append({"rollout": i, "neck_stiffness": round(float(var.neck_stiffness), 3), "own_cycles": int(own.sum()),
+        rows.append({"rollout": i, "neck_stiffness": round(float(var.neck_stiffness), 3), "own_cycles": len(own),
                      "modes": "+".join(sorted({MODE_NAMES[m] for m in tr.mode[own]})),
-                     "K1z_share_median": round(float(np.median(share)), 4) if own.any() else "",
-                     "K1z_share_max": round(float(np.max(share)), 4) if own.any() else "",
+                     "K1z_share_median": round(float(np.median(share)), 4),
+                     "K1z_share_max": round(float(np.max(share)), 4),
                      "spring_z_peak": round(float(spring[k]), 2), "neck_force_at": round(float(tr.neck_f_peak[k]), 2),
                      "patient_at": round(float(tr.patient_f_peak[k]), 2),
-                     "t_first_own": round(float(tr.t[own][0]), 3) if own.any() else "",
-                     "t_last_own": round(float(tr.t[own][-1]), 3) if own.any() else "",
+                     "t_first_own": round(float(tr.t[own[0]]), 3), "t_last_own": round(float(tr.t[own[-1]]), 3),
                      "push_end": round(float(push.t0 + push.dur), 3) if bool(push.on) else "",
                      "neck_force_peak": round(float(tr.neck_f_peak[top]), 2),
                      "patient_at_peak": round(float(tr.patient_f_peak[top]), 2)})

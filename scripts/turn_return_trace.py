@@ -7,15 +7,13 @@ import sys
 
 import jax
 import numpy as np
-import yaml
 
 from hicjax.core import config
 from hicjax.cycle import plan
 from hicjax.cycle.batch import take
 
 idx = int(sys.argv[1])
-overrides = {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sys.argv[2:])}
-cfg = config.load("configs/default.yaml", {"run.stride": 1, **overrides})
+cfg = config.load("configs/default.yaml", {"run.stride": 1, **config.parse_overrides(sys.argv[2:])})
 pl = plan.make_plan(cfg)
 sc, var, key = take(pl.batch(1, 20270101, idx), 0)
 _, tr = jax.jit(pl.rollout)(pl.params, sc, var, key)
